@@ -1,0 +1,61 @@
+"""The ``dcji-pin`` command line: one module per subcommand, each with ``register``.
+
+Every user error (a :class:`~dcji_pin.errors.DcjiError`) ends as one line on stderr and a
+non-zero exit, never a traceback; Ctrl-C ends with a message and exit code 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ..errors import DcjiError
+
+__all__ = ["main"]
+
+COMMANDS = ("paper", "plan", "model", "view")
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="dcji-pin",
+        description="Motion planning of non-holonomic robots with Jacobian inverses "
+                    "(dynamically consistent or Moore-Penrose) in the endogenous "
+                    "configuration space, on Pinocchio.",
+    )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"dcji-pin {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:  # a command whose module is not written yet
+            if exc.name != f"{__name__}.{name}":
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``dcji-pin`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except DcjiError as exc:
+        print(f"dcji-pin: error: {exc}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("dcji-pin: interrupted; no result written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

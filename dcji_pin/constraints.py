@@ -1,0 +1,191 @@
+"""Wheel constraints → Pfaffian rows A(q) (l × nv) from Pinocchio frame Jacobians.
+
+Each row a(q) of A is a linear functional of the velocity v, written as a fixed combination
+of components of frame velocities: a(q) v = Σ_k c_k · [J_f(q) v]_{i_k}, with J_f the 6 × nv
+Jacobian of frame f in a given reference frame (LOCAL or LOCAL_WORLD_ALIGNED). The same
+combination applied to Pinocchio's frame-velocity derivatives gives ∂(a(q) v)/∂q at fixed v,
+exactly. :class:`VelocityRows` does this bookkeeping for any set of such rows; the input
+matrix S(q) of :mod:`dcji_pin.system` uses it too.
+
+Constraint kinds
+----------------
+* ``no_slip`` (frame f, local axis k): [J_f^LOCAL v]_k = 0 — a passive wheel that cannot
+  slide along its axle (the trident snake's wheels; their spin is not a joint). One row.
+* ``rolling`` (spin joint j, radius ρ): the contact point, ρ below the wheel centre along
+  the world z, is at rest in the ground plane: with (v, ω) the LOCAL_WORLD_ALIGNED velocity
+  of the joint frame, v_x − ρ ω_y = 0 and v_y + ρ ω_x = 0. Two rows.
+
+Redundant rows (a differential drive's two lateral rows coincide) are reduced by rank: the
+rank is the number of singular values σ_i > ``RANK_RTOL`` · max(σ_1, 1), and the reduced rows
+are U_lᵀ A_raw (U_l: the first l left singular vectors at the same q; since A_raw v = 0 on the
+motion, ∂(U_lᵀ A_raw v)/∂q = U_lᵀ ∂(A_raw v)/∂q there, so U_l need not be differentiated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ConstraintRankError, JointNotFound
+from .model import RobotModel
+from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
+
+__all__ = ["RANK_RTOL", "Constraints", "VelocityRows"]
+
+RANK_RTOL = 1e-9
+"""Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
+
+_RF = {"LOCAL": pin.ReferenceFrame.LOCAL,
+       "LOCAL_WORLD_ALIGNED": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}
+
+
+@dataclass(frozen=True)
+class Term:
+    """One term c · [J_f v]_i of a velocity row."""
+
+    frame_id: int
+    ref: str
+    component: int
+    coef: float
+
+
+class VelocityRows:
+    """Rows of the form Σ_k c_k [J_{f_k} v]_{i_k} + e·v, with their exact q-derivatives.
+
+    Args:
+        nv: velocity dimension.
+        rows: for each row, a list of :class:`Term` and optionally a constant row (nv,).
+    """
+
+    def __init__(self, nv: int, rows: list[tuple[list[Term], np.ndarray | None]]):
+        self.nv = nv
+        self.n = len(rows)
+        keys: list[tuple[int, str]] = []
+        for terms, _ in rows:
+            for t in terms:
+                if (t.frame_id, t.ref) not in keys:
+                    keys.append((t.frame_id, t.ref))
+        self.keys = keys
+        self.combination = np.zeros((self.n, 6 * len(keys)))  # (n, 6K)
+        self.constant = np.zeros((self.n, nv))  # (n, nv)
+        for i, (terms, const) in enumerate(rows):
+            for t in terms:
+                k = keys.index((t.frame_id, t.ref))
+                self.combination[i, 6 * k + t.component] += t.coef
+            if const is not None:
+                self.constant[i] = const
+        self._stack = np.zeros((6 * len(keys), nv))
+
+    def matrix(self, model: pin.Model, data: pin.Data) -> np.ndarray:
+        """The rows at the kinematics stored in ``data`` (after computeJointJacobians). (n, nv)."""
+        if not self.keys:
+            return self.constant.copy()
+        for k, (fid, ref) in enumerate(self.keys):
+            self._stack[6 * k:6 * k + 6] = pin.getFrameJacobian(model, data, fid, _RF[ref])
+        return self.combination @ self._stack + self.constant
+
+    def derivative(self, model: pin.Model, data: pin.Data) -> np.ndarray:
+        """∂(rows(q) v)/∂q at the (q, v) of computeForwardKinematicsDerivatives. (n, nv)."""
+        if not self.keys:
+            return np.zeros((self.n, self.nv))
+        for k, (fid, ref) in enumerate(self.keys):
+            self._stack[6 * k:6 * k + 6] = pin.getFrameVelocityDerivatives(
+                model, data, fid, _RF[ref])[0]
+        return self.combination @ self._stack
+
+
+def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
+    if spec.type == "no_slip":
+        fid = robot.frame_id(spec.frame)
+        return [([Term(fid, "LOCAL", AXES.index(spec.axis), 1.0)], None)], f"no_slip({spec.frame})"
+    jid = robot.joint_id(spec.joint)
+    joint = robot.model.joints[jid]
+    if joint.nv != 1:
+        raise JointNotFound(spec.joint, robot.joint_names, "is not a 1-dof (wheel spin) joint")
+    name = spec.joint
+    fid = robot.model.getFrameId(name) if robot.model.existFrame(name) else None
+    if fid is None:  # pragma: no cover - Pinocchio adds a frame per joint
+        raise JointNotFound(spec.joint, robot.joint_names, "has no frame")
+    rho = float(spec.radius)
+    vx, vy, wx, wy = (FRAME_COMPONENTS.index(c) for c in ("vx", "vy", "wx", "wy"))
+    rows = [
+        ([Term(fid, "LOCAL_WORLD_ALIGNED", vx, 1.0), Term(fid, "LOCAL_WORLD_ALIGNED", wy, -rho)],
+         None),
+        ([Term(fid, "LOCAL_WORLD_ALIGNED", vy, 1.0), Term(fid, "LOCAL_WORLD_ALIGNED", wx, rho)],
+         None),
+    ]
+    return rows, f"rolling({spec.joint})"
+
+
+class Constraints:
+    """The Pfaffian constraints A(q) v = 0 of a robot.
+
+    Attributes:
+        specs: the constraint specifications.
+        labels: one label per raw row.
+        raw: the raw rows (l_raw × nv) as :class:`VelocityRows`.
+        rank: the rank l of A at the reference configuration.
+        redundant: whether l < l_raw (then every evaluation reduces by SVD).
+    """
+
+    def __init__(self, robot: RobotModel, specs: tuple[ConstraintSpec, ...],
+                 q_ref: np.ndarray | None = None):
+        self.robot = robot
+        self.specs = tuple(specs)
+        rows: list = []
+        self.labels: list[str] = []
+        for s in self.specs:
+            r, label = _constraint_rows(robot, s)
+            rows.extend(r)
+            self.labels.extend([label] * len(r))
+        self.raw = VelocityRows(robot.nv, rows)
+        q_ref = robot.q_neutral if q_ref is None else np.asarray(q_ref, dtype=float)
+        sigma = np.linalg.svd(self.raw_matrix(q_ref), compute_uv=False)
+        self.rank = self.rank_of(sigma)
+        self.redundant = self.rank < self.raw.n
+
+    @staticmethod
+    def rank_of(sigma: np.ndarray) -> int:
+        """Numerical rank from singular values, with :data:`RANK_RTOL`."""
+        if sigma.size == 0:
+            return 0
+        return int(np.sum(sigma > RANK_RTOL * max(float(sigma[0]), 1.0)))
+
+    def raw_matrix(self, q: np.ndarray) -> np.ndarray:
+        """The raw rows A_raw(q), (l_raw, nv), before rank reduction."""
+        model, data = self.robot.model, self.robot.data
+        pin.computeJointJacobians(model, data, q)
+        return self.raw.matrix(model, data)
+
+    def reduce(self, A_raw: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Reduce the raw rows by rank: returns (A (l, nv), W (l, l_raw) or None).
+
+        Raises:
+            ConstraintRankError: the rank at q differs from :attr:`rank`.
+        """
+        if not self.redundant:
+            return A_raw, None
+        U, sigma, _ = np.linalg.svd(A_raw, full_matrices=False)
+        rank = self.rank_of(sigma)
+        if rank != self.rank:
+            raise ConstraintRankError(q, rank, self.rank, sigma)
+        W = U[:, :rank].T
+        return W @ A_raw, W
+
+    def check_rank(self, q: np.ndarray, A_raw: np.ndarray | None = None) -> None:
+        """Raise :class:`ConstraintRankError` if rank A(q) differs from :attr:`rank`."""
+        A_raw = self.raw_matrix(q) if A_raw is None else A_raw
+        sigma = np.linalg.svd(A_raw, compute_uv=False)
+        rank = self.rank_of(sigma)
+        if rank != self.rank:
+            raise ConstraintRankError(q, rank, self.rank, sigma)
+
+    def A(self, q: np.ndarray) -> np.ndarray:
+        """The Pfaffian matrix A(q), (l, nv), rows reduced by rank (A(q) v = 0 on motions)."""
+        q = np.asarray(q, dtype=float)
+        A_raw = self.raw_matrix(q)
+        if not self.redundant:
+            self.check_rank(q, A_raw)
+        return self.reduce(A_raw, q)[0]

@@ -1,0 +1,287 @@
+"""The exception tree of dcji-pin.
+
+Every error a user can cause derives from :class:`DcjiError` and carries the offending data
+as attributes, so that a caller (or the CLI, which prints ``str(error)`` on one line) can tell
+what went wrong without parsing a message.
+
+::
+
+    DcjiError
+    ├── ModelError                 URDF / model file / robot-data problems
+    │   ├── URDFError              missing or malformed URDF (path, reason)
+    │   ├── ModelFileError         bad TOML model file (path, key, reason)
+    │   ├── FrameNotFound          unknown frame (name, valid frames)
+    │   ├── JointNotFound          unknown joint (name, valid joints)
+    │   └── RobotDataMissing       example-robot-data file not found (package, path)
+    ├── SystemError_               the non-holonomic system cannot be formed at q
+    │   ├── ConstraintRankError    rank of A(q) differs from the rank at load (q, rank, expected)
+    │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
+    │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
+    ├── ProblemError               bad planning problem (field, value, reason)
+    └── PlanningError              the planner failed (keeps the partial history)
+        ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
+        ├── Diverged               the error grew / a value went non-finite (iteration, error)
+        └── IterationLimit         no convergence within the limit (iterations, error)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "ConstraintRankError",
+    "DcjiError",
+    "Diverged",
+    "FrameNotFound",
+    "InputCountError",
+    "IterationLimit",
+    "JointNotFound",
+    "ModelError",
+    "ModelFileError",
+    "PlanningError",
+    "ProblemError",
+    "RobotDataMissing",
+    "SingularInputError",
+    "SingularJacobian",
+    "SystemError_",
+    "URDFError",
+]
+
+
+def _fmt_q(q: np.ndarray) -> str:
+    return np.array2string(np.asarray(q, dtype=float), precision=4, separator=", ",
+                           max_line_width=10_000)
+
+
+class DcjiError(Exception):
+    """Base class of every dcji-pin error."""
+
+
+class ModelError(DcjiError):
+    """A robot description (URDF, model file, robot data) is unusable."""
+
+
+class URDFError(ModelError):
+    """A URDF is missing or cannot be parsed.
+
+    Attributes:
+        path: the URDF path as given.
+        reason: what went wrong.
+    """
+
+    def __init__(self, path: str, reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"URDF {self.path}: {reason}")
+
+
+class ModelFileError(ModelError):
+    """A TOML model file is missing, malformed or fails validation.
+
+    Attributes:
+        path: the model file.
+        key: the dotted key at fault ("" for the whole file).
+        reason: what is wrong with it.
+    """
+
+    def __init__(self, path: str, key: str, reason: str):
+        self.path = str(path)
+        self.key = key
+        self.reason = reason
+        where = f" [{key}]" if key else ""
+        super().__init__(f"model file {self.path}{where}: {reason}")
+
+
+class FrameNotFound(ModelError):
+    """A frame name is not in the model.
+
+    Attributes:
+        name: the name asked for.
+        frames: the valid frame names.
+    """
+
+    def __init__(self, name: str, frames: Sequence[str]):
+        self.name = name
+        self.frames = list(frames)
+        super().__init__(f"frame '{name}' not found; valid frames: {', '.join(self.frames)}")
+
+
+class JointNotFound(ModelError):
+    """A joint name is not in the model (or is not a 1-dof joint where one is needed).
+
+    Attributes:
+        name: the name asked for.
+        joints: the valid joint names.
+    """
+
+    def __init__(self, name: str, joints: Sequence[str], why: str = "not found"):
+        self.name = name
+        self.joints = list(joints)
+        super().__init__(f"joint '{name}' {why}; valid joints: {', '.join(self.joints)}")
+
+
+class RobotDataMissing(ModelError):
+    """A robot file of the ``example-robot-data`` package cannot be found.
+
+    Attributes:
+        package: the Python distribution that should provide it.
+        path: the relative path asked for.
+        searched: the directories that were searched.
+    """
+
+    def __init__(self, package: str, path: str, searched: Sequence[str]):
+        self.package = package
+        self.path = path
+        self.searched = list(searched)
+        where = ", ".join(self.searched) or "no data directory found"
+        super().__init__(
+            f"robot file '{path}' of package '{package}' not found (searched: {where}); "
+            f"install it with: pip install {package}"
+        )
+
+
+class SystemError_(DcjiError):  # noqa: N801 - trailing underscore avoids the builtin name
+    """The driftless system q̇ = G(q)u cannot be formed at a configuration."""
+
+
+class ConstraintRankError(SystemError_):
+    """rank A(q) differs from the rank found at the model's reference configuration.
+
+    Attributes:
+        q: the configuration (nq,).
+        rank: rank of A(q) there.
+        expected: the rank at load time.
+        sigma: the singular values of A(q).
+    """
+
+    def __init__(self, q: np.ndarray, rank: int, expected: int, sigma: np.ndarray):
+        self.q = np.array(q, dtype=float)
+        self.rank = rank
+        self.expected = expected
+        self.sigma = np.array(sigma, dtype=float)
+        super().__init__(
+            f"rank of the constraints A(q) is {rank}, expected {expected}, at q = {_fmt_q(q)} "
+            f"(singular values {_fmt_q(self.sigma)})"
+        )
+
+
+class InputCountError(SystemError_):
+    """The model file names a number of inputs other than m = nv - rank A.
+
+    Attributes:
+        count: number of inputs named.
+        expected: nv - rank A.
+        nv: velocity dimension.
+        rank: rank of A.
+    """
+
+    def __init__(self, count: int, expected: int, nv: int, rank: int):
+        self.count = count
+        self.expected = expected
+        self.nv = nv
+        self.rank = rank
+        if expected <= 0:
+            msg = (f"the constraints leave no inputs: nv = {nv}, rank A = {rank}, "
+                   f"m = nv - rank A = {expected}")
+        else:
+            msg = (f"{count} inputs named, but nv - rank A = {nv} - {rank} = {expected} "
+                   f"inputs are needed")
+        super().__init__(msg)
+
+
+class SingularInputError(SystemError_):
+    """[A(q); S(q)] is singular: the chosen inputs do not parametrise ker A(q) at q.
+
+    Attributes:
+        q: the configuration (nq,).
+        sigma_min: smallest singular value of [A; S] (or a condition estimate's reciprocal).
+    """
+
+    def __init__(self, q: np.ndarray, sigma_min: float, detail: str = ""):
+        self.q = np.array(q, dtype=float)
+        self.sigma_min = float(sigma_min)
+        extra = f" ({detail})" if detail else ""
+        super().__init__(
+            f"the input choice is singular at q = {_fmt_q(q)}: [A; S] has "
+            f"sigma_min = {self.sigma_min:.3e}{extra}"
+        )
+
+
+class ProblemError(DcjiError):
+    """A planning problem is malformed (wrong dimension, non-finite value, T <= 0, ...).
+
+    Attributes:
+        field: the offending field ("goal", "q0", "T", "basis", ...).
+        value: the value given.
+        reason: what is wrong.
+    """
+
+    def __init__(self, field: str, value: object, reason: str):
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field}: {reason} (got {value!r})")
+
+
+class PlanningError(DcjiError):
+    """The planner stopped without a plan. ``result`` keeps the partial history."""
+
+    def __init__(self, message: str, result: object = None):
+        self.result = result
+        super().__init__(message)
+
+
+class SingularJacobian(PlanningError):
+    """A mobility matrix lost rank during planning.
+
+    Attributes:
+        iteration: the iteration at which it happened.
+        sigma_min: smallest singular value of the mobility matrix.
+        threshold: the threshold it fell below.
+    """
+
+    def __init__(self, iteration: int, sigma_min: float, threshold: float, result: object = None):
+        self.iteration = iteration
+        self.sigma_min = float(sigma_min)
+        self.threshold = float(threshold)
+        super().__init__(
+            f"singular Jacobian at iteration {iteration}: sigma_min of the mobility matrix "
+            f"= {self.sigma_min:.3e} < {self.threshold:.1e}",
+            result,
+        )
+
+
+class Diverged(PlanningError):
+    """The error grew without bound or a value became non-finite.
+
+    Attributes:
+        iteration: the iteration.
+        error: ‖e‖ there (may be nan / inf).
+    """
+
+    def __init__(self, iteration: int, error: float, reason: str, result: object = None):
+        self.iteration = iteration
+        self.error = float(error)
+        super().__init__(f"diverged at iteration {iteration}: {reason} (‖e‖ = {error:.3e})",
+                         result)
+
+
+class IterationLimit(PlanningError):
+    """The planner reached its iteration limit before the tolerance.
+
+    Attributes:
+        iterations: the limit.
+        error: ‖e‖ at the end.
+        tol: the tolerance asked for.
+    """
+
+    def __init__(self, iterations: int, error: float, tol: float, result: object = None):
+        self.iterations = iterations
+        self.error = float(error)
+        self.tol = float(tol)
+        super().__init__(
+            f"iteration limit {iterations} reached with ‖e‖ = {error:.3e} > tol = {tol:.1e}",
+            result,
+        )

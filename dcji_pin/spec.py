@@ -1,0 +1,449 @@
+"""Model files: a TOML description of a wheeled robot, read and validated.
+
+A model file names the URDF, the planar base, the wheel constraints, the inputs, the output
+map and a default planning problem. The format is documented in the README ("Model files");
+every key is checked: unknown keys, wrong types and missing fields raise
+:class:`~dcji_pin.errors.ModelFileError` naming the key.
+
+This module only reads text: it knows nothing of Pinocchio. :mod:`dcji_pin.model` and
+:mod:`dcji_pin.system` turn a :class:`ModelSpec` into a robot and a control system.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ModelFileError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "BasisSpec",
+    "ConstraintSpec",
+    "InputSpec",
+    "ModelSpec",
+    "OutputSpec",
+    "ProblemSpec",
+    "RobotSpec",
+    "bundled_models",
+    "parse_number",
+    "read_model_file",
+    "resolve_model_path",
+]
+
+FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Where the URDF is and how the base is mounted.
+
+    Attributes:
+        urdf: absolute path of the URDF.
+        package_dirs: directories searched for ``package://`` meshes.
+        root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain) or "fixed".
+        lock_joints: joints locked at their neutral value (``pin.buildReducedModel``).
+        lock_values: values of locked joints other than neutral (joint name → value, in the
+            joint's own coordinate: rad or m).
+    """
+
+    urdf: Path
+    package_dirs: tuple[Path, ...] = ()
+    root: str = "planar"
+    lock_joints: tuple[str, ...] = ()
+    lock_values: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ConstraintSpec:
+    """One wheel constraint.
+
+    Attributes:
+        type: "no_slip" (a frame's velocity along one of its axes is zero: a passive wheel
+            that cannot slide sideways) or "rolling" (a wheel spinning on a joint rolls
+            without slipping: its contact point with the ground is at rest, two rows).
+        frame: the wheel frame (no_slip) or None.
+        axis: the local axis of no slip, "x" | "y" | "z" (no_slip).
+        joint: the wheel's spin joint (rolling).
+        radius: the wheel radius [m] (rolling).
+    """
+
+    type: str
+    frame: str | None = None
+    axis: str | None = None
+    joint: str | None = None
+    radius: float | None = None
+
+
+@dataclass(frozen=True)
+class InputSpec:
+    """One input u_i: a linear functional of the velocity, a row of S(q).
+
+    Either a joint velocity (``joint``), or a component of a frame's body-frame (LOCAL)
+    spatial velocity (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]).
+    """
+
+    joint: str | None = None
+    frame: str | None = None
+    component: str | None = None
+
+    @property
+    def label(self) -> str:
+        """A short human-readable name of this input."""
+        return self.joint if self.joint is not None else f"{self.frame}.{self.component}"
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """The output map y = k(q).
+
+    Attributes:
+        type: "base_pose" (x [m], y [m], θ [rad], θ continuous) or "frame_position"
+            (a frame's world position [m], r = 3) .
+        frame: the frame for "frame_position".
+    """
+
+    type: str = "base_pose"
+    frame: str | None = None
+
+
+@dataclass(frozen=True)
+class BasisSpec:
+    """The control basis P(t).
+
+    Attributes:
+        family: "trig" (1, sin ωt, cos ωt, ..., ω = 2π/T) or "legendre" (shifted Legendre
+            polynomials on [0, T]).
+        harmonics: trig: number k of harmonics (2k + 1 functions per input); legendre: the
+            highest degree (degree + 1 functions per input).
+        normalized: orthonormal on [0, T] (∫ PᵀP dt = I_s) when true, raw functions when false.
+    """
+
+    family: str = "trig"
+    harmonics: int = 2
+    normalized: bool = True
+
+
+@dataclass(frozen=True)
+class ProblemSpec:
+    """The default planning problem of a model file.
+
+    Attributes:
+        q0: named coordinates of the initial configuration (others at neutral).
+        goal: the desired output y_d, (r,).
+        T: the time horizon [s].
+        basis: the control basis.
+        lam0: initial λ: "zero", or a list of s numbers.
+    """
+
+    q0: dict[str, float] = field(default_factory=dict)
+    goal: tuple[float, ...] = ()
+    T: float = 1.0
+    basis: BasisSpec = field(default_factory=BasisSpec)
+    lam0: str | tuple[float, ...] = "zero"
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """A whole model file, validated."""
+
+    path: Path
+    name: str
+    description: str
+    robot: RobotSpec
+    constraints: tuple[ConstraintSpec, ...]
+    inputs: tuple[InputSpec, ...]
+    output: OutputSpec
+    problem: ProblemSpec
+
+
+_NUM = r"[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
+_EXPR = re.compile(rf"^\s*([-+])?\s*(?:({_NUM})\s*\*?\s*)?(pi)?\s*(?:/\s*({_NUM}))?\s*$")
+
+
+def parse_number(value: Any, where: str = "value") -> float:
+    """A float from a TOML number or a small expression of π ("pi", "-pi/2", "2*pi", "0.5").
+
+    Raises:
+        ValueError: not a number or such an expression.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"{where}: expected a number, got a boolean")
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        match = _EXPR.match(value)
+        if match and (match.group(2) or match.group(3)):
+            sign, coef, pi, den = match.groups()
+            x = float(coef) if coef else 1.0
+            if pi:
+                x *= math.pi
+            if den:
+                x /= float(den)
+            return -x if sign == "-" else x
+    raise ValueError(f"{where}: expected a number or an expression like 'pi/2', got {value!r}")
+
+
+class _Reader:
+    """Walks a TOML table, checking keys and types and naming the key on failure."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, key: str, reason: str) -> ModelFileError:
+        return ModelFileError(str(self.path), key, reason)
+
+    def table(self, data: Any, key: str, allowed: set[str], required: set[str] = frozenset()):
+        if not isinstance(data, dict):
+            raise self.fail(key, f"expected a table, got {type(data).__name__}")
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise self.fail(key, f"unknown key(s) {', '.join(unknown)}; allowed: "
+                                 f"{', '.join(sorted(allowed))}")
+        missing = sorted(required - set(data))
+        if missing:
+            raise self.fail(key, f"missing required key(s) {', '.join(missing)}")
+        return data
+
+    def typed(self, data: dict, key: str, name: str, kind: type | tuple[type, ...], default=None):
+        if name not in data:
+            return default
+        value = data[name]
+        ok = isinstance(value, kind) and not (isinstance(value, bool) and kind is not bool)
+        if not ok:
+            kinds = kind if isinstance(kind, tuple) else (kind,)
+            want = " or ".join(k.__name__ for k in kinds)
+            raise self.fail(f"{key}.{name}" if key else name,
+                            f"expected {want}, got {type(value).__name__} {value!r}")
+        return value
+
+    def number(self, data: dict, key: str, name: str, default=None) -> float | None:
+        if name not in data:
+            return default
+        try:
+            x = parse_number(data[name], name)
+        except ValueError as exc:
+            raise self.fail(f"{key}.{name}", str(exc)) from None
+        if not math.isfinite(x):
+            raise self.fail(f"{key}.{name}", f"must be finite, got {x}")
+        return x
+
+    def choice(self, data: dict, key: str, name: str, options: tuple[str, ...], default=None):
+        value = self.typed(data, key, name, str, default)
+        if value is not None and value not in options:
+            raise self.fail(f"{key}.{name}", f"must be one of {', '.join(options)}, got {value!r}")
+        return value
+
+
+def _example_robot_data_dirs() -> list[Path]:
+    """Candidate data directories of the installed example-robot-data package."""
+    dirs: list[Path] = []
+    for entry in sys.path:
+        base = Path(entry)
+        for candidate in (base / "cmeel.prefix" / "share" / "example-robot-data" / "robots",
+                          base / "share" / "example-robot-data" / "robots"):
+            if candidate.is_dir() and candidate not in dirs:
+                dirs.append(candidate)
+    prefix = Path(sys.prefix) / "share" / "example-robot-data" / "robots"
+    if prefix.is_dir() and prefix not in dirs:
+        dirs.append(prefix)
+    return dirs
+
+
+def find_robot_data(relpath: str) -> tuple[Path, tuple[Path, ...]]:
+    """Locate a URDF of example-robot-data; returns (urdf path, package directories).
+
+    example-robot-data 6.x installs only robot files (no Python loader), under
+    ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``.
+
+    Raises:
+        RobotDataMissing: the package or the file is not installed.
+    """
+    from .errors import RobotDataMissing
+
+    dirs = _example_robot_data_dirs()
+    for d in dirs:
+        candidate = d / relpath
+        if candidate.is_file():
+            return candidate, (d, d.parent)
+    raise RobotDataMissing("example-robot-data", relpath, [str(d) for d in dirs])
+
+
+def data_dir(kind: str) -> Path:
+    """The folder of bundled files, ``kind`` = "models" or "urdf".
+
+    Installed, they live in the package (``dcji_pin/models``, ``dcji_pin/urdf``); in a source
+    checkout, at the top level beside ``dcji_pin/``.
+    """
+    here = Path(__file__).resolve().parent
+    for candidate in (here / kind, here.parent / kind):
+        if candidate.is_dir():
+            return candidate
+    raise FileNotFoundError(f"bundled folder '{kind}' not found beside {here}")
+
+
+def bundled_models() -> dict[str, Path]:
+    """The model files shipped with dcji-pin: name (file stem) → path."""
+    try:
+        root = data_dir("models")
+    except FileNotFoundError:  # pragma: no cover - broken install
+        return {}
+    return {p.stem: p for p in sorted(root.glob("*.toml"))}
+
+
+def resolve_model_path(name_or_path: str | Path) -> Path:
+    """A model file path from a path or the name of a bundled model ("trident_snake_body").
+
+    Raises:
+        ModelFileError: neither an existing file nor a bundled model name.
+    """
+    path = Path(name_or_path)
+    if path.is_file():
+        return path.resolve()
+    models = bundled_models()
+    stem = path.name[:-5] if path.name.endswith(".toml") else path.name
+    if stem in models and (len(path.parts) == 1 or path.parts[-2] == "models"):
+        return models[stem]
+    raise ModelFileError(str(name_or_path), "",
+                         f"no such file, and not a bundled model (bundled: {', '.join(models)})")
+
+
+def read_model_file(name_or_path: str | Path) -> ModelSpec:
+    """Read and validate a model file (or a bundled model by name).
+
+    Raises:
+        ModelFileError: the file is missing, is not TOML, or fails validation.
+    """
+    path = resolve_model_path(name_or_path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(str(path), "", f"not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ModelFileError(str(path), "", f"cannot be read: {exc.strerror}") from None
+    rd = _Reader(path)
+    top = rd.table(data, "", {"name", "description", "robot", "constraints", "inputs", "output",
+                              "problem"}, {"robot", "constraints", "inputs", "output"})
+    name = rd.typed(top, "", "name", str, path.stem)
+    description = rd.typed(top, "", "description", str, "")
+    robot = _read_robot(rd, top["robot"])
+    constraints_raw = rd.typed(top, "", "constraints", list)
+    if not constraints_raw:
+        raise rd.fail("constraints", "at least one constraint is needed")
+    constraints = tuple(_read_constraint(rd, c, f"constraints[{i}]")
+                        for i, c in enumerate(constraints_raw))
+    inputs_raw = rd.typed(top, "", "inputs", list)
+    if not inputs_raw:
+        raise rd.fail("inputs", "at least one input is needed")
+    inputs = tuple(_read_input(rd, c, f"inputs[{i}]") for i, c in enumerate(inputs_raw))
+    output = _read_output(rd, top["output"])
+    problem = _read_problem(rd, top.get("problem", {}))
+    return ModelSpec(path, name, description, robot, constraints, inputs, output, problem)
+
+
+def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
+    t = rd.table(data, "robot", {"urdf", "example_robot_data", "root", "lock_joints",
+                                 "lock_values", "package_dirs"})
+    has_urdf, has_erd = "urdf" in t, "example_robot_data" in t
+    if has_urdf == has_erd:
+        raise rd.fail("robot", "give exactly one of 'urdf' (a path relative to the model file) "
+                               "or 'example_robot_data' (a path inside that package)")
+    package_dirs: list[Path] = []
+    if has_urdf:
+        urdf = (rd.path.parent / rd.typed(t, "robot", "urdf", str)).resolve()
+        package_dirs.append(urdf.parent)
+    else:
+        rel = rd.typed(t, "robot", "example_robot_data", str)
+        urdf, dirs = find_robot_data(rel)
+        package_dirs.extend(dirs)
+    for i, p in enumerate(rd.typed(t, "robot", "package_dirs", list, [])):
+        if not isinstance(p, str):
+            raise rd.fail(f"robot.package_dirs[{i}]", "expected a string path")
+        package_dirs.append((rd.path.parent / p).resolve())
+    root = rd.choice(t, "robot", "root", ("planar", "fixed"), "planar")
+    locks = rd.typed(t, "robot", "lock_joints", list, [])
+    for i, j in enumerate(locks):
+        if not isinstance(j, str):
+            raise rd.fail(f"robot.lock_joints[{i}]", f"expected a joint name, got {j!r}")
+    values_raw = rd.typed(t, "robot", "lock_values", dict, {})
+    values = {k: rd.number(values_raw, "robot.lock_values", k) for k in values_raw}
+    return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values)
+
+
+def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
+    t = rd.table(data, key, {"type", "frame", "axis", "joint", "radius"}, {"type"})
+    kind = rd.choice(t, key, "type", ("no_slip", "rolling"))
+    if kind == "no_slip":
+        rd.table(t, key, {"type", "frame", "axis"}, {"frame"})
+        return ConstraintSpec("no_slip", frame=rd.typed(t, key, "frame", str),
+                              axis=rd.choice(t, key, "axis", AXES, "y"))
+    rd.table(t, key, {"type", "joint", "radius"}, {"joint", "radius"})
+    radius = rd.number(t, key, "radius")
+    if radius <= 0:
+        raise rd.fail(f"{key}.radius", f"must be > 0, got {radius}")
+    return ConstraintSpec("rolling", joint=rd.typed(t, key, "joint", str), radius=radius)
+
+
+def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
+    t = rd.table(data, key, {"joint", "frame", "component"})
+    if "joint" in t:
+        rd.table(t, key, {"joint"})
+        return InputSpec(joint=rd.typed(t, key, "joint", str))
+    rd.table(t, key, {"frame", "component"}, {"frame", "component"})
+    return InputSpec(frame=rd.typed(t, key, "frame", str),
+                     component=rd.choice(t, key, "component", FRAME_COMPONENTS))
+
+
+def _read_output(rd: _Reader, data: Any) -> OutputSpec:
+    t = rd.table(data, "output", {"type", "frame"}, {"type"})
+    kind = rd.choice(t, "output", "type", ("base_pose", "frame_position"))
+    if kind == "frame_position":
+        rd.table(t, "output", {"type", "frame"}, {"type", "frame"})
+        return OutputSpec(kind, rd.typed(t, "output", "frame", str))
+    rd.table(t, "output", {"type"})
+    return OutputSpec(kind)
+
+
+def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
+    t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0"})
+    q0_raw = rd.typed(t, "problem", "q0", dict, {})
+    q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
+    goal_raw = rd.typed(t, "problem", "goal", list, [])
+    goal = []
+    for i, g in enumerate(goal_raw):
+        try:
+            goal.append(parse_number(g, f"problem.goal[{i}]"))
+        except ValueError as exc:
+            raise rd.fail(f"problem.goal[{i}]", str(exc)) from None
+    T = rd.number(t, "problem", "T", 1.0)
+    if T <= 0:
+        raise rd.fail("problem.T", f"must be > 0, got {T}")
+    b = rd.table(t.get("basis", {}), "problem.basis", {"family", "harmonics", "normalized"})
+    basis = BasisSpec(
+        family=rd.choice(b, "problem.basis", "family", ("trig", "legendre"), "trig"),
+        harmonics=rd.typed(b, "problem.basis", "harmonics", int, 2),
+        normalized=rd.typed(b, "problem.basis", "normalized", bool, True),
+    )
+    if basis.harmonics < 0:
+        raise rd.fail("problem.basis.harmonics", f"must be >= 0, got {basis.harmonics}")
+    lam0: str | tuple[float, ...] = "zero"
+    if "lam0" in t:
+        raw = t["lam0"]
+        if raw == "zero":
+            lam0 = "zero"
+        elif isinstance(raw, list):
+            lam0 = tuple(rd.number({"v": x}, f"problem.lam0[{i}]", "v") for i, x in
+                         enumerate(raw))
+        else:
+            raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0)

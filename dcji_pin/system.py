@@ -1,0 +1,280 @@
+"""The driftless control system q̇ = G(q) u with output y = k(q) (paper, eq. 2).
+
+The inputs are m linear functionals of the velocity, u = S(q) v (a joint velocity, or a
+component of a frame's body-frame velocity). With the Pfaffian rows A(q) (l × nv) the input
+matrix is
+
+    G(q) = N(q)⁻¹ [0; I_m],     N(q) = [A(q); S(q)]  (nv × nv),
+
+so that A G = 0 and S G = I. Differentiating N(q) G(q) u = [0; u] at fixed u gives the exact
+
+    ∂(G(q)u)/∂q = −N(q)⁻¹ ∂(N(q) v)/∂q |_{v = G(q)u},
+
+whose right-hand side is a combination of Pinocchio's frame-velocity derivatives
+(``computeForwardKinematicsDerivatives`` + ``getFrameVelocityDerivatives``): no finite
+differences. Derivatives with respect to q are taken in the tangent space (nv columns); all
+joints being abelian (see :mod:`dcji_pin.model`), they equal derivatives in the named
+coordinates.
+
+Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with C(q) = ∂k/∂q.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .constraints import Constraints, Term, VelocityRows
+from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
+from .model import RobotModel, load_robot
+from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, OutputSpec, read_model_file
+
+__all__ = ["COND_MAX", "Output", "StageEval", "System", "load"]
+
+COND_MAX = 1e10
+"""[A; S] counts as singular when its 1-norm condition number exceeds this."""
+
+
+@dataclass
+class StageEval:
+    """Everything the rollout needs at one (q, u).
+
+    Attributes:
+        G: input matrix, (nv, m).
+        v: velocity G(q) u, (nv,).
+        dGu: ∂(G(q) u)/∂q, (nv, nv).
+    """
+
+    G: np.ndarray
+    v: np.ndarray
+    dGu: np.ndarray
+
+
+class Output:
+    """The output map y = k(q) (r,) and its Jacobian C(q) = ∂k/∂q (r, nv).
+
+    ``base_pose``: (x [m], y [m], θ [rad]) of the planar base, θ continuous (read from the
+    base coordinates, never from atan2). ``frame_position``: a frame's world position [m].
+    """
+
+    def __init__(self, robot: RobotModel, spec: OutputSpec):
+        self.spec = spec
+        self.robot = robot
+        if spec.type == "base_pose":
+            self.idx_v = robot.base_v_indices
+            jid = robot.model.getJointId("root_joint")
+            self.idx_q = robot.model.joints[jid].idx_q + np.arange(3)
+            self.r = 3
+            self.names = ["x", "y", "theta"]
+            self.frame_id = None
+        else:
+            self.frame_id = robot.frame_id(spec.frame)
+            self.r = 3
+            self.names = [f"{spec.frame}.{a}" for a in "xyz"]
+
+    def value(self, q: np.ndarray, kinematics_done: bool = False) -> np.ndarray:
+        """k(q), (r,). With ``kinematics_done`` the robot's data already holds FK at q."""
+        if self.frame_id is None:
+            return np.asarray(q, dtype=float)[self.idx_q].copy()
+        model, data = self.robot.model, self.robot.data
+        if not kinematics_done:
+            pin.forwardKinematics(model, data, q)
+        return pin.updateFramePlacement(model, data, self.frame_id).translation.copy()
+
+    def jacobian(self, q: np.ndarray, kinematics_done: bool = False) -> np.ndarray:
+        """C(q) = ∂k/∂q in the tangent space, (r, nv)."""
+        if self.frame_id is None:
+            C = np.zeros((3, self.robot.nv))
+            C[np.arange(3), self.idx_v] = 1.0
+            return C
+        model, data = self.robot.model, self.robot.data
+        if not kinematics_done:
+            pin.computeJointJacobians(model, data, q)
+        J = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return J[:3].copy()
+
+
+def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
+    rows = []
+    for s in specs:
+        if s.joint is not None:
+            jid = robot.joint_id(s.joint)
+            joint = robot.model.joints[jid]
+            if joint.nv != 1:
+                raise JointNotFound(s.joint, robot.joint_names, "is not a 1-dof joint")
+            e = np.zeros(robot.nv)
+            e[joint.idx_v] = 1.0
+            rows.append(([], e))
+        else:
+            fid = robot.frame_id(s.frame)
+            rows.append(([Term(fid, "LOCAL", FRAME_COMPONENTS.index(s.component), 1.0)], None))
+    return rows
+
+
+class System:
+    """A non-holonomic system: robot, constraints A(q), inputs S(q), output k(q).
+
+    Attributes:
+        robot: the :class:`~dcji_pin.model.RobotModel`.
+        constraints: the :class:`~dcji_pin.constraints.Constraints`.
+        inputs: the input specifications (m,).
+        output_map: the :class:`Output` (k(q) and C(q)); ``output(q)`` evaluates it.
+        spec: the model file it came from (or None).
+    """
+
+    def __init__(self, robot: RobotModel, constraints: Constraints,
+                 inputs: tuple[InputSpec, ...], output: Output, spec: ModelSpec | None = None):
+        self.robot = robot
+        self.constraints = constraints
+        self.inputs = tuple(inputs)
+        self.output_map = output
+        self.spec = spec
+        expected = robot.nv - constraints.rank
+        if len(self.inputs) != expected or expected <= 0:
+            raise InputCountError(len(self.inputs), expected, robot.nv, constraints.rank)
+        self.S_rows = VelocityRows(robot.nv, _input_rows(robot, self.inputs))
+        self._zero_I = np.vstack([np.zeros((self.l, self.m)), np.eye(self.m)])  # (nv, m)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def nq(self) -> int:
+        """Dimension of q."""
+        return self.robot.nq
+
+    @property
+    def nv(self) -> int:
+        """Dimension of v (and of the named coordinates)."""
+        return self.robot.nv
+
+    @property
+    def l(self) -> int:  # noqa: E743 - the paper's symbol
+        """Number of independent constraints, rank A."""
+        return self.constraints.rank
+
+    @property
+    def m(self) -> int:
+        """Number of inputs, nv − l."""
+        return self.robot.nv - self.constraints.rank
+
+    @property
+    def r(self) -> int:
+        """Output dimension."""
+        return self.output_map.r
+
+    @property
+    def input_labels(self) -> list[str]:
+        """A label per input."""
+        return [s.label for s in self.inputs]
+
+    # ------------------------------------------------------------------ matrices at q
+    def _N(self, q: np.ndarray):
+        """N = [A; S] at q after computeJointJacobians; also returns W (rank reduction)."""
+        model, data = self.robot.model, self.robot.data
+        pin.computeJointJacobians(model, data, q)
+        A_raw = self.constraints.raw.matrix(model, data)
+        A, W = self.constraints.reduce(A_raw, q)
+        N = np.vstack([A, self.S_rows.matrix(model, data)])
+        return N, W, A_raw
+
+    def _invert(self, N: np.ndarray, q: np.ndarray, A_raw: np.ndarray) -> np.ndarray:
+        try:
+            Ninv = np.linalg.inv(N)
+            cond = np.abs(N).sum(axis=0).max() * np.abs(Ninv).sum(axis=0).max()
+        except np.linalg.LinAlgError:
+            Ninv, cond = None, np.inf
+        if not np.isfinite(cond) or cond > COND_MAX:
+            if not self.constraints.redundant:
+                sigma_a = np.linalg.svd(A_raw, compute_uv=False)
+                rank = self.constraints.rank_of(sigma_a)
+                if rank != self.constraints.rank:
+                    raise ConstraintRankError(q, rank, self.constraints.rank, sigma_a)
+            sigma = np.linalg.svd(N, compute_uv=False)
+            raise SingularInputError(q, sigma[-1], f"condition number {cond:.2e} > {COND_MAX:.0e}")
+        return Ninv
+
+    def A(self, q: np.ndarray) -> np.ndarray:
+        """Pfaffian matrix A(q), (l, nv)."""
+        return self.constraints.A(np.asarray(q, dtype=float))
+
+    def S(self, q: np.ndarray) -> np.ndarray:
+        """Input functionals S(q) (u = S v), (m, nv)."""
+        model, data = self.robot.model, self.robot.data
+        pin.computeJointJacobians(model, data, np.asarray(q, dtype=float))
+        return self.S_rows.matrix(model, data)
+
+    def G(self, q: np.ndarray) -> np.ndarray:
+        """Input matrix G(q), (nv, m): columns span ker A(q), S G = I.
+
+        Raises:
+            SingularInputError: [A; S] is singular at q.
+            ConstraintRankError: rank A(q) differs from the rank at load.
+        """
+        q = np.asarray(q, dtype=float)
+        N, _, A_raw = self._N(q)
+        return self._invert(N, q, A_raw) @ self._zero_I
+
+    def evaluate(self, q: np.ndarray, u: np.ndarray) -> StageEval:
+        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (two kinematics passes)."""
+        model, data = self.robot.model, self.robot.data
+        N, W, A_raw = self._N(q)
+        Ninv = self._invert(N, q, A_raw)
+        G = Ninv[:, self.l:]
+        v = G @ u
+        pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(self.nv))
+        dA = self.constraints.raw.derivative(model, data)
+        if W is not None:
+            dA = W @ dA
+        dNv = np.vstack([dA, self.S_rows.derivative(model, data)])
+        return StageEval(G, v, -Ninv @ dNv)
+
+    def dGu(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """∂(G(q)u)/∂q at fixed u, (nv, nv), exact (Pinocchio kinematic derivatives)."""
+        return self.evaluate(np.asarray(q, dtype=float), np.asarray(u, dtype=float)).dGu
+
+    def M(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix M(q) by CRBA, (nv, nv)."""
+        return self.robot.M(q)
+
+    def F(self, q: np.ndarray) -> np.ndarray:
+        """Reduced inertia F(q) = Gᵀ(q) M(q) G(q) (eq. 24), (m, m), symmetric positive definite."""
+        G = self.G(q)
+        F = G.T @ self.robot.M(q) @ G
+        return 0.5 * (F + F.T)
+
+    def output(self, q: np.ndarray) -> np.ndarray:
+        """y = k(q), (r,)."""
+        return self.output_map.value(np.asarray(q, dtype=float))
+
+    def output_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """C(q) = ∂k/∂q, (r, nv)."""
+        return self.output_map.jacobian(np.asarray(q, dtype=float))
+
+    def q0(self) -> np.ndarray:
+        """The model file's default initial configuration q0 (nq,)."""
+        c0 = self.c0()
+        return self.robot.q_from_coordinates(c0)
+
+    def c0(self) -> np.ndarray:
+        """The model file's default initial named coordinates c0 (nv,)."""
+        values = self.spec.problem.q0 if self.spec is not None else {}
+        return self.robot.coordinates_from_dict(values)
+
+
+def load(path) -> System:
+    """Load a model file (path, or a bundled model's name) into a :class:`System`.
+
+    Raises:
+        ModelFileError, URDFError, FrameNotFound, JointNotFound, RobotDataMissing,
+        InputCountError, ConstraintRankError: see :mod:`dcji_pin.errors`.
+    """
+    spec = read_model_file(path)
+    robot = load_robot(spec.robot)
+    c0 = robot.coordinates_from_dict(spec.problem.q0)
+    q0 = robot.q_from_coordinates(c0)
+    constraints = Constraints(robot, spec.constraints, q0)
+    output = Output(robot, spec.output)
+    system = System(robot, constraints, spec.inputs, output, spec)
+    system.G(q0)  # a singular input choice at q0 is an error at load
+    return system
