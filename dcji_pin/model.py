@@ -4,8 +4,13 @@ Coordinates
 -----------
 Pinocchio keeps a configuration ``q`` (nq,) and velocities ``v`` (nv,) apart: a continuous
 wheel joint has nq = 2 (cos, sin) and nv = 1. The planar base of a wheeled robot is mounted
-here as a prismatic-x, prismatic-y, revolute-z chain (one composite joint, nq = nv = 3), not
-as Pinocchio's ``JointModelPlanar`` (nq = 4, nv = 3, velocity in the body frame):
+here as a chain of three 1-dof joints, prismatic-x ``base_x``, prismatic-y ``base_y`` and
+revolute-z ``base_theta`` (massless links between them, nq = nv = 3), with the URDF's root
+link attached to the last (``pin.appendModel``); not as Pinocchio's ``JointModelPlanar``
+(nq = 4, nv = 3, velocity in the body frame), and not as one composite joint (Pinocchio's
+kinematic derivatives miss the dependence of a composite joint's own motion subspace on its
+configuration: ∂/∂θ of a frame's LOCAL velocity comes out zero; tested in
+``tests/test_system_derivatives.py``):
 
 * its coordinates are the paper's (x, y, θ) one-to-one, with θ continuous: the paper's goal
   θ = π sits on the cut of atan2, and a (cos θ, sin θ) pair cannot say whether the robot
@@ -32,22 +37,32 @@ import pinocchio as pin
 from .errors import FrameNotFound, JointNotFound, ModelError, URDFError
 from .spec import RobotSpec
 
-__all__ = ["RobotModel", "load_robot", "planar_root_joint"]
+__all__ = ["BASE_JOINTS", "RobotModel", "load_robot", "planar_base_model"]
 
-BASE_JOINT = "root_joint"
+BASE_JOINTS = ("base_x", "base_y", "base_theta")
+"""Names of the planar base's joints; their coordinates are named x, y, theta."""
+_BASE_COORDS = dict(zip(BASE_JOINTS, ("x", "y", "theta")))
 _ABELIAN_1DOF = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
                  "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
                "JointModelRevoluteUnboundedUnaligned"}
 
 
-def planar_root_joint() -> pin.JointModelComposite:
-    """The planar base: PX ∘ PY ∘ RZ, coordinates (x [m], y [m], θ [rad]), nq = nv = 3."""
-    joint = pin.JointModelComposite()
-    joint.addJoint(pin.JointModelPX())
-    joint.addJoint(pin.JointModelPY())
-    joint.addJoint(pin.JointModelRZ())
-    return joint
+def planar_base_model() -> tuple[pin.Model, int]:
+    """The planar base: PX → PY → RZ joints with massless links; returns (model, mount frame).
+
+    Coordinates (x [m], y [m], θ [rad]), nq = nv = 3; the URDF's root link is attached at the
+    frame ``base_mount`` of the last joint.
+    """
+    base = pin.Model()
+    parent = 0
+    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRZ())
+    for name, joint in zip(BASE_JOINTS, joints):
+        parent = base.addJoint(parent, joint, pin.SE3.Identity(), name)
+        base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+    mount = base.addFrame(pin.Frame("base_mount", parent, 0, pin.SE3.Identity(),
+                                    pin.FrameType.OP_FRAME))
+    return base, mount
 
 
 @dataclass(frozen=True)
@@ -121,9 +136,8 @@ class RobotModel:
             joint = self.model.joints[jid]
             name = self.model.names[jid]
             kind = joint.shortname()
-            if kind == "JointModelComposite" and name == BASE_JOINT and self.has_planar_base:
-                for k, cname in enumerate(("x", "y", "theta")):
-                    yield Coordinate(cname, joint.idx_v + k, name)
+            if self.has_planar_base and name in _BASE_COORDS:
+                yield Coordinate(_BASE_COORDS[name], joint.idx_v, name)
             elif kind in _ABELIAN_1DOF or kind in _CONTINUOUS:
                 yield Coordinate(name, joint.idx_v, name)
             else:
@@ -176,6 +190,16 @@ class RobotModel:
             raise ModelError("the model has no planar base (robot.root = \"fixed\")")
         return np.array([self.coordinate_index(n) for n in ("x", "y", "theta")])
 
+    @property
+    def base_q_indices(self) -> np.ndarray:
+        """Configuration indices of (x, y, θ) of the planar base, (3,)."""
+        idx_v = self.base_v_indices
+        out = []
+        for i in idx_v:
+            joint = next(c.joint for c in self.coordinates if c.idx_v == i)
+            out.append(self.model.joints[self.model.getJointId(joint)].idx_q)
+        return np.array(out)
+
     # ------------------------------------------------------------------ coordinates
     def q_from_coordinates(self, c: np.ndarray) -> np.ndarray:
         """Configuration q (nq,) from named coordinates c (nv,)."""
@@ -207,9 +231,8 @@ class RobotModel:
         """The visual (or collision) geometry of the URDF, for this (reduced) model."""
         if kind not in self._geom:
             gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-            dirs = [str(p) for p in self.package_dirs]
-            full = _build_model(self.urdf, self.has_planar_base)
-            geom = pin.buildGeomFromUrdf(full, str(self.urdf), gtype, package_dirs=dirs)
+            full, geom = _build_model(self.urdf, self.has_planar_base, gtype,
+                                      [str(p) for p in self.package_dirs])
             if self.locked:
                 ids = [full.getJointId(n) for n in self.locked]
                 _, geom = pin.buildReducedModel(full, geom, ids, self._q_locked_full)
@@ -217,16 +240,30 @@ class RobotModel:
         return self._geom[kind]
 
 
-def _build_model(urdf: Path, planar: bool) -> pin.Model:
+def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=()):
+    """The Pinocchio model of a URDF (on the planar base if asked), and its geometry if asked.
+
+    Returns the model, or (model, geometry model) when ``geometry_type`` is given.
+    """
     if not urdf.is_file():
         raise URDFError(str(urdf), "no such file")
     try:
-        if planar:
-            return pin.buildModelFromUrdf(str(urdf), planar_root_joint())
-        return pin.buildModelFromUrdf(str(urdf))
+        model = pin.buildModelFromUrdf(str(urdf))
+        geom = None
+        if geometry_type is not None:
+            geom = pin.buildGeomFromUrdf(model, str(urdf), geometry_type,
+                                         package_dirs=list(package_dirs))
     except (ValueError, RuntimeError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise URDFError(str(urdf), f"cannot be parsed: {reason}") from None
+    if planar:
+        base, mount = planar_base_model()
+        if geom is None:
+            model = pin.appendModel(base, model, mount, pin.SE3.Identity())
+        else:
+            model, geom = pin.appendModel(base, model, pin.GeometryModel(), geom, mount,
+                                          pin.SE3.Identity())
+    return model if geometry_type is None else (model, geom)
 
 
 def load_robot(spec: RobotSpec | str | Path) -> RobotModel:

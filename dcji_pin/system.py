@@ -64,8 +64,7 @@ class Output:
         self.robot = robot
         if spec.type == "base_pose":
             self.idx_v = robot.base_v_indices
-            jid = robot.model.getJointId("root_joint")
-            self.idx_q = robot.model.joints[jid].idx_q + np.arange(3)
+            self.idx_q = robot.base_q_indices
             self.r = 3
             self.names = ["x", "y", "theta"]
             self.frame_id = None

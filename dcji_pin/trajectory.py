@@ -25,6 +25,8 @@ class Trajectory:
         u: controls u(t) = P(t) λ, (N, m), in the units of the model's inputs.
         coordinate_names: names of the columns of c, (nv,).
         input_names: names of the columns of u, (m,).
+        cdot: velocities ċ(t) = G(q(t)) u(t), (N, nv), when known (the rollout knows them;
+            a trajectory read back from CSV does not).
     """
 
     t: np.ndarray
@@ -32,6 +34,7 @@ class Trajectory:
     u: np.ndarray
     coordinate_names: tuple[str, ...]
     input_names: tuple[str, ...]
+    cdot: np.ndarray | None = None
 
     @property
     def xy(self) -> np.ndarray:
