@@ -3,9 +3,17 @@
 Each row a(q) of A is a linear functional of the velocity v, written as a fixed combination
 of components of frame velocities: a(q) v = Σ_k c_k · [J_f(q) v]_{i_k}, with J_f the 6 × nv
 Jacobian of frame f in a given reference frame (LOCAL or LOCAL_WORLD_ALIGNED). The same
-combination applied to Pinocchio's frame-velocity derivatives gives ∂(a(q) v)/∂q at fixed v,
-exactly. :class:`VelocityRows` does this bookkeeping for any set of such rows; the input
-matrix S(q) of :mod:`dcji_pin.system` uses it too.
+combination applied to the frame-velocity derivatives ∂(J_f(q) v)/∂q gives ∂(a(q) v)/∂q at
+fixed v, exactly. :class:`VelocityRows` does this bookkeeping for any set of such rows; the
+input matrix S(q) of :mod:`dcji_pin.system` uses it too.
+
+The frame-velocity derivatives come from Pinocchio (``computeForwardKinematicsDerivatives``
++ ``getFrameVelocityDerivatives``) in LOCAL, where they are the tangent-space derivative of
+J_f^LOCAL(q) v. In pin 4.1 the LOCAL_WORLD_ALIGNED derivative that function returns is not
+the derivative of J_f^LWA(q) v through ``pin.integrate`` (it is off by O(1) against central
+differences, on plain 1-dof chains too), so LWA rows are differentiated from the LOCAL ones:
+with R the frame's rotation, ν = R ν_local and ∂ν/∂q_i = R ∂ν_local/∂q_i + ω_i × ν, where
+ω_i is column i of the frame's angular Jacobian in world axes (:func:`frame_velocity_derivative`).
 
 Constraint kinds
 ----------------
@@ -32,13 +40,14 @@ from .errors import ConstraintRankError, JointNotFound
 from .model import RobotModel
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
-__all__ = ["RANK_RTOL", "Constraints", "VelocityRows"]
+__all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "frame_velocity_derivative"]
 
 RANK_RTOL = 1e-9
 """Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
 
 _RF = {"LOCAL": pin.ReferenceFrame.LOCAL,
-       "LOCAL_WORLD_ALIGNED": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED}
+       "LOCAL_WORLD_ALIGNED": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+       "WORLD": pin.ReferenceFrame.WORLD}
 
 
 @dataclass(frozen=True)
@@ -86,14 +95,46 @@ class VelocityRows:
             self._stack[6 * k:6 * k + 6] = pin.getFrameJacobian(model, data, fid, _RF[ref])
         return self.combination @ self._stack + self.constant
 
-    def derivative(self, model: pin.Model, data: pin.Data) -> np.ndarray:
-        """∂(rows(q) v)/∂q at the (q, v) of computeForwardKinematicsDerivatives. (n, nv)."""
+    def derivative(self, model: pin.Model, data: pin.Data, v: np.ndarray) -> np.ndarray:
+        """∂(rows(q) v)/∂q at fixed v (nv,), tangent space, after computeForwardKinematicsDerivatives.
+
+        Returns:
+            (n, nv).
+        """
         if not self.keys:
             return np.zeros((self.n, self.nv))
         for k, (fid, ref) in enumerate(self.keys):
-            self._stack[6 * k:6 * k + 6] = pin.getFrameVelocityDerivatives(
-                model, data, fid, _RF[ref])[0]
+            self._stack[6 * k:6 * k + 6] = frame_velocity_derivative(model, data, fid, ref, v)
         return self.combination @ self._stack
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def frame_velocity_derivative(model: pin.Model, data: pin.Data, frame_id: int, ref: str,
+                              v: np.ndarray) -> np.ndarray:
+    """∂(J_f(q) v)/∂q at fixed v, in the tangent space: (6, nv) [(m/s, rad/s) per unit of q].
+
+    Needs ``pin.computeForwardKinematicsDerivatives(model, data, q, v, 0)`` first (which also
+    fills the joint Jacobians). LOCAL comes from Pinocchio; LOCAL_WORLD_ALIGNED is rotated
+    from it: ν = R ν_loc, ∂ν/∂q = R ∂ν_loc/∂q − [ν]× J_ω (J_ω: the frame's angular Jacobian
+    in world axes, 3 × nv), for the linear and the angular part alike.
+    """
+    d_local = pin.getFrameVelocityDerivatives(model, data, frame_id, pin.LOCAL)[0]
+    if ref == "LOCAL":
+        return d_local
+    if ref != "LOCAL_WORLD_ALIGNED":  # pragma: no cover - the frames are fixed by this module
+        raise ValueError(f"unknown reference frame {ref!r}")
+    J_lwa = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
+    nu = J_lwa @ v  # (6,) frame velocity in LWA
+    frame = model.frames[frame_id]
+    R = data.oMi[frame.parentJoint].rotation @ frame.placement.rotation
+    J_w = J_lwa[3:]
+    out = np.empty((6, model.nv))
+    out[:3] = R @ d_local[:3] - _skew(nu[:3]) @ J_w
+    out[3:] = R @ d_local[3:] - _skew(nu[3:]) @ J_w
+    return out
 
 
 def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):

@@ -28,6 +28,10 @@ Joints that are not abelian (free-flyer, spherical, Pinocchio's planar) are refu
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -240,6 +244,35 @@ class RobotModel:
         return self._geom[kind]
 
 
+@contextlib.contextmanager
+def _urdfdom_messages():
+    """Collect what the URDF parser (urdfdom, via console_bridge) prints on file descriptor 2.
+
+    Yields a list, filled on exit with one entry per message ("Error: ...", "Warning: ...";
+    the "at line N in file.cpp" lines dropped), so that a malformed URDF ends as one line.
+    Without a usable descriptor 2 nothing is collected.
+    """
+    messages: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield messages
+        return
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield messages
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            for line in sink.read().decode(errors="replace").splitlines():
+                line = line.strip()
+                if line and not line.startswith("at line "):
+                    messages.append(line)
+
+
 def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=()):
     """The Pinocchio model of a URDF (on the planar base if asked), and its geometry if asked.
 
@@ -247,15 +280,24 @@ def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=()):
     """
     if not urdf.is_file():
         raise URDFError(str(urdf), "no such file")
-    try:
-        model = pin.buildModelFromUrdf(str(urdf))
-        geom = None
-        if geometry_type is not None:
-            geom = pin.buildGeomFromUrdf(model, str(urdf), geometry_type,
-                                         package_dirs=list(package_dirs))
-    except (ValueError, RuntimeError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise URDFError(str(urdf), f"cannot be parsed: {reason}") from None
+    failure: Exception | None = None
+    with _urdfdom_messages() as messages:
+        try:
+            model = pin.buildModelFromUrdf(str(urdf))
+            geom = None
+            if geometry_type is not None:
+                geom = pin.buildGeomFromUrdf(model, str(urdf), geometry_type,
+                                             package_dirs=list(package_dirs))
+        except (ValueError, RuntimeError) as exc:
+            failure = exc
+    errors = [m[len("Error:"):].strip() for m in messages if m.startswith("Error:")]
+    if failure is not None or errors:
+        # urdfdom's own message says where the file is wrong; pin's only that it is. urdfdom
+        # also reports some errors and goes on (a mass "abc" becomes 0): those are refused too.
+        reason = errors[0] if errors else (str(failure).strip().splitlines() or [""])[0]
+        raise URDFError(str(urdf), f"cannot be parsed: {reason or type(failure).__name__}")
+    if messages:  # warnings: hand them on
+        print("\n".join(messages), file=sys.stderr)
     if planar:
         base, mount = planar_base_model()
         if geom is None:
@@ -279,7 +321,7 @@ def load_robot(spec: RobotSpec | str | Path) -> RobotModel:
     planar = spec.root == "planar"
     model = _build_model(spec.urdf, planar)
     q_ref = None
-    if spec.lock_joints:
+    if spec.lock_joints or spec.lock_values:  # lock_values alone is an error below
         names = list(model.names)[1:]
         ids = []
         for name in spec.lock_joints:

@@ -263,7 +263,9 @@ def find_robot_data(relpath: str) -> tuple[Path, tuple[Path, ...]]:
     """Locate a URDF of example-robot-data; returns (urdf path, package directories).
 
     example-robot-data 6.x installs only robot files (no Python loader), under
-    ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``.
+    ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``. Its URDFs name meshes
+    ``package://example-robot-data/robots/...``, so the ``share`` directory two levels up is
+    among the package directories returned.
 
     Raises:
         RobotDataMissing: the package or the file is not installed.
@@ -274,7 +276,7 @@ def find_robot_data(relpath: str) -> tuple[Path, tuple[Path, ...]]:
     for d in dirs:
         candidate = d / relpath
         if candidate.is_file():
-            return candidate, (d, d.parent)
+            return candidate, (d, d.parent, d.parent.parent)
     raise RobotDataMissing("example-robot-data", relpath, [str(d) for d in dirs])
 
 
@@ -442,8 +444,8 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
         if raw == "zero":
             lam0 = "zero"
         elif isinstance(raw, list):
-            lam0 = tuple(rd.number({"v": x}, f"problem.lam0[{i}]", "v") for i, x in
-                         enumerate(raw))
+            lam0 = tuple(rd.number({f"lam0[{i}]": x}, "problem", f"lam0[{i}]")
+                         for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
     return ProblemSpec(q0, tuple(goal), T, basis, lam0)

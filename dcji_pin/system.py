@@ -11,10 +11,10 @@ so that A G = 0 and S G = I. Differentiating N(q) G(q) u = [0; u] at fixed u giv
     ∂(G(q)u)/∂q = −N(q)⁻¹ ∂(N(q) v)/∂q |_{v = G(q)u},
 
 whose right-hand side is a combination of Pinocchio's frame-velocity derivatives
-(``computeForwardKinematicsDerivatives`` + ``getFrameVelocityDerivatives``): no finite
-differences. Derivatives with respect to q are taken in the tangent space (nv columns); all
-joints being abelian (see :mod:`dcji_pin.model`), they equal derivatives in the named
-coordinates.
+(``computeForwardKinematicsDerivatives`` + ``getFrameVelocityDerivatives``, see
+:func:`~dcji_pin.constraints.frame_velocity_derivative`): no finite differences.
+Derivatives with respect to q are taken in the tangent space (nv columns); all joints being
+abelian (see :mod:`dcji_pin.model`), they equal derivatives in the named coordinates.
 
 Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with C(q) = ∂k/∂q.
 """
@@ -134,6 +134,7 @@ class System:
         if len(self.inputs) != expected or expected <= 0:
             raise InputCountError(len(self.inputs), expected, robot.nv, constraints.rank)
         self.S_rows = VelocityRows(robot.nv, _input_rows(robot, self.inputs))
+        self._zero_nv = np.zeros(robot.nv)
         self._zero_I = np.vstack([np.zeros((self.l, self.m)), np.eye(self.m)])  # (nv, m)
 
     # ------------------------------------------------------------------ sizes
@@ -215,17 +216,17 @@ class System:
         return self._invert(N, q, A_raw) @ self._zero_I
 
     def evaluate(self, q: np.ndarray, u: np.ndarray) -> StageEval:
-        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (two kinematics passes)."""
+        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (two kinematics passes: the second needs v)."""
         model, data = self.robot.model, self.robot.data
         N, W, A_raw = self._N(q)
         Ninv = self._invert(N, q, A_raw)
         G = Ninv[:, self.l:]
         v = G @ u
-        pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(self.nv))
-        dA = self.constraints.raw.derivative(model, data)
+        pin.computeForwardKinematicsDerivatives(model, data, q, v, self._zero_nv)
+        dA = self.constraints.raw.derivative(model, data, v)
         if W is not None:
             dA = W @ dA
-        dNv = np.vstack([dA, self.S_rows.derivative(model, data)])
+        dNv = np.vstack([dA, self.S_rows.derivative(model, data, v)])
         return StageEval(G, v, -Ninv @ dNv)
 
     def dGu(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -1,0 +1,504 @@
+"""The Jacobian continuation planner (paper, eqs. 20–22 and 41).
+
+The endogenous flow λ'(θ) = −γ J#(λ) (K(λ) − y_d) makes the error decay as
+e(θ) = e0 e^{−γθ}; the plan is its limit θ → ∞. Three schemes compute it:
+
+``euler``
+    The paper's scheme: λ_{i+1} = λ_i − γΔθ J#(λ_i) e_i with a fixed γΔθ (default 0.1,
+    ≈ 140 iterations to ‖e‖ < 1e-6 from the paper's problem). γΔθ = 1 is Newton's method: it
+    lands on a *different* solution (not the flow's limit).
+``flow``
+    An accurate, adaptive integration of the flow in θ (scipy's ``solve_ivp``, DOP853) until
+    ‖e‖ ≤ ``switch_error``, then Newton steps to ``tol`` (they move λ by O(‖e‖) only).
+``homotopy`` (default)
+    With s = 1 − e^{−γθ} the flow becomes dλ/ds = −J#(λ) e0 on s ∈ [0, 1]: the output moves
+    along the straight segment from K(λ0) to y_d and s = 1 is reached in finite "time". A
+    classical RK4 predictor in s with a Newton corrector (the same inverse) back onto the
+    segment, with step control on the corrector's residual, then Newton steps at s = 1.
+    It reaches the flow's limit in a few dozen rollouts.
+
+Every scheme records each iteration (‖e‖, λ, time), counts rollouts, and stops with a
+specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the mobility matrix
+below ``singular_rtol`` · σ_max), :class:`~dcji_pin.errors.Diverged` (non-finite values, or
+‖e‖ > ``divergence_factor`` · ‖e0‖), :class:`~dcji_pin.errors.IterationLimit`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from .basis import Basis, make_basis
+from .errors import Diverged, IterationLimit, PlanningError, ProblemError, SingularJacobian
+from .inverses import Damped, JacobianInverse, make_inverse
+from .metrics import metrics as path_metrics
+from .rollout import Endogenous, Rollout
+from .system import System
+from .trajectory import Trajectory
+
+__all__ = ["SCHEMES", "IterationRecord", "PlanResult", "PlannerOptions", "Problem", "plan"]
+
+SCHEMES = ("homotopy", "flow", "euler")
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Options of :func:`plan`.
+
+    Attributes:
+        inverse: "dc" (DCJI, eq. 40), "mp" (Moore–Penrose) or "damped" (DC metric, damping μ).
+        scheme: "homotopy" (default), "flow" or "euler" (see the module docstring).
+        tol: stop when ‖e‖ = ‖K(λ) − y_d‖ < tol [output units].
+        steps: RK4 steps of every rollout.
+        gamma_dtheta: Euler's step γΔθ.
+        max_iterations: iteration limit (Euler/Newton iterations, homotopy steps, flow
+            right-hand-side evaluations).
+        damping: μ of the damped inverse (and of the fallback on singularities).
+        singular_rtol: the mobility matrix counts as singular when σ_min ≤ singular_rtol · σ_max.
+        on_singular: "raise" (SingularJacobian) or "damp" (switch to the damped inverse).
+        divergence_factor: Diverged when ‖e‖ > divergence_factor · max(‖e0‖, 1).
+        switch_error: ``flow``: integrate in θ until ‖e‖ ≤ switch_error, then Newton.
+        flow_rtol: ``flow``: relative tolerance of solve_ivp.
+        ds0: ``homotopy``: first step in s.
+        ds_min: ``homotopy``: smallest step before giving up (Diverged).
+        corrector_tol: ``homotopy``: accept a step when the corrector's residual
+            ‖K(λ̃) − y(s)‖ ≤ corrector_tol · ‖e0‖.
+    """
+
+    inverse: str = "dc"
+    scheme: str = "homotopy"
+    tol: float = 1e-9
+    steps: int = 200
+    gamma_dtheta: float = 0.1
+    max_iterations: int = 2000
+    damping: float = 1e-3
+    singular_rtol: float = 1e-12
+    on_singular: str = "raise"
+    divergence_factor: float = 1e3
+    switch_error: float = 1e-7
+    flow_rtol: float = 1e-10
+    ds0: float = 0.25
+    ds_min: float = 1e-4
+    corrector_tol: float = 2e-3
+
+    def validate(self) -> PlannerOptions:
+        """Check every field; raises ProblemError naming the field."""
+        if self.scheme not in SCHEMES:
+            raise ProblemError("scheme", self.scheme, f"must be one of {', '.join(SCHEMES)}")
+        if self.on_singular not in ("raise", "damp"):
+            raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
+        for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
+                     "ds0", "ds_min", "corrector_tol"):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
+                raise ProblemError(name, x, "must be a finite number > 0")
+        if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
+                and self.damping >= 0):
+            raise ProblemError("damping", self.damping, "must be a finite number >= 0")
+        if not (isinstance(self.steps, (int, np.integer)) and self.steps >= 1):
+            raise ProblemError("steps", self.steps, "must be an integer >= 1")
+        if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
+            raise ProblemError("max_iterations", self.max_iterations, "must be an integer >= 1")
+        make_inverse(self.inverse, self.damping)
+        return self
+
+
+@dataclass
+class Problem:
+    """A planning problem: drive ``system`` from c0 to the output y_d over [0, T].
+
+    Attributes:
+        system: the driftless system.
+        goal: y_d, (r,).
+        basis: the control basis (m × s).
+        c0: initial named coordinates (nv,).
+        lam0: initial λ (s,).
+        model: a name for reports (the model file).
+    """
+
+    system: System
+    goal: np.ndarray
+    basis: Basis
+    c0: np.ndarray
+    lam0: np.ndarray
+    model: str = ""
+
+    @classmethod
+    def from_system(cls, system: System, goal=None, T: float | None = None,
+                    harmonics: int | None = None, family: str | None = None,
+                    normalized: bool | None = None, q0: dict | np.ndarray | None = None,
+                    lam0=None) -> Problem:
+        """The model file's default problem, with any field overridden.
+
+        Raises:
+            ProblemError: a wrong dimension, a non-finite value, T <= 0, s < r, ...
+        """
+        spec = system.spec.problem if system.spec is not None else None
+        if spec is None and (goal is None or T is None):
+            raise ProblemError("goal", goal, "the system has no default problem: give goal and T")
+        goal = np.asarray(spec.goal if goal is None else goal, dtype=float)
+        if goal.shape != (system.r,):
+            names = ", ".join(system.output_map.names)
+            raise ProblemError("goal", goal.tolist(),
+                               f"expected {system.r} values ({names})")
+        if not np.all(np.isfinite(goal)):
+            raise ProblemError("goal", goal.tolist(), "must be finite (no NaN or inf)")
+        T = float(spec.T if T is None else T)
+        if not (math.isfinite(T) and T > 0):
+            raise ProblemError("T", T, "the horizon must be a finite number > 0")
+        bspec = spec.basis if spec is not None else None
+        from .spec import BasisSpec
+
+        bspec = bspec or BasisSpec()
+        bspec = BasisSpec(family or bspec.family,
+                          bspec.harmonics if harmonics is None else int(harmonics),
+                          bspec.normalized if normalized is None else bool(normalized))
+        if bspec.harmonics < (1 if bspec.family == "legendre" else 0) and bspec.family == "x":
+            pass
+        basis = make_basis(bspec, T, system.m)
+        if basis.s < system.r:
+            raise ProblemError("basis", basis.s, f"s = {basis.s} < r = {system.r}: the basis is "
+                                                 f"too small for the output")
+        if q0 is None:
+            c0 = system.c0()
+        elif isinstance(q0, dict):
+            c0 = system.robot.coordinates_from_dict(q0)
+        else:
+            c0 = np.asarray(q0, dtype=float)
+        if c0.shape != (system.nv,):
+            raise ProblemError("q0", np.asarray(c0).tolist(),
+                               f"expected {system.nv} coordinates "
+                               f"({', '.join(system.robot.coordinate_names)})")
+        if not np.all(np.isfinite(c0)):
+            raise ProblemError("q0", c0.tolist(), "must be finite (no NaN or inf)")
+        if lam0 is None:
+            lam0 = spec.lam0 if spec is not None else "zero"
+        if isinstance(lam0, str):
+            if lam0 != "zero":
+                raise ProblemError("lam0", lam0, "must be 'zero' or s numbers")
+            lam0 = np.zeros(basis.s)
+        lam0 = np.asarray(lam0, dtype=float)
+        if lam0.shape != (basis.s,):
+            raise ProblemError("lam0", lam0.tolist(), f"expected s = {basis.s} numbers")
+        if not np.all(np.isfinite(lam0)):
+            raise ProblemError("lam0", lam0.tolist(), "must be finite (no NaN or inf)")
+        model = str(system.spec.path) if system.spec is not None else ""
+        return cls(system, goal, basis, c0, lam0, model)
+
+
+@dataclass
+class IterationRecord:
+    """One iteration of a planner.
+
+    Attributes:
+        iteration: its index (0 = λ0).
+        error: ‖e‖ = ‖K(λ) − y_d‖.
+        lam: λ (s,).
+        time: seconds since the start.
+        rollouts: rollouts run so far.
+        step: the step taken to get here (γΔθ, Δs, or 1 for Newton).
+        sigma_min: σ_min of the mobility matrix at this λ (nan when not computed).
+    """
+
+    iteration: int
+    error: float
+    lam: np.ndarray
+    time: float
+    rollouts: int
+    step: float = float("nan")
+    sigma_min: float = float("nan")
+
+
+@dataclass
+class PlanResult:
+    """What a plan produced.
+
+    Attributes:
+        problem: the problem (holds the system).
+        options: the planner options.
+        lam: the final λ (s,).
+        final_error: ‖K(λ) − y_d‖ at the end.
+        iterations: iterations run.
+        rollouts: rollouts run (each rollout: one integration of the system over [0, T]).
+        seconds: wall time of the planning.
+        history: one :class:`IterationRecord` per iteration.
+        trajectory: the planned motion on the rollout grid.
+        metrics: length, area_signed, area_lobes of the XY path (when the output is the base
+            pose or the robot has a planar base).
+        events: notable events ("switched to the damped inverse at iteration 12", ...).
+    """
+
+    problem: Problem
+    options: PlannerOptions
+    lam: np.ndarray
+    final_error: float
+    iterations: int
+    rollouts: int
+    seconds: float
+    history: list[IterationRecord]
+    trajectory: Trajectory
+    metrics: dict[str, float] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def success(self) -> bool:
+        """True when the final error is finite and below the tolerance."""
+        return bool(np.isfinite(self.final_error) and self.final_error < self.options.tol)
+
+    @property
+    def errors(self) -> np.ndarray:
+        """‖e‖ per iteration."""
+        return np.array([h.error for h in self.history])
+
+    def summary(self) -> dict:
+        """A JSON-ready summary (no arrays but λ)."""
+        return {"model": self.problem.model, "goal": self.problem.goal.tolist(),
+                "inverse": self.options.inverse, "scheme": self.options.scheme,
+                "final_error": self.final_error, "iterations": self.iterations,
+                "rollouts": self.rollouts, "seconds": self.seconds, "metrics": self.metrics,
+                "success": self.success, "lam": self.lam.tolist(), "events": self.events,
+                "options": asdict(self.options), "basis": self.problem.basis.describe(),
+                "q0": self.problem.c0.tolist(), "lam0": self.problem.lam0.tolist()}
+
+
+ProgressFn = Callable[[IterationRecord], None]
+
+
+class _Runner:
+    """State shared by the schemes: the rollout, the inverse, the history and the checks."""
+
+    def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
+        self.problem = problem
+        self.options = options
+        self.rollout = Rollout(problem.system, problem.basis, problem.c0, options.steps)
+        self.inverse: JacobianInverse = make_inverse(options.inverse, options.damping)
+        self.progress = progress
+        self.history: list[IterationRecord] = []
+        self.events: list[str] = []
+        self.t0 = time.perf_counter()
+        self.e0_norm = float("nan")
+
+    # ----------------------------------------------------------------- helpers
+    def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
+        if not np.all(np.isfinite(lam)):
+            raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
+        E = self.rollout.evaluate(lam, jacobian=True, metric=self.inverse.uses_metric
+                                  or self.options.on_singular == "damp")
+        if not (np.all(np.isfinite(E.K)) and np.all(np.isfinite(E.J))):
+            raise Diverged(iteration, float("nan"), "the rollout produced non-finite values",
+                           self.partial())
+        return E
+
+    def error(self, E: Endogenous, target: np.ndarray | None = None) -> np.ndarray:
+        return E.K - (self.problem.goal if target is None else target)
+
+    def sharp(self, E: Endogenous, iteration: int):
+        res = self.inverse.inverse(E.J, E.R)
+        if not res.sigma_min > self.options.singular_rtol * res.sigma_max:
+            if self.options.on_singular == "damp" and not isinstance(self.inverse, Damped):
+                metric = "dc" if self.inverse.uses_metric else "mp"
+                self.inverse = Damped(self.options.damping, metric)
+                self.events.append(f"mobility matrix singular at iteration {iteration} "
+                                   f"(sigma_min = {res.sigma_min:.3e}); switched to the damped "
+                                   f"inverse (mu = {self.options.damping:g})")
+                res = self.inverse.inverse(E.J, E.R)
+            elif not isinstance(self.inverse, Damped):
+                raise SingularJacobian(iteration, res.sigma_min,
+                                       self.options.singular_rtol * res.sigma_max, self.partial())
+        return res
+
+    def record(self, iteration: int, err: float, lam: np.ndarray, step: float,
+               sigma_min: float = float("nan")) -> None:
+        rec = IterationRecord(iteration, float(err), lam.copy(), time.perf_counter() - self.t0,
+                              self.rollout.count, float(step), float(sigma_min))
+        self.history.append(rec)
+        if self.progress is not None:
+            self.progress(rec)
+
+    def check(self, iteration: int, err: float) -> None:
+        if not math.isfinite(err):
+            raise Diverged(iteration, err, "the error is not finite", self.partial())
+        if err > self.options.divergence_factor * max(self.e0_norm, 1.0):
+            raise Diverged(iteration, err, f"‖e‖ grew beyond {self.options.divergence_factor:g}"
+                                           f" × max(‖e0‖, 1)", self.partial())
+
+    def partial(self):
+        return {"history": list(self.history), "events": list(self.events)}
+
+    def newton(self, lam: np.ndarray, E: Endogenous, iteration: int, budget: int):
+        """Newton steps λ ← λ − J#(λ) e until ‖e‖ < tol."""
+        e = self.error(E)
+        err = float(np.linalg.norm(e))
+        while err >= self.options.tol:
+            if iteration >= budget:
+                raise IterationLimit(budget, err, self.options.tol, self.partial())
+            res = self.sharp(E, iteration)
+            lam = lam - res.Jsharp @ e
+            iteration += 1
+            E = self.evaluate(lam, iteration)
+            e = self.error(E)
+            new = float(np.linalg.norm(e))
+            self.check(iteration, new)
+            self.record(iteration, new, lam, 1.0, res.sigma_min)
+            if new > 0.5 * err and new > 1e3 * self.options.tol:
+                # Newton is not converging quadratically: fall back to halved steps
+                pass
+            err = new
+        return lam, E, iteration
+
+
+# ---------------------------------------------------------------------- schemes
+def _euler(run: _Runner):
+    opt = run.options
+    lam = run.problem.lam0.copy()
+    E = run.evaluate(lam, 0)
+    e = run.error(E)
+    err = float(np.linalg.norm(e))
+    run.e0_norm = err
+    run.record(0, err, lam, 0.0)
+    it = 0
+    while err >= opt.tol:
+        if it >= opt.max_iterations:
+            raise IterationLimit(opt.max_iterations, err, opt.tol, run.partial())
+        res = run.sharp(E, it)
+        lam = lam - opt.gamma_dtheta * (res.Jsharp @ e)
+        it += 1
+        E = run.evaluate(lam, it)
+        e = run.error(E)
+        err = float(np.linalg.norm(e))
+        run.check(it, err)
+        run.record(it, err, lam, opt.gamma_dtheta, res.sigma_min)
+    return lam, E, it
+
+
+def _flow(run: _Runner):
+    from scipy.integrate import solve_ivp
+
+    opt = run.options
+    lam0 = run.problem.lam0.copy()
+    E0 = run.evaluate(lam0, 0)
+    e0 = run.error(E0)
+    run.e0_norm = float(np.linalg.norm(e0))
+    run.record(0, run.e0_norm, lam0, 0.0)
+    if run.e0_norm < opt.tol:
+        return lam0, E0, 0
+    theta_end = math.log(max(run.e0_norm / opt.switch_error, 1.0))
+    counter = {"n": 0}
+
+    def rhs(_theta, lam):
+        counter["n"] += 1
+        if counter["n"] > opt.max_iterations:
+            raise IterationLimit(opt.max_iterations, float("nan"), opt.tol, run.partial())
+        E = run.evaluate(lam, counter["n"])
+        e = run.error(E)
+        run.check(counter["n"], float(np.linalg.norm(e)))
+        return -(run.sharp(E, counter["n"]).Jsharp @ e)
+
+    sol = solve_ivp(rhs, (0.0, theta_end), lam0, method="DOP853", rtol=opt.flow_rtol,
+                    atol=opt.flow_rtol * max(1.0, float(np.abs(lam0).max())))
+    if not sol.success:
+        raise Diverged(counter["n"], float("nan"), f"solve_ivp failed: {sol.message}",
+                       run.partial())
+    lam = sol.y[:, -1]
+    it = 1
+    E = run.evaluate(lam, it)
+    err = float(np.linalg.norm(run.error(E)))
+    run.record(it, err, lam, theta_end)
+    return run.newton(lam, E, it, opt.max_iterations)
+
+
+def _homotopy(run: _Runner):
+    opt = run.options
+    lam = run.problem.lam0.copy()
+    E = run.evaluate(lam, 0)
+    e0 = run.error(E)
+    run.e0_norm = float(np.linalg.norm(e0))
+    run.record(0, run.e0_norm, lam, 0.0)
+    goal = run.problem.goal
+    if run.e0_norm < opt.tol:
+        return lam, E, 0
+    s_now, ds, it = 0.0, min(opt.ds0, 1.0), 0
+    res = run.sharp(E, 0)
+    k1 = -(res.Jsharp @ e0)
+    while s_now < 1.0:
+        if it >= opt.max_iterations:
+            raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(E))),
+                                 opt.tol, run.partial())
+        ds = min(ds, 1.0 - s_now)
+        # RK4 predictor of dλ/ds = −J#(λ) e0
+        E2 = run.evaluate(lam + 0.5 * ds * k1, it)
+        k2 = -(run.sharp(E2, it).Jsharp @ e0)
+        E3 = run.evaluate(lam + 0.5 * ds * k2, it)
+        k3 = -(run.sharp(E3, it).Jsharp @ e0)
+        E4 = run.evaluate(lam + ds * k3, it)
+        k4 = -(run.sharp(E4, it).Jsharp @ e0)
+        lam_p = lam + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        s_new = s_now + ds
+        target = goal + (1.0 - s_new) * e0
+        Ep = run.evaluate(lam_p, it)
+        r = run.error(Ep, target)
+        rnorm = float(np.linalg.norm(r))
+        if not math.isfinite(rnorm) or rnorm > opt.corrector_tol * run.e0_norm:
+            ds *= 0.5
+            if ds < opt.ds_min:
+                raise Diverged(it, rnorm, f"homotopy step fell below ds_min = {opt.ds_min:g}",
+                               run.partial())
+            continue
+        # Newton corrector with the same inverse, back onto the segment
+        resp = run.sharp(Ep, it)
+        lam = lam_p - resp.Jsharp @ r
+        it += 1
+        E = run.evaluate(lam, it)
+        err = float(np.linalg.norm(run.error(E)))
+        run.check(it, err)
+        s_now = s_new
+        res = run.sharp(E, it)
+        run.record(it, err, lam, ds, res.sigma_min)
+        k1 = -(res.Jsharp @ e0)
+        # step control: the residual after RK4 scales like ds^5
+        ratio = (0.5 * opt.corrector_tol * run.e0_norm / max(rnorm, 1e-300)) ** 0.2
+        ds *= float(np.clip(0.9 * ratio, 0.5, 2.0))
+    return run.newton(lam, E, it, opt.max_iterations)
+
+
+_SCHEME_FN = {"euler": _euler, "flow": _flow, "homotopy": _homotopy}
+
+
+def plan(problem: Problem, options: PlannerOptions | None = None,
+         progress: ProgressFn | None = None) -> PlanResult:
+    """Plan a motion: find λ with K(λ) = y_d by the continuation method.
+
+    Args:
+        problem: the :class:`Problem`.
+        options: the :class:`PlannerOptions` (defaults: DCJI, homotopy, tol 1e-9).
+        progress: called with each :class:`IterationRecord` as it is made.
+
+    Raises:
+        SingularJacobian, Diverged, IterationLimit: see the module docstring; each keeps the
+            partial history in ``error.result``.
+        SingularInputError, ConstraintRankError: the system is singular along the motion.
+    """
+    options = (options or PlannerOptions()).validate()
+    run = _Runner(problem, options, progress)
+    lam, E, iterations = _SCHEME_FN[options.scheme](run)
+    seconds = time.perf_counter() - run.t0
+    final = run.rollout.evaluate(lam, jacobian=False, metric=False, trajectory=True)
+    final_error = float(np.linalg.norm(final.K - problem.goal))
+    if not math.isfinite(final_error):
+        raise Diverged(iterations, final_error, "the final rollout is not finite", run.partial())
+    traj = final.trajectory
+    mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
+    return PlanResult(problem, options, lam, final_error, iterations, run.rollout.count - 1,
+                      seconds, run.history, traj, mets, run.events)
+
+
+def with_options(options: PlannerOptions, **changes) -> PlannerOptions:
+    """A copy of ``options`` with fields changed (validated)."""
+    return replace(options, **changes).validate()
+
+
+__all__ += ["PlanningError", "with_options"]

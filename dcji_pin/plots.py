@@ -1,0 +1,398 @@
+"""Figures of a planned motion: XY paths with the robot drawn along them, error decay, u(t), c(t).
+
+All figures are plain :class:`matplotlib.figure.Figure` objects rendered by Agg (PNG) and the
+SVG backend: nothing here touches pyplot's global state, selects a backend, or shows a
+window, so the functions are safe in scripts, tests, CI and notebooks alike. Every function
+takes either an output path *stem* (``path``: writes ``<stem>.png`` and ``<stem>.svg``) or an
+existing :class:`~matplotlib.axes.Axes` to draw into (``ax``), and returns the figure.
+
+The robot is drawn generically from its Pinocchio kinematics at q = ``robot.q_from_coordinates(c)``,
+projected onto the ground plane XY:
+
+* a joint with three or more child joints (the trident snake's body) is drawn as the polygon
+  through their origins, filled; one or two child joints are joined to it by segments;
+* each joint is joined by a segment to the body frames of its links that lie away from it
+  and from its child joints (the trident snake's links end at their wheels);
+* each wheel frame (by default the frames whose name contains "wheel") is drawn as a short
+  bar along its local x axis (its rolling direction) — or, when that axis is near vertical
+  (a spinning wheel's link frame), across its local y axis (the axle).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from matplotlib.ticker import MaxNLocator
+
+from .errors import DcjiError
+from .model import RobotModel
+from .trajectory import Trajectory
+
+__all__ = [
+    "ROBOT_GID",
+    "RobotSketch",
+    "plot_controls",
+    "plot_coordinates",
+    "plot_error",
+    "plot_xy",
+    "robot_sketch",
+    "save_figure",
+]
+
+ROBOT_GID = "robot"
+"""Prefix of the ``gid`` of every artist that draws the robot (``robot-body``, ``robot-link``,
+``robot-wheel``), so that a caller can find them in ``ax.lines`` / ``ax.patches``."""
+
+LINK_COLOR = "0.2"
+WHEEL_COLOR = "black"
+START_COLOR = "tab:green"
+GOAL_COLOR = "tab:red"
+SEGMENT_COLOR = "0.55"
+DEFAULT_WHEEL_LENGTH = 0.04
+"""Wheel bar length [m] when the wheel's visual geometry gives no radius."""
+
+_EPS_XY = 1e-3  # [m]: points closer than this in XY are the same point of the sketch
+_PLANAR_BASE = ("x", "y", "theta")
+
+
+# ----------------------------------------------------------------------------- saving
+def save_figure(fig: Figure, path_stem: str | os.PathLike) -> tuple[Path, Path]:
+    """Write ``<stem>.png`` (150 dpi) and ``<stem>.svg``, each atomically (temp file, rename).
+
+    A trailing ``.png`` / ``.svg`` on ``path_stem`` is dropped, so ``fig2`` and ``fig2.png``
+    both give ``fig2.png`` and ``fig2.svg``. Missing parent directories are created.
+
+    Returns:
+        (png path, svg path).
+    """
+    stem = Path(path_stem)
+    if stem.suffix.lower() in (".png", ".svg"):
+        stem = stem.with_suffix("")
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    written = []
+    for fmt in ("png", "svg"):
+        target = stem.parent / f"{stem.name}.{fmt}"
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem.name}.", suffix=f".{fmt}.tmp",
+                                   dir=stem.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                # No date in the metadata: the same figure gives the same bytes.
+                meta = {"Date": None} if fmt == "svg" else {}
+                fig.savefig(fh, format=fmt, dpi=150, metadata=meta)
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        written.append(target)
+    return written[0], written[1]
+
+
+def _new_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    if ax is not None:
+        return ax.figure, ax
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig, fig.add_subplot()
+
+
+def _finish(fig: Figure, path: str | os.PathLike | None) -> Figure:
+    if path is not None:
+        save_figure(fig, path)
+    return fig
+
+
+# ----------------------------------------------------------------------------- robot sketch
+class RobotSketch:
+    """What :func:`plot_xy` draws of a robot at one configuration, in the ground plane.
+
+    Attributes:
+        polygons: closed polygons through ≥ 3 sibling joints' origins, each (k, 2) [m].
+        segments: link segments, each (2, 2) [m] (start, end).
+        wheels: wheel bars, each (2, 2) [m] (one end, other end).
+    """
+
+    def __init__(self, polygons: list[np.ndarray], segments: list[np.ndarray],
+                 wheels: list[np.ndarray]):
+        self.polygons = polygons
+        self.segments = segments
+        self.wheels = wheels
+
+
+def _wheel_frames(robot: RobotModel, names: Sequence[str] | None) -> list[int]:
+    if names is not None:
+        return [robot.frame_id(n) for n in names]
+    return [i for i, f in enumerate(robot.model.frames) if "wheel" in f.name.lower()]
+
+
+def _wheel_length(robot: RobotModel, frame_id: int) -> float:
+    """2 × the radius of the first cylinder or sphere hung on the frame's link, else default."""
+    frame = robot.model.frames[frame_id]
+    try:
+        geom_model = robot.geometry("visual")
+    except (DcjiError, RuntimeError, ValueError, OSError):  # no usable geometry: default bar
+        return DEFAULT_WHEEL_LENGTH
+    for obj in geom_model.geometryObjects:
+        if obj.parentJoint != frame.parentJoint:
+            continue
+        # The geometry must sit at the wheel frame (within a few mm) to be its tyre.
+        frame_pos = frame.placement.translation
+        if np.linalg.norm(obj.placement.translation - frame_pos) > 5e-3:
+            continue
+        radius = getattr(obj.geometry, "radius", None)
+        if radius is not None and radius > 0:
+            return 2.0 * float(radius)
+    return DEFAULT_WHEEL_LENGTH
+
+
+def _virtual_base_joints(robot: RobotModel) -> set[int]:
+    """Ids of the joints that carry only the base's x and/or y coordinates."""
+    by_joint: dict[str, set[str]] = {}
+    for coord in robot.coordinates:
+        by_joint.setdefault(coord.joint, set()).add(coord.name)
+    return {robot.model.getJointId(name) for name, coords in by_joint.items()
+            if coords and coords <= {"x", "y"}}
+
+
+def robot_sketch(robot: RobotModel, c: np.ndarray,
+                 wheel_frames: Sequence[str] | None = None) -> RobotSketch:
+    """The ground-plane sketch of the robot at named coordinates c (nv,).
+
+    Args:
+        robot: the robot model.
+        c: named coordinates (nv,) [m, rad].
+        wheel_frames: frame names drawn as wheels; default: every frame whose name contains
+            "wheel" (frames at the same place are drawn once).
+
+    Raises:
+        FrameNotFound: a name of ``wheel_frames`` is not a frame of the model.
+    """
+    model, data = robot.model, robot.model.createData()
+    q = robot.q_from_coordinates(np.asarray(c, dtype=float))
+    pin.forwardKinematics(model, data, q)
+    pin.updateFramePlacements(model, data)
+    origin = [data.oMi[j].translation[:2].copy() for j in range(model.njoints)]  # (2,) each
+
+    # The planar base's translation joints (x, y), when they are joints of their own, have no
+    # physical extent: the sketch starts at the joint that carries θ.
+    virtual = _virtual_base_joints(robot)
+    children: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
+    for j in range(1, model.njoints):
+        if j not in virtual:
+            children[model.parents[j]].append(j)
+
+    polygons, segments = [], []
+    for j in range(1, model.njoints):
+        if j in virtual:
+            continue
+        kids = children[j]
+        if len(kids) >= 3:
+            pts = np.array([origin[k] for k in kids])
+            centre = pts.mean(axis=0)
+            order = np.argsort(np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0]))
+            polygons.append(pts[order])
+        else:
+            segments += [np.array([origin[j], origin[k]]) for k in kids
+                         if np.linalg.norm(origin[k] - origin[j]) > _EPS_XY]
+        # links: body frames of this joint away from it and from its child joints
+        anchors = [origin[j]] + [origin[k] for k in kids]
+        ends: list[np.ndarray] = []
+        for fid, frame in enumerate(model.frames):
+            if frame.parentJoint != j or frame.type != pin.FrameType.BODY:
+                continue
+            p = data.oMf[fid].translation[:2]
+            if min(np.linalg.norm(p - a) for a in anchors + ends) > _EPS_XY:
+                ends.append(p.copy())
+                segments.append(np.array([origin[j], p]))
+
+    wheels: list[np.ndarray] = []
+    centres: list[np.ndarray] = []
+    for fid in _wheel_frames(robot, wheel_frames):
+        M = data.oMf[fid]
+        p = M.translation[:2]
+        if any(np.linalg.norm(p - o) <= _EPS_XY for o in centres):
+            continue
+        x_xy, y_xy = M.rotation[:2, 0], M.rotation[:2, 1]
+        if np.linalg.norm(x_xy) >= 0.5:
+            d = x_xy / np.linalg.norm(x_xy)
+        elif np.linalg.norm(y_xy) >= 0.5:
+            d = np.array([-y_xy[1], y_xy[0]]) / np.linalg.norm(y_xy)
+        else:  # a wheel frame lying flat: no rolling direction in the ground plane
+            continue
+        half = 0.5 * _wheel_length(robot, fid) * d
+        centres.append(p.copy())
+        wheels.append(np.array([p - half, p + half]))
+    return RobotSketch(polygons, segments, wheels)
+
+
+def _draw_robot(ax: Axes, sketch: RobotSketch, color, alpha: float = 1.0) -> None:
+    for poly in sketch.polygons:
+        ax.add_patch(Polygon(poly, closed=True, facecolor=color, edgecolor=color,
+                             alpha=0.35 * alpha, lw=1.2, zorder=3, gid=f"{ROBOT_GID}-body"))
+    for seg in sketch.segments:
+        ax.plot(seg[:, 0], seg[:, 1], color=LINK_COLOR, lw=1.6, alpha=alpha,
+                solid_capstyle="round", zorder=4, gid=f"{ROBOT_GID}-link")
+    for bar in sketch.wheels:
+        ax.plot(bar[:, 0], bar[:, 1], color=WHEEL_COLOR, lw=3.5, alpha=alpha,
+                solid_capstyle="butt", zorder=5, gid=f"{ROBOT_GID}-wheel")
+
+
+def _instant_indices(n_samples: int, instants: int) -> np.ndarray:
+    if instants <= 0 or n_samples == 0:
+        return np.zeros(0, dtype=int)
+    if instants == 1:
+        return np.array([0])
+    return np.unique(np.round(np.linspace(0, n_samples - 1, instants)).astype(int))
+
+
+# ----------------------------------------------------------------------------- figures
+def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
+            robot: RobotModel | None = None,
+            path: str | os.PathLike | None = None,
+            instants: int = 5,
+            goal: Sequence[float] | np.ndarray | None = None,
+            ax: Axes | None = None,
+            wheel_frames: Sequence[str] | None = None) -> Figure:
+    """The base's XY paths, with the robot drawn at several instants along each.
+
+    Args:
+        trajectories: {label: trajectory} (or one trajectory, labelled "path"); each needs
+            coordinates named x and y.
+        robot: the robot to draw; ``None`` draws the paths only.
+        path: output path stem (writes ``<stem>.png`` and ``<stem>.svg``), or ``None``.
+        instants: the number of instants, evenly spaced in sample index from the first to the
+            last sample, at which the robot is drawn on each path (0: none).
+        goal: the goal (x [m], y [m][, θ [rad]]), marked with a star (and its heading);
+            the straight segment from the start to it is dashed. ``None``: no goal.
+        ax: axes to draw into (a new figure otherwise).
+        wheel_frames: frames drawn as wheels (see :func:`robot_sketch`).
+
+    Returns:
+        The figure. Robot artists carry a ``gid`` starting with :data:`ROBOT_GID`.
+
+    Raises:
+        ValueError: ``instants`` < 0, a trajectory without x and y coordinates, or a goal
+            that is not (x, y[, θ]).
+        FrameNotFound: a name of ``wheel_frames`` is not a frame of the model.
+    """
+    if isinstance(trajectories, Trajectory):
+        trajectories = {"path": trajectories}
+    if instants < 0:
+        raise ValueError(f"instants must be >= 0, got {instants}")
+    fig, ax = _new_axes(ax, (6.0, 6.0))
+    starts: list[np.ndarray] = []
+    for k, (label, traj) in enumerate(trajectories.items()):
+        if "x" not in traj.coordinate_names or "y" not in traj.coordinate_names:
+            raise ValueError(f"trajectory '{label}' has no x, y coordinates "
+                             f"(coordinates: {', '.join(traj.coordinate_names)})")
+        xy = traj.xy
+        color = f"C{k % 10}"
+        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.8, label=label, zorder=2, gid="path")
+        if len(xy) and not any(np.linalg.norm(xy[0] - s) <= _EPS_XY for s in starts):
+            starts.append(xy[0])
+        if robot is not None:
+            idx = _instant_indices(len(xy), instants)
+            for n, i in enumerate(idx):
+                alpha = 0.45 + 0.55 * (n + 1) / len(idx)
+                _draw_robot(ax, robot_sketch(robot, traj.c[i], wheel_frames), color, alpha)
+    for n, s in enumerate(starts):
+        ax.plot(*s, "o", color=START_COLOR, ms=8, zorder=6, gid="start",
+                label="start" if n == 0 else "_nolegend_")
+    if goal is not None:
+        g = np.asarray(goal, dtype=float).ravel()
+        if g.size < 2 or not np.all(np.isfinite(g)):
+            raise ValueError(f"goal must be (x, y[, theta]) and finite, got {goal!r}")
+        for n, s in enumerate(starts):
+            ax.plot([s[0], g[0]], [s[1], g[1]], "--", color=SEGMENT_COLOR, lw=1.2, zorder=1,
+                    label="straight segment" if n == 0 else "_nolegend_", gid="segment")
+        ax.plot(g[0], g[1], "*", color=GOAL_COLOR, ms=13, zorder=6, label="goal", gid="goal")
+        if g.size >= 3:
+            span = max(np.ptp(ax.dataLim.intervalx), np.ptp(ax.dataLim.intervaly), 0.1)
+            ax.annotate("", xy=(g[0] + 0.08 * span * np.cos(g[2]),
+                                g[1] + 0.08 * span * np.sin(g[2])),
+                        xytext=(g[0], g[1]),
+                        arrowprops={"arrowstyle": "->", "color": GOAL_COLOR, "lw": 1.5})
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    return _finish(fig, path)
+
+
+def plot_error(errors: Sequence[float] | np.ndarray | Mapping[str, Sequence[float]],
+               path: str | os.PathLike | None = None,
+               ax: Axes | None = None,
+               label: str | None = None) -> Figure:
+    """The error norm ‖e‖ per iteration, log scale.
+
+    Args:
+        errors: one series (‖e_k‖ for k = 0, 1, ..., (K,), in the output's units), or
+            {label: series} for several.
+        path: output path stem, or ``None``.
+        ax: axes to draw into (a new figure otherwise).
+        label: the legend label of a single series.
+
+    Returns:
+        The figure. Non-positive values are left out by the log scale.
+    """
+    series = dict(errors) if isinstance(errors, Mapping) else {label: errors}
+    fig, ax = _new_axes(ax, (6.0, 4.0))
+    for name, values in series.items():
+        e = np.asarray(values, dtype=float).ravel()
+        ax.plot(np.arange(e.size), e, marker=".", label=name)
+    ax.set_yscale("log")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("‖e‖")
+    ax.grid(True, which="both", alpha=0.3)
+    if any(name is not None for name in series):
+        ax.legend(loc="best", fontsize="small")
+    return _finish(fig, path)
+
+
+def plot_controls(traj: Trajectory, path: str | os.PathLike | None = None,
+                  ax: Axes | None = None) -> Figure:
+    """The controls u_i(t) against t [s], one line per input (traj.u: (N, m))."""
+    fig, ax = _new_axes(ax, (6.0, 4.0))
+    for i in range(traj.u.shape[1]):
+        name = traj.input_names[i] if i < len(traj.input_names) else ""
+        label = f"u{i + 1}" + (f" ({name})" if name and name != f"u{i + 1}" else "")
+        ax.plot(traj.t, traj.u[:, i], label=label)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("u(t)")
+    ax.grid(True, alpha=0.3)
+    if traj.u.shape[1]:
+        ax.legend(loc="best", fontsize="small")
+    return _finish(fig, path)
+
+
+def plot_coordinates(traj: Trajectory, path: str | os.PathLike | None = None) -> Figure:
+    """The joint coordinates (all but x, y, θ) and θ against t [s], in two panels.
+
+    Joint angles are in rad (a prismatic joint's length in m); a panel with nothing to show
+    (no joints, or no θ) is left out.
+    """
+    names = traj.coordinate_names
+    joints = [n for n in names if n not in _PLANAR_BASE]
+    panels = (["joints"] if joints else []) + (["theta"] if "theta" in names else [])
+    fig = Figure(figsize=(6.0, 2.6 * max(len(panels), 1) + 0.6), layout="constrained")
+    axes = fig.subplots(max(len(panels), 1), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, panel in zip(axes, panels, strict=False):
+        if panel == "joints":
+            for n in joints:
+                ax.plot(traj.t, traj.column(n), label=n)
+            ax.set_ylabel("joint coordinates [rad]")
+        else:
+            ax.plot(traj.t, traj.column("theta"), color="C3", label="theta")
+            ax.set_ylabel("θ [rad]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+    axes[-1].set_xlabel("t [s]")
+    return _finish(fig, path)
