@@ -448,20 +448,21 @@ def _homotopy(run: _Runner):
                 raise Diverged(it, rnorm, f"homotopy step fell below ds_min = {opt.ds_min:g}",
                                run.partial())
             continue
-        # Newton corrector with the same inverse, back onto the segment
+        # Newton corrector with the same inverse, back onto the segment. The next step's
+        # first stage uses J#(λ̃) at the predicted point (it differs from J# at the corrected
+        # point by O(‖r‖), far below the predictor's own error); s = 1 is verified by Newton.
         resp = run.sharp(Ep, it)
         lam = lam_p - resp.Jsharp @ r
         it += 1
-        E = run.evaluate(lam, it)
-        err = float(np.linalg.norm(run.error(E)))
-        run.check(it, err)
         s_now = s_new
-        res = run.sharp(E, it)
-        run.record(it, err, lam, ds, res.sigma_min)
-        k1 = -(res.Jsharp @ e0)
+        run.check(it, rnorm)
+        run.record(it, rnorm, lam_p, ds, resp.sigma_min)
+        k1 = -(resp.Jsharp @ e0)
+        E = Ep
         # step control: the residual after RK4 scales like ds^5
         ratio = (0.5 * opt.corrector_tol * run.e0_norm / max(rnorm, 1e-300)) ** 0.2
         ds *= float(np.clip(0.9 * ratio, 0.5, 2.0))
+    E = run.evaluate(lam, it)
     return run.newton(lam, E, it, opt.max_iterations)
 
 

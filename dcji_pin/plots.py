@@ -132,7 +132,7 @@ def _wheel_frames(robot: RobotModel, names: Sequence[str] | None) -> list[int]:
 
 
 def _wheel_length(robot: RobotModel, frame_id: int) -> float:
-    """2 × the radius of the first cylinder or sphere hung on the frame's link, else default."""
+    """Twice the radius of the first cylinder or sphere hung on the frame's link, else default."""
     frame = robot.model.frames[frame_id]
     try:
         geom_model = robot.geometry("visual")
@@ -243,12 +243,19 @@ def _draw_robot(ax: Axes, sketch: RobotSketch, color, alpha: float = 1.0) -> Non
                 solid_capstyle="butt", zorder=5, gid=f"{ROBOT_GID}-wheel")
 
 
-def _instant_indices(n_samples: int, instants: int) -> np.ndarray:
-    if instants <= 0 or n_samples == 0:
+def _instant_indices(t: np.ndarray, instants: int) -> np.ndarray:
+    """Sample indices nearest to ``instants`` evenly spaced times from t[0] to t[-1], (k,)."""
+    t = np.asarray(t, dtype=float)
+    if instants <= 0 or t.size == 0:
         return np.zeros(0, dtype=int)
     if instants == 1:
         return np.array([0])
-    return np.unique(np.round(np.linspace(0, n_samples - 1, instants)).astype(int))
+    wanted = np.linspace(t[0], t[-1], instants)
+    right = np.clip(np.searchsorted(t, wanted), 1, t.size - 1) if t.size > 1 else \
+        np.zeros(instants, dtype=int)
+    left = np.maximum(right - 1, 0)
+    nearest = np.where(np.abs(t[left] - wanted) <= np.abs(t[right] - wanted), left, right)
+    return np.unique(nearest)
 
 
 # ----------------------------------------------------------------------------- figures
@@ -266,8 +273,9 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
             coordinates named x and y.
         robot: the robot to draw; ``None`` draws the paths only.
         path: output path stem (writes ``<stem>.png`` and ``<stem>.svg``), or ``None``.
-        instants: the number of instants, evenly spaced in sample index from the first to the
-            last sample, at which the robot is drawn on each path (0: none).
+        instants: the number of instants, evenly spaced in time from the first to the last
+            sample (each drawn at the nearest sample), at which the robot is drawn on each
+            path (0: none).
         goal: the goal (x [m], y [m][, θ [rad]]), marked with a star (and its heading);
             the straight segment from the start to it is dashed. ``None``: no goal.
         ax: axes to draw into (a new figure otherwise).
@@ -277,8 +285,8 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
         The figure. Robot artists carry a ``gid`` starting with :data:`ROBOT_GID`.
 
     Raises:
-        ValueError: ``instants`` < 0, a trajectory without x and y coordinates, or a goal
-            that is not (x, y[, θ]).
+        ValueError: ``instants`` < 0, a trajectory without x and y coordinates or with
+            other than nv coordinates, or a goal that is not (x, y[, θ]).
         FrameNotFound: a name of ``wheel_frames`` is not a frame of the model.
     """
     if isinstance(trajectories, Trajectory):
@@ -297,7 +305,10 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
         if len(xy) and not any(np.linalg.norm(xy[0] - s) <= _EPS_XY for s in starts):
             starts.append(xy[0])
         if robot is not None:
-            idx = _instant_indices(len(xy), instants)
+            if traj.c.shape[1] != robot.nv:
+                raise ValueError(f"trajectory '{label}' has {traj.c.shape[1]} coordinates, "
+                                 f"the robot nv = {robot.nv}")
+            idx = _instant_indices(traj.t, instants)
             for n, i in enumerate(idx):
                 alpha = 0.45 + 0.55 * (n + 1) / len(idx)
                 _draw_robot(ax, robot_sketch(robot, traj.c[i], wheel_frames), color, alpha)

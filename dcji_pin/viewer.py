@@ -24,7 +24,7 @@ What meshcat 0.3.2 does, and what is done here about it (read in its source):
   127.0.0.1 as well.
 * Its orbit controls always turn about the scene origin (0.3.2 has no command that moves the
   orbit target; translating ``/Cameras/default`` moves the eye only). To frame a motion,
-  the scene's contents (robot, grid, axes) are translated by −target, so that the point
+  the scene's contents (robot, grid, axes) are translated by -target, so that the point
   looked at is the scene origin (see :class:`Camera`).
 """
 
@@ -40,6 +40,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 import webbrowser
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +60,7 @@ __all__ = [
     "LiveViewer",
     "OfflineWindow",
     "ResultError",
+    "RobotScene",
     "ViewerError",
     "animation_html",
     "load_robot_scene",
@@ -123,7 +125,11 @@ class ResultError(DcjiError):
 def _meshcat() -> SimpleNamespace:
     """Import meshcat's modules and Pinocchio's MeshcatVisualizer, or raise ViewerError."""
     try:
-        import meshcat
+        with warnings.catch_warnings():
+            # meshcat 0.3.2 imports pyzmq's deprecated zmq.eventloop.ioloop: not ours to fix
+            warnings.filterwarnings("ignore", message=r"zmq\.eventloop\.ioloop is deprecated",
+                                    category=DeprecationWarning)
+            import meshcat
         import meshcat.animation
         import meshcat.geometry
         import umsgpack
@@ -190,9 +196,11 @@ class OfflineWindow:
             self._node(path)["transform"] = packed
         elif kind == "set_property":
             self._node(path)["properties"].append(packed)
-        elif kind == "delete":
+        elif kind == "delete":  # a subtree; the empty path clears the scene, as the server does
             for p in [p for p in self._nodes if p[:len(path)] == path]:
                 del self._nodes[p]
+            if not path:
+                self._animation = None
         else:
             raise ViewerError("meshcat server", "use serve() for live-only commands",
                               f"the offline scene cannot run '{kind}'")
@@ -261,7 +269,7 @@ class Camera:
         position: the eye [m], (3,).
 
     meshcat 0.3.2 always orbits the scene origin, so :func:`setup_scene` shows the world
-    translated by −target: the grid and axes move with the robot, and what is seen is the
+    translated by -target: the grid and axes move with the robot, and what is seen is the
     world as it is, centred on ``target``.
     """
 
@@ -316,7 +324,7 @@ def _translation(p) -> np.ndarray:
 
 
 def setup_scene(vis, camera: Camera | None = None) -> None:
-    """Neutral background and, when given, the camera (scene shifted by −target, eye placed).
+    """Neutral background and, when given, the camera (scene shifted by -target, eye placed).
 
     Args:
         vis: a ``meshcat.Visualizer`` (offline or live).
@@ -355,8 +363,8 @@ def _resample(traj: Trajectory, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """
     t = np.asarray(traj.t, dtype=float) - float(traj.t[0])
     duration = float(t[-1])
-    times = np.arange(0.0, duration, 1.0 / fps) if duration > 0 else np.zeros(1)
-    if duration > 0 and duration - times[-1] > 1e-9:
+    times = np.arange(math.floor(duration * fps + 1e-9) + 1) / fps  # exactly k / fps
+    if duration - times[-1] > 1e-9:
         times = np.append(times, duration)
     c = np.column_stack([np.interp(times, t, traj.c[:, j]) for j in range(traj.c.shape[1])])
     return times, c
@@ -451,10 +459,15 @@ def _run_loopback_server(host: str = LOOPBACK) -> None:  # pragma: no cover - su
     """Body of the server subprocess: meshcat's zmq/websocket bridge, every socket on ``host``.
 
     Prints ``zmq_url=...`` and ``web_url=...`` (as meshcat's own server does), then serves
-    until terminated.
+    until terminated, or until its parent process is gone (it runs in a session of its own,
+    so that a Ctrl-C meant for the parent does not reach it first; a parent killed without
+    closing it must not leave it behind).
     """
+    import tornado.ioloop
     import tornado.web
     from meshcat.servers import zmqserver as zs
+
+    parent = os.getppid()
 
     class LoopbackApplication(tornado.web.Application):
         def listen(self, port, address=None, **kwargs):  # meshcat passes no address
@@ -471,6 +484,12 @@ def _run_loopback_server(host: str = LOOPBACK) -> None:  # pragma: no cover - su
     bridge = LoopbackBridge(host=host)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
+
+    def exit_if_orphaned() -> None:
+        if os.getppid() != parent:
+            bridge.ioloop.stop()
+
+    tornado.ioloop.PeriodicCallback(exit_if_orphaned, 500).start()
     bridge.run()
 
 

@@ -292,10 +292,11 @@ def test_reduce_rejects_a_crafted_rank_change():
 
 
 # ---------------------------------------------------------------- frame velocity derivative
-@pytest.mark.parametrize("ref", ["LOCAL", "WORLD", "LOCAL_WORLD_ALIGNED"])
+@pytest.mark.parametrize("ref", ["LOCAL", "LOCAL_WORLD_ALIGNED"])
 def test_frame_velocity_derivative_matches_central_differences(sys_: System, ref: str):
-    """∂(J_f(q) v)/∂q for every frame the model's rows use, and the output frame, in each
-    reference frame (pin 4.1's own LOCAL_WORLD_ALIGNED derivative fails this)."""
+    """∂(J_f(q) v)/∂q (6, nv) for every frame the model's rows use, and the output frame, in
+    both reference frames the rows use (pin 4.1's own LOCAL_WORLD_ALIGNED derivative fails
+    this)."""
     model, data = sys_.robot.model, sys_.robot.data
     c, q, _ = random_state(sys_, 11)
     v = np.random.default_rng(12).standard_normal(sys_.nv)
@@ -303,12 +304,13 @@ def test_frame_velocity_derivative_matches_central_differences(sys_: System, ref
     if sys_.output_map.frame_id is not None:
         frames.add(sys_.output_map.frame_id)
     assert frames
+    rf = getattr(pin.ReferenceFrame, ref)
     for fid in sorted(frames):
-        pin.computeJointJacobians(model, data, q)
+        pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(sys_.nv))
         D = frame_velocity_derivative(model, data, fid, ref, v)
 
         def Jv(cc, fid=fid):
             pin.computeJointJacobians(model, data, sys_.robot.q_from_coordinates(cc))
-            return pin.getFrameJacobian(model, data, fid, getattr(pin.ReferenceFrame, ref)) @ v
+            return pin.getFrameJacobian(model, data, fid, rf) @ v
 
         assert_close_relative(D, central_difference(Jv, c))

@@ -1,0 +1,223 @@
+"""Figures: files written, robot drawn where and as often as it should be, sketch geometry."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+
+import dcji_pin
+from dcji_pin import plots
+from dcji_pin.errors import FrameNotFound
+from dcji_pin.trajectory import Trajectory
+
+MODEL = Path(__file__).resolve().parents[1] / "models" / "trident_snake_body.toml"
+R_BODY = 0.12  # circumradius of the body triangle [m] (urdf/trident_snake.urdf)
+L_LINK = 0.12  # link length [m]
+R_WHEEL = 0.02  # wheel radius [m]
+ALPHAS = (-2 * np.pi / 3, 0.0, 2 * np.pi / 3)  # vertex angles in the body frame [rad]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return dcji_pin.load(MODEL).robot
+
+
+def arc_trajectory(robot, n: int = 81, radius: float = 0.5, T: float = 2.0) -> Trajectory:
+    """A quarter circle from (0, 0) to (R, R) about (0, R), heading along it, joints waving."""
+    t = np.linspace(0.0, T, n)
+    phi = 0.5 * np.pi * t / T
+    s = t / T
+    c = np.column_stack([radius * np.sin(phi), radius * (1 - np.cos(phi)), phi,
+                         0.6 * np.sin(2 * np.pi * s), -0.5 * np.sin(2 * np.pi * s),
+                         0.4 * np.sin(4 * np.pi * s)])
+    u = np.column_stack([np.cos(t), np.sin(t), 0.25 * np.pi / T * np.ones(n)])
+    return Trajectory(t=t, c=c, u=u, coordinate_names=tuple(robot.coordinate_names),
+                      input_names=("vx", "vy", "wz"))
+
+
+def robot_artists(fig, kind: str):
+    ax = fig.axes[0]
+    return [a for a in [*ax.lines, *ax.patches] if a.get_gid() == f"{plots.ROBOT_GID}-{kind}"]
+
+
+def assert_png_svg(stem: Path) -> np.ndarray:
+    png, svg = stem.parent / f"{stem.name}.png", stem.parent / f"{stem.name}.svg"
+    assert png.read_bytes()[:8] == PNG_MAGIC
+    image = mpimg.imread(png)
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+    root = ET.parse(svg).getroot()
+    assert root.tag.endswith("svg")
+    assert len(list(root.iter())) > 20  # a drawing, not an empty document
+    return image
+
+
+# ----------------------------------------------------------------------------- files
+def test_every_figure_writes_valid_png_and_svg(robot, tmp_path):
+    traj = arc_trajectory(robot)
+    plots.plot_xy({"DCJI": traj}, robot, tmp_path / "xy", goal=(0.5, 0.5, np.pi / 2))
+    plots.plot_error([1.0, 0.1, 1e-3, 1e-6], tmp_path / "error", label="DCJI")
+    plots.plot_controls(traj, tmp_path / "controls")
+    plots.plot_coordinates(traj, tmp_path / "coordinates")
+    for stem in ("xy", "error", "controls", "coordinates"):
+        assert_png_svg(tmp_path / stem)
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_save_figure_drops_a_png_suffix_and_creates_folders(robot, tmp_path):
+    fig = plots.plot_controls(arc_trajectory(robot))
+    png, svg = plots.save_figure(fig, tmp_path / "sub" / "fig2.png")
+    assert (png.name, svg.name) == ("fig2.png", "fig2.svg")
+    assert_png_svg(tmp_path / "sub" / "fig2")
+    assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["fig2.png", "fig2.svg"]
+
+
+# ----------------------------------------------------------------------------- robot drawing
+@pytest.mark.parametrize("instants", [1, 3, 5])
+def test_plot_xy_draws_the_robot_once_per_instant(robot, instants):
+    traj = arc_trajectory(robot)
+    fig = plots.plot_xy({"DCJI": traj}, robot, instants=instants, goal=(0.5, 0.5))
+    # the trident snake: one body triangle, three links and three wheels per instant
+    assert len(robot_artists(fig, "body")) == instants
+    assert len(robot_artists(fig, "link")) == 3 * instants
+    assert len(robot_artists(fig, "wheel")) == 3 * instants
+    # two paths: twice as many
+    fig2 = plots.plot_xy({"a": traj, "b": traj}, robot, instants=instants)
+    assert len(robot_artists(fig2, "link")) == 6 * instants
+
+
+def test_plot_xy_without_robot_draws_paths_start_goal_segment(robot):
+    traj = arc_trajectory(robot)
+    fig = plots.plot_xy({"DCJI": traj, "MP": traj}, None, goal=(0.5, 0.5))
+    ax = fig.axes[0]
+    assert not robot_artists(fig, "link") and not robot_artists(fig, "body")
+    gids = [line.get_gid() for line in ax.lines]
+    assert gids.count("path") == 2 and gids.count("start") == 1 and gids.count("goal") == 1
+    (segment,) = [line for line in ax.lines if line.get_gid() == "segment"]
+    assert segment.get_linestyle() == "--"
+    np.testing.assert_allclose(segment.get_xydata(), [[0, 0], [0.5, 0.5]], atol=1e-12)
+    path = next(line for line in ax.lines if line.get_gid() == "path")
+    np.testing.assert_allclose(path.get_xydata(), traj.xy)
+    assert ax.get_aspect() == 1.0
+
+
+def _rot(a: float) -> np.ndarray:
+    return np.array([np.cos(a), np.sin(a)])
+
+
+def _match(actual: list[np.ndarray], expected: list[np.ndarray], atol: float = 1e-9) -> None:
+    """Each expected item is some actual item (orientation-free for 2-point items)."""
+    assert len(actual) == len(expected)
+    for e in expected:
+        assert any(a.shape == e.shape and (np.allclose(a, e, atol=atol)
+                                           or np.allclose(a[::-1], e, atol=atol))
+                   for a in actual), f"{e} not drawn; drawn: {actual}"
+
+
+@pytest.mark.parametrize("k", [0, 40, 80])
+def test_sketch_is_the_trident_snake_in_closed_form(robot, k):
+    traj = arc_trajectory(robot)
+    x, y, th, *phis = traj.c[k]
+    sketch = plots.robot_sketch(robot, traj.c[k])
+    base = np.array([x, y])
+    vertices = [base + R_BODY * _rot(th + a) for a in ALPHAS]
+    link_ends = [v + L_LINK * _rot(th + a + p) for v, a, p in zip(vertices, ALPHAS, phis,
+                                                                 strict=True)]
+    (triangle,) = sketch.polygons
+    assert triangle.shape == (3, 2)
+    for v in vertices:
+        assert np.min(np.linalg.norm(triangle - v, axis=1)) < 1e-9
+    _match(sketch.segments, [np.array([v, e]) for v, e in zip(vertices, link_ends,
+                                                              strict=True)])
+    # wheel bars: centred at the link ends, along the link (the wheel frame's x), 2 r_w long
+    bars = []
+    for e, a, p in zip(link_ends, ALPHAS, phis, strict=True):
+        along = _rot(th + a + p)
+        bars.append(np.array([e - R_WHEEL * along, e + R_WHEEL * along]))
+    _match(sketch.wheels, bars)
+
+
+def test_plot_xy_png_has_robot_pixels_near_the_start(robot, tmp_path):
+    traj = arc_trajectory(robot)
+
+    def dark_and_green_near_start(draw_robot: bool) -> tuple[int, int]:
+        stem = tmp_path / ("with" if draw_robot else "without")
+        fig = plots.plot_xy({"DCJI": traj}, robot if draw_robot else None, stem,
+                            goal=(0.5, 0.5))
+        image = mpimg.imread(stem.parent / f"{stem.name}.png")[..., :3]
+        ax = fig.axes[0]
+        scale = 150.0 / fig.dpi  # save_figure writes 150 dpi; transforms are at fig.dpi
+        height = image.shape[0]
+
+        def to_pixel(p):
+            px, py = ax.transData.transform(p) * scale
+            return px, height - py
+
+        # a window of ±0.27 m about the start (covers the robot there), inside the axes
+        # and outside the legend
+        (x0, y1), (x1, y0) = to_pixel((-0.27, -0.27)), to_pixel((0.27, 0.27))
+        box = ax.bbox.extents * scale  # x0, y0, x1, y1 (y up)
+        cols = np.arange(image.shape[1])
+        rows = np.arange(height)
+        inside = ((cols[None, :] > max(x0, box[0] + 3)) & (cols[None, :] < min(x1, box[2] - 3))
+                  & (rows[:, None] > max(y0, height - box[3] + 3))
+                  & (rows[:, None] < min(y1, height - box[1] - 3)))
+        legend = ax.get_legend().get_window_extent().extents * scale
+        inside &= ~((cols[None, :] >= legend[0] - 2) & (cols[None, :] <= legend[2] + 2)
+                    & (rows[:, None] >= height - legend[3] - 2)
+                    & (rows[:, None] <= height - legend[1] + 2))
+        # links (0.2 grey) and wheels (black): dark; nothing else in the axes is
+        dark = (image.max(axis=-1) < 0.35) & inside
+        # the start marker (tab:green), at the start's pixel: checks the pixel mapping
+        sx, sy = to_pixel((0.0, 0.0))
+        patch = image[int(sy) - 3:int(sy) + 4, int(sx) - 3:int(sx) + 4]
+        green = np.sum((patch[..., 1] > 0.5) & (patch[..., 0] < 0.35) & (patch[..., 2] < 0.35))
+        return int(dark.sum()), int(green)
+
+    dark_with, green_with = dark_and_green_near_start(True)
+    dark_without, green_without = dark_and_green_near_start(False)
+    assert green_with > 10 and green_without > 10
+    assert dark_without < 5
+    assert dark_with > 300
+
+
+def test_plot_xy_wheel_frames_and_bad_input(robot):
+    traj = arc_trajectory(robot)
+    fig = plots.plot_xy(traj, robot, instants=2, wheel_frames=["wheel_1"])
+    assert len(robot_artists(fig, "wheel")) == 2
+    with pytest.raises(FrameNotFound, match="valid frames"):
+        plots.plot_xy(traj, robot, wheel_frames=["no_such_wheel"])
+    with pytest.raises(ValueError, match="instants"):
+        plots.plot_xy(traj, robot, instants=-1)
+    with pytest.raises(ValueError, match="goal"):
+        plots.plot_xy(traj, robot, goal=(0.5,))
+
+
+# ----------------------------------------------------------------------------- other figures
+def test_plot_error_log_scale_and_several_series():
+    fig = plots.plot_error({"DCJI": [1.0, 1e-2, 1e-5], "MP": [1.0, 0.3, 0.02, 1e-4]})
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log"
+    assert [line.get_label() for line in ax.lines] == ["DCJI", "MP"]
+    np.testing.assert_array_equal(ax.lines[1].get_xdata(), [0, 1, 2, 3])
+    np.testing.assert_array_equal(ax.lines[1].get_ydata(), [1.0, 0.3, 0.02, 1e-4])
+    single = plots.plot_error(np.array([2.0, 1.0]), label="run").axes[0]
+    assert single.get_yscale() == "log" and single.lines[0].get_label() == "run"
+
+
+def test_plot_controls_and_coordinates_draw_the_data(robot):
+    traj = arc_trajectory(robot)
+    ax = plots.plot_controls(traj).axes[0]
+    assert len(ax.lines) == 3
+    for i, line in enumerate(ax.lines):
+        np.testing.assert_array_equal(line.get_xdata(), traj.t)
+        np.testing.assert_array_equal(line.get_ydata(), traj.u[:, i])
+    fig = plots.plot_coordinates(traj)
+    joints_ax, theta_ax = fig.axes
+    assert [line.get_label() for line in joints_ax.lines] == ["joint_1", "joint_2", "joint_3"]
+    np.testing.assert_array_equal(joints_ax.lines[2].get_ydata(), traj.column("joint_3"))
+    np.testing.assert_array_equal(theta_ax.lines[0].get_ydata(), traj.column("theta"))
