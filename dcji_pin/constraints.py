@@ -36,11 +36,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import ConstraintRankError, JointNotFound
+from .errors import ConstraintRankError, JointNotFound, ProblemError
 from .model import RobotModel
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
-__all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "frame_velocity_derivative"]
+__all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "finite_configuration",
+           "frame_velocity_derivative"]
 
 RANK_RTOL = 1e-9
 """Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
@@ -106,6 +107,18 @@ class VelocityRows:
         for k, (fid, ref) in enumerate(self.keys):
             self._stack[6 * k:6 * k + 6] = frame_velocity_derivative(model, data, fid, ref, v)
         return self.combination @ self._stack
+
+
+def finite_configuration(q) -> np.ndarray:
+    """q as a float array (nq,).
+
+    Raises:
+        ProblemError: q has a NaN or an infinity (its rank and singular values are undefined).
+    """
+    q = np.asarray(q, dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise ProblemError("q", q.tolist(), "the configuration must be finite (no NaN or inf)")
+    return q
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -196,6 +209,7 @@ class Constraints:
 
     def raw_matrix(self, q: np.ndarray) -> np.ndarray:
         """The raw rows A_raw(q), (l_raw, nv), before rank reduction."""
+        q = finite_configuration(q)
         model, data = self.robot.model, self.robot.data
         pin.computeJointJacobians(model, data, q)
         return self.raw.matrix(model, data)

@@ -18,6 +18,7 @@ what went wrong without parsing a message.
     │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
     │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
     ├── ProblemError               bad planning problem (field, value, reason)
+    ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
@@ -45,6 +46,7 @@ __all__ = [
     "RobotDataMissing",
     "SingularInputError",
     "SingularJacobian",
+    "SingularMatrixError",
     "SystemError_",
     "URDFError",
 ]
@@ -223,6 +225,27 @@ class ProblemError(DcjiError):
         self.value = value
         self.reason = reason
         super().__init__(f"{field}: {reason} (got {value!r})")
+
+
+class SingularMatrixError(DcjiError):
+    """A matrix that a Jacobian inverse must invert is singular to working precision.
+
+    Raised by :mod:`dcji_pin.inverses` when neither Cholesky nor LU can factor the mobility
+    matrix J Jᵀ, D = J R⁻¹ Jᵀ (e.g. J has a zero row) or the metric R; the planner turns it
+    into :class:`SingularJacobian` (or switches to the damped inverse).
+
+    Attributes:
+        matrix: which matrix ("J Jᵀ", "J R⁻¹ Jᵀ", "R", ...).
+        sigma_min: its smallest eigenvalue, clipped at 0 (symmetric positive semi-definite).
+        sigma_max: its largest eigenvalue.
+    """
+
+    def __init__(self, matrix: str, sigma_min: float, sigma_max: float):
+        self.matrix = matrix
+        self.sigma_min = float(sigma_min)
+        self.sigma_max = float(sigma_max)
+        super().__init__(f"{matrix} is singular: sigma_min = {self.sigma_min:.3e}, "
+                         f"sigma_max = {self.sigma_max:.3e}")
 
 
 class PlanningError(DcjiError):

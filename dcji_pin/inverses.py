@@ -11,7 +11,10 @@
 
 Every inverse also returns σ_min of its mobility matrix, which the planner compares with its
 singularity threshold. The mobility matrices are symmetric positive semi-definite, so σ_min is
-their smallest eigenvalue; since R > 0, D and J Jᵀ lose rank together.
+their smallest eigenvalue; since R > 0, D and J Jᵀ lose rank together. A matrix that cannot be
+factored at all (a zero row of J, an exactly singular R) raises
+:class:`~dcji_pin.errors.SingularMatrixError` with its σ_min and σ_max, never a bare
+``LinAlgError`` and never a non-finite J#.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+
+from .errors import SingularMatrixError
 
 __all__ = ["INVERSES", "Damped", "DynamicallyConsistent", "InverseResult", "JacobianInverse",
            "MoorePenrose", "make_inverse"]
@@ -71,12 +76,25 @@ def _eig_range(A: np.ndarray) -> tuple[float, float]:
     return float(max(w[0], 0.0)), float(w[-1])
 
 
-def _solve_spd(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A⁻¹ B for symmetric positive definite A (Cholesky; LU if Cholesky fails)."""
+def _solve_spd(A: np.ndarray, B: np.ndarray, name: str) -> np.ndarray:
+    """A⁻¹ B for symmetric positive definite A (Cholesky; LU if Cholesky fails).
+
+    Raises:
+        SingularMatrixError: neither factorisation works or the solution is not finite
+            (``name`` says which matrix A is).
+    """
     try:
         return sla.cho_solve(sla.cho_factor(A), B)
     except np.linalg.LinAlgError:
-        return np.linalg.solve(A, B)
+        pass
+    try:
+        X = np.linalg.solve(A, B)
+    except np.linalg.LinAlgError:
+        X = None
+    if X is None or not np.all(np.isfinite(X)):
+        lo, hi = _eig_range(A)
+        raise SingularMatrixError(name, lo, hi)
+    return X
 
 
 class MoorePenrose(JacobianInverse):
@@ -90,7 +108,7 @@ class MoorePenrose(JacobianInverse):
     def inverse(self, J, R=None):
         A = J @ J.T
         lo, hi = _eig_range(A)
-        return InverseResult(_solve_spd(A, J).T, lo, hi)
+        return InverseResult(_solve_spd(A, J, "J Jᵀ").T, lo, hi)
 
 
 class DynamicallyConsistent(JacobianInverse):
@@ -100,15 +118,15 @@ class DynamicallyConsistent(JacobianInverse):
     uses_metric = True
 
     def mobility(self, J, R=None):
-        return J @ _solve_spd(R, J.T)
+        return J @ _solve_spd(R, J.T, "R")
 
     def inverse(self, J, R=None):
         if R is None:
             raise ValueError("the DCJI needs the metric R(λ)")
-        RinvJt = _solve_spd(R, J.T)  # (s, r)
+        RinvJt = _solve_spd(R, J.T, "R")  # (s, r)
         D = J @ RinvJt
         lo, hi = _eig_range(D)
-        return InverseResult(RinvJt @ _solve_spd(D, np.eye(D.shape[0])), lo, hi)
+        return InverseResult(RinvJt @ _solve_spd(D, np.eye(D.shape[0]), "J R⁻¹ Jᵀ"), lo, hi)
 
 
 class Damped(JacobianInverse):
@@ -131,14 +149,15 @@ class Damped(JacobianInverse):
         self.uses_metric = metric == "dc"
 
     def mobility(self, J, R=None):
-        return J @ _solve_spd(R, J.T) if self.metric == "dc" else J @ J.T
+        return J @ _solve_spd(R, J.T, "R") if self.metric == "dc" else J @ J.T
 
     def inverse(self, J, R=None):
-        WinvJt = _solve_spd(R, J.T) if self.metric == "dc" else J.T
+        WinvJt = _solve_spd(R, J.T, "R") if self.metric == "dc" else J.T
         A = J @ WinvJt
         lo, hi = _eig_range(A)
         A_damped = A + self.damping**2 * np.eye(A.shape[0])
-        return InverseResult(WinvJt @ _solve_spd(A_damped, np.eye(A.shape[0])), lo, hi)
+        name = "J R⁻¹ Jᵀ + μ² I" if self.metric == "dc" else "J Jᵀ + μ² I"
+        return InverseResult(WinvJt @ _solve_spd(A_damped, np.eye(A.shape[0]), name), lo, hi)
 
     def __repr__(self) -> str:
         return f"Damped(damping={self.damping}, metric={self.metric!r})"

@@ -14,8 +14,10 @@ e(θ) = e0 e^{−γθ}; the plan is its limit θ → ∞. Three schemes compute 
     With s = 1 − e^{−γθ} the flow becomes dλ/ds = −J#(λ) e0 on s ∈ [0, 1]: the output moves
     along the straight segment from K(λ0) to y_d and s = 1 is reached in finite "time". A
     classical RK4 predictor in s with a Newton corrector (the same inverse) back onto the
-    segment, with step control on the corrector's residual, then Newton steps at s = 1.
-    It reaches the flow's limit in a few dozen rollouts.
+    segment: RK4 for the first step, then one rollout a step (Adams–Bashforth–Moulton of
+    order 4 with a linearised Newton projection), step control on the residual, then Newton
+    steps at s = 1. It reaches the flow's limit (path length to ~1e-4) in 15–55 rollouts on
+    the paper's problems.
 
 Every scheme records each iteration (‖e‖, λ, time), counts rollouts, and stops with a
 specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the mobility matrix
@@ -33,7 +35,14 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from .basis import Basis, make_basis
-from .errors import Diverged, IterationLimit, PlanningError, ProblemError, SingularJacobian
+from .errors import (
+    Diverged,
+    IterationLimit,
+    PlanningError,
+    ProblemError,
+    SingularJacobian,
+    SingularMatrixError,
+)
 from .inverses import Damped, JacobianInverse, make_inverse
 from .metrics import metrics as path_metrics
 from .rollout import Endogenous, Rollout
@@ -63,10 +72,11 @@ class PlannerOptions:
         divergence_factor: Diverged when ‖e‖ > divergence_factor · max(‖e0‖, 1).
         switch_error: ``flow``: integrate in θ until ‖e‖ ≤ switch_error, then Newton.
         flow_rtol: ``flow``: relative tolerance of solve_ivp.
-        ds0: ``homotopy``: first step in s.
+        ds0: ``homotopy``: the first (RK4) step in s.
         ds_min: ``homotopy``: smallest step before giving up (Diverged).
-        corrector_tol: ``homotopy``: accept a step when the corrector's residual
-            ‖K(λ̃) − y(s)‖ ≤ corrector_tol · ‖e0‖.
+        corrector_tol: ``homotopy``: accept a step when the predicted point's residual
+            ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
+        order: ``homotopy``: highest Adams order (4; 5 and 6 are less stable here).
     """
 
     inverse: str = "dc"
@@ -81,9 +91,10 @@ class PlannerOptions:
     divergence_factor: float = 1e3
     switch_error: float = 1e-7
     flow_rtol: float = 1e-10
-    ds0: float = 0.25
+    ds0: float = 0.05
     ds_min: float = 1e-4
-    corrector_tol: float = 2e-3
+    corrector_tol: float = 1e-3
+    order: int = 4
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -99,8 +110,14 @@ class PlannerOptions:
         if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
                 and self.damping >= 0):
             raise ProblemError("damping", self.damping, "must be a finite number >= 0")
+        if not (isinstance(self.singular_rtol, (int, float))
+                and math.isfinite(self.singular_rtol) and 0 <= self.singular_rtol < 1):
+            raise ProblemError("singular_rtol", self.singular_rtol,
+                               "must be a finite number, 0 <= singular_rtol < 1")
         if not (isinstance(self.steps, (int, np.integer)) and self.steps >= 1):
             raise ProblemError("steps", self.steps, "must be an integer >= 1")
+        if not (isinstance(self.order, (int, np.integer)) and 1 <= self.order <= 6):
+            raise ProblemError("order", self.order, "must be an integer from 1 to 6")
         if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
             raise ProblemError("max_iterations", self.max_iterations, "must be an integer >= 1")
         make_inverse(self.inverse, self.damping)
@@ -140,20 +157,24 @@ class Problem:
         spec = system.spec.problem if system.spec is not None else None
         if spec is None and (goal is None or T is None):
             raise ProblemError("goal", goal, "the system has no default problem: give goal and T")
-        goal = np.asarray(spec.goal if goal is None else goal, dtype=float)
+        goal = _floats("goal", spec.goal if goal is None else goal)
         if goal.shape != (system.r,):
             names = ", ".join(system.output_map.names)
             raise ProblemError("goal", goal.tolist(),
                                f"expected {system.r} values ({names})")
         if not np.all(np.isfinite(goal)):
             raise ProblemError("goal", goal.tolist(), "must be finite (no NaN or inf)")
-        T = float(spec.T if T is None else T)
-        if not (math.isfinite(T) and T > 0):
+        T = _floats("T", spec.T if T is None else T)
+        if T.shape != () or not (math.isfinite(T) and T > 0):
             raise ProblemError("T", T, "the horizon must be a finite number > 0")
         bspec = spec.basis if spec is not None else None
         from .spec import BasisSpec
 
         bspec = bspec or BasisSpec()
+        T = float(T)
+        if harmonics is not None and (isinstance(harmonics, bool)
+                                      or not isinstance(harmonics, (int, np.integer))):
+            raise ProblemError("harmonics", harmonics, "must be an integer >= 0")
         bspec = BasisSpec(family or bspec.family,
                           bspec.harmonics if harmonics is None else int(harmonics),
                           bspec.normalized if normalized is None else bool(normalized))
@@ -166,9 +187,12 @@ class Problem:
         if q0 is None:
             c0 = system.c0()
         elif isinstance(q0, dict):
-            c0 = system.robot.coordinates_from_dict(q0)
+            try:
+                c0 = system.robot.coordinates_from_dict(q0)
+            except (TypeError, ValueError):
+                raise ProblemError("q0", q0, "expected numbers") from None
         else:
-            c0 = np.asarray(q0, dtype=float)
+            c0 = _floats("q0", q0)
         if c0.shape != (system.nv,):
             raise ProblemError("q0", np.asarray(c0).tolist(),
                                f"expected {system.nv} coordinates "
@@ -181,7 +205,7 @@ class Problem:
             if lam0 != "zero":
                 raise ProblemError("lam0", lam0, "must be 'zero' or s numbers")
             lam0 = np.zeros(basis.s)
-        lam0 = np.asarray(lam0, dtype=float)
+        lam0 = _floats("lam0", lam0)
         if lam0.shape != (basis.s,):
             raise ProblemError("lam0", lam0.tolist(), f"expected s = {basis.s} numbers")
         if not np.all(np.isfinite(lam0)):
@@ -246,8 +270,9 @@ class PlanResult:
 
     @property
     def success(self) -> bool:
-        """True when the final error is finite and below the tolerance."""
-        return bool(np.isfinite(self.final_error) and self.final_error < self.options.tol)
+        """True when the final error is finite and below the tolerance, and λ is finite."""
+        return bool(np.isfinite(self.final_error) and self.final_error < self.options.tol
+                    and np.all(np.isfinite(self.lam)))
 
     @property
     def errors(self) -> np.ndarray:
@@ -268,6 +293,14 @@ class PlanResult:
 ProgressFn = Callable[[IterationRecord], None]
 
 
+def _floats(field: str, value) -> np.ndarray:
+    """``value`` as a float array; ProblemError naming ``field`` when it is not numbers."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ProblemError(field, value, "expected numbers") from None
+
+
 class _Runner:
     """State shared by the schemes: the rollout, the inverse, the history and the checks."""
 
@@ -286,9 +319,10 @@ class _Runner:
     def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
         if not np.all(np.isfinite(lam)):
             raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
-        E = self.rollout.evaluate(lam, jacobian=True, metric=self.inverse.uses_metric
-                                  or self.options.on_singular == "damp")
-        if not (np.all(np.isfinite(E.K)) and np.all(np.isfinite(E.J))):
+        # the damped fallback keeps the metric of the inverse it replaces
+        E = self.rollout.evaluate(lam, jacobian=True, metric=self.inverse.uses_metric)
+        if not (np.all(np.isfinite(E.K)) and np.all(np.isfinite(E.J))
+                and np.all(np.isfinite(E.c_T))):
             raise Diverged(iteration, float("nan"), "the rollout produced non-finite values",
                            self.partial())
         return E
@@ -297,16 +331,21 @@ class _Runner:
         return E.K - (self.problem.goal if target is None else target)
 
     def sharp(self, E: Endogenous, iteration: int):
-        res = self.inverse.inverse(E.J, E.R)
-        if not res.sigma_min > self.options.singular_rtol * res.sigma_max:
-            if self.options.on_singular == "damp" and not isinstance(self.inverse, Damped):
+        try:
+            res = self.inverse.inverse(E.J, E.R)
+        except SingularMatrixError as exc:  # cannot even be factored (a zero row of J)
+            res = exc
+        singular = isinstance(res, SingularMatrixError)
+        if singular or not res.sigma_min > self.options.singular_rtol * res.sigma_max:
+            if (self.options.on_singular == "damp" and not isinstance(self.inverse, Damped)
+                    and self.options.damping > 0):
                 metric = "dc" if self.inverse.uses_metric else "mp"
                 self.inverse = Damped(self.options.damping, metric)
                 self.events.append(f"mobility matrix singular at iteration {iteration} "
                                    f"(sigma_min = {res.sigma_min:.3e}); switched to the damped "
                                    f"inverse (mu = {self.options.damping:g})")
                 res = self.inverse.inverse(E.J, E.R)
-            elif not isinstance(self.inverse, Damped):
+            elif singular or not isinstance(self.inverse, Damped):
                 raise SingularJacobian(iteration, res.sigma_min,
                                        self.options.singular_rtol * res.sigma_max, self.partial())
         return res
@@ -411,7 +450,29 @@ def _flow(run: _Runner):
     return run.newton(lam, E, it, opt.max_iterations)
 
 
+def _adams_weights(nodes: np.ndarray, a: float, b: float) -> np.ndarray:
+    """Weights w with ∫_a^b p(s) ds = Σ_j w_j p(nodes_j) for polynomials of degree < len(nodes)."""
+    scale = max(abs(b - a), 1e-300)
+    x = (nodes - a) / scale  # local variable: a ↦ 0, b ↦ ±1
+    n = len(nodes)
+    V = np.vander(x, n, increasing=True)  # V[j, i] = x_j^i
+    top = (b - a) / scale
+    moments = np.array([top ** (i + 1) / (i + 1) for i in range(n)]) * scale
+    return np.linalg.solve(V.T, moments)
+
+
 def _homotopy(run: _Runner):
+    """Predictor–corrector along s ∈ [0, 1] of dλ/ds = −J#(λ) e0 (see the module docstring).
+
+    Start: one RK4 step of ``ds0`` (4 rollouts). Then each step costs one rollout: a
+    variable-step Adams–Bashforth predictor (order ≤ ``order``) from the stored k_j = dλ/ds,
+    one rollout at the predicted λ_p (K, J, R), the Adams–Moulton corrector with the new
+    k = −J#(λ_p) e0, and a Newton projection onto K = y(s) linearised at λ_p:
+    λ ← λ_AM − J#(λ_p) (K(λ_p) + J(λ_p)(λ_AM − λ_p) − y(s)). A step is accepted when the
+    predicted point's residual ‖K(λ_p) − y(s)‖ ≤ ``corrector_tol`` · ‖e0‖, and the next step
+    is scaled by (limit / residual)^(1/(p+1)). (A Milne estimate ‖λ_AM − λ_p‖ was tried: with
+    k taken at λ_p it is dominated by the residual's own feedback and forces tiny steps.)
+    """
     opt = run.options
     lam = run.problem.lam0.copy()
     E = run.evaluate(lam, 0)
@@ -421,15 +482,12 @@ def _homotopy(run: _Runner):
     goal = run.problem.goal
     if run.e0_norm < opt.tol:
         return lam, E, 0
-    s_now, ds, it = 0.0, min(opt.ds0, 1.0), 0
     res = run.sharp(E, 0)
     k1 = -(res.Jsharp @ e0)
-    while s_now < 1.0:
-        if it >= opt.max_iterations:
-            raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(E))),
-                                 opt.tol, run.partial())
-        ds = min(ds, 1.0 - s_now)
-        # RK4 predictor of dλ/ds = −J#(λ) e0
+    it = 0
+    # ---- start: RK4 over [0, ds0]
+    ds = min(opt.ds0, 1.0)
+    while True:
         E2 = run.evaluate(lam + 0.5 * ds * k1, it)
         k2 = -(run.sharp(E2, it).Jsharp @ e0)
         E3 = run.evaluate(lam + 0.5 * ds * k2, it)
@@ -437,31 +495,60 @@ def _homotopy(run: _Runner):
         E4 = run.evaluate(lam + ds * k3, it)
         k4 = -(run.sharp(E4, it).Jsharp @ e0)
         lam_p = lam + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        s_new = s_now + ds
-        target = goal + (1.0 - s_new) * e0
         Ep = run.evaluate(lam_p, it)
+        r = run.error(Ep, goal + (1.0 - ds) * e0)
+        rnorm = float(np.linalg.norm(r))
+        if math.isfinite(rnorm) and rnorm <= opt.corrector_tol * run.e0_norm:
+            break
+        ds *= 0.5
+        if ds < opt.ds_min:
+            raise Diverged(it, rnorm, f"homotopy step fell below ds_min = {opt.ds_min:g}",
+                           run.partial())
+    resp = run.sharp(Ep, it)
+    lam = lam_p - resp.Jsharp @ r
+    it += 1
+    s_now = ds
+    run.record(it, rnorm, lam_p, ds, resp.sigma_min)
+    nodes = [0.0, s_now]
+    ks = [k1, -(resp.Jsharp @ e0)]
+    # ---- Adams predictor-corrector, one rollout a step
+    while s_now < 1.0 - 1e-15:
+        if it >= opt.max_iterations:
+            raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(Ep))),
+                                 opt.tol, run.partial())
+        ds = min(ds, 1.0 - s_now)
+        s_new = s_now + ds
+        p = min(opt.order, len(nodes))
+        hist_s = np.array(nodes[-p:])
+        hist_k = np.array(ks[-p:])  # (p, s)
+        lam_p = lam + _adams_weights(hist_s, s_now, s_new) @ hist_k
+        Ep = run.evaluate(lam_p, it)
+        target = goal + (1.0 - s_new) * e0
         r = run.error(Ep, target)
         rnorm = float(np.linalg.norm(r))
-        if not math.isfinite(rnorm) or rnorm > opt.corrector_tol * run.e0_norm:
-            ds *= 0.5
+        limit = opt.corrector_tol * run.e0_norm
+        factor = (limit / max(rnorm, 1e-300)) ** (1.0 / (p + 1)) if math.isfinite(rnorm) else 0
+        if not (math.isfinite(rnorm) and rnorm <= limit):
+            ds *= float(np.clip(0.8 * factor, 0.2, 0.5))
             if ds < opt.ds_min:
                 raise Diverged(it, rnorm, f"homotopy step fell below ds_min = {opt.ds_min:g}",
                                run.partial())
             continue
-        # Newton corrector with the same inverse, back onto the segment. The next step's
-        # first stage uses J#(λ̃) at the predicted point (it differs from J# at the corrected
-        # point by O(‖r‖), far below the predictor's own error); s = 1 is verified by Newton.
         resp = run.sharp(Ep, it)
-        lam = lam_p - resp.Jsharp @ r
+        k_new = -(resp.Jsharp @ e0)
+        q = min(opt.order, len(nodes) + 1)
+        am_s = np.array([*nodes[-(q - 1):], s_new]) if q > 1 else np.array([s_new])
+        am_k = np.array([*ks[-(q - 1):], k_new]) if q > 1 else np.array([k_new])
+        lam_am = lam + _adams_weights(am_s, s_now, s_new) @ am_k
+        # Newton projection onto K = y(s), linearised at λ_p
+        lam = lam_am - resp.Jsharp @ (r + Ep.J @ (lam_am - lam_p))
         it += 1
         s_now = s_new
         run.check(it, rnorm)
         run.record(it, rnorm, lam_p, ds, resp.sigma_min)
-        k1 = -(resp.Jsharp @ e0)
-        E = Ep
-        # step control: the residual after RK4 scales like ds^5
-        ratio = (0.5 * opt.corrector_tol * run.e0_norm / max(rnorm, 1e-300)) ** 0.2
-        ds *= float(np.clip(0.9 * ratio, 0.5, 2.0))
+        nodes.append(s_now)
+        ks.append(k_new)
+        ds *= float(np.clip(0.9 * factor, 0.5, 2.0))
     E = run.evaluate(lam, it)
     return run.newton(lam, E, it, opt.max_iterations)
 
@@ -489,7 +576,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     seconds = time.perf_counter() - run.t0
     final = run.rollout.evaluate(lam, jacobian=False, metric=False, trajectory=True)
     final_error = float(np.linalg.norm(final.K - problem.goal))
-    if not math.isfinite(final_error):
+    if not math.isfinite(final_error) or final.trajectory is None:
         raise Diverged(iterations, final_error, "the final rollout is not finite", run.partial())
     traj = final.trajectory
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}

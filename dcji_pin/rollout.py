@@ -85,6 +85,8 @@ class Rollout:
 
     Attributes:
         count: how many rollouts were run (for the planners' bookkeeping).
+        metric_resolved: whether the quadrature grid resolves the basis, so that R(λ) is
+            positive definite (``evaluate(metric=True)`` raises ProblemError otherwise).
     """
 
     def __init__(self, system: System, basis: Basis, c0: np.ndarray, steps: int = 200):
@@ -110,6 +112,12 @@ class Rollout:
         self._f_node = basis.functions(self.t)  # (N+1, k)
         self._f_mid = basis.functions(self.t[:-1] + 0.5 * h)  # (N, k)
         self._w = _simpson_weights(self.steps, h)
+        # R = Σ w_n P_nᵀ F_n P_n is positive definite iff the k basis functions stay
+        # independent on the quadrature nodes (F > 0): a trig basis needs steps >= k, since
+        # f(0) = f(T); Legendre needs steps + 1 >= k. Fewer steps give a singular R.
+        gram = self._f_node.T @ (self._w[:, None] * self._f_node)  # (k, k)
+        eig = np.linalg.eigvalsh(gram)
+        self.metric_resolved = bool(eig[0] > 1e-10 * eig[-1])
         self.count = 0
 
     @property
@@ -131,8 +139,15 @@ class Rollout:
 
         Raises:
             SingularInputError / ConstraintRankError: the system is singular along the path.
+            ProblemError: λ has the wrong shape or is not finite; or the metric is asked for
+                but the grid is too coarse for the basis (see :attr:`metric_resolved`).
         """
         lam = self._check_lam(lam)
+        if metric and not self.metric_resolved:
+            raise ProblemError("steps", self.steps,
+                               f"the metric R(λ) would be singular: {self.steps} rollout steps "
+                               f"cannot resolve the basis's {self.basis.k} functions per input; "
+                               f"use steps >= {self.basis.k}")
         sysm = self.system
         robot = sysm.robot
         nv, m, k = sysm.nv, sysm.m, self.basis.k
@@ -166,15 +181,24 @@ class Rollout:
                     C_hist[n], V_hist[n] = c, e1.v
                 if metric:
                     G_nodes[n] = e1.G
-                    M_nodes[n] = robot.M(q1)
+                    M_nodes[n] = sysm.M(q1)
             k1 = e1.v
             c2 = c + 0.5 * h * k1
+            if not np.all(np.isfinite(c2)):  # overflow inside the step: as at its end
+                c = c2
+                break
             e2 = evaluate(q_of(c2), U_mid[n])
             k2 = e2.v
             c3 = c + 0.5 * h * k2
+            if not np.all(np.isfinite(c3)):
+                c = c3
+                break
             e3 = evaluate(q_of(c3), U_mid[n])
             k3 = e3.v
             c4 = c + h * k3
+            if not np.all(np.isfinite(c4)):
+                c = c4
+                break
             e4 = evaluate(q_of(c4), U_node[n + 1])
             k4 = e4.v
             if jacobian:
@@ -202,7 +226,7 @@ class Rollout:
                                   V_hist)
             if metric:
                 G_nodes[N] = e_T.G
-                M_nodes[N] = robot.M(q_T)
+                M_nodes[N] = sysm.M(q_T)
                 F = np.einsum("nai,nab,nbj->nij", G_nodes, M_nodes, G_nodes)  # (N+1, m, m)
                 R = np.einsum("n,nab,ni,nj->aibj", self._w, F, f_node, f_node).reshape(s, s)
                 R = 0.5 * (R + R.T)

@@ -331,6 +331,9 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(str(path), "", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(str(path), "", f"not valid TOML: not UTF-8 text ({exc.reason} at "
+                                            f"byte {exc.start})") from None
     except OSError as exc:
         raise ModelFileError(str(path), "", f"cannot be read: {exc.strerror}") from None
     rd = _Reader(path)
@@ -427,6 +430,8 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
             goal.append(parse_number(g, f"problem.goal[{i}]"))
         except ValueError as exc:
             raise rd.fail(f"problem.goal[{i}]", str(exc)) from None
+        if not math.isfinite(goal[-1]):
+            raise rd.fail(f"problem.goal[{i}]", f"must be finite, got {goal[-1]}")
     T = rd.number(t, "problem", "T", 1.0)
     if T <= 0:
         raise rd.fail("problem.T", f"must be > 0, got {T}")

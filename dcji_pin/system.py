@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .constraints import Constraints, Term, VelocityRows
+from .constraints import Constraints, Term, VelocityRows, finite_configuration
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
 from .model import RobotModel, load_robot
 from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, OutputSpec, read_model_file
@@ -130,6 +130,7 @@ class System:
         self.inputs = tuple(inputs)
         self.output_map = output
         self.spec = spec
+        self.inertia_fn = None  # optional override of M(q): (nq,) -> (nv, nv)
         expected = robot.nv - constraints.rank
         if len(self.inputs) != expected or expected <= 0:
             raise InputCountError(len(self.inputs), expected, robot.nv, constraints.rank)
@@ -171,6 +172,7 @@ class System:
     # ------------------------------------------------------------------ matrices at q
     def _N(self, q: np.ndarray):
         """N = [A; S] at q after computeJointJacobians; also returns W (rank reduction)."""
+        q = finite_configuration(q)
         model, data = self.robot.model, self.robot.data
         pin.computeJointJacobians(model, data, q)
         A_raw = self.constraints.raw.matrix(model, data)
@@ -234,13 +236,19 @@ class System:
         return self.evaluate(np.asarray(q, dtype=float), np.asarray(u, dtype=float)).dGu
 
     def M(self, q: np.ndarray) -> np.ndarray:
-        """Inertia matrix M(q) by CRBA, (nv, nv)."""
+        """Inertia matrix M(q), (nv, nv): CRBA, or ``inertia_fn(q)`` when one is set.
+
+        ``inertia_fn`` exists to run the paper's printed M(q) through the same planner
+        (``dcji-pin paper`` reports both); the physical CRBA matrix is the default.
+        """
+        if self.inertia_fn is not None:
+            return np.asarray(self.inertia_fn(q), dtype=float)
         return self.robot.M(q)
 
     def F(self, q: np.ndarray) -> np.ndarray:
         """Reduced inertia F(q) = Gᵀ(q) M(q) G(q) (eq. 24), (m, m), symmetric positive definite."""
         G = self.G(q)
-        F = G.T @ self.robot.M(q) @ G
+        F = G.T @ self.M(q) @ G
         return 0.5 * (F + F.T)
 
     def output(self, q: np.ndarray) -> np.ndarray:

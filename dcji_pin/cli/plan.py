@@ -1,0 +1,212 @@
+"""``dcji-pin plan MODEL``: plan a motion of any model file and write its result folder.
+
+MODEL is a model file (a path, or a bundled model's name such as ``trident_snake_body``).
+Every field of the problem defaults to the model file's ``[problem]`` table; the options
+override them. While it plans, one line per iteration goes to stderr (iteration, ‖e‖, step,
+rollouts, elapsed seconds; none with ``--quiet``). At the end the summary (final error,
+iterations, rollouts, seconds, metrics) and, last, the result folder's path go to stdout.
+The folder (default ``results/<model name>``) is written by :func:`dcji_pin.results.save_plan`.
+
+Exit codes: 0 success; 2 bad input (unknown model, a goal of the wrong size or not finite,
+T <= 0, harmonics < 0, a basis smaller than the output, an option out of range, an output
+folder that is not a result folder) — checked before planning; 1 the planner failed
+(SingularJacobian, Diverged, IterationLimit, or the system turned singular along the motion);
+130 Ctrl-C. Each failure is one line on stderr, and no result folder is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from pathlib import Path
+
+from ..errors import PlanningError, ProblemError, SystemError_
+from ..planner import SCHEMES, IterationRecord, PlannerOptions, Problem, plan
+from ..results import check_output_folder, save_plan
+from ..spec import parse_number
+from ..system import load
+
+__all__ = ["EXIT_PLANNING_FAILED", "format_summary", "register", "run"]
+
+EXIT_PLANNING_FAILED = 1
+INVERSES = ("dc", "mp", "damped")
+BASES = ("trig", "legendre")
+ON_SINGULAR = ("raise", "damp")
+
+# argparse takes "-1" for a value but "-pi/2", "-inf" or "-1e-3" for an unknown option; a
+# value of --goal may be any of them. This matcher (per parser) tells argparse they are values.
+_NEGATIVE_VALUE = re.compile(r"^-\s*(?:\.?\d|pi|inf|nan)", re.IGNORECASE)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``plan`` subcommand."""
+    p = subparsers.add_parser(
+        "plan", help="plan a motion of a model file's robot and write a result folder",
+        description="Plan a motion with a Jacobian inverse in the endogenous configuration "
+                    "space (defaults from the model file's [problem]) and write a result "
+                    "folder: results.json, trajectory.csv and plots. Progress goes to stderr, "
+                    "the summary and the folder's path to stdout.")
+    p._negative_number_matcher = _NEGATIVE_VALUE  # values like -pi/2 (see _NEGATIVE_VALUE)
+    p.add_argument("model", metavar="MODEL",
+                   help="model file (path, or a bundled name such as trident_snake_body)")
+    p.add_argument("--goal", nargs="+", metavar="Y",
+                   help="the output y_d, r values (numbers or expressions like pi/2, -3pi/4); "
+                        "default: problem.goal")
+    p.add_argument("--inverse", default="dc", metavar="{dc,mp,damped}",
+                   help="Jacobian inverse: dc (dynamically consistent), mp (Moore-Penrose), "
+                        "damped (default: dc)")
+    p.add_argument("--T", dest="T", metavar="T", help="horizon [s] (default: problem.T)")
+    p.add_argument("--harmonics", metavar="K",
+                   help="trig: harmonics per input; legendre: highest degree "
+                        "(default: problem.basis.harmonics)")
+    p.add_argument("--basis", metavar="{trig,legendre}",
+                   help="basis family (default: problem.basis.family)")
+    p.add_argument("--raw-basis", action="store_true",
+                   help="raw (not orthonormal) basis functions")
+    p.add_argument("--scheme", default="homotopy", metavar="{" + ",".join(SCHEMES) + "}",
+                   help="continuation scheme (default: homotopy)")
+    p.add_argument("--gamma-dtheta", metavar="X",
+                   help=f"euler: the step γΔθ (default: {PlannerOptions.gamma_dtheta})")
+    p.add_argument("--tol", metavar="TOL",
+                   help=f"stop when ‖e‖ < TOL (default: {PlannerOptions.tol:g})")
+    p.add_argument("--steps", metavar="N",
+                   help=f"RK4 steps of every rollout (default: {PlannerOptions.steps})")
+    p.add_argument("--max-iterations", metavar="N",
+                   help=f"iteration limit (default: {PlannerOptions.max_iterations})")
+    p.add_argument("--on-singular", default="raise", metavar="{raise,damp}",
+                   help="on a singular mobility matrix: raise (fail) or damp (switch to the "
+                        "damped inverse) (default: raise)")
+    p.add_argument("--out", metavar="DIR",
+                   help="result folder (default: results/<model name>)")
+    p.add_argument("--no-plots", action="store_true", help="write no plots")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=run)
+
+
+# ---------------------------------------------------------------------- parsing
+def _number(text: str | None, field: str) -> float | None:
+    """A float from a number or a π expression; None stays None. Non-finite values pass."""
+    if text is None:
+        return None
+    try:
+        return parse_number(text, field)
+    except ValueError:
+        pass
+    try:
+        return float(text)  # also "nan", "inf", which the checks downstream name
+    except ValueError:
+        raise ProblemError(field, text, "expected a number or an expression like pi/2") \
+            from None
+
+
+def _integer(text: str | None, field: str, minimum: int) -> int | None:
+    if text is None:
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise ProblemError(field, text, "expected an integer") from None
+    if value < minimum:
+        raise ProblemError(field, value, f"must be >= {minimum}")
+    return value
+
+
+def _choice(value: str | None, field: str, options: tuple[str, ...]) -> str | None:
+    if value is not None and value not in options:
+        raise ProblemError(field, value, f"must be one of {', '.join(options)}")
+    return value
+
+
+def _options(args: argparse.Namespace) -> PlannerOptions:
+    changes: dict = {"inverse": _choice(args.inverse, "inverse", INVERSES),
+                     "scheme": _choice(args.scheme, "scheme", SCHEMES),
+                     "on_singular": _choice(args.on_singular, "on_singular", ON_SINGULAR)}
+    for name in ("tol", "gamma_dtheta"):
+        x = _number(getattr(args, name), name)
+        if x is not None:
+            if not (math.isfinite(x) and x > 0):
+                raise ProblemError(name, x, "must be a finite number > 0")
+            changes[name] = x
+    for name in ("steps", "max_iterations"):
+        n = _integer(getattr(args, name), name, 1)
+        if n is not None:
+            changes[name] = n
+    return PlannerOptions(**changes).validate()
+
+
+def problem_from_args(args: argparse.Namespace):
+    """The system and the problem the arguments ask for.
+
+    Raises:
+        ModelError and subclasses: the model cannot be loaded.
+        ProblemError: a value is out of range (named by its field).
+    """
+    system = load(args.model)
+    goal = None
+    if args.goal is not None:
+        goal = [_number(g, f"goal[{i}]") for i, g in enumerate(args.goal)]
+    T = _number(args.T, "T")
+    if T is not None and not (math.isfinite(T) and T > 0):
+        raise ProblemError("T", T, "the horizon must be a finite number > 0")
+    harmonics = _integer(args.harmonics, "harmonics", 0)
+    family = _choice(args.basis, "basis", BASES)
+    normalized = False if args.raw_basis else None
+    problem = Problem.from_system(system, goal=goal, T=T, harmonics=harmonics, family=family,
+                                  normalized=normalized)
+    return system, problem
+
+
+# ---------------------------------------------------------------------- output
+def _progress_line(rec: IterationRecord) -> str:
+    return (f"iteration {rec.iteration:4d}  |e| = {rec.error:.3e}  step {rec.step:.3g}  "
+            f"rollouts {rec.rollouts:5d}  {rec.time:8.2f} s")
+
+
+def format_summary(result, model_name: str) -> str:
+    """The summary printed after a plan (a :class:`~dcji_pin.planner.PlanResult`)."""
+    problem = result.problem
+    names = problem.system.output_map.names
+    goal = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, problem.goal, strict=True))
+    reached = "reached" if result.success else "NOT reached"
+    lines = [
+        f"model        {model_name}",
+        f"goal         {goal}",
+        f"inverse      {result.options.inverse}, scheme {result.options.scheme}, "
+        f"basis {problem.basis.family} (s = {problem.basis.s}), T = {problem.basis.T:g} s, "
+        f"{result.options.steps} RK4 steps",
+        f"final error  {result.final_error:.3e} (tol {result.options.tol:.1e}): {reached}",
+        f"iterations   {result.iterations}",
+        f"rollouts     {result.rollouts}",
+        f"seconds      {result.seconds:.3f}",
+    ]
+    units = {"length": "m", "area_signed": "m²", "area_lobes": "m²"}
+    if result.metrics:
+        lines.append("metrics      " + ", ".join(
+            f"{k} = {v:.6g}" + (f" {units[k]}" if k in units else "")
+            for k, v in result.metrics.items()))
+    for event in result.events:
+        lines.append(f"event        {event}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``dcji-pin plan``; returns the exit code (bad input raises DcjiError → 2)."""
+    system, problem = problem_from_args(args)
+    options = _options(args)
+    name = system.spec.name if system.spec is not None else Path(args.model).stem
+    out = check_output_folder(args.out if args.out is not None else Path("results") / name)
+
+    def progress(rec: IterationRecord) -> None:
+        print(_progress_line(rec), file=sys.stderr, flush=True)
+
+    try:
+        result = plan(problem, options, None if args.quiet else progress)
+    except (PlanningError, SystemError_) as exc:
+        print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)
+        return EXIT_PLANNING_FAILED
+    folder = save_plan(result, out, plots=not args.no_plots)
+    print(format_summary(result, name))
+    print(folder)
+    return 0
