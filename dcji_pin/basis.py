@@ -126,7 +126,7 @@ class LegendreBasis(Basis):
     def functions(self, t):
         t_arr = np.asarray(t, dtype=float)
         x = 2.0 * t_arr / self.T - 1.0
-        out = npleg.legvander(x, self.degree)  # (..., k)
+        out = npleg.legvander(x.ravel(), self.degree).reshape(*x.shape, self.k)  # (..., k)
         return out * self._scale
 
     def describe(self) -> dict:

@@ -137,11 +137,18 @@ class Rollout:
                  trajectory: bool = False) -> Endogenous:
         """Run one rollout at λ (s,) and return K and, as asked, J, R and the trajectory.
 
+        A motion that overflows is not an error here: K (and J) come out non-finite, with no
+        RuntimeWarning printed, and the planner reports it (Diverged).
+
         Raises:
             SingularInputError / ConstraintRankError: the system is singular along the path.
             ProblemError: λ has the wrong shape or is not finite; or the metric is asked for
                 but the grid is too coarse for the basis (see :attr:`metric_resolved`).
         """
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._evaluate(lam, jacobian, metric, trajectory)
+
+    def _evaluate(self, lam, jacobian: bool, metric: bool, trajectory: bool) -> Endogenous:
         lam = self._check_lam(lam)
         if metric and not self.metric_resolved:
             raise ProblemError("steps", self.steps,
