@@ -41,7 +41,7 @@ from .model import RobotModel
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
 __all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "finite_configuration",
-           "frame_velocity_derivative"]
+           "frame_velocity_derivative", "lwa_derivative_from_local"]
 
 RANK_RTOL = 1e-9
 """Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
@@ -88,6 +88,31 @@ class VelocityRows:
                 self.constant[i] = const
         self._stack = np.zeros((6 * len(keys), nv))
 
+    @classmethod
+    def concatenate(cls, nv: int, *blocks: VelocityRows) -> VelocityRows:
+        """The rows of ``blocks`` one under the other, over the union of their frame keys.
+
+        [A_raw; S] of :mod:`dcji_pin.system` is one such stack: one pass over the frames
+        then gives both, and their derivatives.
+        """
+        out = cls(nv, [])
+        keys: list[tuple[int, str]] = []
+        for b in blocks:
+            keys.extend(k for k in b.keys if k not in keys)
+        n = sum(b.n for b in blocks)
+        out.n, out.keys = n, keys
+        out.combination = np.zeros((n, 6 * len(keys)))
+        out.constant = np.zeros((n, nv))
+        row = 0
+        for b in blocks:
+            for j, key in enumerate(b.keys):
+                k = keys.index(key)
+                out.combination[row:row + b.n, 6 * k:6 * k + 6] += b.combination[:, 6 * j:6 * j + 6]
+            out.constant[row:row + b.n] = b.constant
+            row += b.n
+        out._stack = np.zeros((6 * len(keys), nv))
+        return out
+
     def matrix(self, model: pin.Model, data: pin.Data) -> np.ndarray:
         """The rows at the kinematics stored in ``data`` (after computeJointJacobians). (n, nv)."""
         if not self.keys:
@@ -121,8 +146,35 @@ def finite_configuration(q) -> np.ndarray:
     return q
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+def _cross_matrix_map() -> np.ndarray:
+    """E (3, 9) with (a @ E).reshape(3, 3) = [a]× for a row a (3,): the cross product matrix."""
+    E = np.zeros((3, 3, 3))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        E[k, i, j], E[k, j, i] = -1.0, 1.0
+    return E.reshape(3, 9)
+
+
+_CROSS = _cross_matrix_map()
+
+
+def lwa_derivative_from_local(d_local: np.ndarray, J_lwa: np.ndarray, R: np.ndarray,
+                              v: np.ndarray) -> np.ndarray:
+    """∂(J_f^LWA(q) v)/∂q (6, nv) from the LOCAL derivative, at fixed v.
+
+    ν = R ν_loc, so ∂ν/∂q = R ∂ν_loc/∂q − [ν]× J_ω for the linear and the angular halves
+    alike (J_ω = J_lwa[3:], the angular Jacobian in world axes, 3 × nv).
+
+    Args:
+        d_local: ∂(J_f^LOCAL v)/∂q, (6, nv).
+        J_lwa: J_f^LOCAL_WORLD_ALIGNED at the same q, (6, nv).
+        R: the frame's rotation in the world, (3, 3).
+        v: the velocity (nv,).
+    """
+    nv = d_local.shape[1]
+    nu = (J_lwa @ v).reshape(2, 3)  # (linear, angular) frame velocity in world axes
+    skews = (nu @ _CROSS).reshape(2, 3, 3)  # [ν_lin]×, [ν_ang]×
+    out = R @ d_local.reshape(2, 3, nv) - skews @ J_lwa[3:]
+    return out.reshape(6, nv)
 
 
 def frame_velocity_derivative(model: pin.Model, data: pin.Data, frame_id: int, ref: str,
@@ -132,7 +184,8 @@ def frame_velocity_derivative(model: pin.Model, data: pin.Data, frame_id: int, r
     Needs ``pin.computeForwardKinematicsDerivatives(model, data, q, v, 0)`` first (which also
     fills the joint Jacobians). LOCAL comes from Pinocchio; LOCAL_WORLD_ALIGNED is rotated
     from it: ν = R ν_loc, ∂ν/∂q = R ∂ν_loc/∂q − [ν]× J_ω (J_ω: the frame's angular Jacobian
-    in world axes, 3 × nv), for the linear and the angular part alike.
+    in world axes, 3 × nv), for the linear and the angular part alike
+    (:func:`lwa_derivative_from_local`).
     """
     d_local = pin.getFrameVelocityDerivatives(model, data, frame_id, pin.LOCAL)[0]
     if ref == "LOCAL":
@@ -140,14 +193,8 @@ def frame_velocity_derivative(model: pin.Model, data: pin.Data, frame_id: int, r
     if ref != "LOCAL_WORLD_ALIGNED":  # pragma: no cover - the frames are fixed by this module
         raise ValueError(f"unknown reference frame {ref!r}")
     J_lwa = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
-    nu = J_lwa @ v  # (6,) frame velocity in LWA
-    frame = model.frames[frame_id]
-    R = data.oMi[frame.parentJoint].rotation @ frame.placement.rotation
-    J_w = J_lwa[3:]
-    out = np.empty((6, model.nv))
-    out[:3] = R @ d_local[:3] - _skew(nu[:3]) @ J_w
-    out[3:] = R @ d_local[3:] - _skew(nu[3:]) @ J_w
-    return out
+    R = pin.updateFramePlacement(model, data, frame_id).rotation
+    return lwa_derivative_from_local(d_local, J_lwa, R, v)
 
 
 def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):

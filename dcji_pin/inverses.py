@@ -174,7 +174,7 @@ def make_inverse(name: str, damping: float = 1e-3) -> JacobianInverse:
     """
     from .errors import ProblemError
 
-    key = name.lower()
+    key = name.lower() if isinstance(name, str) else None
     if key not in INVERSES:
         raise ProblemError("inverse", name, f"must be one of {', '.join(INVERSES)}")
     return Damped(damping) if key == "damped" else INVERSES[key]()

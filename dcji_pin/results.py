@@ -67,6 +67,8 @@ RESULTS_FILE = "results.json"
 TRAJECTORY_FILE = "trajectory.csv"
 PLOTS = ("xy", "error", "controls", "coordinates")
 """The plot stems a result folder may hold (each as .png and .svg)."""
+LABELS = {"dc": "DCJI", "mp": "MPJI", "damped": "damped"}
+"""Legend labels of the inverses in the plots."""
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -175,14 +177,15 @@ def _write_plots(result: PlanResult, folder: Path) -> list[str]:
     problem = result.problem
     system = problem.system
     traj = result.trajectory
+    label = LABELS.get(result.options.inverse, result.options.inverse)
     stems: list[str] = []
     if system.robot.has_planar_base and {"x", "y"} <= set(traj.coordinate_names):
         # the goal marks the XY plot only when the output is the base pose (x, y, θ)
         goal = problem.goal if system.output_map.spec.type == "base_pose" else None
-        plots.plot_xy({result.options.inverse.upper(): traj}, system.robot, folder / "xy",
+        plots.plot_xy({label: traj}, system.robot, folder / "xy",
                       goal=goal)
         stems.append("xy")
-    plots.plot_error(result.errors, folder / "error", label=result.options.inverse.upper())
+    plots.plot_error(result.errors, folder / "error", label=label)
     plots.plot_controls(traj, folder / "controls")
     plots.plot_coordinates(traj, folder / "coordinates")
     stems += ["error", "controls", "coordinates"]
@@ -244,7 +247,8 @@ class HistoryEntry:
 
     Attributes:
         iteration: its index (0 = λ0).
-        error: ‖e‖ recorded by the planner [output units].
+        error: the error the planner recorded, as ``IterationRecord.error`` [output units]
+            (‖K(λ) − y_d‖; for a homotopy step, the corrector's residual against y(s)).
         time: seconds since the start of planning.
         rollouts: rollouts run so far.
         step: the step taken to get here (γΔθ, Δs, 1 for Newton; nan if not recorded).
@@ -342,10 +346,11 @@ class LoadedResult:
         from .system import load
 
         system = load(self.model_path())
-        if list(system.robot.coordinate_names) != self.coordinates:
+        names = list(system.robot.coordinate_names)
+        if names != self.coordinates:
             raise ResultError(self.folder / RESULTS_FILE,
-                              f"the model's coordinates ({', '.join(system.robot.coordinate_names)})"
-                              f" differ from the saved ones ({', '.join(self.coordinates)})")
+                              f"the model's coordinates ({', '.join(names)}) differ from the "
+                              f"saved ones ({', '.join(self.coordinates)})")
         return system
 
     def problem(self, system=None) -> Problem:

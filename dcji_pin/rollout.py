@@ -14,14 +14,23 @@ What one :meth:`Rollout.evaluate` returns (an :class:`Endogenous`):
 * the trajectory (t, c, ċ, u) on the step nodes.
 
 The mobility matrix J Jᵀ and the DC mobility matrix D = J R⁻¹ Jᵀ follow from J and R.
+
+How it is computed: the RK4 loop in Python runs only what the state needs, G(q) P(t) λ at
+the four stages of every step (and, for J, ∂(G u)/∂q there: :meth:`System.kernels`). Since
+each RK4 step is linear in Ξ, Ξ_{n+1} = Φ_n Ξ_n + Γ_n with Φ_n (nv, nv) and Γ_n (nv, s)
+built from the stages' ∂(G u)/∂q and G P; all Φ_n, Γ_n are formed at once after the loop
+(batched matrix products) and composed pairwise (log₂ N batched products). Likewise M(q)
+and F = Gᵀ M G at the nodes, and R as one (m², N+1) × (N+1, k²) product.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
+import pinocchio as pin
 
 from .basis import Basis
 from .errors import ProblemError
@@ -60,6 +69,25 @@ class Endogenous:
     def mobility_dc(self) -> np.ndarray:
         """The DC mobility matrix D = J R⁻¹ Jᵀ (r, r) (eq. 40)."""
         return self.J @ np.linalg.solve(self.R, self.J.T)
+
+
+def _compose_steps(Phi: np.ndarray, Gam: np.ndarray) -> np.ndarray:
+    """Ξ_N of Ξ_{n+1} = Φ_n Ξ_n + Γ_n, Ξ_0 = 0, for Φ (N, nv, nv), Γ (N, nv, s): (nv, s).
+
+    Pairs of consecutive steps are composed, (Φ_b, Γ_b) ∘ (Φ_a, Γ_a) = (Φ_b Φ_a, Φ_b Γ_a + Γ_b),
+    level by level: ⌈log₂ N⌉ batched products instead of N small ones.
+    """
+    while len(Phi) > 1:
+        n = len(Phi)
+        even = n - n % 2
+        Pa, Pb = Phi[0:even:2], Phi[1:even:2]
+        Ga, Gb = Gam[0:even:2], Gam[1:even:2]
+        P_new, G_new = Pb @ Pa, Pb @ Ga + Gb
+        if n % 2:
+            P_new = np.concatenate([P_new, Phi[-1:]])
+            G_new = np.concatenate([G_new, Gam[-1:]])
+        Phi, Gam = P_new, G_new
+    return Gam[0]
 
 
 def _simpson_weights(n_steps: int, h: float) -> np.ndarray:
@@ -119,6 +147,14 @@ class Rollout:
         eig = np.linalg.eigvalsh(gram)
         self.metric_resolved = bool(eig[0] > 1e-10 * eig[-1])
         self.count = 0
+        k = basis.k
+        # f at the four RK4 stages of every step, (N, 4, k); w_n f_n ⊗ f_n, (N+1, k²)
+        self._f_stage = np.stack([self._f_node[:-1], self._f_mid, self._f_mid,
+                                  self._f_node[1:]], axis=1)
+        self._wff = (self._w[:, None, None] * self._f_node[:, :, None]
+                     * self._f_node[:, None, :]).reshape(self.steps + 1, k * k)
+        robot = system.robot
+        self._q_of = partial(pin.integrate, robot.model, robot.q_neutral)  # q(c), (nq,)
 
     @property
     def s(self) -> int:
@@ -160,84 +196,107 @@ class Rollout:
         nv, m, k = sysm.nv, sysm.m, self.basis.k
         s = m * k
         h = self.h
+        hh, h6 = 0.5 * h, h / 6.0
         N = self.steps
         Lam = lam.reshape(m, k)
         U_node = self._f_node @ Lam.T  # (N+1, m)
         U_mid = self._f_mid @ Lam.T  # (N, m)
-        f_node, f_mid = self._f_node, self._f_mid
-        q_of = robot.q_from_coordinates
-        evaluate = sysm.evaluate
+        kernels = sysm.kernels()
+        stage = kernels.full if jacobian else kernels.velocity
+        q_of = self._q_of
+        isfinite, all_finite = math.isfinite, np.isfinite
 
         c = self.c0.copy()
-        Xi = np.zeros((nv, s)) if jacobian else None
-        keep = trajectory or metric
         C_hist = np.empty((N + 1, nv)) if trajectory else None
         V_hist = np.empty((N + 1, nv)) if trajectory else None
+        Q_nodes = np.empty((N + 1, robot.nq)) if metric else None
         G_nodes = np.empty((N + 1, nv, m)) if metric else None
-        M_nodes = np.empty((N + 1, nv, nv)) if metric else None
-
-        def GP(G, f):
-            # G(q) P(t): (nv, s), column block j = G[:, j] f(t)ᵀ
-            return (G[:, :, None] * f[None, None, :]).reshape(nv, s)
-
+        Gs: list[np.ndarray] = []  # G at the 4 stages of every step (for J)
+        Ds: list[np.ndarray] = []  # ∂(G u)/∂q there
+        done = 0
         for n in range(N):
-            q1 = q_of(c)
-            e1 = evaluate(q1, U_node[n])
-            if keep:
-                if trajectory:
-                    C_hist[n], V_hist[n] = c, e1.v
-                if metric:
-                    G_nodes[n] = e1.G
-                    M_nodes[n] = sysm.M(q1)
-            k1 = e1.v
-            c2 = c + 0.5 * h * k1
-            if not np.all(np.isfinite(c2)):  # overflow inside the step: as at its end
+            q = q_of(c)
+            r1 = stage(q, U_node[n])
+            k1 = r1[1]
+            if trajectory:
+                C_hist[n], V_hist[n] = c, k1
+            if metric:
+                Q_nodes[n], G_nodes[n] = q, r1[0]
+            # a non-finite stage ends the motion there (sum finite => every entry finite)
+            c2 = c + hh * k1
+            if not isfinite(c2.sum()) and not all_finite(c2).all():
                 c = c2
                 break
-            e2 = evaluate(q_of(c2), U_mid[n])
-            k2 = e2.v
-            c3 = c + 0.5 * h * k2
-            if not np.all(np.isfinite(c3)):
+            r2 = stage(q_of(c2), U_mid[n])
+            k2 = r2[1]
+            c3 = c + hh * k2
+            if not isfinite(c3.sum()) and not all_finite(c3).all():
                 c = c3
                 break
-            e3 = evaluate(q_of(c3), U_mid[n])
-            k3 = e3.v
+            r3 = stage(q_of(c3), U_mid[n])
+            k3 = r3[1]
             c4 = c + h * k3
-            if not np.all(np.isfinite(c4)):
+            if not isfinite(c4.sum()) and not all_finite(c4).all():
                 c = c4
                 break
-            e4 = evaluate(q_of(c4), U_node[n + 1])
-            k4 = e4.v
+            r4 = stage(q_of(c4), U_node[n + 1])
+            k4 = r4[1]
             if jacobian:
-                d1 = e1.dGu @ Xi + GP(e1.G, f_node[n])
-                d2 = e2.dGu @ (Xi + 0.5 * h * d1) + GP(e2.G, f_mid[n])
-                d3 = e3.dGu @ (Xi + 0.5 * h * d2) + GP(e3.G, f_mid[n])
-                d4 = e4.dGu @ (Xi + h * d3) + GP(e4.G, f_node[n + 1])
-                Xi = Xi + (h / 6.0) * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-            c = c + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            if not np.all(np.isfinite(c)):
+                Gs.extend((r1[0], r2[0], r3[0], r4[0]))
+                Ds.extend((r1[2], r2[2], r3[2], r4[2]))
+            c = c + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            done = n + 1
+            if not isfinite(c.sum()) and not all_finite(c).all():
                 break  # reported through K below; the planner treats non-finite K as failure
         self.count += 1
 
+        finite = done == N and bool(np.all(np.isfinite(c)))
         q_T = q_of(c)
         K = sysm.output_map.value(q_T)
-        J = sysm.output_map.jacobian(q_T) @ Xi if jacobian else None
+        J = None
+        if jacobian:
+            if finite:
+                Xi = self._xi(np.array(Gs).reshape(N, 4, nv, m),
+                              np.array(Ds).reshape(N, 4, nv, nv), s)
+                J = sysm.output_map.jacobian(q_T) @ Xi
+            else:
+                J = np.full((sysm.r, s), np.nan)
         R = None
         traj = None
-        if keep and np.all(np.isfinite(c)):
-            e_T = evaluate(q_T, U_node[N])
+        if (trajectory or metric) and finite:
+            G_T, v_T = kernels.velocity(q_T, U_node[N])
             if trajectory:
-                C_hist[N], V_hist[N] = c, e_T.v
+                C_hist[N], V_hist[N] = c, v_T
                 traj = Trajectory(self.t.copy(), C_hist, U_node.copy(),
                                   tuple(robot.coordinate_names), tuple(sysm.input_labels),
                                   V_hist)
             if metric:
-                G_nodes[N] = e_T.G
-                M_nodes[N] = sysm.M(q_T)
-                F = np.einsum("nai,nab,nbj->nij", G_nodes, M_nodes, G_nodes)  # (N+1, m, m)
-                R = np.einsum("n,nab,ni,nj->aibj", self._w, F, f_node, f_node).reshape(s, s)
+                Q_nodes[N], G_nodes[N] = q_T, G_T
+                M = sysm.M_batch(Q_nodes)  # (N+1, nv, nv)
+                F = np.swapaxes(G_nodes, 1, 2) @ (M @ G_nodes)  # (N+1, m, m)
+                R = F.reshape(N + 1, m * m).T @ self._wff  # (m·m, k·k): Σ_n w_n F_n ⊗ f_n f_nᵀ
+                R = R.reshape(m, m, k, k).transpose(0, 2, 1, 3).reshape(s, s)
                 R = 0.5 * (R + R.T)
         return Endogenous(lam.copy(), K, J, R, traj, c.copy())
+
+    def _xi(self, G: np.ndarray, D: np.ndarray, s: int) -> np.ndarray:
+        """Ξ_N = ∂c_N/∂λ (nv, s) from the stages' G (N, 4, nv, m) and ∂(G u)/∂q (N, 4, nv, nv).
+
+        With d_i = D_i (Ξ + a_i h d_{i−1}) + G_i P(t_i) (a = 0, ½, ½, 1) and
+        Ξ_{n+1} = Ξ_n + h/6 (d_1 + 2 d_2 + 2 d_3 + d_4): each d_i = P_i Ξ_n + Q_i, and the step
+        is Ξ_{n+1} = Φ_n Ξ_n + Γ_n, Φ_n = I + h/6 (P_1 + 2P_2 + 2P_3 + P_4), Γ_n likewise.
+        """
+        N, _, nv, m = G.shape
+        h = self.h
+        B = (G[..., None] * self._f_stage[:, :, None, None, :]).reshape(N, 4, nv, s)  # G P
+        A1, A2, A3, A4 = D[:, 0], D[:, 1], D[:, 2], D[:, 3]
+        P1, Q1 = A1, B[:, 0]
+        P2, Q2 = A2 + (0.5 * h) * (A2 @ P1), B[:, 1] + (0.5 * h) * (A2 @ Q1)
+        P3, Q3 = A3 + (0.5 * h) * (A3 @ P2), B[:, 2] + (0.5 * h) * (A3 @ Q2)
+        P4, Q4 = A4 + h * (A4 @ P3), B[:, 3] + h * (A4 @ Q3)
+        Phi = np.eye(nv) + (h / 6.0) * (P1 + 2.0 * P2 + 2.0 * P3 + P4)
+        Gam = (h / 6.0) * (Q1 + 2.0 * Q2 + 2.0 * Q3 + Q4)
+        return _compose_steps(Phi, Gam)
 
     def K(self, lam: np.ndarray) -> np.ndarray:
         """K(λ) alone (r,) — no Jacobian, no metric."""

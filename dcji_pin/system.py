@@ -13,6 +13,9 @@ so that A G = 0 and S G = I. Differentiating N(q) G(q) u = [0; u] at fixed u giv
 whose right-hand side is a combination of Pinocchio's frame-velocity derivatives
 (``computeForwardKinematicsDerivatives`` + ``getFrameVelocityDerivatives``, see
 :func:`~dcji_pin.constraints.frame_velocity_derivative`): no finite differences.
+The rows of A and S are one :class:`~dcji_pin.constraints.VelocityRows` stack, so one pass
+over the frames gives N and one more (at v) its derivative; :meth:`System.kernels` are these
+two passes as plain functions, the inner loop of a rollout.
 Derivatives with respect to q are taken in the tangent space (nv columns); all joints being
 abelian (see :mod:`dcji_pin.model`), they equal derivatives in the named coordinates.
 
@@ -21,17 +24,28 @@ Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
-from .constraints import Constraints, Term, VelocityRows, finite_configuration
+from .constraints import (
+    RANK_RTOL,
+    Constraints,
+    Term,
+    VelocityRows,
+    finite_configuration,
+    frame_velocity_derivative,
+    lwa_derivative_from_local,
+)
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
 from .model import RobotModel, load_robot
 from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, OutputSpec, read_model_file
 
-__all__ = ["COND_MAX", "Output", "StageEval", "System", "load"]
+__all__ = ["COND_MAX", "Output", "StageEval", "StageKernels", "System", "load"]
 
 COND_MAX = 1e10
 """[A; S] counts as singular when its 1-norm condition number exceeds this."""
@@ -50,6 +64,18 @@ class StageEval:
     G: np.ndarray
     v: np.ndarray
     dGu: np.ndarray
+
+
+class StageKernels(NamedTuple):
+    """The rollout's inner loop at one (q, u), as plain functions (see :meth:`System.kernels`).
+
+    Attributes:
+        full: (q (nq,), u (m,)) -> (G (nv, m), v = G u (nv,), ∂(G u)/∂q (nv, nv)).
+        velocity: (q, u) -> (G, v), without the derivative pass.
+    """
+
+    full: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+    velocity: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 class Output:
@@ -135,8 +161,11 @@ class System:
         if len(self.inputs) != expected or expected <= 0:
             raise InputCountError(len(self.inputs), expected, robot.nv, constraints.rank)
         self.S_rows = VelocityRows(robot.nv, _input_rows(robot, self.inputs))
+        # [A_raw; S] (l_raw + m, nv): one pass over the frames gives both
+        self.rows = VelocityRows.concatenate(robot.nv, constraints.raw, self.S_rows)
         self._zero_nv = np.zeros(robot.nv)
         self._zero_I = np.vstack([np.zeros((self.l, self.m)), np.eye(self.m)])  # (nv, m)
+        self._kernels: StageKernels | None = None
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -175,9 +204,11 @@ class System:
         q = finite_configuration(q)
         model, data = self.robot.model, self.robot.data
         pin.computeJointJacobians(model, data, q)
-        A_raw = self.constraints.raw.matrix(model, data)
+        NS = self.rows.matrix(model, data)  # [A_raw; S]
+        l_raw = self.constraints.raw.n
+        A_raw = NS[:l_raw]
         A, W = self.constraints.reduce(A_raw, q)
-        N = np.vstack([A, self.S_rows.matrix(model, data)])
+        N = NS if W is None else np.vstack([A, NS[l_raw:]])
         return N, W, A_raw
 
     def _invert(self, N: np.ndarray, q: np.ndarray, A_raw: np.ndarray) -> np.ndarray:
@@ -218,18 +249,45 @@ class System:
         return self._invert(N, q, A_raw) @ self._zero_I
 
     def evaluate(self, q: np.ndarray, u: np.ndarray) -> StageEval:
-        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (two kinematics passes: the second needs v)."""
-        model, data = self.robot.model, self.robot.data
-        N, W, A_raw = self._N(q)
-        Ninv = self._invert(N, q, A_raw)
-        G = Ninv[:, self.l:]
-        v = G @ u
-        pin.computeForwardKinematicsDerivatives(model, data, q, v, self._zero_nv)
-        dA = self.constraints.raw.derivative(model, data, v)
-        if W is not None:
-            dA = W @ dA
-        dNv = np.vstack([dA, self.S_rows.derivative(model, data, v)])
-        return StageEval(G, v, -Ninv @ dNv)
+        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (two kinematics passes: the second needs v).
+
+        Raises:
+            ProblemError: q is not finite.
+            SingularInputError / ConstraintRankError: as :meth:`G`.
+        """
+        q = finite_configuration(q)
+        G, v, dGu = self.kernels().full(q, np.asarray(u, dtype=float))
+        return StageEval(G, v, dGu)
+
+    def kernels(self) -> StageKernels:
+        """The two passes of :meth:`evaluate` as plain functions, for a rollout's inner loop.
+
+        ``full(q, u)``: computeJointJacobians, the frames' Jacobians into one stack, N = [A; S]
+        (reduced by rank when the rows are redundant), N⁻¹ by LU (LAPACK getrf/getri) with
+        the 1-norm condition check of :meth:`G`, v = G u; then
+        computeForwardKinematicsDerivatives at (q, v) and ∂(N v)/∂q from the frames' velocity
+        derivatives, ∂(G u)/∂q = −N⁻¹ ∂(N v)/∂q. ``velocity(q, u)`` stops after v.
+
+        The caller guarantees a finite q (nq,) (``evaluate`` checks it); a singular N or a
+        change of rank raises as :meth:`G` does. The functions share scratch space with this
+        system's Pinocchio data: one rollout at a time. The arrays they return are fresh.
+        """
+        if self._kernels is None:
+            self._kernels = _make_kernels(self)
+        return self._kernels
+
+    def M_batch(self, Q: np.ndarray) -> np.ndarray:
+        """M(q) at every row of Q (n, nq): (n, nv, nv), as :meth:`M` row by row."""
+        Q = np.asarray(Q, dtype=float)
+        out = np.empty((len(Q), self.nv, self.nv))
+        if self.inertia_fn is not None:
+            for i, q in enumerate(Q):
+                out[i] = self.inertia_fn(q)
+            return out
+        model, data, crba = self.robot.model, self.robot.data, pin.crba
+        for i, q in enumerate(Q):
+            out[i] = crba(model, data, q)  # upper triangle
+        return np.triu(out) + np.swapaxes(np.triu(out, 1), 1, 2)
 
     def dGu(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """∂(G(q)u)/∂q at fixed u, (nv, nv), exact (Pinocchio kinematic derivatives)."""
@@ -268,6 +326,86 @@ class System:
         """The model file's default initial named coordinates c0 (nv,)."""
         values = self.spec.problem.q0 if self.spec is not None else {}
         return self.robot.coordinates_from_dict(values)
+
+
+def _make_kernels(system: System) -> StageKernels:
+    """The closures of :meth:`System.kernels` (everything they use bound once)."""
+    model, data = system.robot.model, system.robot.data
+    rows = system.rows
+    nv, l, m = system.nv, system.l, system.m  # noqa: E741
+    l_raw = system.constraints.raw.n
+    redundant = system.constraints.redundant
+    comb, neg_comb, const = rows.combination, -rows.combination, rows.constant
+    has_const = bool(np.any(const))
+    stack = np.zeros((6 * len(rows.keys), nv))  # the frames' Jacobians, 6 rows a frame
+    dstack = np.zeros_like(stack)  # their velocity derivatives at v
+    local, lwa, other = [], [], []
+    for k, (fid, ref) in enumerate(rows.keys):
+        group = {"LOCAL": local, "LOCAL_WORLD_ALIGNED": lwa}.get(ref, other)
+        group.append((fid, slice(6 * k, 6 * k + 6), ref))
+    ref_of = {"LOCAL": pin.LOCAL, "LOCAL_WORLD_ALIGNED": pin.LOCAL_WORLD_ALIGNED,
+              "WORLD": pin.WORLD}
+    jac_keys = [(fid, sl, ref_of[ref]) for fid, sl, ref in local + lwa + other]
+    getrf, getri, lange, gesdd = lapack.dgetrf, lapack.dgetri, lapack.dlange, lapack.dgesdd
+    joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
+    fk_derivatives = pin.computeForwardKinematicsDerivatives
+    velocity_derivatives, frame_placement = pin.getFrameVelocityDerivatives, pin.updateFramePlacement
+    LOCAL = pin.LOCAL
+    zero = np.zeros(nv)
+    reduce, invert = system.constraints.reduce, system._invert
+    W_full = np.zeros((nv, l_raw + m))  # blockdiag(W, I_m): [A_raw; S] -> [W A_raw; S]
+    W_full[l:, l_raw:] = np.eye(m)
+
+    def inverse(q):
+        joint_jacobians(model, data, q)
+        for fid, sl, rf in jac_keys:
+            stack[sl] = frame_jacobian(model, data, fid, rf)
+        NS = comb @ stack
+        if has_const:
+            NS += const
+        if redundant:
+            A_raw = NS[:l_raw]
+            U, sigma, _, info = gesdd(A_raw, compute_uv=1, full_matrices=0)
+            tol = RANK_RTOL * max(sigma[0], 1.0)
+            if (info != 0 or l == 0 or not sigma[l - 1] > tol
+                    or (l < sigma.size and sigma[l] > tol)):
+                _, W = reduce(A_raw, q)  # raises ConstraintRankError on a change of rank
+                W_full[:l, :l_raw] = W
+            else:
+                W_full[:l, :l_raw] = U[:, :l].T
+            N = W_full @ NS
+        else:
+            N = NS
+        lu, piv, info = getrf(N)
+        if info == 0:
+            Ninv, info = getri(lu, piv)
+        if info != 0 or not lange("1", N) * lange("1", Ninv) <= COND_MAX:
+            Ninv = invert(N, q, NS[:l_raw])  # raises SingularInputError / ConstraintRankError
+        return Ninv
+
+    def velocity(q, u):
+        G = inverse(q)[:, l:]
+        return G, G @ u
+
+    def full(q, u):
+        Ninv = inverse(q)
+        G = Ninv[:, l:]
+        v = G @ u
+        fk_derivatives(model, data, q, v, zero)
+        for fid, sl, _ in local:
+            dstack[sl] = velocity_derivatives(model, data, fid, LOCAL)[0]
+        for fid, sl, _ in lwa:
+            dstack[sl] = lwa_derivative_from_local(
+                velocity_derivatives(model, data, fid, LOCAL)[0], stack[sl],
+                frame_placement(model, data, fid).rotation, v)
+        for fid, sl, ref in other:  # pragma: no cover - the rows use LOCAL and LWA only
+            dstack[sl] = frame_velocity_derivative(model, data, fid, ref, v)
+        dN = neg_comb @ dstack  # −∂(N_raw v)/∂q
+        if redundant:
+            dN = W_full @ dN
+        return G, v, Ninv @ dN
+
+    return StageKernels(full, velocity)
 
 
 def load(path) -> System:

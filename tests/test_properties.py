@@ -180,11 +180,11 @@ def test_right_inverses_and_dynamic_consistency_on_rollouts(drawn):
 
 
 @st.composite
-def matrices(draw):
+def matrices(draw, full_rank: bool = False):
     """(J (r, s), R (s, s) SPD with eigenvalues in [0.1, 10], rank k of J)."""
     r = draw(st.integers(1, 5))
     s = draw(st.integers(r, 12))
-    k = draw(st.integers(0, r))
+    k = r if full_rank else draw(st.integers(0, r))
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     J = rng.standard_normal((r, k)) @ rng.standard_normal((k, s)) if k else np.zeros((r, s))
@@ -227,11 +227,10 @@ def test_singular_configurations_of_JJt_and_D_coincide(drawn):
 
 
 @settings(max_examples=40, **SETTINGS)
-@given(matrices())
+@given(matrices(full_rank=True))
 def test_dynamic_consistency_on_random_matrices(drawn):
-    J, R, k = drawn
+    J, R, _ = drawn
     r, s = J.shape
-    assume(k == r)
     dc = DynamicallyConsistent().inverse(J, R).Jsharp
     assert np.abs(J @ dc - np.eye(r)).max() <= 1e-8
     JRinv = np.linalg.solve(R, J.T).T
@@ -271,6 +270,7 @@ def test_error_decays_exponentially_along_the_flow(name, direction, inverse):
         e_start = y0 - goal
         cosine = e_end @ e_start / (np.linalg.norm(e_end) * np.linalg.norm(e_start))
         assert cosine > 1.0 - 1e-3
-        assert deviations[a] <= 1.5 * a * 0.8 + 0.02 * a
+        # Euler's (1 − a)^i against e^{−a i}: a relative gap of a · γθ / 2 at first order
+        assert deviations[a] <= 0.75 * a * 0.8 + 5e-3
     # first order: halving γΔθ halves the deviation from e0 e^{−γθ} (not a loose match)
     assert deviations[0.02] < 0.7 * deviations[0.04]
