@@ -220,8 +220,9 @@ class IterationRecord:
 
     Attributes:
         iteration: its index (0 = λ0).
-        error: ‖e‖ = ‖K(λ) − y_d‖.
-        lam: λ (s,).
+        error: ‖e‖ = ‖K(λ) − y_d‖ at ``lam``.
+        lam: λ (s,) (for ``homotopy``: the predicted point of the step; its distance to the
+            goal follows the segment, ‖e‖ ≈ (1 − s) ‖e0‖).
         time: seconds since the start.
         rollouts: rollouts run so far.
         step: the step taken to get here (γΔθ, Δs, or 1 for Newton).
@@ -545,7 +546,7 @@ def _homotopy(run: _Runner):
         it += 1
         s_now = s_new
         run.check(it, rnorm)
-        run.record(it, rnorm, lam_p, ds, resp.sigma_min)
+        run.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min)
         nodes.append(s_now)
         ks.append(k_new)
         ds *= float(np.clip(0.9 * factor, 0.5, 2.0))

@@ -20,8 +20,8 @@ projected onto the ground plane XY:
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -33,6 +33,7 @@ from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator
 
 from .errors import DcjiError
+from .io import atomic_write_bytes
 from .model import RobotModel
 from .trajectory import Trajectory
 
@@ -80,18 +81,10 @@ def save_figure(fig: Figure, path_stem: str | os.PathLike) -> tuple[Path, Path]:
     written = []
     for fmt in ("png", "svg"):
         target = stem.parent / f"{stem.name}.{fmt}"
-        fd, tmp = tempfile.mkstemp(prefix=f".{stem.name}.", suffix=f".{fmt}.tmp",
-                                   dir=stem.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                # No date in the metadata: the same figure gives the same bytes.
-                meta = {"Date": None} if fmt == "svg" else {}
-                fig.savefig(fh, format=fmt, dpi=150, metadata=meta)
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        written.append(target)
+        buffer = io.BytesIO()
+        # No date in the metadata: the same figure gives the same bytes.
+        fig.savefig(buffer, format=fmt, dpi=150, metadata={"Date": None} if fmt == "svg" else {})
+        written.append(atomic_write_bytes(target, buffer.getvalue()))
     return written[0], written[1]
 
 

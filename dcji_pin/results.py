@@ -192,17 +192,6 @@ def _write_plots(result: PlanResult, folder: Path) -> list[str]:
     return [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
 
 
-def _usual_permissions(folder: Path) -> None:
-    """Give the folder and its files the modes of a plain mkdir / open (0777, 0666 less the
-    umask): temporary files and folders are created private (0600, 0700)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    folder.chmod(0o777 & ~umask)
-    for path in folder.iterdir():
-        if path.is_file():
-            path.chmod(0o666 & ~umask)
-
-
 def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True,
               model: str | None = None) -> Path:
     """Write a plan's result folder (results.json, trajectory.csv, plots), atomically.
@@ -233,7 +222,6 @@ def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True
             summary["plots"] = _write_plots(result, tmp) if plots else []
             text = json.dumps(_jsonable(summary), indent=2, allow_nan=False)
             atomic_write_text(tmp / RESULTS_FILE, text + "\n")
-            _usual_permissions(tmp)
     except OSError as exc:
         raise ResultError(target, f"cannot write the result folder: "
                                   f"{exc.strerror or exc}") from None

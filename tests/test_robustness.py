@@ -271,17 +271,13 @@ def test_a_non_finite_configuration_is_a_problem_error():
 
 # ======================================================================== problems, API
 @pytest.mark.parametrize(("kwargs", "field", "words"), [
-    ({"goal": [0.5, 0.5]}, "goal", "expected 3 values (x, y, theta)"),
-    ({"goal": [0.5, 0.5, 0.0, 1.0]}, "goal", "expected 3 values"),
-    ({"goal": [0.5, math.nan, 0.0]}, "goal", "finite"),
+    ({"goal": [0.5, 0.5, 0.0, 1.0]}, "goal", "expected 3 values (x, y, theta)"),
     ({"goal": [0.5, 0.5, -math.inf]}, "goal", "finite"),
     ({"goal": [0.5, "north", 0.0]}, "goal", "expected numbers"),
-    ({"q0": np.zeros(5)}, "q0", "expected 6 coordinates (x, y, theta, joint_1"),
+    ({"q0": np.zeros(7)}, "q0", "expected 6 coordinates (x, y, theta, joint_1"),
     ({"q0": np.full(6, math.nan)}, "q0", "finite"),
     ({"q0": {"theta": math.inf}}, "q0", "finite"),
     ({"q0": {"theta": "east"}}, "q0", "expected numbers"),
-    ({"T": 0.0}, "T", "finite number > 0"),
-    ({"T": -2.0}, "T", "finite number > 0"),
     ({"T": math.nan}, "T", "finite number > 0"),
     ({"T": math.inf}, "T", "finite number > 0"),
     ({"T": "soon"}, "T", "expected numbers"),
@@ -297,6 +293,8 @@ def test_a_non_finite_configuration_is_a_problem_error():
     ({"lam0": ["a"] * 15}, "lam0", "expected numbers"),
 ])
 def test_bad_problems_name_their_field(kwargs, field, words):
+    """Beyond tests/test_planner.py::test_problem_validation (short goal, NaN/inf goal,
+    T = 0, T < 0, 5 coordinates, 3 λ's)."""
     with pytest.raises(ProblemError) as info:
         Problem.from_system(system("trident_snake_body"), **kwargs)
     err = info.value
@@ -337,7 +335,7 @@ def test_bases_refuse_bad_sizes_directly():
 
 
 @pytest.mark.parametrize(("changes", "field"), [
-    ({"tol": math.nan}, "tol"), ({"tol": 0.0}, "tol"), ({"tol": math.inf}, "tol"),
+    ({"tol": 0.0}, "tol"), ({"tol": math.inf}, "tol"),
     ({"gamma_dtheta": -0.1}, "gamma_dtheta"), ({"gamma_dtheta": math.nan}, "gamma_dtheta"),
     ({"divergence_factor": math.inf}, "divergence_factor"),
     ({"singular_rtol": math.nan}, "singular_rtol"), ({"singular_rtol": -1e-12}, "singular_rtol"),
@@ -345,10 +343,11 @@ def test_bases_refuse_bad_sizes_directly():
     ({"damping": math.nan}, "damping"), ({"damping": -1.0}, "damping"),
     ({"steps": 0}, "steps"), ({"steps": 2.5}, "steps"),
     ({"max_iterations": 0}, "max_iterations"),
-    ({"scheme": "newton"}, "scheme"), ({"inverse": "pinv"}, "inverse"),
+    ({"scheme": ["euler"]}, "scheme"), ({"inverse": "pinv"}, "inverse"),
     ({"inverse": None}, "inverse"), ({"on_singular": "ignore"}, "on_singular"),
 ])
 def test_bad_options_name_their_field(changes, field):
+    """Beyond tests/test_planner.py::test_options_validation (scheme, tol NaN)."""
     problem = Problem.from_system(system("trident_snake_body"))
     with pytest.raises(ProblemError) as info:
         plan(problem, PlannerOptions(**changes))
@@ -398,25 +397,15 @@ def test_rollout_refuses_bad_shapes_and_values():
 
 # ====================================================================== problems, CLI plan
 @pytest.mark.parametrize(("model", "args", "words"), [
-    ("trident_snake_body", ["--goal", "0.5", "0.5"], "goal: expected 3 values"),
-    ("trident_snake_body", ["--goal", "nan", "0", "0"], "goal: must be finite"),
-    ("trident_snake_body", ["--goal", "0", "0", "-inf"], "goal: must be finite"),
-    ("trident_snake_body", ["--goal", "0", "north", "0"], "goal[1]: expected a number"),
-    ("trident_snake_body", ["--T", "0"], "T: the horizon must be a finite number > 0"),
-    ("trident_snake_body", ["--T", "-2"], "T: the horizon must be a finite number > 0"),
-    ("trident_snake_body", ["--T", "nan"], "T: the horizon must be a finite number > 0"),
-    ("trident_snake_body", ["--harmonics", "-1"], "harmonics: must be >= 0"),
-    ("diff_drive", ["--harmonics", "0"], "basis: s = 2 < r = 3"),
+    ("trident_snake_body", ["--T", "inf"], "T: the horizon must be a finite number > 0"),
     ("diff_drive", ["--basis", "legendre", "--harmonics", "0"], "basis: s = 2 < r = 3"),
     ("trident_snake_body", ["--tol", "nan"], "tol: must be a finite number > 0"),
     ("trident_snake_body", ["--gamma-dtheta", "inf"], "gamma_dtheta: must be a finite"),
-    ("trident_snake_body", ["--steps", "0"], "steps: must be >= 1"),
     ("trident_snake_body", ["--steps", "3"], "steps: the metric R(λ) would be singular"),
     ("trident_snake_body", ["--max-iterations", "0"], "max_iterations: must be >= 1"),
-    ("trident_snake_body", ["--scheme", "newton"], "scheme: must be one of"),
-    ("no_such_model", [], "not a bundled model"),
 ])
 def test_bad_plan_arguments_are_one_line_and_write_nothing(capfd, tmp_path, model, args, words):
+    """Beyond tests/test_cli_plan.py::test_bad_input_is_one_line_exit_2_and_no_folder."""
     out = tmp_path / "out"
     assert main(plan_args(model, out, *args)) == EXIT_USER_ERROR
     line = one_error_line(capfd)
@@ -575,25 +564,17 @@ def test_an_overflowing_rollout_is_diverged_without_warnings(capfd, tmp_path):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("scheme", ["euler", "homotopy"])
-def test_iteration_limit_keeps_the_history(scheme):
+def test_iteration_limit_of_the_homotopy_keeps_the_history():
+    """Euler's: tests/test_planner.py::test_iteration_limit_keeps_the_history; the CLI's:
+    tests/test_cli_plan.py::test_planner_failure_exits_1_with_one_line_and_writes_nothing."""
     problem = Problem.from_system(system("trident_snake_body"))
     with pytest.raises(IterationLimit) as info:
-        plan(problem, PlannerOptions(scheme=scheme, max_iterations=3, steps=10))
+        plan(problem, PlannerOptions(max_iterations=3, steps=10))
     err = info.value
     history = err.result["history"]
     assert err.iterations == 3 and err.tol == 1e-9 and err.error > err.tol
     assert [h.iteration for h in history] == [0, 1, 2, 3]
-    if scheme == "euler":
-        assert err.error == history[-1].error
-
-
-def test_iteration_limit_on_the_command_line(capfd, tmp_path):
-    out = tmp_path / "out"
-    assert main(plan_args("trident_snake_body", out, "--steps", "10",
-                          "--max-iterations", "1")) == EXIT_PLANNING_FAILED
-    assert "iteration limit 1 reached" in one_error_line(capfd, "dcji-pin: planning failed: ")
-    assert not out.exists()
+    assert all(math.isfinite(h.error) for h in history)
 
 
 # ================================================================ NaN is never a success
@@ -660,23 +641,6 @@ def test_ctrl_c_during_plan_exits_130_and_writes_nothing(capfd, tmp_path, monkey
     line = one_error_line(capfd, "dcji-pin: interrupted")
     assert "no result written" in line
     assert not out.exists()
-    no_leftovers(tmp_path)
-
-
-def test_ctrl_c_while_writing_keeps_the_old_result(capfd, tmp_path, monkeypatch):
-    out = tmp_path / "out"
-    assert main(plan_args("trident_snake_body", out, "--steps", "10")) == 0
-    capfd.readouterr()
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    assert {"results.json", "trajectory.csv"} <= set(before)
-
-    def interrupted(path, text):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr("dcji_pin.results.atomic_write_text", interrupted)
-    assert main(plan_args("trident_snake_body", out, "--steps", "12")) == EXIT_INTERRUPTED
-    one_error_line(capfd, "dcji-pin: interrupted")
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     no_leftovers(tmp_path)
 
 

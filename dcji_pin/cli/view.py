@@ -20,11 +20,11 @@ import json
 import math
 import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from .. import viewer
+from ..io import atomic_write_text
 from ..system import load
 from ..trajectory import Trajectory
 from ..viewer import ResultError
@@ -175,17 +175,10 @@ def _write_atomically(path: Path, text: str) -> None:
     parent = path.parent
     if not parent.is_dir():
         raise ResultError(path, f"cannot write: no such folder {parent}")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
+        atomic_write_text(path, text)
     except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
         raise ResultError(path, f"cannot write: {exc.strerror or exc}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def run(args: argparse.Namespace) -> int:
