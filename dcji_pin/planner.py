@@ -77,6 +77,9 @@ class PlannerOptions:
         corrector_tol: ``homotopy``: accept a step when the predicted point's residual
             ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
         order: ``homotopy``: highest Adams order (4; 5 and 6 are less stable here).
+        pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
+            step). Off by default; it helps on stiff flows, where k taken at the predicted
+            point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).
     """
 
     inverse: str = "dc"
@@ -95,6 +98,7 @@ class PlannerOptions:
     ds_min: float = 1e-4
     corrector_tol: float = 1e-3
     order: int = 4
+    pece: bool = False
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -547,6 +551,10 @@ def _homotopy(run: _Runner):
         s_now = s_new
         run.check(it, rnorm)
         run.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min)
+        if opt.pece:
+            # evaluate at the corrected point: k there, not at λ_p (2 rollouts a step)
+            Ep = run.evaluate(lam, it)
+            k_new = -(run.sharp(Ep, it).Jsharp @ e0)
         nodes.append(s_now)
         ks.append(k_new)
         ds *= float(np.clip(0.9 * factor, 0.5, 2.0))

@@ -253,7 +253,7 @@ def test_error_decays_exponentially_along_the_flow(name, direction, inverse):
     prob = Problem(s, goal, p.basis, p.c0, p.lam0, name)
     deviations = {}
     for a in (0.04, 0.02):
-        n = int(round(0.8 / a))  # to γθ = 0.8
+        n = round(0.8 / a)  # to γθ = 0.8
         opts = PlannerOptions(inverse=inverse, scheme="euler", gamma_dtheta=a,
                               steps=ROLLOUT_STEPS, max_iterations=n, tol=1e-300)
         with pytest.raises(dcji_pin.errors.IterationLimit) as info:

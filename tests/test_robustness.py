@@ -29,8 +29,6 @@ from dcji_pin.cli import EXIT_INTERRUPTED, EXIT_USER_ERROR, main
 from dcji_pin.errors import (
     ConstraintRankError,
     Diverged,
-    FrameNotFound,
-    InputCountError,
     IterationLimit,
     ModelError,
     ModelFileError,
