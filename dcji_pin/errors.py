@@ -271,7 +271,7 @@ class SingularJacobian(PlanningError):
         self.threshold = float(threshold)
         super().__init__(
             f"singular Jacobian at iteration {iteration}: sigma_min of the mobility matrix "
-            f"= {self.sigma_min:.3e} < {self.threshold:.1e}",
+            f"= {self.sigma_min:.3e} <= {self.threshold:.1e}",
             result,
         )
 

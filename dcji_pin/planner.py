@@ -170,7 +170,7 @@ class Problem:
             raise ProblemError("goal", goal.tolist(), "must be finite (no NaN or inf)")
         T = _floats("T", spec.T if T is None else T)
         if T.shape != () or not (math.isfinite(T) and T > 0):
-            raise ProblemError("T", T, "the horizon must be a finite number > 0")
+            raise ProblemError("T", T.tolist(), "the horizon must be a finite number > 0")
         bspec = spec.basis if spec is not None else None
         from .spec import BasisSpec
 
@@ -182,8 +182,6 @@ class Problem:
         bspec = BasisSpec(family or bspec.family,
                           bspec.harmonics if harmonics is None else int(harmonics),
                           bspec.normalized if normalized is None else bool(normalized))
-        if bspec.harmonics < (1 if bspec.family == "legendre" else 0) and bspec.family == "x":
-            pass
         basis = make_basis(bspec, T, system.m)
         if basis.s < system.r:
             raise ProblemError("basis", basis.s, f"s = {basis.s} < r = {system.r}: the basis is "
@@ -431,15 +429,16 @@ def _flow(run: _Runner):
     if run.e0_norm < opt.tol:
         return lam0, E0, 0
     theta_end = math.log(max(run.e0_norm / opt.switch_error, 1.0))
-    counter = {"n": 0}
+    counter = {"n": 0, "error": run.e0_norm}
 
     def rhs(_theta, lam):
         counter["n"] += 1
         if counter["n"] > opt.max_iterations:
-            raise IterationLimit(opt.max_iterations, float("nan"), opt.tol, run.partial())
+            raise IterationLimit(opt.max_iterations, counter["error"], opt.tol, run.partial())
         E = run.evaluate(lam, counter["n"])
         e = run.error(E)
-        run.check(counter["n"], float(np.linalg.norm(e)))
+        counter["error"] = float(np.linalg.norm(e))
+        run.check(counter["n"], counter["error"])
         return -(run.sharp(E, counter["n"]).Jsharp @ e)
 
     sol = solve_ivp(rhs, (0.0, theta_end), lam0, method="DOP853", rtol=opt.flow_rtol,

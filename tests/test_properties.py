@@ -172,11 +172,15 @@ def test_right_inverses_and_dynamic_consistency_on_rollouts(drawn):
     assert np.abs(J @ dc - np.eye(r)).max() <= tol * _condition(R)
     # eq. 37: J R⁻¹ (I − Jᵀ J#ᵀ) = 0 for the DCJI ...
     JRinv = np.linalg.solve(R, J.T).T  # (r, s)
-    P = np.eye(s) - J.T @ dc.T
     scale = float(np.abs(JRinv).max())
-    assert np.abs(JRinv @ P).max() <= 1e-9 * scale
-    # ... and not for the Moore–Penrose inverse: R is not a multiple of I
-    assert np.abs(JRinv @ (np.eye(s) - J.T @ mp.T)).max() > 1e-4 * scale
+    assert np.abs(JRinv @ (np.eye(s) - J.T @ dc.T)).max() <= 1e-9 * scale
+    # ... and for any other right inverse X the left side is D (J#_DC − X)ᵀ (D = J R⁻¹ Jᵀ
+    # invertible): zero only for X = J#_DC. The Moore–Penrose inverse differs from the DCJI
+    # in general (tests/test_inverses.py), though not always: on the trident snake at rest
+    # (λ = 0, m = r) both are A⁻¹ on the constant functions.
+    D = J @ JRinv.T
+    np.testing.assert_allclose(JRinv @ (np.eye(s) - J.T @ mp.T), D @ (dc - mp).T,
+                               rtol=0, atol=1e-9 * scale * cond)
 
 
 @st.composite

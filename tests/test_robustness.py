@@ -302,7 +302,8 @@ def test_bad_problems_name_their_field(kwargs, field, words):
     if words == "expected numbers":  # kept as given
         assert err.value is given
     elif field in ("goal", "q0", "lam0", "T") and not isinstance(given, (str, dict)):
-        # the value is kept (as a list for arrays), NaN-aware
+        # the value is kept (as a list for arrays, a float for T), NaN-aware
+        assert isinstance(err.value, (float, list))
         np.testing.assert_array_equal(np.asarray(err.value, dtype=float),
                                       np.asarray(given, dtype=float))
 
