@@ -19,6 +19,8 @@ what went wrong without parsing a message.
     │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
     ├── ProblemError               bad planning problem (field, value, reason)
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
+    ├── ResultError                a result folder/file is unusable (path, reason)
+    ├── ViewerError                meshcat missing or its server failed (missing, hint)
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
@@ -27,6 +29,7 @@ what went wrong without parsing a message.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,12 +46,14 @@ __all__ = [
     "ModelFileError",
     "PlanningError",
     "ProblemError",
+    "ResultError",
     "RobotDataMissing",
     "SingularInputError",
     "SingularJacobian",
     "SingularMatrixError",
     "SystemError_",
     "URDFError",
+    "ViewerError",
 ]
 
 
@@ -246,6 +251,35 @@ class SingularMatrixError(DcjiError):
         self.sigma_max = float(sigma_max)
         super().__init__(f"{matrix} is singular: sigma_min = {self.sigma_min:.3e}, "
                          f"sigma_max = {self.sigma_max:.3e}")
+
+
+class ViewerError(DcjiError):
+    """The viewer cannot run: a dependency is missing or broken, or its server failed.
+
+    Attributes:
+        missing: what is missing or broken (an importable module name, or "meshcat server").
+        hint: how to fix it (an install command, or the server's own error output).
+    """
+
+    def __init__(self, missing: str, hint: str, reason: str | None = None):
+        self.missing = missing
+        self.hint = hint
+        self.reason = reason or f"'{missing}' is not installed"
+        super().__init__(f"viewer: {self.reason}; {hint}")
+
+
+class ResultError(DcjiError):
+    """A result folder or file cannot be used (missing, not JSON, wrong layout, unwritable).
+
+    Attributes:
+        path: the folder or file.
+        reason: what is wrong with it.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
 
 
 class PlanningError(DcjiError):

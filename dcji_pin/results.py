@@ -44,7 +44,7 @@ from .io import atomic_directory, atomic_write_text
 from .planner import PlannerOptions, PlanResult, Problem
 from .spec import bundled_models
 from .trajectory import Trajectory
-from .viewer import ResultError
+from .errors import ResultError
 
 __all__ = [
     "FORMAT",
@@ -439,15 +439,11 @@ def _history(fl: _Fields) -> list[HistoryEntry]:
     return out
 
 
-def load_result(folder: str | os.PathLike) -> LoadedResult:
-    """Read a result folder written by :func:`save_plan`.
-
-    Args:
-        folder: the result folder (holds results.json and trajectory.csv).
+def read_results_json(folder: str | os.PathLike) -> tuple[Path, Path, dict]:
+    """Read ``folder/results.json``: returns (folder, its path, the JSON object).
 
     Raises:
-        ResultError: the folder or a file is missing, results.json is not JSON or lacks a
-            field (or has one of the wrong type or size), or the CSV does not match it.
+        ResultError: the folder or the file is missing, unreadable, not JSON, or not an object.
     """
     folder = Path(folder).expanduser().resolve()
     if not folder.is_dir():
@@ -464,6 +460,20 @@ def load_result(folder: str | os.PathLike) -> LoadedResult:
         raise ResultError(path, f"cannot be read: {exc}") from None
     if not isinstance(data, dict):
         raise ResultError(path, f"must hold a JSON object, got {type(data).__name__}")
+    return folder, path, data
+
+
+def load_result(folder: str | os.PathLike) -> LoadedResult:
+    """Read a result folder written by :func:`save_plan`.
+
+    Args:
+        folder: the result folder (holds results.json and trajectory.csv).
+
+    Raises:
+        ResultError: the folder or a file is missing, results.json is not JSON or lacks a
+            field (or has one of the wrong type or size), or the CSV does not match it.
+    """
+    folder, path, data = read_results_json(folder)
     if "cases" in data:
         raise ResultError(path, "this is a paper result (it has 'cases'), not a plan result")
     fl = _Fields(path, data)

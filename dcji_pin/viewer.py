@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import DcjiError
+from .errors import ResultError, ViewerError
 from .model import RobotModel
 from .trajectory import Trajectory
 
@@ -93,35 +93,6 @@ _PIP_NAMES = {"meshcat": "meshcat", "zmq": "pyzmq", "umsgpack": "u-msgpack-pytho
 
 
 # ----------------------------------------------------------------------------- errors
-class ViewerError(DcjiError):
-    """The viewer cannot run: a dependency is missing or broken, or its server failed.
-
-    Attributes:
-        missing: what is missing or broken (an importable module name, or "meshcat server").
-        hint: how to fix it (an install command, or the server's own error output).
-    """
-
-    def __init__(self, missing: str, hint: str, reason: str | None = None):
-        self.missing = missing
-        self.hint = hint
-        self.reason = reason or f"'{missing}' is not installed"
-        super().__init__(f"viewer: {self.reason}; {hint}")
-
-
-class ResultError(DcjiError):
-    """A result folder or file cannot be used (missing, not JSON, wrong layout, unwritable).
-
-    Attributes:
-        path: the folder or file.
-        reason: what is wrong with it.
-    """
-
-    def __init__(self, path: str | os.PathLike, reason: str):
-        self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
-
-
 def _meshcat() -> SimpleNamespace:
     """Import meshcat's modules and Pinocchio's MeshcatVisualizer, or raise ViewerError."""
     try:

@@ -16,7 +16,6 @@ without it a live server starts on 127.0.0.1, its URL is printed, and Ctrl-C sto
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -24,14 +23,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import viewer
+from ..errors import ResultError
 from ..io import atomic_write_text
+from ..results import read_results_json
 from ..system import load
 from ..trajectory import Trajectory
-from ..viewer import ResultError
 
 __all__ = ["ViewTarget", "read_result", "register", "run"]
 
-RESULTS_FILE = "results.json"
 
 
 @dataclass(frozen=True)
@@ -99,21 +98,7 @@ def read_result(folder: str | os.PathLike, case: str | None = None) -> ViewTarge
         ResultError: DIR or results.json is missing, not JSON, has neither layout, the
             case is unknown (the message lists the valid ones) or the CSV is missing.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise ResultError(folder, "no such result folder")
-    path = folder / RESULTS_FILE
-    if not path.is_file():
-        raise ResultError(path, "no such file (a result folder holds results.json)")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ResultError(path, f"not valid JSON: {exc.msg} (line {exc.lineno}, "
-                                f"column {exc.colno})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ResultError(path, f"cannot be read: {exc}") from None
-    if not isinstance(data, dict):
-        raise ResultError(path, f"must hold a JSON object, got {type(data).__name__}")
+    folder, path, data = read_results_json(folder)
 
     if "cases" in data:
         cases = data["cases"]
