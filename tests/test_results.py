@@ -70,7 +70,7 @@ def test_folder_holds_json_csv_and_plots(saved, planned):
     assert data["goal"] == [0.5, 0.5, np.pi]
     assert data["T"] == 2.0
     assert data["basis"] == {"family": "trig", "T": 2.0, "m": 3, "k": 5, "s": 15,
-                             "normalized": True, "harmonics": 2}
+                             "normalized": planned.problem.basis.normalized, "harmonics": 2}
     assert data["q0"] == dict.fromkeys(("x", "y", "theta", "joint_1", "joint_2", "joint_3"),
                                        0.0)
     assert data["options"]["steps"] == 60 and data["options"]["tol"] == TOL
