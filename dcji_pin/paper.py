@@ -32,6 +32,7 @@ import numpy as np
 
 from .io import atomic_directory
 from .planner import PlannerOptions, PlanResult, Problem, plan
+from .rollout import DEFAULT_STEPS
 from .system import System, load
 
 __all__ = ["PAPER_TABLES", "PaperCase", "PaperReport", "run_paper"]
@@ -109,7 +110,7 @@ class PaperReport:
 
     cases: list[PaperCase]
     variants: list[PaperCase] = field(default_factory=list)
-    steps: int = 200
+    steps: int = DEFAULT_STEPS
     seconds: float = 0.0
 
     def cell(self, inputs: str, inverse: str) -> PaperCase:
@@ -217,7 +218,7 @@ def _printed_inertia(system: System) -> Callable[[np.ndarray], np.ndarray]:
     return lambda q: M_printed(paper_q_from_model(robot, q))
 
 
-def run_paper(steps: int = 200, scheme: str = "homotopy", variants: bool = True,
+def run_paper(steps: int = DEFAULT_STEPS, scheme: str = "homotopy", variants: bool = True,
               euler: bool = False, tol: float = 1e-9,
               progress: Callable[[str], None] | None = None) -> PaperReport:
     """Run the four cells (and, if asked, the variants) of section 5.

@@ -45,7 +45,7 @@ from .errors import (
 )
 from .inverses import Damped, JacobianInverse, make_inverse
 from .metrics import metrics as path_metrics
-from .rollout import Endogenous, Rollout
+from .rollout import DEFAULT_STEPS, Endogenous, Rollout
 from .system import System
 from .trajectory import Trajectory
 
@@ -85,7 +85,7 @@ class PlannerOptions:
     inverse: str = "dc"
     scheme: str = "homotopy"
     tol: float = 1e-9
-    steps: int = 200
+    steps: int = DEFAULT_STEPS
     gamma_dtheta: float = 0.1
     max_iterations: int = 2000
     damping: float = 1e-3

@@ -37,7 +37,15 @@ from .errors import ProblemError
 from .system import System
 from .trajectory import Trajectory
 
-__all__ = ["Endogenous", "Rollout"]
+__all__ = ["DEFAULT_STEPS", "Endogenous", "Rollout"]
+
+DEFAULT_STEPS = 100
+"""RK4 steps of a rollout unless asked otherwise (the planner's and ``dcji-pin paper``'s default).
+
+Chosen from the accuracy table of ``scripts/bench.py`` (README, "Performance"): at 100 steps the
+length and area of the four paper cells' flow limits are within 1e-4 relative of 400 steps
+(the largest deviation, 9e-5, is the joint-MP area; the length's is 3e-5).
+"""
 
 
 @dataclass
@@ -69,6 +77,10 @@ class Endogenous:
     def mobility_dc(self) -> np.ndarray:
         """The DC mobility matrix D = J R⁻¹ Jᵀ (r, r) (eq. 40)."""
         return self.J @ np.linalg.solve(self.R, self.J.T)
+
+
+def _identity(c: np.ndarray) -> np.ndarray:
+    return c
 
 
 def _compose_steps(Phi: np.ndarray, Gam: np.ndarray) -> np.ndarray:
@@ -117,7 +129,8 @@ class Rollout:
             positive definite (``evaluate(metric=True)`` raises ProblemError otherwise).
     """
 
-    def __init__(self, system: System, basis: Basis, c0: np.ndarray, steps: int = 200):
+    def __init__(self, system: System, basis: Basis, c0: np.ndarray,
+                 steps: int = DEFAULT_STEPS):
         if basis.m != system.m:
             raise ProblemError("basis", basis.m, f"the basis has {basis.m} inputs, the system "
                                                  f"{system.m}")
@@ -154,7 +167,10 @@ class Rollout:
         self._wff = (self._w[:, None, None] * self._f_node[:, :, None]
                      * self._f_node[:, None, :]).reshape(self.steps + 1, k * k)
         robot = system.robot
-        self._q_of = partial(pin.integrate, robot.model, robot.q_neutral)  # q(c), (nq,)
+        if robot.nq == robot.nv and not np.any(robot.q_neutral):
+            self._q_of = _identity  # prismatic and revolute joints only: q(c) = c exactly
+        else:
+            self._q_of = partial(pin.integrate, robot.model, robot.q_neutral)  # q(c), (nq,)
 
     @property
     def s(self) -> int:
@@ -204,7 +220,7 @@ class Rollout:
         kernels = sysm.kernels()
         stage = kernels.full if jacobian else kernels.velocity
         q_of = self._q_of
-        isfinite, all_finite = math.isfinite, np.isfinite
+        isfinite, all_finite, total = math.isfinite, np.isfinite, np.add.reduce
 
         c = self.c0.copy()
         C_hist = np.empty((N + 1, nv)) if trajectory else None
@@ -224,19 +240,19 @@ class Rollout:
                 Q_nodes[n], G_nodes[n] = q, r1[0]
             # a non-finite stage ends the motion there (sum finite => every entry finite)
             c2 = c + hh * k1
-            if not isfinite(c2.sum()) and not all_finite(c2).all():
+            if not isfinite(total(c2)) and not all_finite(c2).all():
                 c = c2
                 break
             r2 = stage(q_of(c2), U_mid[n])
             k2 = r2[1]
             c3 = c + hh * k2
-            if not isfinite(c3.sum()) and not all_finite(c3).all():
+            if not isfinite(total(c3)) and not all_finite(c3).all():
                 c = c3
                 break
             r3 = stage(q_of(c3), U_mid[n])
             k3 = r3[1]
             c4 = c + h * k3
-            if not isfinite(c4.sum()) and not all_finite(c4).all():
+            if not isfinite(total(c4)) and not all_finite(c4).all():
                 c = c4
                 break
             r4 = stage(q_of(c4), U_node[n + 1])
@@ -246,7 +262,7 @@ class Rollout:
                 Ds.extend((r1[2], r2[2], r3[2], r4[2]))
             c = c + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             done = n + 1
-            if not isfinite(c.sum()) and not all_finite(c).all():
+            if not isfinite(total(c)) and not all_finite(c).all():
                 break  # reported through K below; the planner treats non-finite K as failure
         self.count += 1
 
@@ -286,7 +302,7 @@ class Rollout:
         Ξ_{n+1} = Ξ_n + h/6 (d_1 + 2 d_2 + 2 d_3 + d_4): each d_i = P_i Ξ_n + Q_i, and the step
         is Ξ_{n+1} = Φ_n Ξ_n + Γ_n, Φ_n = I + h/6 (P_1 + 2P_2 + 2P_3 + P_4), Γ_n likewise.
         """
-        N, _, nv, m = G.shape
+        N, _, nv, _ = G.shape
         h = self.h
         B = (G[..., None] * self._f_stage[:, :, None, None, :]).reshape(N, 4, nv, s)  # G P
         A1, A2, A3, A4 = D[:, 0], D[:, 1], D[:, 2], D[:, 3]

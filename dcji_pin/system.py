@@ -346,10 +346,11 @@ def _make_kernels(system: System) -> StageKernels:
     ref_of = {"LOCAL": pin.LOCAL, "LOCAL_WORLD_ALIGNED": pin.LOCAL_WORLD_ALIGNED,
               "WORLD": pin.WORLD}
     jac_keys = [(fid, sl, ref_of[ref]) for fid, sl, ref in local + lwa + other]
-    getrf, getri, lange, gesdd = lapack.dgetrf, lapack.dgetri, lapack.dlange, lapack.dgesdd
+    getrf, getri, lange, gesvd = lapack.dgetrf, lapack.dgetri, lapack.dlange, lapack.dgesvd
     joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
     fk_derivatives = pin.computeForwardKinematicsDerivatives
-    velocity_derivatives, frame_placement = pin.getFrameVelocityDerivatives, pin.updateFramePlacement
+    velocity_derivatives = pin.getFrameVelocityDerivatives
+    frame_placement = pin.updateFramePlacement
     LOCAL = pin.LOCAL
     zero = np.zeros(nv)
     reduce, invert = system.constraints.reduce, system._invert
@@ -365,7 +366,7 @@ def _make_kernels(system: System) -> StageKernels:
             NS += const
         if redundant:
             A_raw = NS[:l_raw]
-            U, sigma, _, info = gesdd(A_raw, compute_uv=1, full_matrices=0)
+            U, sigma, _, info = gesvd(A_raw, compute_uv=1, full_matrices=0)
             tol = RANK_RTOL * max(sigma[0], 1.0)
             if (info != 0 or l == 0 or not sigma[l - 1] > tol
                     or (l < sigma.size and sigma[l] > tol)):

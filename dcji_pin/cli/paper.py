@@ -9,6 +9,8 @@ from pathlib import Path
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``paper`` subcommand."""
+    from ..rollout import DEFAULT_STEPS
+
     p = sub.add_parser(
         "paper", help="reproduce the trident snake experiment of the paper (Tables 1 and 2)",
         description="Plan the four cells of section 5 (body/joint inputs x MP/DC inverse) "
@@ -16,7 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "and 2, and write results.json, one CSV per case and Figures 2 and 3.")
     p.add_argument("--out", type=Path, default=Path("paper-results"),
                    help="output folder (default: paper-results)")
-    p.add_argument("--steps", type=int, default=200, help="RK4 steps per rollout (default 200)")
+    p.add_argument("--steps", type=int, default=DEFAULT_STEPS,
+                   help=f"RK4 steps per rollout (default {DEFAULT_STEPS})")
     p.add_argument("--scheme", choices=("homotopy", "flow", "euler"), default="homotopy",
                    help="planner scheme of the table cells (default homotopy: the flow's limit)")
     p.add_argument("--no-variants", action="store_true",
