@@ -15,9 +15,9 @@ e(θ) = e0 e^{−γθ}; the plan is its limit θ → ∞. Three schemes compute 
     along the straight segment from K(λ0) to y_d and s = 1 is reached in finite "time". A
     classical RK4 predictor in s with a Newton corrector (the same inverse) back onto the
     segment: RK4 for the first step, then one rollout a step (Adams–Bashforth–Moulton of
-    order 4 with a linearised Newton projection), step control on the residual, then Newton
-    steps at s = 1. It reaches the flow's limit (path length to ~1e-4) in 15–55 rollouts on
-    the paper's problems.
+    order 3 with a linearised Newton projection, Δs ≤ 1/30, halved when the residual is
+    too large), then Newton steps at s = 1. It reaches the flow's limit (path length to
+    ~1e-5) in 35–39 rollouts on the paper's four problems.
 
 Every scheme records each iteration (‖e‖, λ, time), counts rollouts, and stops with a
 specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the mobility matrix
@@ -74,9 +74,14 @@ class PlannerOptions:
         flow_rtol: ``flow``: relative tolerance of solve_ivp.
         ds0: ``homotopy``: the first (RK4) step in s.
         ds_min: ``homotopy``: smallest step before giving up (Diverged).
+        ds_max: ``homotopy``: largest step.
         corrector_tol: ``homotopy``: accept a step when the predicted point's residual
             ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
-        order: ``homotopy``: highest Adams order (4; 5 and 6 are less stable here).
+        order: ``homotopy``: highest Adams order. The defaults (order 3, ds0 = ds_max = 1/30,
+            corrector_tol = 1e-2) come from the benchmark (``scripts/bench.py``): along the
+            joint-input flow ∂f/∂λ has eigenvalues up to ≈ 8, where order ≥ 4 with longer
+            steps loses stability; 30 steps of order 3 reach the flow's limit to ~1e-5 in
+            path length in all four paper cells with ≤ 40 rollouts.
         pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
             step). Off by default; it helps on stiff flows, where k taken at the predicted
             point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).
@@ -94,10 +99,11 @@ class PlannerOptions:
     divergence_factor: float = 1e3
     switch_error: float = 1e-7
     flow_rtol: float = 1e-10
-    ds0: float = 0.05
+    ds0: float = 1.0 / 30.0
     ds_min: float = 1e-4
-    corrector_tol: float = 1e-3
-    order: int = 4
+    ds_max: float = 1.0 / 30.0
+    corrector_tol: float = 1e-2
+    order: int = 3
     pece: bool = False
 
     def validate(self) -> PlannerOptions:
@@ -107,7 +113,7 @@ class PlannerOptions:
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
-                     "ds0", "ds_min", "corrector_tol"):
+                     "ds0", "ds_min", "ds_max", "corrector_tol"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
@@ -520,7 +526,7 @@ def _homotopy(run: _Runner):
         if it >= opt.max_iterations:
             raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(Ep))),
                                  opt.tol, run.partial())
-        ds = min(ds, 1.0 - s_now)
+        ds = min(ds, opt.ds_max, 1.0 - s_now)
         s_new = s_now + ds
         p = min(opt.order, len(nodes))
         hist_s = np.array(nodes[-p:])
