@@ -518,7 +518,7 @@ def _homotopy(run: _Runner):
     lam = lam_p - resp.Jsharp @ r
     it += 1
     s_now = ds
-    run.record(it, rnorm, lam_p, ds, resp.sigma_min)
+    run.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min)
     nodes = [0.0, s_now]
     ks = [k1, -(resp.Jsharp @ e0)]
     # ---- Adams predictor-corrector, one rollout a step

@@ -236,7 +236,7 @@ class HistoryEntry:
     Attributes:
         iteration: its index (0 = λ0).
         error: the error the planner recorded, as ``IterationRecord.error`` [output units]
-            (‖K(λ) − y_d‖; for a homotopy step, the corrector's residual against y(s)).
+            (‖K(λ) − y_d‖; for a homotopy step, at the step's predicted λ).
         time: seconds since the start of planning.
         rollouts: rollouts run so far.
         step: the step taken to get here (γΔθ, Δs, 1 for Newton; nan if not recorded).

@@ -10,7 +10,7 @@ homotopy takes many more steps on TIAGo: pass ``--inverse dc``), and writes into
 plots), ``coordinates.png``/``.svg`` (arm joints and θ against t) and ``view.html`` (the
 motion in meshcat, a self-contained page). Needs example-robot-data.
 
-``--quick`` uses 40 RK4 steps instead of 100; ``--view`` also starts a live meshcat viewer on
+``--quick`` uses 40 RK4 steps instead of the default 100; ``--view`` also starts a live meshcat viewer on
 127.0.0.1 (Ctrl-C stops it). Nothing opens a window otherwise.
 """
 
@@ -25,6 +25,7 @@ import numpy as np
 import dcji_pin
 from dcji_pin import plots, viewer
 from dcji_pin.planner import PlannerOptions, Problem, plan
+from dcji_pin.rollout import DEFAULT_STEPS
 
 
 def example(out: Path, steps: int, inverse: str = "mp"):
@@ -52,7 +53,7 @@ def main() -> None:
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="dcji-pin-tiago-"))
     out.mkdir(parents=True, exist_ok=True)
-    robot, traj = example(out, 40 if args.quick else 100, args.inverse)
+    robot, traj = example(out, 40 if args.quick else DEFAULT_STEPS, args.inverse)
     print(f"wrote {out}")
     if args.view:
         with viewer.serve(robot, traj) as live:

@@ -9,7 +9,7 @@ with both inverses and writes into DIR (default: a new temporary folder):
 * ``xy.png``, ``xy.svg``: both XY paths, the robot drawn along them;
 * ``view.html``: the DCJI motion in meshcat, a self-contained page.
 
-``--quick`` uses 60 RK4 steps instead of 200; ``--view`` also starts a live meshcat viewer on
+``--quick`` uses 40 RK4 steps instead of the default 100; ``--view`` also starts a live meshcat viewer on
 127.0.0.1 (Ctrl-C stops it). Nothing opens a window otherwise.
 """
 
@@ -22,6 +22,7 @@ from pathlib import Path
 import dcji_pin
 from dcji_pin import plots, viewer
 from dcji_pin.planner import PlannerOptions, Problem, plan
+from dcji_pin.rollout import DEFAULT_STEPS
 
 
 def example(out: Path, steps: int):
@@ -45,12 +46,12 @@ def example(out: Path, steps: int):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="output folder (default: a new temp folder)")
-    parser.add_argument("--quick", action="store_true", help="60 RK4 steps instead of 200")
+    parser.add_argument("--quick", action="store_true", help="40 RK4 steps instead of the default 100")
     parser.add_argument("--view", action="store_true", help="also start a live meshcat viewer")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="dcji-pin-trident-"))
     out.mkdir(parents=True, exist_ok=True)
-    robot, traj = example(out, 60 if args.quick else 200)
+    robot, traj = example(out, 40 if args.quick else DEFAULT_STEPS)
     print(f"wrote {out}")
     if args.view:
         with viewer.serve(robot, traj) as live:

@@ -3,7 +3,7 @@ command line in one line on stderr with a non-zero exit code; singular Jacobians
 results are written atomically and reproduced bit for bit; Ctrl-C ends cleanly.
 
 The catalogue of bad inputs, with the tests of each (here and elsewhere), is in
-``docs/readme/70-robustness.md``. Cases already covered by ``tests/test_model_files.py``,
+the README (section "Robustness"). Cases already covered by ``tests/test_model_files.py``,
 ``tests/test_cli_model.py``, ``tests/test_cli_view.py`` and ``tests/test_viewer.py`` are not
 repeated here.
 """
