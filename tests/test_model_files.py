@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from toml_writer import write_model
 
 import dcji_pin
 from dcji_pin.errors import (
@@ -37,29 +38,6 @@ TIAGO = "tiago_description/robots/tiago_no_hand.urdf"
 
 
 # ------------------------------------------------------------------ writing model files
-def _value(x) -> str:
-    """A Python value as TOML text (inline tables and arrays)."""
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if isinstance(x, (int, float)):
-        return repr(x)
-    if isinstance(x, (str, Path)):
-        s = str(x).replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{s}"'
-    if isinstance(x, (list, tuple)):
-        return "[" + ", ".join(_value(v) for v in x) + "]"
-    if isinstance(x, dict):
-        return "{ " + ", ".join(f"{k} = {_value(v)}" for k, v in x.items()) + " }"
-    raise TypeError(type(x))
-
-
-def write_model(tmp_path: Path, data: dict, name: str = "model.toml") -> Path:
-    """Write ``data`` as a TOML model file (one ``key = value`` line per top-level key)."""
-    path = tmp_path / name
-    path.write_text("".join(f"{k} = {_value(v)}\n" for k, v in data.items()), encoding="utf-8")
-    return path
-
-
 def trident_joint() -> dict:
     """The trident snake with joint-velocity inputs (paper eq. 44): a valid model file."""
     return {

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from toml_writer import write_model
 
 import dcji_pin
 from dcji_pin import io as dio
@@ -49,30 +50,6 @@ EXIT_PLANNING_FAILED = 1  # dcji_pin.cli.plan: the planner failed
 
 
 # ------------------------------------------------------------------ helpers
-def _value(x) -> str:
-    """A Python value as TOML text (inline tables and arrays)."""
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, (int, float)):
-        return repr(x)
-    if isinstance(x, (str, Path)):
-        s = str(x).replace("\\", "\\\\").replace('"', '\\"')
-        return f'"{s}"'
-    if isinstance(x, (list, tuple)):
-        return "[" + ", ".join(_value(v) for v in x) + "]"
-    if isinstance(x, dict):
-        return "{ " + ", ".join(f"{k} = {_value(v)}" for k, v in x.items()) + " }"
-    raise TypeError(type(x))
-
-
-def write_model(folder: Path, data: dict, name: str = "model.toml") -> Path:
-    path = folder / name
-    path.write_text("".join(f"{k} = {_value(v)}\n" for k, v in data.items()), encoding="utf-8")
-    return path
-
-
 def diff_drive(**problem) -> dict:
     """The differential drive (wheel-speed inputs) with no lam0: it starts at rest."""
     return {
