@@ -377,6 +377,15 @@ class _Runner:
     def partial(self):
         return {"history": list(self.history), "events": list(self.events)}
 
+    def start(self) -> tuple[np.ndarray, Endogenous, np.ndarray]:
+        """Evaluate λ0, record iteration 0 and set ‖e0‖; returns (λ0, its rollout, e0)."""
+        lam = self.problem.lam0.copy()
+        E = self.evaluate(lam, 0)
+        e0 = self.error(E)
+        self.e0_norm = float(np.linalg.norm(e0))
+        self.record(0, self.e0_norm, lam, 0.0)
+        return lam, E, e0
+
     def newton(self, lam: np.ndarray, E: Endogenous, iteration: int, budget: int):
         """Newton steps λ ← λ − J#(λ) e until ‖e‖ < tol."""
         e = self.error(E)
@@ -392,9 +401,6 @@ class _Runner:
             new = float(np.linalg.norm(e))
             self.check(iteration, new)
             self.record(iteration, new, lam, 1.0, res.sigma_min)
-            if new > 0.5 * err and new > 1e3 * self.options.tol:
-                # Newton is not converging quadratically: fall back to halved steps
-                pass
             err = new
         return lam, E, iteration
 
@@ -402,12 +408,8 @@ class _Runner:
 # ---------------------------------------------------------------------- schemes
 def _euler(run: _Runner):
     opt = run.options
-    lam = run.problem.lam0.copy()
-    E = run.evaluate(lam, 0)
-    e = run.error(E)
-    err = float(np.linalg.norm(e))
-    run.e0_norm = err
-    run.record(0, err, lam, 0.0)
+    lam, E, e = run.start()
+    err = run.e0_norm
     it = 0
     while err >= opt.tol:
         if it >= opt.max_iterations:
@@ -427,11 +429,7 @@ def _flow(run: _Runner):
     from scipy.integrate import solve_ivp
 
     opt = run.options
-    lam0 = run.problem.lam0.copy()
-    E0 = run.evaluate(lam0, 0)
-    e0 = run.error(E0)
-    run.e0_norm = float(np.linalg.norm(e0))
-    run.record(0, run.e0_norm, lam0, 0.0)
+    lam0, E0, _ = run.start()
     if run.e0_norm < opt.tol:
         return lam0, E0, 0
     theta_end = math.log(max(run.e0_norm / opt.switch_error, 1.0))
@@ -484,11 +482,7 @@ def _homotopy(run: _Runner):
     k taken at λ_p it is dominated by the residual's own feedback and forces tiny steps.)
     """
     opt = run.options
-    lam = run.problem.lam0.copy()
-    E = run.evaluate(lam, 0)
-    e0 = run.error(E)
-    run.e0_norm = float(np.linalg.norm(e0))
-    run.record(0, run.e0_norm, lam, 0.0)
+    lam, E, e0 = run.start()
     goal = run.problem.goal
     if run.e0_norm < opt.tol:
         return lam, E, 0
