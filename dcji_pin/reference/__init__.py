@@ -6,42 +6,7 @@ closed forms here are the independent check that the URDF and the model files de
 paper's robot (:mod:`dcji_pin.reference.trident_snake`).
 """
 
-from .trident_snake import (
-    G43,
-    G44,
-    INERTIA_ENTRIES,
-    PAPER_COORDINATES,
-    PARAMS,
-    InertiaEntry,
-    M_corrected,
-    M_printed,
-    TridentSnakeParameters,
-    a_phi,
-    model_q_from_paper,
-    model_v_from_paper,
-    paper_G_from_system,
-    paper_M_from_robot,
-    paper_q_from_model,
-    paper_v_from_model,
-    paper_v_indices,
-)
+from . import trident_snake
+from .trident_snake import *  # noqa: F403 - the names of trident_snake.__all__
 
-__all__ = [
-    "G43",
-    "G44",
-    "INERTIA_ENTRIES",
-    "PAPER_COORDINATES",
-    "PARAMS",
-    "InertiaEntry",
-    "M_corrected",
-    "M_printed",
-    "TridentSnakeParameters",
-    "a_phi",
-    "model_q_from_paper",
-    "model_v_from_paper",
-    "paper_G_from_system",
-    "paper_M_from_robot",
-    "paper_q_from_model",
-    "paper_v_from_model",
-    "paper_v_indices",
-]
+__all__ = list(trident_snake.__all__)
