@@ -15,12 +15,13 @@ What one :meth:`Rollout.evaluate` returns (an :class:`Endogenous`):
 
 The mobility matrix J Jᵀ and the DC mobility matrix D = J R⁻¹ Jᵀ follow from J and R.
 
-How it is computed: the RK4 loop in Python runs only what the state needs, G(q) P(t) λ at
-the four stages of every step (and, for J, ∂(G u)/∂q there: :meth:`System.kernels`). Since
-each RK4 step is linear in Ξ, Ξ_{n+1} = Φ_n Ξ_n + Γ_n with Φ_n (nv, nv) and Γ_n (nv, s)
-built from the stages' ∂(G u)/∂q and G P; all Φ_n, Γ_n are formed at once after the loop
-(batched matrix products) and composed pairwise (log₂ N batched products). Likewise M(q)
-and F = Gᵀ M G at the nodes, and R as one (m², N+1) × (N+1, k²) product.
+How it is computed: the RK4 loop in Python runs only what the state needs, v = G(q) P(t) λ
+at the four stages of every step, recorded on a :class:`~dcji_pin.system.StageTape`; after
+the loop the tape forms G and ∂(G u)/∂q at all 4N + 1 stages at once. Since each RK4 step
+is linear in Ξ, Ξ_{n+1} = Φ_n Ξ_n + Γ_n with Φ_n (nv, nv) and Γ_n (nv, s) built from the
+stages' ∂(G u)/∂q and G P; all Φ_n, Γ_n are formed at once (batched matrix products) and
+composed pairwise (log₂ N batched products). Likewise M(q) and F = Gᵀ M G at the nodes, and
+R as one (m², N+1) × (N+1, k²) product.
 """
 
 from __future__ import annotations
@@ -160,6 +161,7 @@ class Rollout:
         eig = np.linalg.eigvalsh(gram)
         self.metric_resolved = bool(eig[0] > 1e-10 * eig[-1])
         self.count = 0
+        self._tape = system.tape(4 * self.steps + 1)
         k = basis.k
         # f at the four RK4 stages of every step, (N, 4, k); w_n f_n ⊗ f_n, (N+1, k²)
         self._f_stage = np.stack([self._f_node[:-1], self._f_mid, self._f_mid,
@@ -217,78 +219,56 @@ class Rollout:
         Lam = lam.reshape(m, k)
         U_node = self._f_node @ Lam.T  # (N+1, m)
         U_mid = self._f_mid @ Lam.T  # (N, m)
-        kernels = sysm.kernels()
-        stage = kernels.full if jacobian else kernels.velocity
+        tape = self._tape
+        tape.reset()
+        stage = tape.velocity
         q_of = self._q_of
-        isfinite, all_finite, total = math.isfinite, np.isfinite, np.add.reduce
+        isfinite, total = math.isfinite, np.add.reduce
 
         c = self.c0.copy()
         C_hist = np.empty((N + 1, nv)) if trajectory else None
-        V_hist = np.empty((N + 1, nv)) if trajectory else None
-        Q_nodes = np.empty((N + 1, robot.nq)) if metric else None
-        G_nodes = np.empty((N + 1, nv, m)) if metric else None
-        Gs: list[np.ndarray] = []  # G at the 4 stages of every step (for J)
-        Ds: list[np.ndarray] = []  # ∂(G u)/∂q there
         done = 0
         for n in range(N):
-            q = q_of(c)
-            r1 = stage(q, U_node[n])
-            k1 = r1[1]
+            k1 = stage(q_of(c), U_node[n])
+            k2 = stage(q_of(c + hh * k1), U_mid[n])
+            k3 = stage(q_of(c + hh * k2), U_mid[n])
+            k4 = stage(q_of(c + h * k3), U_node[n + 1])
             if trajectory:
-                C_hist[n], V_hist[n] = c, k1
-            if metric:
-                Q_nodes[n], G_nodes[n] = q, r1[0]
-            # a non-finite stage ends the motion there (sum finite => every entry finite)
-            c2 = c + hh * k1
-            if not isfinite(total(c2)) and not all_finite(c2).all():
-                c = c2
-                break
-            r2 = stage(q_of(c2), U_mid[n])
-            k2 = r2[1]
-            c3 = c + hh * k2
-            if not isfinite(total(c3)) and not all_finite(c3).all():
-                c = c3
-                break
-            r3 = stage(q_of(c3), U_mid[n])
-            k3 = r3[1]
-            c4 = c + h * k3
-            if not isfinite(total(c4)) and not all_finite(c4).all():
-                c = c4
-                break
-            r4 = stage(q_of(c4), U_node[n + 1])
-            k4 = r4[1]
-            if jacobian:
-                Gs.extend((r1[0], r2[0], r3[0], r4[0]))
-                Ds.extend((r1[2], r2[2], r3[2], r4[2]))
+                C_hist[n] = c
             c = c + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            done = n + 1
-            if not isfinite(total(c)) and not all_finite(c).all():
+            if not isfinite(total(c)):  # (sum finite => every entry finite)
                 break  # reported through K below; the planner treats non-finite K as failure
+            done = n + 1
         self.count += 1
 
-        finite = done == N and bool(np.all(np.isfinite(c)))
+        finite = done == N
         q_T = q_of(c)
+        if finite and (trajectory or metric):
+            stage(q_T, U_node[N])  # the last node's G and v
+        # G and ∂(G u)/∂q at every stage; raises on the first singular one, also when the
+        # motion diverged after it
+        n_ok, G_all, D_all = tape.finish(derivatives=jacobian and finite)
         K = sysm.output_map.value(q_T)
         J = None
         if jacobian:
             if finite:
-                Xi = self._xi(np.array(Gs).reshape(N, 4, nv, m),
-                              np.array(Ds).reshape(N, 4, nv, nv), s)
+                Xi = self._xi(G_all[:4 * N].reshape(N, 4, nv, m),
+                              D_all[:4 * N].reshape(N, 4, nv, nv), s)
                 J = sysm.output_map.jacobian(q_T) @ Xi
             else:
                 J = np.full((sysm.r, s), np.nan)
         R = None
         traj = None
         if (trajectory or metric) and finite:
-            G_T, v_T = kernels.velocity(q_T, U_node[N])
+            nodes = np.r_[0:4 * N:4, 4 * N]  # stage 1 of every step, then the final node
             if trajectory:
-                C_hist[N], V_hist[N] = c, v_T
+                C_hist[N] = c
                 traj = Trajectory(self.t.copy(), C_hist, U_node.copy(),
                                   tuple(robot.coordinate_names), tuple(sysm.input_labels),
-                                  V_hist)
+                                  tape.v[nodes])
             if metric:
-                Q_nodes[N], G_nodes[N] = q_T, G_T
-                M = sysm.M_batch(Q_nodes)  # (N+1, nv, nv)
+                G_nodes = G_all[nodes]  # (N+1, nv, m)
+                M = sysm.M_batch(tape.q[nodes])  # (N+1, nv, nv)
                 F = np.swapaxes(G_nodes, 1, 2) @ (M @ G_nodes)  # (N+1, m, m)
                 R = F.reshape(N + 1, m * m).T @ self._wff  # (m·m, k·k): Σ_n w_n F_n ⊗ f_n f_nᵀ
                 R = R.reshape(m, m, k, k).transpose(0, 2, 1, 3).reshape(s, s)

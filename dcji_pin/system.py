@@ -10,12 +10,14 @@ so that A G = 0 and S G = I. Differentiating N(q) G(q) u = [0; u] at fixed u giv
 
     ∂(G(q)u)/∂q = −N(q)⁻¹ ∂(N(q) v)/∂q |_{v = G(q)u},
 
-whose right-hand side is a combination of Pinocchio's frame-velocity derivatives
-(``computeForwardKinematicsDerivatives`` + ``getFrameVelocityDerivatives``, see
-:func:`~dcji_pin.constraints.frame_velocity_derivative`): no finite differences.
-The rows of A and S are one :class:`~dcji_pin.constraints.VelocityRows` stack, so one pass
-over the frames gives N and one more (at v) its derivative; :meth:`System.kernels` are these
-two passes as plain functions, the inner loop of a rollout.
+whose right-hand side is a combination of the rows' frame-velocity derivatives: exact, no
+finite differences. The rows of A and S are one :class:`~dcji_pin.constraints.VelocityRows`
+stack, so one Pinocchio pass (the frames' Jacobians) gives N. A :class:`StageTape` is a
+rollout's inner loop: it records v = G(q)u stage by stage and forms G and ∂(G u)/∂q for all
+stages at once afterwards, from the recorded frame Jacobians (the motion cross products
+that Pinocchio's ``computeForwardKinematicsDerivatives`` computes, batched); tests check it
+against Pinocchio's ``getFrameVelocityDerivatives``
+(:func:`~dcji_pin.constraints.frame_velocity_derivative`) and central differences.
 Derivatives with respect to q are taken in the tangent space (nv columns); all joints being
 abelian (see :mod:`dcji_pin.model`), they equal derivatives in the named coordinates.
 
@@ -24,9 +26,7 @@ Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -38,14 +38,12 @@ from .constraints import (
     Term,
     VelocityRows,
     finite_configuration,
-    frame_velocity_derivative,
-    lwa_derivative_from_local,
 )
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
 from .model import RobotModel, load_robot
 from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, OutputSpec, read_model_file
 
-__all__ = ["COND_MAX", "Output", "StageEval", "StageKernels", "System", "load"]
+__all__ = ["COND_MAX", "Output", "StageEval", "StageTape", "System", "load"]
 
 COND_MAX = 1e10
 """[A; S] counts as singular when its 1-norm condition number exceeds this."""
@@ -64,18 +62,6 @@ class StageEval:
     G: np.ndarray
     v: np.ndarray
     dGu: np.ndarray
-
-
-class StageKernels(NamedTuple):
-    """The rollout's inner loop at one (q, u), as plain functions (see :meth:`System.kernels`).
-
-    Attributes:
-        full: (q (nq,), u (m,)) -> (G (nv, m), v = G u (nv,), ∂(G u)/∂q (nv, nv)).
-        velocity: (q, u) -> (G, v), without the derivative pass.
-    """
-
-    full: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
-    velocity: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 class Output:
@@ -165,7 +151,7 @@ class System:
         self.rows = VelocityRows.concatenate(robot.nv, constraints.raw, self.S_rows)
         self._zero_nv = np.zeros(robot.nv)
         self._zero_I = np.vstack([np.zeros((self.l, self.m)), np.eye(self.m)])  # (nv, m)
-        self._kernels: StageKernels | None = None
+        self._tape: StageTape | None = None
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -249,32 +235,24 @@ class System:
         return self._invert(N, q, A_raw) @ self._zero_I
 
     def evaluate(self, q: np.ndarray, u: np.ndarray) -> StageEval:
-        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (two kinematics passes: the second needs v).
+        """G(q), v = G(q)u and ∂(G(q)u)/∂q at once (one stage of a :class:`StageTape`).
 
         Raises:
             ProblemError: q is not finite.
             SingularInputError / ConstraintRankError: as :meth:`G`.
         """
         q = finite_configuration(q)
-        G, v, dGu = self.kernels().full(q, np.asarray(u, dtype=float))
-        return StageEval(G, v, dGu)
+        if self._tape is None:
+            self._tape = StageTape(self, 1)
+        tape = self._tape
+        tape.reset()
+        v = tape.velocity(q, np.asarray(u, dtype=float))
+        _, G, D = tape.finish()
+        return StageEval(G[0].copy(), v.copy(), D[0].copy())
 
-    def kernels(self) -> StageKernels:
-        """The two passes of :meth:`evaluate` as plain functions, for a rollout's inner loop.
-
-        ``full(q, u)``: computeJointJacobians, the frames' Jacobians into one stack, N = [A; S]
-        (reduced by rank when the rows are redundant), N⁻¹ by LU (LAPACK getrf/getri) with
-        the 1-norm condition check of :meth:`G`, v = G u; then
-        computeForwardKinematicsDerivatives at (q, v) and ∂(N v)/∂q from the frames' velocity
-        derivatives, ∂(G u)/∂q = −N⁻¹ ∂(N v)/∂q. ``velocity(q, u)`` stops after v.
-
-        The caller guarantees a finite q (nq,) (``evaluate`` checks it); a singular N or a
-        change of rank raises as :meth:`G` does. The functions share scratch space with this
-        system's Pinocchio data: one rollout at a time. The arrays they return are fresh.
-        """
-        if self._kernels is None:
-            self._kernels = _make_kernels(self)
-        return self._kernels
+    def tape(self, capacity: int) -> StageTape:
+        """A :class:`StageTape` for up to ``capacity`` stages (a rollout's inner loop)."""
+        return StageTape(self, capacity)
 
     def M_batch(self, Q: np.ndarray) -> np.ndarray:
         """M(q) at every row of Q (n, nq): (n, nv, nv), as :meth:`M` row by row."""
@@ -328,85 +306,253 @@ class System:
         return self.robot.coordinates_from_dict(values)
 
 
-def _make_kernels(system: System) -> StageKernels:
-    """The closures of :meth:`System.kernels` (everything they use bound once)."""
-    model, data = system.robot.model, system.robot.data
-    rows = system.rows
-    nv, l, m = system.nv, system.l, system.m  # noqa: E741
-    l_raw = system.constraints.raw.n
-    redundant = system.constraints.redundant
-    comb, neg_comb, const = rows.combination, -rows.combination, rows.constant
-    has_const = bool(np.any(const))
-    stack = np.zeros((6 * len(rows.keys), nv))  # the frames' Jacobians, 6 rows a frame
-    dstack = np.zeros_like(stack)  # their velocity derivatives at v
-    local, lwa, other = [], [], []
-    for k, (fid, ref) in enumerate(rows.keys):
-        group = {"LOCAL": local, "LOCAL_WORLD_ALIGNED": lwa}.get(ref, other)
-        group.append((fid, slice(6 * k, 6 * k + 6), ref))
-    ref_of = {"LOCAL": pin.LOCAL, "LOCAL_WORLD_ALIGNED": pin.LOCAL_WORLD_ALIGNED,
-              "WORLD": pin.WORLD}
-    jac_keys = [(fid, sl, ref_of[ref]) for fid, sl, ref in local + lwa + other]
-    getrf, getri, lange, gesvd = lapack.dgetrf, lapack.dgetri, lapack.dlange, lapack.dgesvd
-    joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
-    fk_derivatives = pin.computeForwardKinematicsDerivatives
-    velocity_derivatives = pin.getFrameVelocityDerivatives
-    frame_placement = pin.updateFramePlacement
-    LOCAL = pin.LOCAL
-    zero = np.zeros(nv)
-    reduce, invert = system.constraints.reduce, system._invert
-    W_full = np.zeros((nv, l_raw + m))  # blockdiag(W, I_m): [A_raw; S] -> [W A_raw; S]
-    W_full[l:, l_raw:] = np.eye(m)
+def _levi_civita() -> np.ndarray:
+    """ε (3, 3, 3): (x × y)_i = Σ_jk ε_ijk x_j y_k."""
+    eps = np.zeros((3, 3, 3))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        eps[i, j, k], eps[i, k, j] = 1.0, -1.0
+    return eps
 
-    def inverse(q):
-        joint_jacobians(model, data, q)
-        for fid, sl, rf in jac_keys:
-            stack[sl] = frame_jacobian(model, data, fid, rf)
-        NS = comb @ stack
-        if has_const:
-            NS += const
-        if redundant:
-            A_raw = NS[:l_raw]
-            U, sigma, _, info = gesvd(A_raw, compute_uv=1, full_matrices=0)
+
+def _motion_cross() -> np.ndarray:
+    """E (6, 6, 6): (a ×ₘ b)_i = Σ E_iαβ a_α b_β for motions (v, ω): (ω_a × v_b + v_a × ω_b, ω_a × ω_b)."""
+    eps = _levi_civita()
+    E = np.zeros((6, 6, 6))
+    E[0:3, 3:6, 0:3] = eps
+    E[0:3, 0:3, 3:6] = eps
+    E[3:6, 3:6, 3:6] = eps
+    return E
+
+
+class _Bilinear:
+    """Σ_p Q[r, p] x[a_p] y[b_p]: the rows' combination of products of two stacked motions.
+
+    Built from terms (row r, index a into x, index b into y, coefficient); equal (a, b) pairs
+    share one product, so only the products the rows use are ever formed.
+    """
+
+    def __init__(self, n_rows: int, terms: list[tuple[int, int, int, float]]):
+        pairs: dict[tuple[int, int], int] = {}
+        entries = []
+        for r, a, b, coef in terms:
+            if coef != 0.0:
+                entries.append((r, pairs.setdefault((a, b), len(pairs)), coef))
+        self.a = np.array([a for a, _ in pairs], dtype=int)
+        self.b = np.array([b for _, b in pairs], dtype=int)
+        self.Q = np.zeros((n_rows, len(pairs)))
+        for r, p, coef in entries:
+            self.Q[r, p] += coef
+
+
+class StageTape:
+    """The RK4 stages of one rollout: v = G(q)u in the loop, G and ∂(G u)/∂q after it, batched.
+
+    A rollout needs v at every stage at once (the state depends on it), but G and ∂(G u)/∂q
+    only after the loop (for J and the metric R). So ``velocity(q, u)`` does the least a stage
+    needs and records it, and :meth:`finish` does the rest for all recorded stages at once,
+    as batched matrix products.
+
+    ``velocity(q (nq,), u (m,)) -> v (nv,)`` (a fresh array), in the loop: one Pinocchio pass
+    (``computeJointJacobians``), the Jacobians J_f (6, nv) of the rows' frames (LOCAL or
+    LOCAL_WORLD_ALIGNED), the rows N = [A; S] = Σ c_f,i [J_f]_i, and [v, N⁻¹] = N⁻¹ [[0; u], I]
+    by one LU (LAPACK gesv). A stage whose rows are not finite (a diverging motion) gives a
+    NaN velocity.
+
+    :meth:`finish`: the 1-norm condition check of :meth:`System.G`, G = N⁻¹[0; I], and
+    ∂(N v)/∂q, from the frame Jacobians alone. Column k of J_f is Ad ξ_k, the motion of dof k
+    (Ad: the frame's adjoint, world to LOCAL or to LOCAL_WORLD_ALIGNED); and ∂(J_f v)/∂q_k is
+    Ad (ᵒv_λ(k) ×ₘ ξ_k), with ᵒv_λ(k) = Σ_{i moves the body carrying joint k} ξ_i v_i — what
+    Pinocchio's ``computeForwardKinematicsDerivatives`` keeps as dVdq. Since Ad is a Lie
+    algebra automorphism, Ad (a ×ₘ b) = (Ad a) ×ₘ (Ad b), so for every frame
+
+        ∂(J_f v)/∂q_k = (J_f M_v)_k ×ₘ (J_f)_k    (M_v[i, k] = v_i when dof i moves the body
+                                                   that carries the joint of dof k, else 0)
+
+    in LOCAL, and less [ν]× J_ω (ν = J_f v, J_ω its angular rows) in LOCAL_WORLD_ALIGNED, whose
+    frame turns with q (:func:`~dcji_pin.constraints.lwa_derivative_from_local`). Only the
+    products that the rows combine are formed (:class:`_Bilinear`); then
+    ∂(G u)/∂q = −N⁻¹ ∂(N v)/∂q. This needs one-dof (abelian) joints, which
+    :mod:`dcji_pin.model` guarantees; ``tests/test_system_derivatives.py`` checks it against
+    Pinocchio's ``getFrameVelocityDerivatives`` and against central differences.
+
+    A singular N raises :class:`SingularInputError` (or :class:`ConstraintRankError` when
+    rank A changed): in the loop when LU breaks down, else from :meth:`finish` for the first
+    stage whose condition number exceeds :data:`COND_MAX`. The tape shares the system's
+    Pinocchio data: one recording at a time.
+
+    Args:
+        system: the system.
+        capacity: the most stages one recording holds.
+    """
+
+    def __init__(self, system: System, capacity: int):
+        model = system.robot.model
+        self.system = system
+        self.capacity = int(capacity)
+        nv, l, m = system.nv, system.l, system.m  # noqa: E741
+        self._l, self._l_raw = l, system.constraints.raw.n
+        self._redundant = system.constraints.redundant
+        rows = system.rows
+        for j in range(1, model.njoints):
+            if model.joints[j].nv != 1:  # pragma: no cover - model.py refuses such joints
+                raise ValueError(f"joint {model.names[j]!r} has {model.joints[j].nv} dofs")
+        # M_v = parent_support * v: dof i moves the body that carries the joint of dof k
+        parent_support = np.zeros((nv, nv))
+        for j in range(1, model.njoints):
+            for i in model.supports[model.parents[j]]:
+                if i:
+                    parent_support[model.joints[i].idx_v, model.joints[j].idx_v] = 1.0
+        self._parent_support = parent_support
+        # the rows' products: (J M_v)[a] (J)[b] for the motion cross product of every frame,
+        # ν[a] (J)[b] for the turning of the LOCAL_WORLD_ALIGNED ones
+        E, eps = _motion_cross(), _levi_civita()
+        cross_terms, turn_terms = [], []
+        for key, (_, ref) in enumerate(rows.keys):
+            o = 6 * key
+            for r, comp in zip(*np.nonzero(rows.combination[:, o:o + 6])):
+                c = float(rows.combination[r, o + comp])
+                for al, be in zip(*np.nonzero(E[comp])):
+                    cross_terms.append((r, o + al, o + be, c * E[comp, al, be]))
+                if ref == "LOCAL_WORLD_ALIGNED":  # − ([ν_lin]× J_ω ; [ν_ang]× J_ω)
+                    half, i = divmod(comp, 3)
+                    for j_, k_ in zip(*np.nonzero(eps[i])):
+                        turn_terms.append((r, o + 3 * half + j_, o + 3 + k_, -c * eps[i, j_, k_]))
+                elif ref != "LOCAL":  # pragma: no cover - the rows use LOCAL and LWA only
+                    raise ValueError(f"unsupported reference frame {ref!r}")
+        self._cross = _Bilinear(rows.n, cross_terms)
+        self._turn = _Bilinear(rows.n, turn_terms) if turn_terms else None
+        cap, n_k = self.capacity, len(rows.keys)
+        self._q = np.empty((cap, system.nq))
+        self._x = np.empty((cap, nv, nv + 1))  # [v, N⁻¹]
+        self._J = np.empty((cap, 6 * n_k, nv))  # the frames' Jacobians, stacked
+        self._NS = np.empty((cap, rows.n, nv))  # [A_raw; S]
+        self._N = np.empty((cap, nv, nv)) if self._redundant else self._NS
+        self._W = np.zeros((cap, nv, rows.n)) if self._redundant else None
+        if self._redundant:
+            self._W[:, l:, self._l_raw:] = np.eye(m)
+        self.n = 0
+        self.velocity = self._velocity_kernel()
+
+    def reset(self) -> None:
+        """Forget the recorded stages."""
+        self.n = 0
+
+    @property
+    def q(self) -> np.ndarray:
+        """The recorded configurations, (n, nq) (a view: the next recording overwrites it)."""
+        return self._q[:self.n]
+
+    @property
+    def v(self) -> np.ndarray:
+        """The recorded velocities v = G(q)u, (n, nv) (a view, like :attr:`q`)."""
+        return self._x[:self.n, :, 0]
+
+    def _velocity_kernel(self):
+        """``velocity(q, u)`` as a closure over everything it uses (the loop's hot path)."""
+        system = self.system
+        model, data = system.robot.model, system.robot.data
+        nv, l, l_raw = system.nv, self._l, self._l_raw
+        joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
+        gesv, isfinite, matmul = _GESV, np.isfinite, np.matmul
+        ref_of = {"LOCAL": pin.LOCAL, "LOCAL_WORLD_ALIGNED": pin.LOCAL_WORLD_ALIGNED}
+        keys = [(slice(6 * k, 6 * k + 6), fid, ref_of[ref])
+                for k, (fid, ref) in enumerate(system.rows.keys)]
+        comb = system.rows.combination
+        const, has_const = system.rows.constant, bool(np.any(system.rows.constant))
+        Qs, Xs, Js, NSs = self._q, self._x, self._J, self._NS
+        redundant, reduce = self._redundant, self._reduce
+        rhs = np.zeros((nv, nv + 1))
+        rhs[:, 1:] = np.eye(nv)
+        tape = self
+
+        def velocity(q, u):
+            i = tape.n
+            joint_jacobians(model, data, q)
+            J = Js[i]
+            for sl, fid, rf in keys:
+                J[sl] = frame_jacobian(model, data, fid, rf)
+            NS = matmul(comb, J, out=NSs[i])
+            if has_const:
+                NS += const
+            N = reduce(i, NS, q) if redundant else NS
+            rhs[l:, 0] = u
+            _, _, x, info = gesv(N, rhs)
+            if info != 0:
+                if isfinite(N).all():
+                    system._invert(N, q, NS[:l_raw])  # raises
+                x = np.full((nv, nv + 1), np.nan)  # a diverged motion
+            Qs[i] = q
+            Xs[i] = x
+            tape.n = i + 1
+            return x[:, 0]
+
+        return velocity
+
+    def _reduce(self, i: int, NS: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """N = [W A_raw; S] with W = U_lᵀ (the first l left singular vectors of A_raw)."""
+        l, l_raw = self._l, self._l_raw
+        A_raw = NS[:l_raw]
+        W = self._W[i]
+        if not np.all(np.isfinite(A_raw)):
+            W[:l, :l_raw] = np.nan
+        else:
+            U, sigma, _, info = _GESVD(A_raw, compute_uv=1, full_matrices=0)
             tol = RANK_RTOL * max(sigma[0], 1.0)
             if (info != 0 or l == 0 or not sigma[l - 1] > tol
                     or (l < sigma.size and sigma[l] > tol)):
-                _, W = reduce(A_raw, q)  # raises ConstraintRankError on a change of rank
-                W_full[:l, :l_raw] = W
+                # raises ConstraintRankError on a change of rank
+                W[:l, :l_raw] = self.system.constraints.reduce(A_raw, q)[1]
             else:
-                W_full[:l, :l_raw] = U[:, :l].T
-            N = W_full @ NS
-        else:
-            N = NS
-        lu, piv, info = getrf(N)
-        if info == 0:
-            Ninv, info = getri(lu, piv)
-        if info != 0 or not lange("1", N) * lange("1", Ninv) <= COND_MAX:
-            Ninv = invert(N, q, NS[:l_raw])  # raises SingularInputError / ConstraintRankError
-        return Ninv
+                W[:l, :l_raw] = U[:, :l].T
+        return np.matmul(W, NS, out=self._N[i])
 
-    def velocity(q, u):
-        G = inverse(q)[:, l:]
-        return G, G @ u
+    def _singular(self, i: int):
+        """Raise the error of stage i, whose N is too badly conditioned."""
+        system, q = self.system, self._q[i]
+        N = self._N[i]
+        system._invert(N, q, system.constraints.raw_matrix(q))  # raises
+        raise SingularInputError(  # pragma: no cover - _invert raised
+            q, np.linalg.svd(N, compute_uv=False)[-1], "ill-conditioned")
 
-    def full(q, u):
-        Ninv = inverse(q)
-        G = Ninv[:, l:]
-        v = G @ u
-        fk_derivatives(model, data, q, v, zero)
-        for fid, sl, _ in local:
-            dstack[sl] = velocity_derivatives(model, data, fid, LOCAL)[0]
-        for fid, sl, _ in lwa:
-            dstack[sl] = lwa_derivative_from_local(
-                velocity_derivatives(model, data, fid, LOCAL)[0], stack[sl],
-                frame_placement(model, data, fid).rotation, v)
-        for fid, sl, ref in other:  # pragma: no cover - the rows use LOCAL and LWA only
-            dstack[sl] = frame_velocity_derivative(model, data, fid, ref, v)
-        dN = neg_comb @ dstack  # −∂(N_raw v)/∂q
-        if redundant:
-            dN = W_full @ dN
-        return G, v, Ninv @ dN
+    def finish(self, derivatives: bool = True):
+        """G and ∂(G u)/∂q at the recorded stages, up to the first non-finite one.
 
-    return StageKernels(full, velocity)
+        Returns:
+            (n, G (n, nv, m), D (n, nv, nv) or None): n stages (all of them unless the motion
+            went non-finite), G(q_i) and ∂(G(q)u_i)/∂q at q_i.
+
+        Raises:
+            SingularInputError / ConstraintRankError: for the first recorded stage whose
+                [A; S] has a condition number above :data:`COND_MAX`.
+        """
+        n = self.n
+        x = self._x[:n]
+        ok = np.isfinite(x[:, :, 0]).all(axis=1)
+        if not ok.all():
+            n = int(np.argmin(ok))
+            x = x[:n]
+        N, Ninv = self._N[:n], x[:, :, 1:]
+        cond = np.abs(N).sum(axis=1).max(axis=1) * np.abs(Ninv).sum(axis=1).max(axis=1)
+        bad = ~(cond <= COND_MAX)
+        if bad.any():
+            self._singular(int(np.argmax(bad)))
+        G = Ninv[:, :, self._l:]
+        if not derivatives:
+            return n, G, None
+        J, v = self._J[:n], x[:, :, 0]
+        cross = self._cross
+        Mv = self._parent_support * v[:, :, None]  # (n, nv, nv)
+        dNS = cross.Q @ ((J[:, cross.a] @ Mv) * J[:, cross.b])  # ∂(N v)/∂q (n, rows, nv)
+        if self._turn is not None:
+            turn = self._turn
+            nu = J[:, turn.a] @ v[:, :, None]  # (n, pairs, 1)
+            dNS += turn.Q @ (nu * J[:, turn.b])
+        if self._redundant:
+            dNS = self._W[:n] @ dNS
+        return n, G, -(Ninv @ dNS)
+
+
+_GESV, _GESVD = lapack.dgesv, lapack.dgesvd
 
 
 def load(path) -> System:

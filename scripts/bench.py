@@ -240,21 +240,34 @@ def scheme_targets(records: list[dict]) -> list[dict]:
 
 
 # ----------------------------------------------------------------------------- rollout cost
-def _pinocchio_only(sysm: System, q: np.ndarray, v: np.ndarray):
-    """The Pinocchio calls of one stage (both passes) and nothing else, as a function."""
+def _pinocchio_only(sysm: System, q: np.ndarray):
+    """The Pinocchio calls of one recorded stage and nothing else, as a function."""
     model, data = sysm.robot.model, sysm.robot.data
     rf = {"LOCAL": pin.LOCAL, "LOCAL_WORLD_ALIGNED": pin.LOCAL_WORLD_ALIGNED}
     keys = [(fid, rf[ref]) for fid, ref in sysm.rows.keys]
-    zero = np.zeros(sysm.nv)
 
     def calls():
         pin.computeJointJacobians(model, data, q)
         for fid, r in keys:
             pin.getFrameJacobian(model, data, fid, r)
-        pin.computeForwardKinematicsDerivatives(model, data, q, v, zero)
-        for fid, _ in keys:
-            pin.getFrameVelocityDerivatives(model, data, fid, pin.LOCAL)
     return calls
+
+
+def stage_costs(sysm: System, ro: Rollout, lam: np.ndarray, q: np.ndarray, u: np.ndarray,
+                number: int) -> dict:
+    """µs of one recorded stage (the loop's part) and of ``finish`` per stage of a rollout."""
+    tape = sysm.tape(1)
+
+    def one_stage():
+        tape.reset()
+        tape.velocity(q, u)
+    ro.evaluate(lam, metric=ro.metric_resolved)  # fills the rollout's tape
+    full = ro._tape
+    n = full.n
+    return {"us_stage_loop": 1e6 * per_call(one_stage, number),
+            "us_finish_per_stage": 1e6 * per_call(full.finish, max(number // 50, 5)) / n,
+            "us_finish_no_derivatives_per_stage":
+                1e6 * per_call(lambda: full.finish(False), max(number // 50, 5)) / n}
 
 
 def bench_rollout_cost(steps: int, repeats: int) -> tuple[list[dict], list[dict]]:
@@ -286,16 +299,13 @@ def rollout_cost(inputs: str, steps: int, repeats: int) -> tuple[dict, dict]:
     q_paper = C["c"][steps // 2]
     q = sysm.robot.q_from_coordinates(E.trajectory.c[steps // 2])
     u = E.trajectory.u[steps // 2]
-    kern = sysm.kernels()
     stage_cf = stage43 if inputs == "body" else stage44
-    v = kern.velocity(q, u)[1]
     n = 2000
     Q_nodes = np.array([sysm.robot.q_from_coordinates(c) for c in E.trajectory.c])
     stage = {
         "robot": MODELS[inputs], "frames": len(sysm.rows.keys),
-        "us_generic_full": 1e6 * per_call(lambda: kern.full(q, u), n),
-        "us_generic_velocity": 1e6 * per_call(lambda: kern.velocity(q, u), n),
-        "us_pinocchio_calls": 1e6 * per_call(_pinocchio_only(sysm, q, v), n),
+        **stage_costs(sysm, generic, lam, q, u, n),
+        "us_pinocchio_calls": 1e6 * per_call(_pinocchio_only(sysm, q), n),
         "us_closed_form": 1e6 * per_call(lambda: stage_cf(q_paper, u), n),
         "us_M_nodes_generic": 1e6 * per_call(lambda: sysm.M_batch(Q_nodes), 50)
         / (steps + 1),
@@ -305,8 +315,8 @@ def rollout_cost(inputs: str, steps: int, repeats: int) -> tuple[dict, dict]:
 
 
 def profile_rollout(steps: int, lines: int = 14) -> list[str]:
-    """The top of cProfile (by own time) of three generic rollouts of the joint cell."""
-    problem = paper_problem("joint")
+    """The top of cProfile (by own time) of three generic rollouts of the body cell."""
+    problem = paper_problem("body")
     ro = Rollout(problem.system, problem.basis, problem.c0, steps)
     lam = seeded_lam(ro.s)
     ro.evaluate(lam)
@@ -473,10 +483,9 @@ def bench_scaling(harmonics, step_counts, robots, steps: int, repeats: int) -> d
         rec = {"robot": name, "nq": s.nq, "nv": s.nv, "m": s.m, "l": s.l,
                "raw_rows": s.constraints.raw.n, "frames": len(s.rows.keys),
                **rollout_seconds(p, steps, repeats)}
-        kern = s.kernels()
-        q = s.q0()
+        ro = Rollout(s, p.basis, p.c0, steps)
         u = np.random.default_rng(5).standard_normal(s.m)
-        rec["us_stage_full"] = 1e6 * per_call(lambda kern=kern, q=q, u=u: kern.full(q, u), 1000)
+        rec.update(stage_costs(s, ro, p.lam0 + seeded_lam(ro.s, scale=0.1), s.q0(), u, 1000))
         by_robot.append(rec)
     return {"s": by_s, "steps": by_steps, "robots": by_robot}
 
@@ -532,15 +541,18 @@ def markdown(res: dict) -> str:
           f"{1e3 * r['seconds_closed_form']:.2f}", f"{r['ratio']:.2f}",
           f"{r['agreement']['K_abs']:.1e}", f"{r['agreement']['J_rel']:.1e}",
           f"{r['agreement']['R_rel']:.1e}"] for r in res["rollout_cost"]]))
-    parts.append("Per stage (one (q, u) of the RK4 loop) [µs]:")
+    parts.append("Per stage (one (q, u) of the RK4 loop) [µs]; the generic path records v in "
+                 "the loop and forms G, ∂(Gu)/∂q for all stages at once after it:")
     parts.append(_table(
-        ["robot", "frames", "generic: G, v, ∂(Gu)/∂q", "generic: G, v", "of which Pinocchio "
-         "calls", "closed form: G, v, ∂(Gu)/∂q", "M per node: CRBA", "M per node: closed form"],
-        [[r["robot"], r["frames"], f"{r['us_generic_full']:.1f}",
-          f"{r['us_generic_velocity']:.1f}", f"{r['us_pinocchio_calls']:.1f}",
+        ["robot", "frames", "generic: in the loop", "of which Pinocchio calls",
+         "generic: after the loop (G, ∂(Gu)/∂q)", "of which G and the condition check",
+         "closed form: G, v, ∂(Gu)/∂q", "M per node: CRBA", "M per node: closed form"],
+        [[r["robot"], r["frames"], f"{r['us_stage_loop']:.1f}",
+          f"{r['us_pinocchio_calls']:.1f}", f"{r['us_finish_per_stage']:.2f}",
+          f"{r['us_finish_no_derivatives_per_stage']:.2f}",
           f"{r['us_closed_form']:.1f}", f"{r['us_M_nodes_generic']:.2f}",
           f"{r['us_M_nodes_closed_form']:.2f}"] for r in res["stage_cost"]]))
-    parts.append("cProfile of the generic rollout (joint inputs, 3 rollouts, by own time):")
+    parts.append("cProfile of the generic rollout (body inputs, 3 rollouts, by own time):")
     parts.append("```\n" + "\n".join(res["profile"]) + "\n```")
     sa = res["steps_accuracy"]
     parts.append(f"### Accuracy against the step count (flow limit, flow_rtol "
@@ -588,11 +600,13 @@ def markdown(res: dict) -> str:
                           f"{1e3 * r['seconds_K_only']:.2f}", f"{r['us_per_stage']:.1f}"]
                          for r in sc["steps"]]))
     parts.append(_table(["robot", "nq", "nv", "m", "frames", "s", "steps", "K, J, R [ms]",
-                         "K only [ms]", "µs per stage", "one stage G, v, ∂(Gu)/∂q [µs]"],
+                         "K only [ms]", "µs per stage", "in the loop [µs]",
+                         "after the loop, per stage [µs]"],
                         [[r["robot"], r["nq"], r["nv"], r["m"], r["frames"], r["s"],
                           r["steps"], f"{1e3 * r['seconds']:.2f}",
                           f"{1e3 * r['seconds_K_only']:.2f}", f"{r['us_per_stage']:.1f}",
-                          f"{r['us_stage_full']:.1f}"] for r in sc["robots"]]))
+                          f"{r['us_stage_loop']:.1f}", f"{r['us_finish_per_stage']:.2f}"]
+                         for r in sc["robots"]]))
     return "\n\n".join(parts) + "\n"
 
 

@@ -119,10 +119,10 @@ def test_rollout_cost_and_agreement_with_the_closed_forms(bench):
         assert agree["R_rel"] < 1e-10 and agree["c_abs"] < 1e-10
     for r in data["stage_cost"]:
         values = [v for k, v in r.items() if k.startswith("us_")]
-        assert len(values) == 6 and finite(*values) and min(values) > 0
-        # the Pinocchio calls are part of the generic stage, the velocity pass part of the full
-        assert r["us_pinocchio_calls"] < r["us_generic_full"]
-        assert r["us_generic_velocity"] < r["us_generic_full"]
+        assert len(values) == 7 and finite(*values) and min(values) > 0
+        # the Pinocchio calls are a part of the loop's stage (a quarter of it, so this holds
+        # however noisy the machine)
+        assert r["us_pinocchio_calls"] < r["us_stage_loop"]
     profile = "\n".join(data["profile"])
     assert "ncalls" in profile and "rollout.py" in profile and "system.py" in profile
 

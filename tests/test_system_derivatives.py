@@ -25,7 +25,7 @@ import pytest
 
 import dcji_pin
 from dcji_pin.constraints import RANK_RTOL, Constraints, frame_velocity_derivative
-from dcji_pin.errors import ConstraintRankError
+from dcji_pin.errors import ConstraintRankError, SingularInputError
 from dcji_pin.model import load_robot
 from dcji_pin.spec import ConstraintSpec, InputSpec, OutputSpec
 from dcji_pin.system import Output, System
@@ -133,6 +133,83 @@ def test_evaluate_is_consistent(sys_: System, seed: int):
     np.testing.assert_allclose(ev.G, sys_.G(q), atol=1e-14)
     np.testing.assert_allclose(ev.v, sys_.G(q) @ u, atol=1e-14)
     np.testing.assert_allclose(ev.dGu, sys_.dGu(q, u), atol=1e-14)
+
+
+def pinocchio_dGu(sys_: System, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """∂(G u)/∂q the long way: −N⁻¹ ∂(N v)/∂q from Pinocchio's ``getFrameVelocityDerivatives``
+    (``VelocityRows.derivative`` after ``computeForwardKinematicsDerivatives`` at v = G u)."""
+    model, data = sys_.robot.model, sys_.robot.data
+    v = sys_.G(q) @ u
+    N, W, _ = sys_._N(q)
+    pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(sys_.nv))
+    dN = sys_.rows.derivative(model, data, v)  # (l_raw + m, nv)
+    if W is not None:
+        l_raw = sys_.constraints.raw.n
+        dN = np.vstack([W @ dN[:l_raw], dN[l_raw:]])
+    return -np.linalg.solve(N, dN)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_tape_derivative_equals_pinocchios_frame_velocity_derivatives(sys_: System, seed: int):
+    """The tape's batched motion cross products = Pinocchio's own derivative, to rounding."""
+    _, q, u = random_state(sys_, seed)
+    D_ref = pinocchio_dGu(sys_, q, u)
+    assert np.abs(D_ref).max() > 1e-6
+    np.testing.assert_allclose(sys_.dGu(q, u), D_ref, rtol=0, atol=1e-12 * np.abs(D_ref).max())
+
+
+def test_tape_batch_equals_stage_by_stage(sys_: System):
+    """Stages recorded on one tape and finished together = each stage on its own."""
+    states = [random_state(sys_, seed) for seed in range(6)]
+    tape = sys_.tape(len(states))
+    vs = [tape.velocity(q, u).copy() for _, q, u in states]
+    n, G, D = tape.finish()
+    assert n == len(states) and G.shape == (n, sys_.nv, sys_.m) and D.shape == (n, sys_.nv,
+                                                                                  sys_.nv)
+    np.testing.assert_array_equal(tape.q, [q for _, q, _ in states])
+    for i, (_, q, u) in enumerate(states):
+        ev = sys_.evaluate(q, u)
+        np.testing.assert_allclose(vs[i], ev.v, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(G[i], ev.G, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(D[i], ev.dGu, rtol=0, atol=1e-12 * np.abs(ev.dGu).max())
+    tape.reset()
+    assert tape.n == 0 and tape.finish()[0] == 0
+
+
+def test_tape_stops_at_the_first_non_finite_stage():
+    """A diverging motion: the stage at a NaN q gives a NaN v, and finish keeps what came before."""
+    s = system(str(ROOT / "models" / "trident_snake_body.toml"))
+    _, q, u = random_state(s, 0)
+    tape = s.tape(3)
+    tape.velocity(q, u)
+    bad = q.copy()
+    bad[0] = np.nan
+    assert np.isnan(tape.velocity(bad, u)).all()
+    tape.velocity(q, u)
+    n, G, D = tape.finish()
+    assert n == 1 and G.shape[0] == D.shape[0] == 1
+    with pytest.raises(IndexError):
+        tape.velocity(q, u)  # full
+
+
+def test_tape_raises_for_the_first_ill_conditioned_stage():
+    """Joint inputs with the links parallel (φ = (2π/3, 0, −2π/3)) are singular: the tape names
+    that stage, after a regular one, from finish (LU does not break down exactly there)."""
+    s = system(str(ROOT / "models" / "trident_snake_joint.toml"))
+    phi = s.robot.coordinate_index
+    c = s.c0()
+    c_bad = c.copy()
+    for name, value in (("joint_1", 2 * np.pi / 3), ("joint_2", 0.0), ("joint_3", -2 * np.pi / 3)):
+        c_bad[phi(name)] = value
+    tape = s.tape(3)
+    tape.velocity(s.robot.q_from_coordinates(c), np.ones(3))
+    q_bad = s.robot.q_from_coordinates(c_bad)
+    tape.velocity(q_bad, np.ones(3))
+    tape.velocity(s.robot.q_from_coordinates(c), np.ones(3))
+    with pytest.raises(SingularInputError) as info:
+        tape.finish()
+    np.testing.assert_array_equal(info.value.q, q_bad)
+    assert info.value.sigma_min < 1e-10
 
 
 @pytest.mark.parametrize("seed", SEEDS)
