@@ -15,6 +15,11 @@ differences, on plain 1-dof chains too), so LWA rows are differentiated from the
 with R the frame's rotation, ν = R ν_local and ∂ν/∂q_i = R ∂ν_local/∂q_i + ω_i × ν, where
 ω_i is column i of the frame's angular Jacobian in world axes (:func:`frame_velocity_derivative`).
 
+A rollout does not call these per stage: :class:`~dcji_pin.system.StageTape` forms the same
+derivatives for all stages at once from the recorded frame Jacobians (the motion cross
+products behind Pinocchio's derivative), and the tests check it against
+:meth:`VelocityRows.derivative` and :func:`frame_velocity_derivative`.
+
 Constraint kinds
 ----------------
 * ``no_slip`` (frame f, local axis k): [J_f^LOCAL v]_k = 0 — a passive wheel that cannot
