@@ -40,11 +40,11 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ResultError
 from .io import atomic_directory, atomic_write_text
 from .planner import PlannerOptions, PlanResult, Problem
 from .spec import bundled_models
 from .trajectory import Trajectory
-from .errors import ResultError
 
 __all__ = [
     "FORMAT",

@@ -315,7 +315,10 @@ def _levi_civita() -> np.ndarray:
 
 
 def _motion_cross() -> np.ndarray:
-    """E (6, 6, 6): (a ×ₘ b)_i = Σ E_iαβ a_α b_β for motions (v, ω): (ω_a × v_b + v_a × ω_b, ω_a × ω_b)."""
+    """E (6, 6, 6) with (a ×ₘ b)_i = Σ E_iαβ a_α b_β for motions a, b = (v, ω).
+
+    a ×ₘ b = (ω_a × v_b + v_a × ω_b, ω_a × ω_b): Pinocchio's ``Motion.cross``.
+    """
     eps = _levi_civita()
     E = np.zeros((6, 6, 6))
     E[0:3, 3:6, 0:3] = eps

@@ -391,3 +391,15 @@ def test_frame_velocity_derivative_matches_central_differences(sys_: System, ref
             return pin.getFrameJacobian(model, data, fid, rf) @ v
 
         assert_close_relative(D, central_difference(Jv, c))
+
+
+def test_motion_cross_tensor_is_pinocchios_motion_cross():
+    """The tape's bilinear form E (a ⊗ b) is Pinocchio's Motion.cross, on random motions."""
+    from dcji_pin.system import _motion_cross
+
+    E = _motion_cross()
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        a, b = rng.standard_normal(6), rng.standard_normal(6)
+        expected = pin.Motion(a).cross(pin.Motion(b)).vector
+        np.testing.assert_allclose(np.einsum("iab,a,b->i", E, a, b), expected, atol=1e-14)
