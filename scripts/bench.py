@@ -83,6 +83,7 @@ TARGET_ROLLOUTS = 40
 TARGET_LENGTH_RTOL = 1e-4
 TARGET_ERROR = 1e-9
 TARGET_PLANNING_SECONDS = 2.0
+TARGET_RATIO = 1.0  # generic rollout / closed-form rollout (issue: "ratio <= 1.0")
 STEPS_RTOL = 1e-4
 """The step count is accurate enough when length and area are within this of the finest."""
 
@@ -541,6 +542,11 @@ def markdown(res: dict) -> str:
           f"{1e3 * r['seconds_closed_form']:.2f}", f"{r['ratio']:.2f}",
           f"{r['agreement']['K_abs']:.1e}", f"{r['agreement']['J_rel']:.1e}",
           f"{r['agreement']['R_rel']:.1e}"] for r in res["rollout_cost"]]))
+    worst = max(res["rollout_cost"], key=lambda r: r["ratio"])
+    target = res["rollout_cost_target"]
+    parts.append(f"Target ratio ≤ {target['ratio_max']:g} for both input choices: "
+                 f"{'met' if target['met'] else 'NOT met'} "
+                 f"(largest: {worst['ratio']:.2f}, {worst['robot']}).")
     parts.append("Per stage (one (q, u) of the RK4 loop) [µs]; the generic path records v in "
                  "the loop and forms G, ∂(Gu)/∂q for all stages at once after it:")
     parts.append(_table(
@@ -639,6 +645,9 @@ def run(quick: bool, baseline: str | None) -> dict:
     cost_steps = steps
     res["rollout_cost"], res["stage_cost"] = section(
         "rollout cost", lambda: bench_rollout_cost(cost_steps, 3 if quick else 15))
+    worst = max(r["ratio"] for r in res["rollout_cost"])
+    res["rollout_cost_target"] = {"ratio_max": TARGET_RATIO, "ratio_worst": worst,
+                                  "met": worst <= TARGET_RATIO}
     res["profile"] = profile_rollout(cost_steps)
     res["steps_accuracy"] = section("steps accuracy", lambda: bench_steps_accuracy(
         cells, (12, 24, 48) if quick else (50, 100, 150, 200, 400),

@@ -105,7 +105,7 @@ def test_homotopy_settings(bench):
 
 
 def test_rollout_cost_and_agreement_with_the_closed_forms(bench):
-    data, _ = bench
+    data, stdout = bench
     records = data["rollout_cost"]
     assert {r["robot"] for r in records} == {"trident_snake_body", "trident_snake_joint"}
     for r in records:
@@ -123,6 +123,11 @@ def test_rollout_cost_and_agreement_with_the_closed_forms(bench):
         # the Pinocchio calls are a part of the loop's stage (a quarter of it, so this holds
         # however noisy the machine)
         assert r["us_pinocchio_calls"] < r["us_stage_loop"]
+    target = data["rollout_cost_target"]
+    assert target["ratio_worst"] == max(r["ratio"] for r in records)
+    assert target["met"] == (target["ratio_worst"] <= target["ratio_max"] == 1.0)
+    verdict = "met" if target["met"] else "NOT met"
+    assert f"Target ratio ≤ 1 for both input choices: {verdict}" in stdout
     profile = "\n".join(data["profile"])
     assert "ncalls" in profile and "rollout.py" in profile and "system.py" in profile
 
