@@ -218,9 +218,13 @@ class System:
         return self.constraints.A(np.asarray(q, dtype=float))
 
     def S(self, q: np.ndarray) -> np.ndarray:
-        """Input functionals S(q) (u = S v), (m, nv)."""
+        """Input functionals S(q) (u = S v), (m, nv).
+
+        Raises:
+            ProblemError: q is not finite.
+        """
         model, data = self.robot.model, self.robot.data
-        pin.computeJointJacobians(model, data, np.asarray(q, dtype=float))
+        pin.computeJointJacobians(model, data, finite_configuration(q))
         return self.S_rows.matrix(model, data)
 
     def G(self, q: np.ndarray) -> np.ndarray:
@@ -277,6 +281,7 @@ class System:
         ``inertia_fn`` exists to run the paper's printed M(q) through the same planner
         (``dcji-pin paper`` reports both); the physical CRBA matrix is the default.
         """
+        q = finite_configuration(q)
         if self.inertia_fn is not None:
             return np.asarray(self.inertia_fn(q), dtype=float)
         return self.robot.M(q)
@@ -288,12 +293,20 @@ class System:
         return 0.5 * (F + F.T)
 
     def output(self, q: np.ndarray) -> np.ndarray:
-        """y = k(q), (r,)."""
-        return self.output_map.value(np.asarray(q, dtype=float))
+        """y = k(q), (r,).
+
+        Raises:
+            ProblemError: q is not finite (as every function of q here).
+        """
+        return self.output_map.value(finite_configuration(q))
 
     def output_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """C(q) = ∂k/∂q, (r, nv)."""
-        return self.output_map.jacobian(np.asarray(q, dtype=float))
+        """C(q) = ∂k/∂q, (r, nv).
+
+        Raises:
+            ProblemError: q is not finite.
+        """
+        return self.output_map.jacobian(finite_configuration(q))
 
     def q0(self) -> np.ndarray:
         """The model file's default initial configuration q0 (nq,)."""

@@ -236,12 +236,13 @@ def test_a_non_finite_configuration_is_a_problem_error():
     for bad in (math.nan, math.inf):
         q = s.q0().copy()
         q[2] = bad
-        for method in (s.G, s.A, s.F):
+        for method in (s.G, s.A, s.S, s.F, s.M, s.output, s.output_jacobian):
             with pytest.raises(ProblemError) as info:
                 method(q)
             assert info.value.field == "q" and "finite" in info.value.reason
-        with pytest.raises(ProblemError):
-            s.evaluate(q, np.ones(s.m))
+        for method in (s.evaluate, s.dGu):
+            with pytest.raises(ProblemError):
+                method(q, np.ones(s.m))
 
 
 # ======================================================================== problems, API
