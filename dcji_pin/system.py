@@ -494,9 +494,10 @@ class StageTape:
             rhs[l:, 0] = u
             _, _, x, info = gesv(N, rhs)
             if info != 0:
-                if isfinite(N).all():
-                    system._invert(N, q, NS[:l_raw])  # raises
-                x = np.full((nv, nv + 1), np.nan)  # a diverged motion
+                if isfinite(N).all():  # exactly singular: raises (else inverts)
+                    x = system._invert(N, q, NS[:l_raw]) @ rhs
+                else:
+                    x = np.full((nv, nv + 1), np.nan)  # a diverged motion
             Qs[i] = q
             Xs[i] = x
             tape.n = i + 1
