@@ -46,7 +46,7 @@ from .model import RobotModel
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
 __all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "finite_configuration",
-           "frame_velocity_derivative", "lwa_derivative_from_local"]
+           "frame_velocity_derivative", "levi_civita", "lwa_derivative_from_local"]
 
 RANK_RTOL = 1e-9
 """Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
@@ -151,15 +151,16 @@ def finite_configuration(q) -> np.ndarray:
     return q
 
 
-def _cross_matrix_map() -> np.ndarray:
-    """E (3, 9) with (a @ E).reshape(3, 3) = [a]× for a row a (3,): the cross product matrix."""
-    E = np.zeros((3, 3, 3))
+def levi_civita() -> np.ndarray:
+    """ε (3, 3, 3): (x × y)_i = Σ_jk ε_ijk x_j y_k."""
+    eps = np.zeros((3, 3, 3))
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        E[k, i, j], E[k, j, i] = -1.0, 1.0
-    return E.reshape(3, 9)
+        eps[i, j, k], eps[i, k, j] = 1.0, -1.0
+    return eps
 
 
-_CROSS = _cross_matrix_map()
+_CROSS = -levi_civita().reshape(3, 9)
+"""(a @ _CROSS).reshape(3, 3) = [a]× for a row a (3,): [a]×_ij = −ε_ijk a_k."""
 
 
 def lwa_derivative_from_local(d_local: np.ndarray, J_lwa: np.ndarray, R: np.ndarray,

@@ -38,6 +38,7 @@ from .constraints import (
     Term,
     VelocityRows,
     finite_configuration,
+    levi_civita,
 )
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
 from .model import RobotModel, load_robot
@@ -319,20 +320,12 @@ class System:
         return self.robot.coordinates_from_dict(values)
 
 
-def _levi_civita() -> np.ndarray:
-    """ε (3, 3, 3): (x × y)_i = Σ_jk ε_ijk x_j y_k."""
-    eps = np.zeros((3, 3, 3))
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        eps[i, j, k], eps[i, k, j] = 1.0, -1.0
-    return eps
-
-
 def _motion_cross() -> np.ndarray:
     """E (6, 6, 6) with (a ×ₘ b)_i = Σ E_iαβ a_α b_β for motions a, b = (v, ω).
 
     a ×ₘ b = (ω_a × v_b + v_a × ω_b, ω_a × ω_b): Pinocchio's ``Motion.cross``.
     """
-    eps = _levi_civita()
+    eps = levi_civita()
     E = np.zeros((6, 6, 6))
     E[0:3, 3:6, 0:3] = eps
     E[0:3, 0:3, 3:6] = eps
@@ -421,7 +414,7 @@ class StageTape:
         self._parent_support = parent_support
         # the rows' products: (J M_v)[a] (J)[b] for the motion cross product of every frame,
         # ν[a] (J)[b] for the turning of the LOCAL_WORLD_ALIGNED ones
-        E, eps = _motion_cross(), _levi_civita()
+        E, eps = _motion_cross(), levi_civita()
         cross_terms, turn_terms = [], []
         for key, (_, ref) in enumerate(rows.keys):
             o = 6 * key
