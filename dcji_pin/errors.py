@@ -20,6 +20,7 @@ what went wrong without parsing a message.
     ├── ProblemError               bad planning problem (field, value, reason)
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     ├── ResultError                a result folder/file is unusable (path, reason)
+    ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
     ├── ViewerError                meshcat missing or its server failed (missing, hint)
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
@@ -51,6 +52,7 @@ __all__ = [
     "SingularInputError",
     "SingularJacobian",
     "SingularMatrixError",
+    "SweepError",
     "SystemError_",
     "URDFError",
     "ViewerError",
@@ -280,6 +282,23 @@ class ResultError(DcjiError):
         self.path = str(path)
         self.reason = reason
         super().__init__(f"{self.path}: {reason}")
+
+
+class SweepError(DcjiError):
+    """A sweep cannot start: a bad sweep file, output folder or scheduler address.
+
+    Attributes:
+        path: the sweep file, output folder or scheduler address.
+        key: the dotted key at fault ("" for the whole thing).
+        reason: what is wrong.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], key: str, reason: str):
+        self.path = str(path)
+        self.key = key
+        self.reason = reason
+        where = f" [{key}]" if key else ""
+        super().__init__(f"{self.path}{where}: {reason}")
 
 
 class PlanningError(DcjiError):
