@@ -7,18 +7,9 @@ combination applied to the frame-velocity derivatives ∂(J_f(q) v)/∂q gives �
 fixed v, exactly. :class:`VelocityRows` does this bookkeeping for any set of such rows; the
 input matrix S(q) of :mod:`dcji_pin.system` uses it too.
 
-The frame-velocity derivatives come from Pinocchio (``computeForwardKinematicsDerivatives``
-+ ``getFrameVelocityDerivatives``) in LOCAL, where they are the tangent-space derivative of
-J_f^LOCAL(q) v. In pin 4.1 the LOCAL_WORLD_ALIGNED derivative that function returns is not
-the derivative of J_f^LWA(q) v through ``pin.integrate`` (it is off by O(1) against central
-differences, on plain 1-dof chains too), so LWA rows are differentiated from the LOCAL ones:
-with R the frame's rotation, ν = R ν_local and ∂ν/∂q_i = R ∂ν_local/∂q_i + ω_i × ν, where
-ω_i is column i of the frame's angular Jacobian in world axes (:func:`frame_velocity_derivative`).
-
-A rollout does not call these per stage: :class:`~dcji_pin.system.StageTape` forms the same
-derivatives for all stages at once from the recorded frame Jacobians (the motion cross
-products behind Pinocchio's derivative), and the tests check it against
-:meth:`VelocityRows.derivative` and :func:`frame_velocity_derivative`.
+The rows' q-derivatives are formed, for all stages of a rollout at once, by
+:class:`~dcji_pin.tape.StageTape`; :mod:`dcji_pin.reference.derivatives` computes the same
+from Pinocchio's ``getFrameVelocityDerivatives`` for the tests.
 
 Constraint kinds
 ----------------
@@ -45,8 +36,7 @@ from .errors import ConstraintRankError, JointNotFound, ProblemError
 from .model import RobotModel
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
-__all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "finite_configuration",
-           "frame_velocity_derivative", "levi_civita", "lwa_derivative_from_local"]
+__all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "finite_configuration"]
 
 RANK_RTOL = 1e-9
 """Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
@@ -67,7 +57,7 @@ class Term:
 
 
 class VelocityRows:
-    """Rows of the form Σ_k c_k [J_{f_k} v]_{i_k} + e·v, with their exact q-derivatives.
+    """Rows of the form Σ_k c_k [J_{f_k} v]_{i_k} + e·v (their q-derivatives: :mod:`dcji_pin.tape`).
 
     Args:
         nv: velocity dimension.
@@ -98,7 +88,7 @@ class VelocityRows:
         """The rows of ``blocks`` one under the other, over the union of their frame keys.
 
         [A_raw; S] of :mod:`dcji_pin.system` is one such stack: one pass over the frames
-        then gives both, and their derivatives.
+        then gives both.
         """
         out = cls(nv, [])
         keys: list[tuple[int, str]] = []
@@ -126,18 +116,6 @@ class VelocityRows:
             self._stack[6 * k:6 * k + 6] = pin.getFrameJacobian(model, data, fid, _RF[ref])
         return self.combination @ self._stack + self.constant
 
-    def derivative(self, model: pin.Model, data: pin.Data, v: np.ndarray) -> np.ndarray:
-        """∂(rows(q) v)/∂q at fixed v (nv,), tangent space, after computeForwardKinematicsDerivatives.
-
-        Returns:
-            (n, nv).
-        """
-        if not self.keys:
-            return np.zeros((self.n, self.nv))
-        for k, (fid, ref) in enumerate(self.keys):
-            self._stack[6 * k:6 * k + 6] = frame_velocity_derivative(model, data, fid, ref, v)
-        return self.combination @ self._stack
-
 
 def finite_configuration(q) -> np.ndarray:
     """q as a float array (nq,).
@@ -149,58 +127,6 @@ def finite_configuration(q) -> np.ndarray:
     if not np.all(np.isfinite(q)):
         raise ProblemError("q", q.tolist(), "the configuration must be finite (no NaN or inf)")
     return q
-
-
-def levi_civita() -> np.ndarray:
-    """ε (3, 3, 3): (x × y)_i = Σ_jk ε_ijk x_j y_k."""
-    eps = np.zeros((3, 3, 3))
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        eps[i, j, k], eps[i, k, j] = 1.0, -1.0
-    return eps
-
-
-_CROSS = -levi_civita().reshape(3, 9)
-"""(a @ _CROSS).reshape(3, 3) = [a]× for a row a (3,): [a]×_ij = −ε_ijk a_k."""
-
-
-def lwa_derivative_from_local(d_local: np.ndarray, J_lwa: np.ndarray, R: np.ndarray,
-                              v: np.ndarray) -> np.ndarray:
-    """∂(J_f^LWA(q) v)/∂q (6, nv) from the LOCAL derivative, at fixed v.
-
-    ν = R ν_loc, so ∂ν/∂q = R ∂ν_loc/∂q − [ν]× J_ω for the linear and the angular halves
-    alike (J_ω = J_lwa[3:], the angular Jacobian in world axes, 3 × nv).
-
-    Args:
-        d_local: ∂(J_f^LOCAL v)/∂q, (6, nv).
-        J_lwa: J_f^LOCAL_WORLD_ALIGNED at the same q, (6, nv).
-        R: the frame's rotation in the world, (3, 3).
-        v: the velocity (nv,).
-    """
-    nv = d_local.shape[1]
-    nu = (J_lwa @ v).reshape(2, 3)  # (linear, angular) frame velocity in world axes
-    skews = (nu @ _CROSS).reshape(2, 3, 3)  # [ν_lin]×, [ν_ang]×
-    out = R @ d_local.reshape(2, 3, nv) - skews @ J_lwa[3:]
-    return out.reshape(6, nv)
-
-
-def frame_velocity_derivative(model: pin.Model, data: pin.Data, frame_id: int, ref: str,
-                              v: np.ndarray) -> np.ndarray:
-    """∂(J_f(q) v)/∂q at fixed v, in the tangent space: (6, nv) [(m/s, rad/s) per unit of q].
-
-    Needs ``pin.computeForwardKinematicsDerivatives(model, data, q, v, 0)`` first (which also
-    fills the joint Jacobians). LOCAL comes from Pinocchio; LOCAL_WORLD_ALIGNED is rotated
-    from it: ν = R ν_loc, ∂ν/∂q = R ∂ν_loc/∂q − [ν]× J_ω (J_ω: the frame's angular Jacobian
-    in world axes, 3 × nv), for the linear and the angular part alike
-    (:func:`lwa_derivative_from_local`).
-    """
-    d_local = pin.getFrameVelocityDerivatives(model, data, frame_id, pin.LOCAL)[0]
-    if ref == "LOCAL":
-        return d_local
-    if ref != "LOCAL_WORLD_ALIGNED":  # pragma: no cover - the frames are fixed by this module
-        raise ValueError(f"unknown reference frame {ref!r}")
-    J_lwa = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
-    R = pin.updateFramePlacement(model, data, frame_id).rotation
-    return lwa_derivative_from_local(d_local, J_lwa, R, v)
 
 
 def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):

@@ -13,7 +13,7 @@ what went wrong without parsing a message.
     │   ├── FrameNotFound          unknown frame (name, valid frames)
     │   ├── JointNotFound          unknown joint (name, valid joints)
     │   └── RobotDataMissing       example-robot-data file not found (package, path)
-    ├── SystemError_               the non-holonomic system cannot be formed at q
+    ├── NonholonomicSystemError    the non-holonomic system cannot be formed at q
     │   ├── ConstraintRankError    rank of A(q) differs from the rank at load (q, rank, expected)
     │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
     │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
@@ -53,7 +53,7 @@ __all__ = [
     "SingularJacobian",
     "SingularMatrixError",
     "SweepError",
-    "SystemError_",
+    "NonholonomicSystemError",
     "URDFError",
     "ViewerError",
 ]
@@ -151,11 +151,11 @@ class RobotDataMissing(ModelError):
         )
 
 
-class SystemError_(DcjiError):  # noqa: N801 - trailing underscore avoids the builtin name
+class NonholonomicSystemError(DcjiError):
     """The driftless system q̇ = G(q)u cannot be formed at a configuration."""
 
 
-class ConstraintRankError(SystemError_):
+class ConstraintRankError(NonholonomicSystemError):
     """rank A(q) differs from the rank found at the model's reference configuration.
 
     Attributes:
@@ -176,7 +176,7 @@ class ConstraintRankError(SystemError_):
         )
 
 
-class InputCountError(SystemError_):
+class InputCountError(NonholonomicSystemError):
     """The model file names a number of inputs other than m = nv - rank A.
 
     Attributes:
@@ -200,7 +200,7 @@ class InputCountError(SystemError_):
         super().__init__(msg)
 
 
-class SingularInputError(SystemError_):
+class SingularInputError(NonholonomicSystemError):
     """[A(q); S(q)] is singular: the chosen inputs do not parametrise ker A(q) at q.
 
     Attributes:

@@ -240,17 +240,14 @@ def run_paper(steps: int = DEFAULT_STEPS, scheme: str = "homotopy", variants: bo
 
     def run(inputs, inverse, normalized, inertia, opts, variant):
         system = systems[inputs]
+        if inertia == "printed":
+            system = system.with_inertia(_printed_inertia(system))
         if progress is not None:
             progress(f"planning {inputs} {inverse}" + (f" ({variant})" if variant else ""))
-        system.inertia_fn = _printed_inertia(system) if inertia == "printed" else None
-        try:
-            problem = Problem.from_system(system, goal=GOAL, T=2.0, harmonics=2,
-                                          family="trig", normalized=normalized,
-                                          q0=np.zeros(system.nv), lam0="zero")
-            result = plan(problem, PlannerOptions(**{**opts.__dict__,
-                                                     "inverse": inverse.lower()}))
-        finally:
-            system.inertia_fn = None
+        problem = Problem.from_system(system, goal=GOAL, T=2.0, harmonics=2,
+                                      family="trig", normalized=normalized,
+                                      q0=np.zeros(system.nv), lam0="zero")
+        result = plan(problem, PlannerOptions(**{**opts.__dict__, "inverse": inverse.lower()}))
         return PaperCase(inputs, inverse, variant, result, normalized, inertia, opts.scheme)
 
     for inputs in ("body", "joint"):

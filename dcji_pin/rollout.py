@@ -16,7 +16,7 @@ What one :meth:`Rollout.evaluate` returns (an :class:`Endogenous`):
 The mobility matrix J Jᵀ and the DC mobility matrix D = J R⁻¹ Jᵀ follow from J and R.
 
 How it is computed: the RK4 loop in Python runs only what the state needs, v = G(q) P(t) λ
-at the four stages of every step, recorded on a :class:`~dcji_pin.system.StageTape`; after
+at the four stages of every step, recorded on a :class:`~dcji_pin.tape.StageTape`; after
 the loop the tape forms G and ∂(G u)/∂q at all 4N + 1 stages at once. Since each RK4 step
 is linear in Ξ, Ξ_{n+1} = Φ_n Ξ_n + Γ_n with Φ_n (nv, nv) and Γ_n (nv, s) built from the
 stages' ∂(G u)/∂q and G P; all Φ_n, Γ_n are formed at once (batched matrix products) and
@@ -36,6 +36,7 @@ import pinocchio as pin
 from .basis import Basis
 from .errors import ProblemError
 from .system import System
+from .tape import StageTape
 from .trajectory import Trajectory
 
 __all__ = ["DEFAULT_STEPS", "Endogenous", "Rollout"]
@@ -161,7 +162,7 @@ class Rollout:
         eig = np.linalg.eigvalsh(gram)
         self.metric_resolved = bool(eig[0] > 1e-10 * eig[-1])
         self.count = 0
-        self._tape = system.tape(4 * self.steps + 1)
+        self._tape = StageTape(system, 4 * self.steps + 1)
         k = basis.k
         # f at the four RK4 stages of every step, (N, 4, k); w_n f_n ⊗ f_n, (N+1, k²)
         self._f_stage = np.stack([self._f_node[:-1], self._f_mid, self._f_mid,

@@ -66,6 +66,7 @@ from dcji_pin.planner import PlannerOptions, PlanResult, Problem, plan
 from dcji_pin.reference.trident_snake import paper_v_indices
 from dcji_pin.rollout import DEFAULT_STEPS, Rollout
 from dcji_pin.system import System, load
+from dcji_pin.tape import StageTape
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from trident_closed_form import (
@@ -257,7 +258,7 @@ def _pinocchio_only(sysm: System, q: np.ndarray):
 def stage_costs(sysm: System, ro: Rollout, lam: np.ndarray, q: np.ndarray, u: np.ndarray,
                 number: int) -> dict:
     """µs of one recorded stage (the loop's part) and of ``finish`` per stage of a rollout."""
-    tape = sysm.tape(1)
+    tape = StageTape(sysm, 1)
 
     def one_stage():
         tape.reset()

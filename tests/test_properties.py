@@ -34,6 +34,7 @@ from dcji_pin.inverses import Damped, DynamicallyConsistent, MoorePenrose
 from dcji_pin.planner import PlannerOptions, Problem, plan
 from dcji_pin.rollout import Rollout
 from dcji_pin.system import System
+from dcji_pin.tape import stage
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = sorted(p.stem for p in (ROOT / "models").glob("*.toml"))
@@ -125,7 +126,7 @@ def test_reduced_inertia_is_symmetric_positive_definite(state):
 @given(states())
 def test_dGu_against_central_differences(state):
     _, s, c, q, u = state
-    D = s.dGu(q, u)
+    D = stage(s, q, u).dGu
     D_fd = central_difference(lambda cc: s.G(s.robot.q_from_coordinates(cc)) @ u, c)
     assert relative_error(D, D_fd) <= 1e-6
 

@@ -17,6 +17,7 @@ import math
 import os
 import subprocess
 import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,7 @@ from dcji_pin.errors import (
 from dcji_pin.inverses import Damped, DynamicallyConsistent, MoorePenrose, make_inverse
 from dcji_pin.planner import PlannerOptions, PlanResult, Problem, plan
 from dcji_pin.rollout import Rollout
+from dcji_pin.tape import stage
 
 ROOT = Path(__file__).resolve().parents[1]
 TRIDENT = ROOT / "urdf" / "trident_snake.urdf"
@@ -240,7 +242,7 @@ def test_a_non_finite_configuration_is_a_problem_error():
             with pytest.raises(ProblemError) as info:
                 method(q)
             assert info.value.field == "q" and "finite" in info.value.reason
-        for method in (s.evaluate, s.dGu):
+        for method in (partial(stage, s), lambda q, u, s=s: stage(s, q, u).dGu):
             with pytest.raises(ProblemError):
                 method(q, np.ones(s.m))
 

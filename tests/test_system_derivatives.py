@@ -5,7 +5,7 @@ a few seeded random configurations near the model's q0 (named coordinates c, q =
 angles of continuous joints are drawn far beyond ±π) and random inputs u:
 
 * A(q) G(q) = 0 (l, m), S(q) G(q) = I_m, rank G = m;
-* ∂(G(q)u)/∂q (nv, nv) from :meth:`System.dGu` against central differences of G(q(c))u in the
+* ∂(G(q)u)/∂q (nv, nv) from :func:`dcji_pin.tape.stage` against central differences of G(q(c))u in the
   named coordinates, q(c ± h e_i) = integrate(q_neutral, c ± h e_i) (the tangent space);
 * C(q) = ∂k/∂q (r, nv) against central differences of the output k(q(c));
 * M(q) (nv, nv) symmetric positive definite, F(q) = Gᵀ M G (m, m) symmetric positive definite.
@@ -24,11 +24,13 @@ import pinocchio as pin
 import pytest
 
 import dcji_pin
-from dcji_pin.constraints import RANK_RTOL, Constraints, frame_velocity_derivative
+from dcji_pin.constraints import RANK_RTOL, Constraints
 from dcji_pin.errors import ConstraintRankError, SingularInputError
 from dcji_pin.model import load_robot
+from dcji_pin.reference.derivatives import frame_velocity_derivative, rows_derivative
 from dcji_pin.spec import ConstraintSpec, InputSpec, OutputSpec
 from dcji_pin.system import Output, System
+from dcji_pin.tape import StageTape, stage
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_FILES = sorted((ROOT / "models").glob("*.toml"))
@@ -119,7 +121,7 @@ def test_G_spans_ker_A_and_inverts_S(sys_: System, seed: int):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_dGu_matches_central_differences(sys_: System, seed: int):
     c, q, u = random_state(sys_, seed)
-    D = sys_.dGu(q, u)
+    D = stage(sys_, q, u).dGu
     assert D.shape == (sys_.nv, sys_.nv)
     D_fd = central_difference(lambda cc: sys_.G(sys_.robot.q_from_coordinates(cc)) @ u, c)
     assert np.abs(D_fd).max() > 1e-6  # the check is not vacuous: G(q)u does depend on q
@@ -129,10 +131,10 @@ def test_dGu_matches_central_differences(sys_: System, seed: int):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_evaluate_is_consistent(sys_: System, seed: int):
     _, q, u = random_state(sys_, seed)
-    ev = sys_.evaluate(q, u)
+    ev = stage(sys_, q, u)
     np.testing.assert_allclose(ev.G, sys_.G(q), atol=1e-14)
     np.testing.assert_allclose(ev.v, sys_.G(q) @ u, atol=1e-14)
-    np.testing.assert_allclose(ev.dGu, sys_.dGu(q, u), atol=1e-14)
+    np.testing.assert_allclose(ev.dGu, stage(sys_, q, u).dGu, atol=1e-14)
 
 
 def pinocchio_dGu(sys_: System, q: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -142,7 +144,7 @@ def pinocchio_dGu(sys_: System, q: np.ndarray, u: np.ndarray) -> np.ndarray:
     v = sys_.G(q) @ u
     N, W, _ = sys_._N(q)
     pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(sys_.nv))
-    dN = sys_.rows.derivative(model, data, v)  # (l_raw + m, nv)
+    dN = rows_derivative(sys_.rows, model, data, v)  # (l_raw + m, nv)
     if W is not None:
         l_raw = sys_.constraints.raw.n
         dN = np.vstack([W @ dN[:l_raw], dN[l_raw:]])
@@ -155,20 +157,20 @@ def test_tape_derivative_equals_pinocchios_frame_velocity_derivatives(sys_: Syst
     _, q, u = random_state(sys_, seed)
     D_ref = pinocchio_dGu(sys_, q, u)
     assert np.abs(D_ref).max() > 1e-6
-    np.testing.assert_allclose(sys_.dGu(q, u), D_ref, rtol=0, atol=1e-12 * np.abs(D_ref).max())
+    np.testing.assert_allclose(stage(sys_, q, u).dGu, D_ref, rtol=0, atol=1e-12 * np.abs(D_ref).max())
 
 
 def test_tape_batch_equals_stage_by_stage(sys_: System):
     """Stages recorded on one tape and finished together = each stage on its own."""
     states = [random_state(sys_, seed) for seed in range(6)]
-    tape = sys_.tape(len(states))
+    tape = StageTape(sys_, len(states))
     vs = [tape.velocity(q, u).copy() for _, q, u in states]
     n, G, D = tape.finish()
     assert n == len(states) and G.shape == (n, sys_.nv, sys_.m) and D.shape == (n, sys_.nv,
                                                                                   sys_.nv)
     np.testing.assert_array_equal(tape.q, [q for _, q, _ in states])
     for i, (_, q, u) in enumerate(states):
-        ev = sys_.evaluate(q, u)
+        ev = stage(sys_, q, u)
         np.testing.assert_allclose(vs[i], ev.v, rtol=0, atol=1e-13)
         np.testing.assert_allclose(G[i], ev.G, rtol=0, atol=1e-13)
         np.testing.assert_allclose(D[i], ev.dGu, rtol=0, atol=1e-12 * np.abs(ev.dGu).max())
@@ -180,7 +182,7 @@ def test_tape_stops_at_the_first_non_finite_stage():
     """A diverging motion: the stage at a NaN q gives a NaN v, and finish keeps what came before."""
     s = system(str(ROOT / "models" / "trident_snake_body.toml"))
     _, q, u = random_state(s, 0)
-    tape = s.tape(3)
+    tape = StageTape(s, 3)
     tape.velocity(q, u)
     bad = q.copy()
     bad[0] = np.nan
@@ -201,7 +203,7 @@ def test_tape_raises_for_the_first_ill_conditioned_stage():
     c_bad = c.copy()
     for name, value in (("joint_1", 2 * np.pi / 3), ("joint_2", 0.0), ("joint_3", -2 * np.pi / 3)):
         c_bad[phi(name)] = value
-    tape = s.tape(3)
+    tape = StageTape(s, 3)
     tape.velocity(s.robot.q_from_coordinates(c), np.ones(3))
     q_bad = s.robot.q_from_coordinates(c_bad)
     tape.velocity(q_bad, np.ones(3))
@@ -395,7 +397,7 @@ def test_frame_velocity_derivative_matches_central_differences(sys_: System, ref
 
 def test_motion_cross_tensor_is_pinocchios_motion_cross():
     """The tape's bilinear form E (a ⊗ b) is Pinocchio's Motion.cross, on random motions."""
-    from dcji_pin.system import _motion_cross
+    from dcji_pin.tape import _motion_cross
 
     E = _motion_cross()
     for seed in range(5):

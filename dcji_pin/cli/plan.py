@@ -22,7 +22,7 @@ import re
 import sys
 from pathlib import Path
 
-from ..errors import PlanningError, ProblemError, SystemError_
+from ..errors import NonholonomicSystemError, PlanningError, ProblemError
 from ..planner import SCHEMES, IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
@@ -203,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = plan(problem, options, None if args.quiet else progress)
-    except (PlanningError, SystemError_) as exc:
+    except (PlanningError, NonholonomicSystemError) as exc:
         print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)
         return EXIT_PLANNING_FAILED
     folder = save_plan(result, out, plots=not args.no_plots)
