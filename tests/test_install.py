@@ -1,9 +1,11 @@
-"""A normal (non-editable) install ships the URDF and the model files inside the package.
+"""The wheel holds the whole package and its robot files, and works outside the checkout.
 
 The source tree is copied to a temporary folder (so that the build leaves nothing in the
-checkout), installed with pip into a target folder (offline: no index, no build isolation,
-no dependencies), and a fresh interpreter with only that folder added to its path loads a
-bundled model from there.
+checkout) and built into a wheel offline (no index, no build isolation, no dependencies).
+Its file list is compared with the source tree: every module of ``dcji_pin/``, every URDF
+file and every model file. The wheel is then unpacked and a fresh interpreter with only that
+folder added to its path loads a bundled model from there. (CI also installs the wheel with
+its dependencies into a fresh virtual environment and runs ``dcji-pin paper``: `.ci/run`.)
 """
 
 from __future__ import annotations
@@ -14,11 +16,14 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+IGNORE = (".git", "build", "dist", "site", "*.egg-info", "__pycache__", ".pytest_cache",
+          ".hypothesis", ".venv", "paper-results", "results", "out", "tests", "*.pyc")
 
 PROBE = """
 import json, sys
@@ -44,28 +49,50 @@ def _wheel_builder_missing() -> str | None:
     return None
 
 
-def test_non_editable_install_finds_bundled_files(tmp_path):
+def _files(folder: Path, pattern: str) -> set[str]:
+    return {p.relative_to(folder).as_posix() for p in folder.rglob(pattern)
+            if p.is_file() and "__pycache__" not in p.parts}
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> tuple[Path, Path]:
+    """(the source copy, the wheel built from it)."""
     missing = _wheel_builder_missing()
     if missing:
         pytest.fail(f"{missing}: the test environment needs setuptools>=70.1 "
                     f"(pip install 'setuptools>=70.1')")
-    src = tmp_path / "src"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
-        ".git", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis",
-        ".venv", "paper-results", "results", "out", "tests"))
-    target = tmp_path / "site"
+    tmp = tmp_path_factory.mktemp("wheel")
+    src = tmp / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*IGNORE))
     pip = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation",
-         "--no-index", "--disable-pip-version-check", "-q", "--target", str(target), str(src)],
-        capture_output=True, text=True, timeout=120)
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
+         "--no-index", "--disable-pip-version-check", "-q", "-w", str(tmp / "dist"), str(src)],
+        capture_output=True, text=True, timeout=180)
     assert pip.returncode == 0, pip.stdout + pip.stderr
-    for rel in ("urdf/trident_snake.urdf", "models/trident_snake_body.toml",
-                "models/trident_snake_joint.toml", "reference/trident_snake.py",
-                "cli/model.py"):
-        assert (target / "dcji_pin" / rel).is_file(), rel
+    (whl,) = (tmp / "dist").glob("dcji_pin-*.whl")
+    return src, whl
 
+
+def test_the_wheel_holds_every_module_urdf_and_model_file(wheel):
+    src, whl = wheel
+    names = set(zipfile.ZipFile(whl).namelist())
+    expected = {f"dcji_pin/{p}" for p in _files(src / "dcji_pin", "*.py")}
+    expected |= {f"dcji_pin/urdf/{p}" for p in _files(src / "urdf", "*")}
+    expected |= {f"dcji_pin/models/{p}" for p in _files(src / "models", "*")}
+    assert {"dcji_pin/__init__.py", "dcji_pin/urdf/trident_snake.urdf",
+            "dcji_pin/models/trident_snake_body.toml"} <= expected
+    assert sorted(expected - names) == []
+    (entry_points,) = [n for n in names if n.endswith(".dist-info/entry_points.txt")]
+    text = zipfile.ZipFile(whl).read(entry_points).decode()
+    assert "dcji-pin = dcji_pin.cli:main" in text
+
+
+def test_the_unpacked_wheel_finds_its_bundled_files(wheel, tmp_path):
+    _, whl = wheel
+    target = tmp_path / "site"
+    zipfile.ZipFile(whl).extractall(target)
     env = dict(os.environ, PYTHONPATH=str(target))
-    run = subprocess.run([sys.executable, "-c", PROBE], cwd=target, env=env,
+    run = subprocess.run([sys.executable, "-c", PROBE], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     info = json.loads(run.stdout.strip().splitlines()[-1])

@@ -1,33 +1,74 @@
-"""The README's commands and code stay true: its Python example runs, its quick start matches CI."""
+"""The README stays true: its Python example runs, its model file is the bundled one, its
+quick start is what CI runs."""
 
+import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+
+import dcji_pin
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 
 
-def test_python_api_example_runs(tmp_path):
-    section = README[README.index("### The Python API in ten lines"):]
-    code = section.split("```python", 1)[1].split("```", 1)[0]
-    (tmp_path / "out").mkdir()
+def _section(title: str) -> str:
+    start = README.index(f"\n## {title}\n")
+    end = README.find("\n## ", start + 1)
+    return README[start:end if end >= 0 else None]
+
+
+def _blocks(text: str, lang: str) -> list[str]:
+    return [b.split("```", 1)[0].strip("\n") for b in text.split(f"```{lang}\n")[1:]]
+
+
+def test_python_api_example_runs_in_ten_lines(tmp_path):
+    (code,) = _blocks(_section("The Python API in ten lines"), "python")
+    assert len([line for line in code.splitlines() if line.strip()]) <= 10
     (tmp_path / "example.py").write_text(code, encoding="utf-8")
     proc = subprocess.run([sys.executable, "example.py"], cwd=tmp_path, capture_output=True,
                           text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
     assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "out" / "plan" / "results.json").is_file()
-    assert (tmp_path / "out" / "view.html").stat().st_size > 10_000
-    final_error = float(proc.stdout.strip().splitlines()[-1].split()[0])
-    assert final_error < 1e-9
+    summary = json.loads((tmp_path / "out" / "plan" / "results.json").read_text())
+    loaded, planned = (float(x) for x in proc.stdout.strip().splitlines()[-1].split())
+    # what was saved reads back bit for bit, and it is the plan's own final error
+    assert loaded == planned == summary["final_error"]
+    assert planned < 1e-9
+    assert summary["goal"] == [0.5, 0.5, 3.14159]
+
+
+def test_readme_model_file_is_the_bundled_diff_drive(tmp_path):
+    (toml,) = _blocks(_section("A model file"), "toml")
+    (tmp_path / "models").mkdir()
+    shutil.copytree(ROOT / "urdf", tmp_path / "urdf")
+    (tmp_path / "models" / "readme.toml").write_text(toml, encoding="utf-8")
+    ours = dcji_pin.load(tmp_path / "models" / "readme.toml")
+    shipped = dcji_pin.load("diff_drive")
+    assert (ours.nq, ours.nv, ours.l, ours.m, ours.r) == (shipped.nq, shipped.nv, 3, 2, 3)
+    p, q = (dcji_pin.Problem.from_system(s) for s in (ours, shipped))
+    for name in ("goal", "c0", "lam0"):
+        np.testing.assert_array_equal(getattr(p, name), getattr(q, name))
+    assert (p.basis.family, p.basis.T, p.basis.s, p.basis.normalized) == \
+        (q.basis.family, q.basis.T, q.basis.s, q.basis.normalized)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        c = rng.uniform(-2.0, 2.0, ours.nv)
+        qa, qb = ours.robot.q_from_coordinates(c), shipped.robot.q_from_coordinates(c)
+        for matrix in ("A", "G", "M"):
+            np.testing.assert_allclose(getattr(ours, matrix)(qa), getattr(shipped, matrix)(qb),
+                                       rtol=0, atol=1e-12, err_msg=matrix)
 
 
 def test_quick_start_commands_are_the_ones_ci_runs():
-    quick = README[README.index("## Quick start"):README.index("## What it does")]
-    blocks = [b.split("```", 1)[0].strip() for b in quick.split("```bash")[1:]]
-    assert len(blocks) == 2
-    assert blocks[0].endswith("pip install . && dcji-pin paper --out paper-results")
-    assert blocks[1].endswith('pip install ".[test]" && pytest -q')
+    blocks = _blocks(_section("Quick start"), "bash")
+    assert blocks == ["pip install . && dcji-pin paper --out paper-results", "bash .ci/run"]
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
-    assert 'pip install -q ".[test]" && pytest -q' in ci
+    # what the README says the second command does
+    for step in ("apt-get install -y", "chromium", "python3 -m venv", '".[test,docs]"',
+                 "pytest -q", "mkdocs build --strict", "python -m build",
+                 "dcji-pin paper --out"):
+        assert step in ci, step
