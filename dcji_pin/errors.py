@@ -12,7 +12,9 @@ what went wrong without parsing a message.
     │   ├── ModelFileError         bad TOML model file (path, key, reason)
     │   ├── FrameNotFound          unknown frame (name, valid frames)
     │   ├── JointNotFound          unknown joint (name, valid joints)
-    │   └── RobotDataMissing       example-robot-data file not found (package, path)
+    │   ├── RobotDataMissing       example-robot-data file not found (package, path)
+    │   ├── UnsupportedJoint       a joint dcji-pin cannot plan with (joint, kind, hint)
+    │   └── DerivativeMismatch     a Python Jacobian disagrees with central differences
     ├── NonholonomicSystemError    the non-holonomic system cannot be formed at q
     │   ├── ConstraintRankError    rank of A(q) differs from the rank at load (q, rank, expected)
     │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
@@ -25,7 +27,8 @@ what went wrong without parsing a message.
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
-        └── IterationLimit         no convergence within the limit (iterations, error)
+        ├── IterationLimit         no convergence within the limit (iterations, error)
+        └── IntegrationError       controls miss the goal on the continuous system (error, steps)
 """
 
 from __future__ import annotations
@@ -38,9 +41,11 @@ import numpy as np
 __all__ = [
     "ConstraintRankError",
     "DcjiError",
+    "DerivativeMismatch",
     "Diverged",
     "FrameNotFound",
     "InputCountError",
+    "IntegrationError",
     "IterationLimit",
     "JointNotFound",
     "ModelError",
@@ -55,6 +60,7 @@ __all__ = [
     "SweepError",
     "NonholonomicSystemError",
     "URDFError",
+    "UnsupportedJoint",
     "ViewerError",
 ]
 
@@ -62,6 +68,14 @@ __all__ = [
 def _fmt_q(q: np.ndarray) -> str:
     return np.array2string(np.asarray(q, dtype=float), precision=4, separator=", ",
                            max_line_width=10_000)
+
+
+def _where(path: str | None, key: str | None) -> str:
+    """ "model file <path> [<key>]: " (or its parts that are known, or "")."""
+    if path is None and not key:
+        return ""
+    head = f"model file {path}" if path is not None else "model file"
+    return head + (f" [{key}]" if key else "") + ": "
 
 
 class DcjiError(Exception):
@@ -109,12 +123,18 @@ class FrameNotFound(ModelError):
     Attributes:
         name: the name asked for.
         frames: the valid frame names.
+        path: the model file that named it (or None).
+        key: the dotted key there, e.g. "constraints[1].frame" (or None).
     """
 
-    def __init__(self, name: str, frames: Sequence[str]):
+    def __init__(self, name: str, frames: Sequence[str], path: str | None = None,
+                 key: str | None = None):
         self.name = name
         self.frames = list(frames)
-        super().__init__(f"frame '{name}' not found; valid frames: {', '.join(self.frames)}")
+        self.path = None if path is None else str(path)
+        self.key = key
+        super().__init__(f"{_where(self.path, key)}frame '{name}' not found; valid frames: "
+                         f"{', '.join(self.frames)}")
 
 
 class JointNotFound(ModelError):
@@ -123,12 +143,18 @@ class JointNotFound(ModelError):
     Attributes:
         name: the name asked for.
         joints: the valid joint names.
+        path: the model file that named it (or None).
+        key: the dotted key there, e.g. "problem.q0.phi_1" (or None).
     """
 
-    def __init__(self, name: str, joints: Sequence[str], why: str = "not found"):
+    def __init__(self, name: str, joints: Sequence[str], why: str = "not found",
+                 path: str | None = None, key: str | None = None):
         self.name = name
         self.joints = list(joints)
-        super().__init__(f"joint '{name}' {why}; valid joints: {', '.join(self.joints)}")
+        self.path = None if path is None else str(path)
+        self.key = key
+        super().__init__(f"{_where(self.path, key)}joint '{name}' {why}; valid joints: "
+                         f"{', '.join(self.joints)}")
 
 
 class RobotDataMissing(ModelError):
@@ -148,6 +174,43 @@ class RobotDataMissing(ModelError):
         super().__init__(
             f"robot file '{path}' of package '{package}' not found (searched: {where}); "
             f"install it with: pip install {package}"
+        )
+
+
+class UnsupportedJoint(ModelError):
+    """A joint of the URDF that dcji-pin cannot plan with (a floating root, a spherical joint).
+
+    Attributes:
+        joint: the joint's name.
+        kind: its Pinocchio type ("JointModelFreeFlyer", ...).
+        hint: what to do about it.
+    """
+
+    def __init__(self, joint: str, kind: str, hint: str):
+        self.joint = joint
+        self.kind = kind
+        self.hint = hint
+        super().__init__(f"joint '{joint}' is a {kind}: {hint}")
+
+
+class DerivativeMismatch(ModelError):
+    """A Jacobian given from Python disagrees with central differences of its function.
+
+    Attributes:
+        what: what was checked ("output C(q)", "constraint d(A v)/dq", ...).
+        q: the configuration of the check (nq,).
+        error: max |given − central difference| there.
+        tol: the tolerance it exceeded.
+    """
+
+    def __init__(self, what: str, q: np.ndarray, error: float, tol: float):
+        self.what = what
+        self.q = np.array(q, dtype=float)
+        self.error = float(error)
+        self.tol = float(tol)
+        super().__init__(
+            f"{what} disagrees with central differences at q = {_fmt_q(q)}: "
+            f"max |error| = {self.error:.3e} > {self.tol:.1e}"
         )
 
 
@@ -193,10 +256,14 @@ class InputCountError(NonholonomicSystemError):
         self.rank = rank
         if expected <= 0:
             msg = (f"the constraints leave no inputs: nv = {nv}, rank A = {rank}, "
-                   f"m = nv - rank A = {expected}")
+                   f"m = nv - rank A = {expected}; remove a constraint (or add a joint)")
         else:
+            d = abs(count - expected)
+            fix = (f"add {d} input(s), or add {d} independent constraint(s) (a wheel or axle "
+                   f"that cannot slide: each raises rank A by one)" if count < expected else
+                   f"remove {d} input(s), or remove {d} constraint(s) if rank A is too small")
             msg = (f"{count} inputs named, but nv - rank A = {nv} - {rank} = {expected} "
-                   f"inputs are needed")
+                   f"inputs are needed: {fix}")
         super().__init__(msg)
 
 
@@ -361,3 +428,24 @@ class IterationLimit(PlanningError):
             f"iteration limit {iterations} reached with ‖e‖ = {error:.3e} > tol = {tol:.1e}",
             result,
         )
+
+
+class IntegrationError(PlanningError):
+    """The plan's controls do not reach the goal on the continuous system within tolerance.
+
+    The planner refines its RK4 grid until the controls, integrated by an accurate
+    independent integrator, land within ``tol`` of the goal; this is raised when the grid
+    limit is reached first, or when the accurate integration itself fails.
+
+    Attributes:
+        error: the continuous end-point error ‖k(q(T)) − y_d‖ reached (nan if none).
+        tol: ``tol_continuous``, the tolerance asked for.
+        steps: the RK4 step count of the last grid tried (0 if none).
+    """
+
+    def __init__(self, error: float, tol: float, steps: int, reason: str, result: object = None):
+        self.error = float(error)
+        self.tol = float(tol)
+        self.steps = int(steps)
+        super().__init__(f"{reason} (continuous ‖e‖ = {self.error:.3e}, "
+                         f"tol_continuous = {self.tol:.1e}, {self.steps} RK4 steps)", result)

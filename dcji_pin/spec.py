@@ -30,6 +30,7 @@ __all__ = [
     "ConstraintSpec",
     "InputSpec",
     "ModelSpec",
+    "OUTPUT_TYPES",
     "OutputSpec",
     "ProblemSpec",
     "RobotSpec",
@@ -90,15 +91,19 @@ class InputSpec:
 
     Either a joint velocity (``joint``), or a component of a frame's body-frame (LOCAL)
     spatial velocity (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]).
+    ``name`` (optional) names it in the CSV, the results, the plots and the viewer.
     """
 
     joint: str | None = None
     frame: str | None = None
     component: str | None = None
+    name: str | None = None
 
     @property
     def label(self) -> str:
-        """A short human-readable name of this input."""
+        """The input's name: ``name`` if given, else the joint or ``frame.component``."""
+        if self.name is not None:
+            return self.name
         return self.joint if self.joint is not None else f"{self.frame}.{self.component}"
 
 
@@ -107,13 +112,17 @@ class OutputSpec:
     """The output map y = k(q).
 
     Attributes:
-        type: "base_pose" (x [m], y [m], θ [rad], θ continuous) or "frame_position"
-            (a frame's world position [m], r = 3) .
-        frame: the frame for "frame_position".
+        type: "base_pose" (x [m], y [m], θ [rad], θ continuous), "frame_position" (a frame's
+            world position [m], r = 3), "frame_pose" (a frame's planar pose: world x [m],
+            y [m] and yaw [rad], r = 3) or "coordinates" (named coordinates, r = len(names)).
+            "python" marks an output defined in Python (:class:`~dcji_pin.outputs.PythonOutput`).
+        frame: the frame for "frame_position" and "frame_pose".
+        names: the coordinate names for "coordinates".
     """
 
     type: str = "base_pose"
     frame: str | None = None
+    names: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -351,6 +360,11 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
     if not inputs_raw:
         raise rd.fail("inputs", "at least one input is needed")
     inputs = tuple(_read_input(rd, c, f"inputs[{i}]") for i, c in enumerate(inputs_raw))
+    labels = [s.label for s in inputs]
+    for i, label in enumerate(labels):
+        if label in labels[:i]:
+            raise rd.fail(f"inputs[{i}].name" if inputs[i].name else f"inputs[{i}]",
+                          f"two inputs are called {label!r}: give them different names")
     output = _read_output(rd, top["output"])
     problem = _read_problem(rd, top.get("problem", {}))
     return ModelSpec(path, name, description, robot, constraints, inputs, output, problem)
@@ -385,9 +399,16 @@ def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
     return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values)
 
 
+_CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"}}
+
+
 def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
-    t = rd.table(data, key, {"type", "frame", "axis", "joint", "radius"}, {"type"})
-    kind = rd.choice(t, key, "type", ("no_slip", "rolling"))
+    if not isinstance(data, dict):
+        raise rd.fail(key, f"expected a table, got {type(data).__name__}")
+    if "type" not in data:
+        raise rd.fail(key, f"missing required key(s) type (one of {', '.join(_CONSTRAINT_KEYS)})")
+    kind = rd.choice(data, key, "type", tuple(_CONSTRAINT_KEYS))
+    t = data  # the keys are checked for the type given, below
     if kind == "no_slip":
         rd.table(t, key, {"type", "frame", "axis"}, {"frame"})
         return ConstraintSpec("no_slip", frame=rd.typed(t, key, "frame", str),
@@ -400,23 +421,45 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
 
 
 def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
-    t = rd.table(data, key, {"joint", "frame", "component"})
+    t = rd.table(data, key, {"joint", "frame", "component", "name"})
+    name = rd.typed(t, key, "name", str)
+    if name is not None and (not name.strip() or "," in name or name != name.strip()):
+        raise rd.fail(f"{key}.name", f"must be a non-empty name without commas or surrounding "
+                                     f"spaces (it heads a CSV column), got {name!r}")
     if "joint" in t:
-        rd.table(t, key, {"joint"})
-        return InputSpec(joint=rd.typed(t, key, "joint", str))
-    rd.table(t, key, {"frame", "component"}, {"frame", "component"})
+        rd.table(t, key, {"joint", "name"})
+        return InputSpec(joint=rd.typed(t, key, "joint", str), name=name)
+    rd.table(t, key, {"frame", "component", "name"}, {"frame", "component"})
     return InputSpec(frame=rd.typed(t, key, "frame", str),
-                     component=rd.choice(t, key, "component", FRAME_COMPONENTS))
+                     component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name)
+
+
+OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates")
+_OUTPUT_KEYS = {"base_pose": ({"type"}, {"type"}),
+                "frame_position": ({"type", "frame"}, {"type", "frame"}),
+                "frame_pose": ({"type", "frame"}, {"type", "frame"}),
+                "coordinates": ({"type", "names"}, {"type", "names"})}
 
 
 def _read_output(rd: _Reader, data: Any) -> OutputSpec:
-    t = rd.table(data, "output", {"type", "frame"}, {"type"})
-    kind = rd.choice(t, "output", "type", ("base_pose", "frame_position"))
-    if kind == "frame_position":
-        rd.table(t, "output", {"type", "frame"}, {"type", "frame"})
-        return OutputSpec(kind, rd.typed(t, "output", "frame", str))
-    rd.table(t, "output", {"type"})
-    return OutputSpec(kind)
+    if not isinstance(data, dict):
+        raise rd.fail("output", f"expected a table, got {type(data).__name__}")
+    if "type" not in data:
+        raise rd.fail("output", f"missing required key(s) type (one of {', '.join(OUTPUT_TYPES)})")
+    kind = rd.choice(data, "output", "type", OUTPUT_TYPES)
+    allowed, required = _OUTPUT_KEYS[kind]
+    t = rd.table(data, "output", allowed, required)
+    if kind == "coordinates":
+        names = rd.typed(t, "output", "names", list)
+        if not names:
+            raise rd.fail("output.names", "at least one coordinate name is needed")
+        for i, n in enumerate(names):
+            if not isinstance(n, str):
+                raise rd.fail(f"output.names[{i}]", f"expected a coordinate name, got {n!r}")
+        if len(set(names)) != len(names):
+            raise rd.fail("output.names", f"names a coordinate twice: {names}")
+        return OutputSpec(kind, names=tuple(names))
+    return OutputSpec(kind, rd.typed(t, "output", "frame", str))
 
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:

@@ -17,7 +17,8 @@ formed, for all stages of a rollout at once, by :class:`~dcji_pin.tape.StageTape
 Derivatives with respect to q are taken in the tangent space (nv columns); all joints being
 abelian (see :mod:`dcji_pin.model`), they equal derivatives in the named coordinates.
 
-Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with C(q) = ∂k/∂q.
+Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with C(q) = ∂k/∂q
+(the output maps: :mod:`dcji_pin.outputs`, re-exported here).
 """
 
 from __future__ import annotations
@@ -34,56 +35,14 @@ from .constraints import (
     finite_configuration,
 )
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
-from .model import RobotModel, load_robot
-from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, OutputSpec, read_model_file
+from .model import RobotModel, check_names, load_robot
+from .outputs import Output, PythonOutput
+from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, read_model_file
 
-__all__ = ["COND_MAX", "Output", "System", "load"]
+__all__ = ["COND_MAX", "Output", "PythonOutput", "System", "load"]
 
 COND_MAX = 1e10
 """[A; S] counts as singular when its 1-norm condition number exceeds this."""
-
-
-class Output:
-    """The output map y = k(q) (r,) and its Jacobian C(q) = ∂k/∂q (r, nv).
-
-    ``base_pose``: (x [m], y [m], θ [rad]) of the planar base, θ continuous (read from the
-    base coordinates, never from atan2). ``frame_position``: a frame's world position [m].
-    """
-
-    def __init__(self, robot: RobotModel, spec: OutputSpec):
-        self.spec = spec
-        self.robot = robot
-        if spec.type == "base_pose":
-            self.idx_v = robot.base_v_indices
-            self.idx_q = robot.base_q_indices
-            self.r = 3
-            self.names = ["x", "y", "theta"]
-            self.frame_id = None
-        else:
-            self.frame_id = robot.frame_id(spec.frame)
-            self.r = 3
-            self.names = [f"{spec.frame}.{a}" for a in "xyz"]
-
-    def value(self, q: np.ndarray, kinematics_done: bool = False) -> np.ndarray:
-        """k(q), (r,). With ``kinematics_done`` the robot's data already holds FK at q."""
-        if self.frame_id is None:
-            return np.asarray(q, dtype=float)[self.idx_q].copy()
-        model, data = self.robot.model, self.robot.data
-        if not kinematics_done:
-            pin.forwardKinematics(model, data, q)
-        return pin.updateFramePlacement(model, data, self.frame_id).translation.copy()
-
-    def jacobian(self, q: np.ndarray, kinematics_done: bool = False) -> np.ndarray:
-        """C(q) = ∂k/∂q in the tangent space, (r, nv)."""
-        if self.frame_id is None:
-            C = np.zeros((3, self.robot.nv))
-            C[np.arange(3), self.idx_v] = 1.0
-            return C
-        model, data = self.robot.model, self.robot.data
-        if not kinematics_done:
-            pin.computeJointJacobians(model, data, q)
-        J = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        return J[:3].copy()
 
 
 def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
@@ -295,6 +254,7 @@ def load(path) -> System:
     """
     spec = read_model_file(path)
     robot = load_robot(spec.robot)
+    check_names(robot, spec)  # errors that name the file and the key
     c0 = robot.coordinates_from_dict(spec.problem.q0)
     q0 = robot.q_from_coordinates(c0)
     constraints = Constraints(robot, spec.constraints, q0)
