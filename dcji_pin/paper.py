@@ -99,7 +99,10 @@ class PaperCase:
             "paper_length": paper["length"], "paper_area": paper["area"],
             "length_rel_diff": self.length / paper["length"] - 1.0,
             "area_rel_diff": self.area / paper["area"] - 1.0,
-            "final_error": r.final_error, "iterations": r.iterations, "rollouts": r.rollouts,
+            "final_error": r.final_error, "continuous_error": r.continuous_error,
+            "steps": r.steps, "certification": r.certificate.to_dict(),
+            "conditioning": dict(r.conditioning),
+            "iterations": r.iterations, "rollouts": r.rollouts,
             "seconds": r.seconds, "trajectory": f"{self.name}.csv", "lam": r.lam.tolist(),
         }
 
@@ -129,6 +132,8 @@ class PaperReport:
             out[f"{c.inputs} {c.inverse}: length within 1 %"] = abs(c.length / p["length"] - 1) <= 0.01
             out[f"{c.inputs} {c.inverse}: area within 15 %"] = abs(c.area / p["area"] - 1) <= 0.15
             out[f"{c.inputs} {c.inverse}: ‖e‖ < 1e-6"] = c.result.final_error < 1e-6
+            out[f"{c.inputs} {c.inverse}: continuous ‖e‖ <= 1e-6"] = (
+                c.result.continuous_error <= 1e-6)
         return out
 
     def table(self) -> str:
@@ -139,7 +144,8 @@ class PaperReport:
         for inputs in ("body", "joint"):
             lines.append(titles[inputs])
             lines.append(f"  {'':22s}{'paper':>11s}{'dcji-pin':>12s}{'rel. diff':>11s}"
-                         f"{'iters':>7s}{'rollouts':>10s}{'‖e‖':>10s}{'time [s]':>10s}")
+                         f"{'iters':>7s}{'rollouts':>10s}{'‖e‖':>10s}{'‖e‖ cont.':>11s}"
+                         f"{'steps':>7s}{'time [s]':>10s}")
             for inverse in ("MP", "DC"):
                 c = self.cell(inputs, inverse)
                 p = PAPER_TABLES[(inputs, inverse)]
@@ -147,6 +153,7 @@ class PaperReport:
                 for key, label in (("length", "curve length"), ("area", "area")):
                     ours = getattr(c, key)
                     extra = (f"{r.iterations:7d}{r.rollouts:10d}{r.final_error:10.1e}"
+                             f"{r.continuous_error:11.1e}{r.steps:7d}"
                              f"{r.seconds:10.2f}") if key == "length" else ""
                     lines.append(f"  J#{inverse} {label:17s}{p[key]:11.6f}{ours:12.6f}"
                                  f"{ours / p[key] - 1:+11.2%}{extra}")
@@ -246,7 +253,7 @@ def run_paper(steps: int = DEFAULT_STEPS, scheme: str = "homotopy", variants: bo
             progress(f"planning {inputs} {inverse}" + (f" ({variant})" if variant else ""))
         problem = Problem.from_system(system, goal=GOAL, T=2.0, harmonics=2,
                                       family="trig", normalized=normalized,
-                                      q0=np.zeros(system.nv), lam0="zero")
+                                      c0=np.zeros(system.nv), lam0="zero")
         result = plan(problem, PlannerOptions(**{**opts.__dict__, "inverse": inverse.lower()}))
         return PaperCase(inputs, inverse, variant, result, normalized, inertia, opts.scheme)
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -42,15 +42,14 @@ import numpy as np
 
 from .errors import ResultError
 from .io import atomic_directory, atomic_write_text
-from .planner import PlannerOptions, PlanResult, Problem
-from .spec import bundled_models
+from .planner import FORMAT, IterationRecord, PlannerOptions, PlanResult, Problem
+from .problem import model_reference
 from .trajectory import Trajectory
 
 __all__ = [
     "FORMAT",
     "RESULTS_FILE",
     "TRAJECTORY_FILE",
-    "HistoryEntry",
     "LoadedResult",
     "ResultError",
     "check_output_folder",
@@ -59,10 +58,6 @@ __all__ = [
     "save_plan",
 ]
 
-FORMAT = "dcji-pin plan result"
-"""The ``format`` field of a plan's results.json."""
-
-FORMAT_VERSION = 1
 RESULTS_FILE = "results.json"
 TRAJECTORY_FILE = "trajectory.csv"
 PLOTS = ("xy", "error", "controls", "coordinates")
@@ -72,19 +67,6 @@ LABELS = {"dc": "DCJI", "mp": "MPJI", "damped": "damped"}
 
 
 # ----------------------------------------------------------------------------- helpers
-def model_reference(model_path: str | os.PathLike) -> str:
-    """What results.json records as ``model``: a bundled model's name, or the absolute path.
-
-    Args:
-        model_path: the model file (as ``Problem.model`` holds it: ``spec.path``).
-    """
-    path = Path(model_path).resolve()
-    for name, bundled in bundled_models().items():
-        if bundled.resolve() == path:
-            return name
-    return str(path)
-
-
 def _jsonable(x: Any) -> Any:
     """x with numpy scalars/arrays made plain and non-finite floats made ``None`` (JSON null)."""
     if isinstance(x, dict):
@@ -126,48 +108,6 @@ def check_output_folder(out_dir: str | os.PathLike) -> Path:
         raise ResultError(target, f"exists and is not a result folder (no {RESULTS_FILE}); "
                                   f"not replacing it")
     return target
-
-
-def _summary(result: PlanResult, model: str) -> dict:
-    problem = result.problem
-    system = problem.system
-    c_names = list(system.robot.coordinate_names)
-    history = [{"iteration": h.iteration, "error": h.error, "time": h.time,
-                "rollouts": h.rollouts, "step": h.step, "sigma_min": h.sigma_min}
-               for h in result.history]
-    spec = system.spec
-    from . import __version__
-
-    return {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "dcji_pin_version": __version__,
-        "model": model,
-        "model_name": spec.name if spec is not None else "",
-        "model_file": str(Path(problem.model).resolve()) if problem.model else "",
-        "output": list(system.output_map.names),
-        "goal": problem.goal,
-        "inverse": result.options.inverse,
-        "scheme": result.options.scheme,
-        "success": result.success,
-        "final_error": result.final_error,
-        "tol": result.options.tol,
-        "iterations": result.iterations,
-        "rollouts": result.rollouts,
-        "seconds": result.seconds,
-        "metrics": dict(result.metrics),
-        "lam": result.lam,
-        "lam0": problem.lam0,
-        "coordinates": c_names,
-        "q0": dict(zip(c_names, problem.c0.tolist(), strict=True)),
-        "inputs": list(system.input_labels),
-        "T": problem.basis.T,
-        "basis": problem.basis.describe(),
-        "options": asdict(result.options),
-        "events": list(result.events),
-        "history": history,
-        "trajectory": TRAJECTORY_FILE,
-    }
 
 
 def _write_plots(result: PlanResult, folder: Path) -> list[str]:
@@ -215,7 +155,7 @@ def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True
         if not result.problem.model:
             raise ResultError(target, "the problem has no model file to record; pass model=")
         model = model_reference(result.problem.model)
-    summary = _summary(result, model)
+    summary = result.to_dict(model)
     try:
         with atomic_directory(target) as tmp:
             result.trajectory.to_csv(tmp / TRAJECTORY_FILE)
@@ -229,28 +169,6 @@ def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True
 
 
 # ----------------------------------------------------------------------------- loading
-@dataclass(frozen=True)
-class HistoryEntry:
-    """One iteration of a saved plan (an :class:`~dcji_pin.planner.IterationRecord` without λ).
-
-    Attributes:
-        iteration: its index (0 = λ0).
-        error: the error the planner recorded, as ``IterationRecord.error`` [output units]
-            (‖K(λ) − y_d‖; for a homotopy step, at the step's predicted λ).
-        time: seconds since the start of planning.
-        rollouts: rollouts run so far.
-        step: the step taken to get here (γΔθ, Δs, 1 for Newton; nan if not recorded).
-        sigma_min: σ_min of the mobility matrix (nan when not computed).
-    """
-
-    iteration: int
-    error: float
-    time: float
-    rollouts: int
-    step: float = float("nan")
-    sigma_min: float = float("nan")
-
-
 @dataclass
 class LoadedResult:
     """A result folder read back by :func:`load_result`.
@@ -279,7 +197,11 @@ class LoadedResult:
         basis: the basis description (family, T, m, k, s, normalized, harmonics | degree).
         options: the planner options as saved (field → value).
         events: notable events of the plan.
-        history: one :class:`HistoryEntry` per iteration.
+        history: one :class:`~dcji_pin.schemes.base.IterationRecord` per iteration.
+        continuous_error: ‖k(q(T)) − y_d‖ of the controls on the continuous system.
+        steps: the RK4 step count of the final (certified) grid.
+        certification: the grids tried, the integrator and its tolerances.
+        conditioning: σ_min of the mobility matrix and of N(q), max ‖G(q)u‖.
         trajectory: the planned motion (t (N,), c (N, nv), u (N, m); no ċ).
         data: the whole results.json.
     """
@@ -307,8 +229,12 @@ class LoadedResult:
     basis: dict[str, Any]
     options: dict[str, Any]
     events: list[str]
-    history: list[HistoryEntry]
+    history: list[IterationRecord]
     trajectory: Trajectory
+    continuous_error: float
+    steps: int
+    certification: dict[str, Any]
+    conditioning: dict[str, float]
     data: dict[str, Any] = field(repr=False, default_factory=dict)
 
     @property
@@ -358,7 +284,7 @@ class LoadedResult:
                               "'basis' needs an integer 'harmonics' (trig) or 'degree' (legendre)")
         problem = Problem.from_system(system, goal=self.goal, T=self.T, harmonics=size,
                                       family=b.get("family"), normalized=b.get("normalized"),
-                                      q0=self.q0, lam0=self.lam0)
+                                      c0=self.q0, lam0=self.lam0)
         rebuilt = problem.basis.describe()
         if any(rebuilt.get(k) != b.get(k) for k in ("family", "m", "k", "s")):
             raise ResultError(self.folder / RESULTS_FILE,
@@ -423,17 +349,19 @@ class _Fields:
         return list(value)
 
 
-def _history(fl: _Fields) -> list[HistoryEntry]:
+def _history(fl: _Fields) -> list[IterationRecord]:
     out = []
     for i, h in enumerate(fl.get("history", list)):
         if not isinstance(h, dict):
             raise fl.fail(f"history[{i}]", "must be an object")
         hf = _Fields(fl.path, h)
         try:
-            out.append(HistoryEntry(hf.get("iteration", int), hf.number("error", False),
-                                    hf.number("time", False), hf.get("rollouts", int),
-                                    hf.number("step", False, False),
-                                    hf.number("sigma_min", False, False)))
+            out.append(IterationRecord(hf.get("iteration", int), hf.number("error", False),
+                                       hf.vector("lam"), hf.number("time", False),
+                                       hf.get("rollouts", int), hf.number("step", False, False),
+                                       hf.number("sigma_min", False, False),
+                                       hf.number("speed_max", False, False),
+                                       hf.get("steps", int)))
         except ResultError as exc:
             raise fl.fail(f"history[{i}]", exc.reason) from None
     return out
@@ -520,4 +448,8 @@ def load_result(folder: str | os.PathLike) -> LoadedResult:
         metrics={k: float(v) for k, v in metrics.items()}, lam=lam, lam0=lam0,
         coordinates=coordinates, q0={k: float(v) for k, v in q0_raw.items()}, inputs=inputs,
         T=fl.number("T"), basis=dict(basis), options=dict(fl.get("options", dict)),
-        events=events, history=_history(fl), trajectory=traj, data=data)
+        events=events, history=_history(fl), trajectory=traj,
+        continuous_error=fl.number("continuous_error"), steps=fl.get("steps", int),
+        certification=dict(fl.get("certification", dict)),
+        conditioning={k: float("nan") if v is None else float(v)
+                      for k, v in fl.get("conditioning", dict).items()}, data=data)

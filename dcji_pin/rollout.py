@@ -61,6 +61,7 @@ class Endogenous:
         R: ∫ Pᵀ F P dt, (s, s), or None.
         trajectory: the motion on the step nodes, or None.
         c_T: final named coordinates (nv,).
+        speed_max: max over the RK4 stages of ‖G(q)u‖ (nan if the motion diverged).
     """
 
     lam: np.ndarray
@@ -69,6 +70,7 @@ class Endogenous:
     R: np.ndarray | None
     trajectory: Trajectory | None
     c_T: np.ndarray
+    speed_max: float = float("nan")
 
     @property
     def mobility(self) -> np.ndarray:
@@ -180,6 +182,11 @@ class Rollout:
         """Dimension of λ."""
         return self.basis.s
 
+    @property
+    def tape(self) -> StageTape:
+        """The stages of the last rollout (q, v, N = [A; S] at each; overwritten by the next)."""
+        return self._tape
+
     def _check_lam(self, lam) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
         if lam.shape != (self.s,):
@@ -274,7 +281,8 @@ class Rollout:
                 R = F.reshape(N + 1, m * m).T @ self._wff  # (m·m, k·k): Σ_n w_n F_n ⊗ f_n f_nᵀ
                 R = R.reshape(m, m, k, k).transpose(0, 2, 1, 3).reshape(s, s)
                 R = 0.5 * (R + R.T)
-        return Endogenous(lam.copy(), K, J, R, traj, c.copy())
+        speed = float(np.sqrt((tape.v ** 2).sum(axis=1)).max()) if finite else float("nan")
+        return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed)
 
     def _xi(self, G: np.ndarray, D: np.ndarray, s: int) -> np.ndarray:
         """Ξ_N = ∂c_N/∂λ (nv, s) from the stages' G (N, 4, nv, m) and ∂(G u)/∂q (N, 4, nv, nv).

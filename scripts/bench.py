@@ -120,7 +120,7 @@ def paper_problem(inputs: str, harmonics: int = 2) -> Problem:
     """The paper's problem for ``inputs`` ("body" | "joint"), as :func:`run_paper` builds it."""
     s = system(MODELS[inputs])
     return Problem.from_system(s, goal=GOAL, T=2.0, harmonics=harmonics, family="trig",
-                               normalized=False, q0=np.zeros(s.nv), lam0="zero")
+                               normalized=False, c0=np.zeros(s.nv), lam0="zero")
 
 
 def best_of(fn, repeats: int) -> tuple[float, object]:
@@ -396,7 +396,7 @@ for inputs in ("body", "joint"):
     s = load(f"{root}/models/trident_snake_{inputs}.toml")
     problems[inputs] = p = Problem.from_system(
         s, goal=(0.5, 0.5, math.pi), T=2.0, harmonics=2, family="trig", normalized=False,
-        q0=np.zeros(s.nv), lam0="zero")
+        c0=np.zeros(s.nv), lam0="zero")
     ro = Rollout(s, p.basis, p.c0, steps)
     lam = 0.3 * np.random.default_rng(2017).standard_normal(ro.s)
     best = math.inf

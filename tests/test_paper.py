@@ -54,7 +54,7 @@ def test_cli_paper_quick(tmp_path, capsys):
                  "--no-figures", "--quiet"])
     out = capsys.readouterr().out
     assert code == 0
-    assert "Table 2" in out and "Fidelity targets: 16/16 met" in out
+    assert "Table 2" in out and "Fidelity targets: 20/20 met" in out
     assert (tmp_path / "p" / "results.json").is_file()
 
 

@@ -23,8 +23,8 @@ def test_homotopy_reaches_the_flow_limit(problem, flow):
     assert res.success and res.final_error < 1e-10
     assert abs(res.metrics["length"] / flow.metrics["length"] - 1) < 3e-4
     assert res.rollouts < flow.rollouts / 10
-    # the final λ really produces the goal
-    assert np.linalg.norm(res.trajectory.c[-1, :3] - problem.goal) < 1e-10
+    # the trajectory is the continuous motion: it ends within tol_continuous of the goal
+    assert np.linalg.norm(res.trajectory.c[-1, :3] - problem.goal) <= 1e-6
 
 
 def test_small_euler_steps_follow_the_flow_newton_steps_do_not(problem, flow):
@@ -40,7 +40,8 @@ def test_small_euler_steps_follow_the_flow_newton_steps_do_not(problem, flow):
 
 def test_euler_error_decays_like_the_flow(problem):
     g = 0.1
-    res = plan(problem, PlannerOptions(scheme="euler", gamma_dtheta=g, steps=40, tol=1e-6))
+    res = plan(problem, PlannerOptions(scheme="euler", gamma_dtheta=g, steps=100, tol=1e-6))
+    assert res.steps == 100  # certified on the first grid: no Newton refinement in the history
     e = res.errors
     # Euler on e' = -γ e: e_i = e0 (1 - γΔθ)^i, up to the nonlinearity of K
     predicted = e[0] * (1 - g) ** np.arange(len(e))
@@ -62,7 +63,7 @@ def test_progress_callback_and_summary(problem):
     seen = []
     res = plan(problem, PlannerOptions(steps=30, tol=1e-8), progress=seen.append)
     assert [h.iteration for h in seen] == [h.iteration for h in res.history]
-    summary = res.summary()
+    summary = res.to_dict()
     assert summary["success"] and summary["inverse"] == "dc"
     assert len(summary["lam"]) == 15
 
@@ -73,7 +74,7 @@ def test_progress_callback_and_summary(problem):
     ("goal", {"goal": [0.5, float("inf"), 1.0]}),
     ("T", {"T": 0.0}),
     ("T", {"T": -2.0}),
-    ("q0", {"q0": np.zeros(5)}),
+    ("q0", {"c0": np.zeros(5)}),
     ("lam0", {"lam0": np.zeros(3)}),
 ])
 def test_problem_validation(field, kwargs):

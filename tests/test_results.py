@@ -76,8 +76,8 @@ def test_folder_holds_json_csv_and_plots(saved, planned):
     assert data["options"]["steps"] == 60 and data["options"]["tol"] == TOL
     assert set(data["metrics"]) == {"length", "area_signed", "area_lobes"}
     assert len(data["history"]) == len(planned.history)
-    assert set(data["history"][0]) == {"iteration", "error", "time", "rollouts", "step",
-                                       "sigma_min"}
+    assert set(data["history"][0]) == {"iteration", "error", "lam", "time", "rollouts", "step",
+                                       "sigma_min", "speed_max", "steps"}
     assert data["history"][0]["sigma_min"] is None
     assert sorted(data["plots"]) == sorted(PLOT_FILES)
 
@@ -152,7 +152,7 @@ def test_overrides_survive_the_round_trip(tmp_path):
     system = dcji_pin.load("trident_snake_body")
     problem = Problem.from_system(system, goal=[0.2, -0.1, -np.pi / 2], T=1.5, harmonics=2,
                                   family="legendre", normalized=False,
-                                  q0={"joint_1": 0.3, "x": 0.05},
+                                  c0={"joint_1": 0.3, "x": 0.05},
                                   lam0=np.full(9, 0.01))
     result = plan(problem, PlannerOptions(inverse="mp", steps=40, tol=TOL))
     loaded = load_result(save_plan(result, tmp_path / "r", plots=False))

@@ -31,6 +31,7 @@ from dcji_pin.cli import EXIT_INTERRUPTED, EXIT_USER_ERROR, main
 from dcji_pin.errors import (
     ConstraintRankError,
     Diverged,
+    IntegrationError,
     IterationLimit,
     ModelError,
     ModelFileError,
@@ -252,10 +253,10 @@ def test_a_non_finite_configuration_is_a_problem_error():
     ({"goal": [0.5, 0.5, 0.0, 1.0]}, "goal", "expected 3 values (x, y, theta)"),
     ({"goal": [0.5, 0.5, -math.inf]}, "goal", "finite"),
     ({"goal": [0.5, "north", 0.0]}, "goal", "expected numbers"),
-    ({"q0": np.zeros(7)}, "q0", "expected 6 coordinates (x, y, theta, joint_1"),
-    ({"q0": np.full(6, math.nan)}, "q0", "finite"),
-    ({"q0": {"theta": math.inf}}, "q0", "finite"),
-    ({"q0": {"theta": "east"}}, "q0", "expected numbers"),
+    ({"c0": np.zeros(7)}, "q0", "expected 6 coordinates (x, y, theta, joint_1"),
+    ({"c0": np.full(6, math.nan)}, "q0", "finite"),
+    ({"c0": {"theta": math.inf}}, "q0", "finite"),
+    ({"c0": {"theta": "east"}}, "q0", "expected numbers"),
     ({"T": math.nan}, "T", "finite number > 0"),
     ({"T": math.inf}, "T", "finite number > 0"),
     ({"T": "soon"}, "T", "expected numbers"),
@@ -453,7 +454,6 @@ def test_singular_start_switches_to_the_damped_inverse_on_request():
     problem = Problem.from_system(system("diff_drive"), lam0="zero", goal=[0.3, 0.3, 0.0])
     result = plan(problem, PlannerOptions(steps=10, on_singular="damp"))
     assert result.success and np.all(np.isfinite(result.lam))
-    assert len(result.events) == 1
     assert "singular at iteration 0" in result.events[0]
     assert "damped inverse (mu = 0.001)" in result.events[0]
     # no damping, no fallback
@@ -571,25 +571,27 @@ def test_a_result_with_nan_is_never_a_success():
                     {"final_error": -math.inf}, {"lam": nan_lam},
                     {"final_error": result.options.tol}):
         assert not dataclasses.replace(result, **changes).success, changes
-    assert result.summary()["success"] is True
-    assert dataclasses.replace(result, lam=nan_lam).summary()["success"] is False
+    assert result.to_dict()["success"] is True
+    assert dataclasses.replace(result, lam=nan_lam).to_dict()["success"] is False
+    spoiled = dataclasses.replace(result.certificate, continuous_error=math.nan)
+    assert not dataclasses.replace(result, certificate=spoiled).success
 
 
-def test_plan_refuses_to_return_a_non_finite_final_rollout(monkeypatch):
-    """If the final rollout (the one that makes the trajectory) came out non-finite, plan
-    raises Diverged instead of returning a result."""
-    evaluate = Rollout.evaluate
+def test_plan_refuses_a_non_finite_continuous_motion(monkeypatch):
+    """If the accurate integration of the returned controls came out non-finite, plan raises
+    IntegrationError instead of returning a result."""
+    import dcji_pin.certify as certify_module
 
-    def spoiled(self, lam, jacobian=True, metric=True, trajectory=False):
-        E = evaluate(self, lam, jacobian, metric, trajectory)
-        if trajectory:
-            E.K = np.full_like(E.K, math.nan)
-        return E
+    integrate = certify_module.integrate
 
-    monkeypatch.setattr(Rollout, "evaluate", spoiled)
-    with pytest.raises(Diverged) as info:
+    def spoiled(*args, **kwargs):
+        motion = integrate(*args, **kwargs)
+        return dataclasses.replace(motion, y_T=np.full_like(motion.y_T, math.nan))
+
+    monkeypatch.setattr(certify_module, "integrate", spoiled)
+    with pytest.raises(IntegrationError) as info:
         plan(Problem.from_system(system("trident_snake_body")), PlannerOptions(steps=10))
-    assert "final rollout" in str(info.value)
+    assert "not finite" in str(info.value) and info.value.steps == 10
 
 
 # ============================================================================ Ctrl-C

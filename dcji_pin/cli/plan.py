@@ -23,7 +23,8 @@ import sys
 from pathlib import Path
 
 from ..errors import NonholonomicSystemError, PlanningError, ProblemError
-from ..planner import SCHEMES, IterationRecord, PlannerOptions, Problem, plan
+from ..options import REFINE, SCHEMES
+from ..planner import IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
 from ..system import load
@@ -73,6 +74,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help=f"stop when ‖e‖ < TOL (default: {PlannerOptions.tol:g})")
     p.add_argument("--steps", metavar="N",
                    help=f"RK4 steps of every rollout (default: {PlannerOptions.steps})")
+    p.add_argument("--tol-continuous", metavar="TOL",
+                   help="the certified end point: the controls, integrated on the continuous "
+                        "system by an independent accurate integrator, land within TOL of "
+                        f"the goal (default: {PlannerOptions.tol_continuous:g})")
+    p.add_argument("--steps-max", metavar="N",
+                   help="the finest RK4 grid the certification may refine to "
+                        f"(default: {PlannerOptions.steps_max}, or --steps if larger)")
+    p.add_argument("--refine", metavar="{newton,replan}",
+                   help="on a refined grid: Newton steps from the current plan, or the whole "
+                        "scheme again (default: newton)")
     p.add_argument("--max-iterations", metavar="N",
                    help=f"iteration limit (default: {PlannerOptions.max_iterations})")
     p.add_argument("--on-singular", default="raise", metavar="{raise,damp}",
@@ -123,16 +134,21 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
     changes: dict = {"inverse": _choice(args.inverse, "inverse", INVERSES),
                      "scheme": _choice(args.scheme, "scheme", SCHEMES),
                      "on_singular": _choice(args.on_singular, "on_singular", ON_SINGULAR)}
-    for name in ("tol", "gamma_dtheta"):
+    refine = _choice(args.refine, "refine", REFINE)
+    if refine is not None:
+        changes["refine"] = refine
+    for name in ("tol", "gamma_dtheta", "tol_continuous"):
         x = _number(getattr(args, name), name)
         if x is not None:
             if not (math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
             changes[name] = x
-    for name in ("steps", "max_iterations"):
+    for name in ("steps", "max_iterations", "steps_max"):
         n = _integer(getattr(args, name), name, 1)
         if n is not None:
             changes[name] = n
+    if "steps_max" not in changes:
+        changes["steps_max"] = max(PlannerOptions.steps_max, changes.get("steps", 0))
     return PlannerOptions(**changes).validate()
 
 
@@ -175,8 +191,12 @@ def format_summary(result, model_name: str) -> str:
         f"goal         {goal}",
         f"inverse      {result.options.inverse}, scheme {result.options.scheme}, "
         f"basis {problem.basis.family} (s = {problem.basis.s}), T = {problem.basis.T:g} s, "
-        f"{result.options.steps} RK4 steps",
+        f"{result.steps} RK4 steps" + (f" (refined from {result.options.steps})"
+                                       if result.steps != result.options.steps else ""),
         f"final error  {result.final_error:.3e} (tol {result.options.tol:.1e}): {reached}",
+        f"continuous   {result.continuous_error:.3e} (tol_continuous "
+        f"{result.options.tol_continuous:.1e}; the controls integrated by DOP853 at rtol "
+        f"{result.certificate.rtol:.0e})",
         f"iterations   {result.iterations}",
         f"rollouts     {result.rollouts}",
         f"seconds      {result.seconds:.3f}",
@@ -188,6 +208,10 @@ def format_summary(result, model_name: str) -> str:
             for k, v in result.metrics.items()))
     for event in result.events:
         lines.append(f"event        {event}")
+    cond = result.conditioning
+    lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
+                 f"{cond['rows_sigma_min_t']:.3g} s, max |G(q)u| = {cond['speed_max']:.3g} at "
+                 f"t = {cond['speed_max_t']:.3g} s")
     return "\n".join(lines)
 
 

@@ -1,0 +1,126 @@
+"""The options of :func:`dcji_pin.planner.plan` (one frozen dataclass, validated once)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import ProblemError
+from .inverses import make_inverse
+from .rollout import DEFAULT_STEPS
+
+__all__ = ["REFINE", "SCHEMES", "PlannerOptions", "with_options"]
+
+SCHEMES = ("homotopy", "flow", "euler")
+"""The continuation schemes (:mod:`dcji_pin.schemes`)."""
+REFINE = ("newton", "replan")
+"""How the certification finds λ on a refined grid (:mod:`dcji_pin.certify`)."""
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Options of :func:`plan`.
+
+    Attributes:
+        inverse: "dc" (DCJI, eq. 40), "mp" (Moore–Penrose) or "damped" (DC metric, damping μ).
+        scheme: "homotopy" (default), "flow" or "euler" (see the module docstring).
+        tol: stop when ‖e‖ = ‖K(λ) − y_d‖ < tol [output units].
+        steps: RK4 steps of every rollout.
+        gamma_dtheta: Euler's step γΔθ.
+        max_iterations: iteration limit (Euler/Newton iterations, homotopy steps, flow
+            right-hand-side evaluations).
+        damping: μ of the damped inverse (and of the fallback on singularities).
+        singular_rtol: the mobility matrix counts as singular when σ_min ≤ singular_rtol · σ_max.
+        on_singular: "raise" (SingularJacobian) or "damp" (switch to the damped inverse).
+        divergence_factor: Diverged when ‖e‖ > divergence_factor · max(‖e0‖, 1).
+        switch_error: ``flow``: integrate in θ until ‖e‖ ≤ switch_error, then Newton.
+        flow_rtol: ``flow``: relative tolerance of solve_ivp.
+        ds0: ``homotopy``: the first (RK4) step in s.
+        ds_min: ``homotopy``: smallest step before giving up (Diverged).
+        ds_max: ``homotopy``: largest step.
+        corrector_tol: ``homotopy``: accept a step when the predicted point's residual
+            ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
+        order: ``homotopy``: highest Adams order. The defaults (order 3, ds0 = ds_max = 1/30,
+            corrector_tol = 1e-2) come from the benchmark (``scripts/bench.py``): along the
+            joint-input flow ∂f/∂λ has eigenvalues up to ≈ 8, where order ≥ 4 with longer
+            steps loses stability; 30 steps of order 3 reach the flow's limit to ~1e-5 in
+            path length in all four paper cells with ≤ 40 rollouts.
+        pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
+            step). Off by default; it helps on stiff flows, where k taken at the predicted
+            point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).
+        tol_continuous: the certified end point: the returned controls, integrated on the
+            continuous system by an independent accurate integrator
+            (:func:`dcji_pin.continuous.integrate`), land within tol_continuous of y_d
+            [output units]; the RK4 grid is refined until they do (:mod:`dcji_pin.certify`).
+        steps_max: the finest RK4 grid the refinement may use; beyond it the plan fails
+            with :class:`~dcji_pin.errors.IntegrationError`.
+        refine: how a refined grid's λ is found: "newton" (Newton steps of the same inverse
+            from the current λ, a few rollouts) or "replan" (the whole scheme again from λ0
+            on the refined grid: the flow's limit on that grid). "newton" falls back to
+            "replan" when its steps fail.
+        continuous_rtol: the relative tolerance of the independent integrator (its absolute
+            tolerance is continuous_rtol / 10).
+    """
+
+    inverse: str = "dc"
+    scheme: str = "homotopy"
+    tol: float = 1e-9
+    steps: int = DEFAULT_STEPS
+    gamma_dtheta: float = 0.1
+    max_iterations: int = 2000
+    damping: float = 1e-3
+    singular_rtol: float = 1e-12
+    on_singular: str = "raise"
+    divergence_factor: float = 1e3
+    switch_error: float = 1e-7
+    flow_rtol: float = 1e-10
+    ds0: float = 1.0 / 30.0
+    ds_min: float = 1e-4
+    ds_max: float = 1.0 / 30.0
+    corrector_tol: float = 1e-2
+    order: int = 3
+    pece: bool = False
+    tol_continuous: float = 1e-6
+    steps_max: int = 6400
+    refine: str = "newton"
+    continuous_rtol: float = 1e-11
+
+    def validate(self) -> PlannerOptions:
+        """Check every field; raises ProblemError naming the field."""
+        if self.scheme not in SCHEMES:
+            raise ProblemError("scheme", self.scheme, f"must be one of {', '.join(SCHEMES)}")
+        if self.refine not in REFINE:
+            raise ProblemError("refine", self.refine, f"must be one of {', '.join(REFINE)}")
+        if self.on_singular not in ("raise", "damp"):
+            raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
+        for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
+                     "ds0", "ds_min", "ds_max", "corrector_tol", "tol_continuous",
+                     "continuous_rtol"):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
+                raise ProblemError(name, x, "must be a finite number > 0")
+        if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
+                and self.damping >= 0):
+            raise ProblemError("damping", self.damping, "must be a finite number >= 0")
+        if not (isinstance(self.singular_rtol, (int, float))
+                and math.isfinite(self.singular_rtol) and 0 <= self.singular_rtol < 1):
+            raise ProblemError("singular_rtol", self.singular_rtol,
+                               "must be a finite number, 0 <= singular_rtol < 1")
+        if not (isinstance(self.steps, (int, np.integer)) and self.steps >= 1):
+            raise ProblemError("steps", self.steps, "must be an integer >= 1")
+        if not (isinstance(self.steps_max, (int, np.integer)) and self.steps_max >= self.steps):
+            raise ProblemError("steps_max", self.steps_max,
+                               f"must be an integer >= steps = {self.steps}")
+        if not (isinstance(self.order, (int, np.integer)) and 1 <= self.order <= 6):
+            raise ProblemError("order", self.order, "must be an integer from 1 to 6")
+        if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
+            raise ProblemError("max_iterations", self.max_iterations, "must be an integer >= 1")
+        make_inverse(self.inverse, self.damping)
+        return self
+
+
+def with_options(options: PlannerOptions, **changes) -> PlannerOptions:
+    """A copy of ``options`` with fields changed (validated)."""
+    return replace(options, **changes).validate()

@@ -1,0 +1,26 @@
+"""The continuation schemes that follow the flow λ' = −γ J#(λ) (K(λ) − y_d) to its limit.
+
+Each scheme is one module with a function ``run(ctx) -> (λ, Endogenous at λ, iterations)``
+on a :class:`~dcji_pin.schemes.base.Continuation` (the rollout, the inverse, the history,
+the checks):
+
+``homotopy`` (default)
+    :mod:`dcji_pin.schemes.homotopy`: the flow in s = 1 − e^{−γθ}, predictor–corrector.
+``flow``
+    :mod:`dcji_pin.schemes.flow`: an adaptive integration of the flow in θ, then Newton.
+``euler``
+    :mod:`dcji_pin.schemes.euler`: the paper's fixed step γΔθ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from . import euler, flow, homotopy
+from .base import Continuation, IterationRecord, ProgressFn
+
+__all__ = ["SCHEME_RUN", "Continuation", "IterationRecord", "ProgressFn"]
+
+SCHEME_RUN: dict[str, Callable] = {"homotopy": homotopy.run, "flow": flow.run,
+                                   "euler": euler.run}
+"""Scheme name → its ``run`` function (the names of :data:`dcji_pin.options.SCHEMES`)."""

@@ -1,0 +1,164 @@
+"""What every continuation scheme shares: the iteration record and the run's state."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import Diverged, IterationLimit, SingularJacobian, SingularMatrixError
+from ..inverses import Damped, JacobianInverse, make_inverse
+from ..options import PlannerOptions
+from ..problem import Problem
+from ..rollout import Endogenous, Rollout
+
+__all__ = ["Continuation", "IterationRecord", "ProgressFn"]
+
+
+@dataclass
+class IterationRecord:
+    """One iteration of a planner.
+
+    Attributes:
+        iteration: its index (0 = λ0).
+        error: ‖e‖ = ‖K(λ) − y_d‖ at ``lam``.
+        lam: λ (s,) (for ``homotopy``: the predicted point of the step; its distance to the
+            goal follows the segment, ‖e‖ ≈ (1 − s) ‖e0‖).
+        time: seconds since the start.
+        rollouts: rollouts run so far.
+        step: the step taken to get here (γΔθ, Δs, or 1 for Newton).
+        sigma_min: σ_min of the mobility matrix at this λ (J Jᵀ for Moore–Penrose,
+            D = J R⁻¹ Jᵀ for the DC inverses; nan when not computed).
+        speed_max: max over the rollout's stages of ‖G(q)u‖ (the coordinates' velocity norm,
+            m/s and rad/s together) at this λ (nan when not computed).
+        steps: the RK4 step count of the grid this iteration ran on.
+    """
+
+    iteration: int
+    error: float
+    lam: np.ndarray
+    time: float
+    rollouts: int
+    step: float = float("nan")
+    sigma_min: float = float("nan")
+    speed_max: float = float("nan")
+    steps: int = 0
+
+
+ProgressFn = Callable[[IterationRecord], None]
+"""A callback that sees each iteration as it is made."""
+
+
+class Continuation:
+    """State shared by the schemes: the rollout, the inverse, the history and the checks.
+
+    A scheme is a function ``run(ctx: Continuation) -> (λ, Endogenous at λ, iterations)``
+    (:mod:`dcji_pin.schemes`). :meth:`use_grid` swaps the rollout for one on another RK4
+    grid (the certification's refinement); the rollout count runs on over the swap.
+    """
+
+    def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
+        self.problem = problem
+        self.options = options
+        self.rollout = Rollout(problem.system, problem.basis, problem.c0, options.steps)
+        self._rollouts_before = 0
+        self.inverse: JacobianInverse = make_inverse(options.inverse, options.damping)
+        self.progress = progress
+        self.history: list[IterationRecord] = []
+        self.events: list[str] = []
+        self.t0 = time.perf_counter()
+        self.e0_norm = float("nan")
+
+    @property
+    def rollouts(self) -> int:
+        """Rollouts run so far, over every grid used."""
+        return self._rollouts_before + self.rollout.count
+
+    def use_grid(self, steps: int) -> None:
+        """Continue on a rollout of ``steps`` RK4 steps."""
+        self._rollouts_before += self.rollout.count
+        p = self.problem
+        self.rollout = Rollout(p.system, p.basis, p.c0, steps)
+
+    def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
+        if not np.all(np.isfinite(lam)):
+            raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
+        # the damped fallback keeps the metric of the inverse it replaces
+        E = self.rollout.evaluate(lam, jacobian=True, metric=self.inverse.uses_metric)
+        if not (np.all(np.isfinite(E.K)) and np.all(np.isfinite(E.J))
+                and np.all(np.isfinite(E.c_T))):
+            raise Diverged(iteration, float("nan"), "the rollout produced non-finite values",
+                           self.partial())
+        return E
+
+    def error(self, E: Endogenous, target: np.ndarray | None = None) -> np.ndarray:
+        return E.K - (self.problem.goal if target is None else target)
+
+    def sharp(self, E: Endogenous, iteration: int):
+        try:
+            res = self.inverse.inverse(E.J, E.R)
+        except SingularMatrixError as exc:  # cannot even be factored (a zero row of J)
+            res = exc
+        singular = isinstance(res, SingularMatrixError)
+        if singular or not res.sigma_min > self.options.singular_rtol * res.sigma_max:
+            if (self.options.on_singular == "damp" and not isinstance(self.inverse, Damped)
+                    and self.options.damping > 0):
+                metric = "dc" if self.inverse.uses_metric else "mp"
+                self.inverse = Damped(self.options.damping, metric)
+                self.events.append(f"mobility matrix singular at iteration {iteration} "
+                                   f"(sigma_min = {res.sigma_min:.3e}); switched to the damped "
+                                   f"inverse (mu = {self.options.damping:g})")
+                res = self.inverse.inverse(E.J, E.R)
+            elif singular or not isinstance(self.inverse, Damped):
+                raise SingularJacobian(iteration, res.sigma_min,
+                                       self.options.singular_rtol * res.sigma_max, self.partial())
+        return res
+
+    def record(self, iteration: int, err: float, lam: np.ndarray, step: float,
+               sigma_min: float = float("nan"), speed_max: float = float("nan")) -> None:
+        rec = IterationRecord(iteration, float(err), lam.copy(), time.perf_counter() - self.t0,
+                              self.rollouts, float(step), float(sigma_min), speed_max,
+                              self.rollout.steps)
+        self.history.append(rec)
+        if self.progress is not None:
+            self.progress(rec)
+
+    def check(self, iteration: int, err: float) -> None:
+        if not math.isfinite(err):
+            raise Diverged(iteration, err, "the error is not finite", self.partial())
+        if err > self.options.divergence_factor * max(self.e0_norm, 1.0):
+            raise Diverged(iteration, err, f"‖e‖ grew beyond {self.options.divergence_factor:g}"
+                                           f" × max(‖e0‖, 1)", self.partial())
+
+    def partial(self):
+        return {"history": list(self.history), "events": list(self.events)}
+
+    def start(self) -> tuple[np.ndarray, Endogenous, np.ndarray]:
+        """Evaluate λ0, record iteration 0 and set ‖e0‖; returns (λ0, its rollout, e0)."""
+        lam = self.problem.lam0.copy()
+        E = self.evaluate(lam, 0)
+        e0 = self.error(E)
+        self.e0_norm = float(np.linalg.norm(e0))
+        self.record(0, self.e0_norm, lam, 0.0, speed_max=E.speed_max)
+        return lam, E, e0
+
+    def newton(self, lam: np.ndarray, E: Endogenous, iteration: int, budget: int):
+        """Newton steps λ ← λ − J#(λ) e until ‖e‖ < tol."""
+        e = self.error(E)
+        err = float(np.linalg.norm(e))
+        while err >= self.options.tol:
+            if iteration >= budget:
+                raise IterationLimit(budget, err, self.options.tol, self.partial())
+            res = self.sharp(E, iteration)
+            lam = lam - res.Jsharp @ e
+            iteration += 1
+            E = self.evaluate(lam, iteration)
+            e = self.error(E)
+            new = float(np.linalg.norm(e))
+            self.check(iteration, new)
+            self.record(iteration, new, lam, 1.0, res.sigma_min, E.speed_max)
+            err = new
+        return lam, E, iteration
