@@ -95,6 +95,17 @@ def _binned(v: np.ndarray, edges: np.ndarray, ratio: np.ndarray) -> list[dict]:
     return rows
 
 
+def _finite(x):
+    """``x`` with every non-finite float replaced by None (strict JSON)."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
 def _numbers(df) -> dict:
     """Every number of the summary (JSON-ready)."""
     out: dict = {"tasks": len(df), "by_inverse": [], "pairs": {}}
@@ -217,7 +228,7 @@ def summarize(folder: str | Path, docs: str | Path | None = None, figures: bool 
     folder = Path(folder)
     manifest = read_manifest(folder)
     df = load(folder)
-    numbers = _numbers(df)
+    numbers = _finite(_numbers(df))
     if docs is not None:
         fig_dir, prefix = Path(docs).parent / "images", "images/"
     else:
@@ -240,7 +251,7 @@ def summarize(folder: str | Path, docs: str | Path | None = None, figures: bool 
                 fig.savefig(fig_dir / fname, dpi=110)
             links[stem] = [prefix + fname for fname, _ in made]
     text = _markdown(numbers, manifest, links)
-    (folder / "summary.json").write_text(json.dumps(numbers, indent=2))
+    (folder / "summary.json").write_text(json.dumps(numbers, indent=2, allow_nan=False))
     (folder / "summary.md").write_text(text if docs is None else
                                        text.replace("](images/", f"]({fig_dir.resolve()}/"))
     if docs is not None:
