@@ -19,6 +19,15 @@ Constraint kinds
   the world z, is at rest in the ground plane: with (v, ω) the LOCAL_WORLD_ALIGNED velocity
   of the joint frame, v_x − ρ ω_y = 0 and v_y + ρ ω_x = 0. Two rows.
 
+Constraints from Python
+-----------------------
+Rows that are not wheel frames come as a :class:`PfaffianRows` object: its ``A(q)`` (n, nv)
+and ``dAv(q, v)`` = ∂(A(q) v)/∂q at fixed v (n, nv), both in the tangent space (= in the
+named coordinates). ``Constraints(robot, specs, q_ref, rows=[...])`` stacks them under the
+model file's rows; each is checked against central differences when registered
+(:class:`~dcji_pin.errors.DerivativeMismatch` if ``dAv`` is wrong). The rollout's tape
+adds them at every stage (:mod:`dcji_pin.tape`).
+
 Redundant rows (a differential drive's two lateral rows coincide) are reduced by rank: the
 rank is the number of singular values σ_i > ``RANK_RTOL`` · max(σ_1, 1), and the reduced rows
 are U_lᵀ A_raw (U_l: the first l left singular vectors at the same q; since A_raw v = 0 on the
@@ -27,16 +36,17 @@ motion, ∂(U_lᵀ A_raw v)/∂q = U_lᵀ ∂(A_raw v)/∂q there, so U_l need n
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import ConstraintRankError, JointNotFound, ProblemError
-from .model import RobotModel
+from .errors import ConstraintRankError, DerivativeMismatch, JointNotFound, ProblemError
+from .model import RobotModel, check_jacobian
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
-__all__ = ["RANK_RTOL", "Constraints", "VelocityRows", "finite_configuration"]
+__all__ = ["RANK_RTOL", "Constraints", "PfaffianRows", "VelocityRows", "finite_configuration"]
 
 RANK_RTOL = 1e-9
 """Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
@@ -54,6 +64,58 @@ class Term:
     ref: str
     component: int
     coef: float
+
+
+class PfaffianRows:
+    """Pfaffian rows A(q) v = 0 written in Python (a knife edge, a rolling sphere, ...).
+
+    Subclass it (or give any object with these members) and pass it to
+    :class:`Constraints` as ``rows=[...]``.
+
+    Attributes:
+        n: the number of rows.
+        labels: a label per row (n,), for reports.
+
+    Methods to provide:
+        ``A(q)``: the rows at q (nq,), (n, nv).
+        ``dAv(q, v)``: ∂(A(q) v)/∂q at fixed v (nv,), in the tangent space (nv columns: the
+        derivative along each named coordinate), (n, nv).
+    """
+
+    n: int = 0
+    labels: Sequence[str] = ()
+
+    def A(self, q: np.ndarray) -> np.ndarray:  # pragma: no cover - the interface
+        """A(q), (n, nv)."""
+        raise NotImplementedError
+
+    def dAv(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover
+        """∂(A(q) v)/∂q at fixed v, (n, nv)."""
+        raise NotImplementedError
+
+
+def check_rows(robot: RobotModel, rows, q_ref: np.ndarray) -> None:
+    """Check a :class:`PfaffianRows`: shapes, and dAv against central differences of A(q)v.
+
+    Checked at q_ref and at seeded random coordinates in [−1, 1], each with a seeded random v.
+
+    Raises:
+        DerivativeMismatch: dAv disagrees with the central differences (or a shape is wrong).
+    """
+    rng = np.random.default_rng(1)
+    nv, n = robot.nv, int(rows.n)
+    if len(rows.labels) != n:
+        raise DerivativeMismatch(f"constraint rows {type(rows).__name__}: {len(rows.labels)} "
+                                 f"labels for n = {n} rows;", q_ref, np.inf, 0.0)
+    for q in (q_ref, robot.q_from_coordinates(rng.uniform(-1.0, 1.0, nv))):
+        A = np.asarray(rows.A(q), dtype=float)
+        what = f"constraint rows {', '.join(rows.labels)}"
+        if A.shape != (n, nv):
+            raise DerivativeMismatch(f"{what}: A(q) has shape {A.shape}, expected ({n}, {nv});",
+                                     q, np.inf, 0.0)
+        v = rng.normal(size=nv)
+        check_jacobian(robot, lambda q_, v=v: np.asarray(rows.A(q_), dtype=float) @ v,
+                       rows.dAv(q, v), q, f"{what}: d(A v)/dq")
 
 
 class VelocityRows:
@@ -82,6 +144,7 @@ class VelocityRows:
             if const is not None:
                 self.constant[i] = const
         self._stack = np.zeros((6 * len(keys), nv))
+        self.python: list[tuple[int, PfaffianRows]] = []  # (first row, rows from Python)
 
     @classmethod
     def concatenate(cls, nv: int, *blocks: VelocityRows) -> VelocityRows:
@@ -104,17 +167,27 @@ class VelocityRows:
                 k = keys.index(key)
                 out.combination[row:row + b.n, 6 * k:6 * k + 6] += b.combination[:, 6 * j:6 * j + 6]
             out.constant[row:row + b.n] = b.constant
+            out.python.extend((row + first, obj) for first, obj in b.python)
             row += b.n
         out._stack = np.zeros((6 * len(keys), nv))
         return out
 
-    def matrix(self, model: pin.Model, data: pin.Data) -> np.ndarray:
-        """The rows at the kinematics stored in ``data`` (after computeJointJacobians). (n, nv)."""
+    def matrix(self, model: pin.Model, data: pin.Data, q: np.ndarray | None = None) -> np.ndarray:
+        """The rows at the kinematics stored in ``data`` (after computeJointJacobians). (n, nv).
+
+        ``q`` (nq,), the configuration of ``data``, is needed when rows come from Python.
+        """
         if not self.keys:
-            return self.constant.copy()
-        for k, (fid, ref) in enumerate(self.keys):
-            self._stack[6 * k:6 * k + 6] = pin.getFrameJacobian(model, data, fid, _RF[ref])
-        return self.combination @ self._stack + self.constant
+            out = self.constant.copy()
+        else:
+            for k, (fid, ref) in enumerate(self.keys):
+                self._stack[6 * k:6 * k + 6] = pin.getFrameJacobian(model, data, fid, _RF[ref])
+            out = self.combination @ self._stack + self.constant
+        for first, obj in self.python:
+            if q is None:
+                raise ValueError("rows from Python need q")
+            out[first:first + obj.n] += obj.A(q)
+        return out
 
 
 def finite_configuration(q) -> np.ndarray:
@@ -155,26 +228,45 @@ def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
 class Constraints:
     """The Pfaffian constraints A(q) v = 0 of a robot.
 
+    Args:
+        robot: the robot.
+        specs: the model file's constraints (wheel frames).
+        q_ref: the reference configuration (nq,) of the rank (default: neutral).
+        rows: constraints written in Python (:class:`PfaffianRows`), stacked under ``specs``'
+            rows; each is checked against central differences here.
+
     Attributes:
         specs: the constraint specifications.
+        python: the rows from Python.
         labels: one label per raw row.
         raw: the raw rows (l_raw × nv) as :class:`VelocityRows`.
         rank: the rank l of A at the reference configuration.
         redundant: whether l < l_raw (then every evaluation reduces by SVD).
+
+    Raises:
+        DerivativeMismatch: a :class:`PfaffianRows`' dAv disagrees with central differences.
     """
 
-    def __init__(self, robot: RobotModel, specs: tuple[ConstraintSpec, ...],
-                 q_ref: np.ndarray | None = None):
+    def __init__(self, robot: RobotModel, specs: tuple[ConstraintSpec, ...] = (),
+                 q_ref: np.ndarray | None = None, rows: Sequence[PfaffianRows] = ()):
         self.robot = robot
         self.specs = tuple(specs)
-        rows: list = []
+        self.python = tuple(rows)
+        q_ref = robot.q_neutral if q_ref is None else np.asarray(q_ref, dtype=float)
+        raw: list = []
         self.labels: list[str] = []
         for s in self.specs:
             r, label = _constraint_rows(robot, s)
-            rows.extend(r)
+            raw.extend(r)
             self.labels.extend([label] * len(r))
-        self.raw = VelocityRows(robot.nv, rows)
-        q_ref = robot.q_neutral if q_ref is None else np.asarray(q_ref, dtype=float)
+        firsts = []
+        for obj in self.python:
+            check_rows(robot, obj, q_ref)
+            firsts.append(len(raw))
+            raw.extend([([], None)] * int(obj.n))
+            self.labels.extend(obj.labels)
+        self.raw = VelocityRows(robot.nv, raw)
+        self.raw.python = list(zip(firsts, self.python))
         sigma = np.linalg.svd(self.raw_matrix(q_ref), compute_uv=False)
         self.rank = self.rank_of(sigma)
         self.redundant = self.rank < self.raw.n
@@ -191,7 +283,7 @@ class Constraints:
         q = finite_configuration(q)
         model, data = self.robot.model, self.robot.data
         pin.computeJointJacobians(model, data, q)
-        return self.raw.matrix(model, data)
+        return self.raw.matrix(model, data, q)
 
     def reduce(self, A_raw: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Reduce the raw rows by rank: returns (A (l, nv), W (l, l_raw) or None).

@@ -59,7 +59,8 @@ import pinocchio as pin
 from .errors import FrameNotFound, JointNotFound, ModelError, UnsupportedJoint, URDFError
 from .spec import ModelSpec, RobotSpec
 
-__all__ = ["BASE_JOINTS", "RobotModel", "check_names", "load_robot", "planar_base_model"]
+__all__ = ["BASE_JOINTS", "JACOBIAN_CHECK_STEP", "RobotModel", "check_jacobian", "check_names",
+           "load_robot", "planar_base_model"]
 
 BASE_JOINTS = ("base_x", "base_y", "base_theta")
 """Names of the planar base's joints; their coordinates are named x, y, theta."""
@@ -473,6 +474,35 @@ def load_robot(spec: RobotSpec | str | Path) -> RobotModel:
         model = pin.buildReducedModel(model, ids, q_ref)
     return RobotModel(model, spec.urdf, spec.package_dirs, planar, tuple(spec.lock_joints), q_ref,
                       root_joint)
+
+
+JACOBIAN_CHECK_STEP = 1e-6
+"""Step h of the central differences (f(c + h e_k) − f(c − h e_k)) / 2h in the checks."""
+
+
+def check_jacobian(robot: RobotModel, f: Callable[[np.ndarray], np.ndarray],
+                   jac: np.ndarray, q: np.ndarray, what: str, rtol: float = 1e-6) -> None:
+    """Check ``jac`` (n, nv) = ∂f/∂q at q against central differences of f along each c_k.
+
+    The tolerance is rtol · (1 + max |jac| + max |f(q)|); with h = :data:`JACOBIAN_CHECK_STEP`
+    the difference quotient is good to ~1e-10 for a smooth f, so only a wrong Jacobian fails.
+
+    Raises:
+        DerivativeMismatch: they disagree, or ``jac`` has the wrong shape (names ``what``, q).
+    """
+    from .errors import DerivativeMismatch
+
+    q = np.asarray(q, dtype=float)
+    jac = np.asarray(jac, dtype=float)
+    num = robot.central_difference(f, q, JACOBIAN_CHECK_STEP)
+    if jac.shape != num.shape:
+        raise DerivativeMismatch(f"{what} (shape {jac.shape}, expected {num.shape})", q,
+                                 np.inf, 0.0)
+    scale = 1.0 + float(np.max(np.abs(jac), initial=0.0)) + float(
+        np.max(np.abs(np.asarray(f(q), dtype=float)), initial=0.0))
+    err = float(np.max(np.abs(jac - num), initial=0.0))
+    if not err <= rtol * scale:
+        raise DerivativeMismatch(what, q, err, rtol * scale)
 
 
 def check_names(robot: RobotModel, spec: ModelSpec) -> None:

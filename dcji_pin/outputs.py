@@ -31,38 +31,11 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pinocchio as pin
 
-from .errors import DerivativeMismatch, ModelError, ProblemError
-from .model import RobotModel
+from .errors import ModelError, ProblemError
+from .model import JACOBIAN_CHECK_STEP, RobotModel, check_jacobian
 from .spec import OutputSpec
 
 __all__ = ["JACOBIAN_CHECK_STEP", "Output", "PythonOutput", "check_jacobian"]
-
-JACOBIAN_CHECK_STEP = 1e-6
-"""Step h of the central differences (f(c + h e_k) − f(c − h e_k)) / 2h in the checks."""
-
-
-def check_jacobian(robot: RobotModel, f: Callable[[np.ndarray], np.ndarray],
-                   jac: np.ndarray, q: np.ndarray, what: str, rtol: float = 1e-6) -> None:
-    """Check ``jac`` (n, nv) = ∂f/∂q at q against central differences of f along each c_k.
-
-    The tolerance is rtol · (1 + max |jac| + max |f(q)|); with h = :data:`JACOBIAN_CHECK_STEP`
-    the difference quotient is good to ~1e-10 for a smooth f, so only a wrong Jacobian fails.
-
-    Raises:
-        DerivativeMismatch: they disagree (names ``what`` and q).
-    """
-    q = np.asarray(q, dtype=float)
-    jac = np.asarray(jac, dtype=float)
-    num = robot.central_difference(f, q, JACOBIAN_CHECK_STEP)
-    if jac.shape != num.shape:
-        raise DerivativeMismatch(f"{what}: shape {jac.shape}, expected {num.shape};", q,
-                                 math.inf, 0.0)
-    scale = 1.0 + float(np.max(np.abs(jac), initial=0.0)) + float(
-        np.max(np.abs(np.asarray(f(q), dtype=float)), initial=0.0))
-    err = float(np.max(np.abs(jac - num), initial=0.0))
-    if not err <= rtol * scale:
-        raise DerivativeMismatch(what, q, err, rtol * scale)
-
 
 def _wrap(a: float) -> float:
     """a wrapped into (−π, π]."""

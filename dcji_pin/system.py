@@ -136,7 +136,7 @@ class System:
         q = finite_configuration(q)
         model, data = self.robot.model, self.robot.data
         pin.computeJointJacobians(model, data, q)
-        NS = self.rows.matrix(model, data)  # [A_raw; S]
+        NS = self.rows.matrix(model, data, q)  # [A_raw; S]
         l_raw = self.constraints.raw.n
         A_raw = NS[:l_raw]
         A, W = self.constraints.reduce(A_raw, q)

@@ -107,6 +107,10 @@ class StageTape:
     :mod:`dcji_pin.model` guarantees; ``tests/test_system_derivatives.py`` checks it against
     Pinocchio's ``getFrameVelocityDerivatives`` and against central differences.
 
+    Rows written in Python (:class:`~dcji_pin.constraints.PfaffianRows`) are added in the
+    loop (their ``A(q)``) and in :meth:`finish` (their ``dAv(q, v)``, stage by stage); a
+    system without them runs the same code as before (one empty-tuple test per stage).
+
     A singular N raises :class:`SingularInputError` (or :class:`ConstraintRankError` when
     rank A changed): in the loop when LU breaks down, else from :meth:`finish` for the first
     stage whose condition number exceeds :data:`~dcji_pin.system.COND_MAX`. The tape shares
@@ -180,6 +184,11 @@ class StageTape:
         """The recorded velocities v = G(q)u, (n, nv) (a view, like :attr:`q`)."""
         return self._x[:self.n, :, 0]
 
+    @property
+    def rows(self) -> np.ndarray:
+        """N(q) = [A(q); S(q)] at the recorded stages, (n, nv, nv) (a view, like :attr:`q`)."""
+        return self._N[:self.n]
+
     def _velocity_kernel(self):
         """``velocity(q, u)`` as a closure over everything it uses (the loop's hot path)."""
         system = self.system
@@ -192,6 +201,7 @@ class StageTape:
                 for k, (fid, ref) in enumerate(system.rows.keys)]
         comb = system.rows.combination
         const, has_const = system.rows.constant, bool(np.any(system.rows.constant))
+        python = tuple((first, first + obj.n, obj.A) for first, obj in system.rows.python)
         Qs, Xs, Js, NSs = self._q, self._x, self._J, self._NS
         redundant, reduce = self._redundant, self._reduce
         rhs = np.zeros((nv, nv + 1))
@@ -207,6 +217,9 @@ class StageTape:
             NS = matmul(comb, J, out=NSs[i])
             if has_const:
                 NS += const
+            if python:  # rows from Python (constraints.PfaffianRows)
+                for first, last, A in python:
+                    NS[first:last] += A(q)
             N = reduce(i, NS, q) if redundant else NS
             rhs[l:, 0] = u
             _, _, x, info = gesv(N, rhs)
@@ -281,6 +294,10 @@ class StageTape:
             turn = self._turn
             nu = J[:, turn.a] @ v[:, :, None]  # (n, pairs, 1)
             dNS += turn.Q @ (nu * J[:, turn.b])
+        for first, obj in self.system.rows.python:  # ∂(A v)/∂q of the rows from Python
+            Q, block = self._q[:n], dNS[:, first:first + obj.n]
+            for i in range(n):
+                block[i] += obj.dAv(Q[i], v[i])
         if self._redundant:
             dNS = self._W[:n] @ dNS
         return n, G, -(Ninv @ dNS)

@@ -1,11 +1,13 @@
 """A planned motion sampled on a time grid: t, named coordinates c(t), controls u(t).
 
 This is the exchange format between the rollout, the metrics, the plots, the viewer and the
-result files (CSV with columns ``t, <coordinate names>, u1..um``).
+result files (CSV with columns ``t, <coordinate names>, <input names>``; the input names are
+the model file's ``[[inputs]] name``, else the joint or ``frame.component``).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,27 +50,59 @@ class Trajectory:
         return self.c[:, self.coordinate_names.index(name)]
 
     @property
+    def input_labels(self) -> list[str]:
+        """The input columns' names (m,): :attr:`input_names`, or u1..um where they are missing
+        or repeated."""
+        m = self.u.shape[1]
+        names = list(self.input_names)[:m]
+        names += [f"u{i + 1}" for i in range(len(names), m)]
+        taken = {"t", *self.coordinate_names}
+        out = []
+        for i, n in enumerate(names):
+            out.append(n if n and n not in taken and n not in out else f"u{i + 1}")
+        return out
+
+    @property
     def header(self) -> list[str]:
-        """CSV header: t, coordinate names, u1..um."""
-        return ["t", *self.coordinate_names, *[f"u{i + 1}" for i in range(self.u.shape[1])]]
+        """CSV header: t, coordinate names, input names (:attr:`input_labels`)."""
+        return ["t", *self.coordinate_names, *self.input_labels]
 
     def to_csv(self, path: str | Path, coordinate_names: list[str] | None = None) -> None:
         """Write the CSV (``coordinate_names`` renames the coordinate columns)."""
         names = list(coordinate_names or self.coordinate_names)
-        header = ["t", *names, *[f"u{i + 1}" for i in range(self.u.shape[1])]]
+        header = ["t", *names, *self.input_labels]
         table = np.column_stack([self.t, self.c, self.u])
         np.savetxt(path, table, delimiter=",", header=",".join(header), comments="",
                    fmt="%.17g")
 
     @classmethod
-    def from_csv(cls, path: str | Path, input_names: tuple[str, ...] | None = None) -> Trajectory:
-        """Read a CSV written by :meth:`to_csv`."""
+    def from_csv(cls, path: str | Path, input_names: tuple[str, ...] | None = None,
+                 n_inputs: int | None = None) -> Trajectory:
+        """Read a CSV written by :meth:`to_csv`.
+
+        The last m columns are the inputs: m = len(input_names) or ``n_inputs`` when given
+        (named inputs need one of them); otherwise the trailing columns named u1, u2, ...
+
+        Raises:
+            ValueError: the file is not such a CSV, or has fewer columns than t and m inputs.
+        """
         path = Path(path)
         with path.open() as fh:
             header = fh.readline().strip().split(",")
         table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-        nu = sum(1 for h in header if h.startswith("u") and h[1:].isdigit())
+        if input_names is not None:
+            nu = len(input_names)
+        elif n_inputs is not None:
+            nu = int(n_inputs)
+        else:
+            nu = 0
+            while nu < len(header) - 1 and re.fullmatch(r"u\d+", header[len(header) - 1 - nu]):
+                nu += 1
+        if nu < 0 or len(header) < 1 + nu or table.shape[1] != len(header):
+            raise ValueError(f"{len(header)} columns ({', '.join(header)}), {table.shape[1]} "
+                             f"values a row, {nu} inputs")
         names = tuple(header[1:len(header) - nu])
         t, c, u = table[:, 0], table[:, 1:1 + len(names)], table[:, 1 + len(names):]
-        inputs = input_names or tuple(header[len(header) - nu:])
-        return cls(t, c, u, names, tuple(inputs))
+        inputs = tuple(input_names) if input_names is not None else tuple(
+            header[len(header) - nu:])
+        return cls(t, c, u, names, inputs)
