@@ -31,6 +31,7 @@ nav:
       - The control system: api/system.md
       - Planning: api/planning.md
       - Results, plots, viewer: api/results.md
+      - Sweeps: api/sweep.md
       - Errors: api/errors.md
       - References: api/reference.md
 
