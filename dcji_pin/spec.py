@@ -423,9 +423,9 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
 def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
     t = rd.table(data, key, {"joint", "frame", "component", "name"})
     name = rd.typed(t, key, "name", str)
-    if name is not None and (not name.strip() or "," in name or name != name.strip()):
-        raise rd.fail(f"{key}.name", f"must be a non-empty name without commas or surrounding "
-                                     f"spaces (it heads a CSV column), got {name!r}")
+    if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise rd.fail(f"{key}.name", f"must be a name of letters, digits and _ not starting "
+                                     f"with a digit (it heads a CSV column), got {name!r}")
     if "joint" in t:
         rd.table(t, key, {"joint", "name"})
         return InputSpec(joint=rd.typed(t, key, "joint", str), name=name)

@@ -15,6 +15,9 @@ import numpy as np
 
 __all__ = ["Trajectory"]
 
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_U_COLUMN = re.compile(r"u\d+")
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -51,15 +54,21 @@ class Trajectory:
 
     @property
     def input_labels(self) -> list[str]:
-        """The input columns' names (m,): :attr:`input_names`, or u1..um where they are missing
-        or repeated."""
+        """The input columns' names (m,): input i's name when it is a bare identifier
+        (``[[inputs]] name = "v"``), else ``u<i>``.
+
+        An input without a name is labelled by its joint (a coordinate's name too) or by
+        ``frame.component``: those columns stay u1, u2, ... as do names that are missing,
+        repeated or a coordinate's.
+        """
         m = self.u.shape[1]
         names = list(self.input_names)[:m]
-        names += [f"u{i + 1}" for i in range(len(names), m)]
+        names += [""] * (m - len(names))
         taken = {"t", *self.coordinate_names}
-        out = []
+        out: list[str] = []
         for i, n in enumerate(names):
-            out.append(n if n and n not in taken and n not in out else f"u{i + 1}")
+            ok = _IDENTIFIER.fullmatch(n) and n not in taken and n not in out
+            out.append(n if ok and not _U_COLUMN.fullmatch(n) else f"u{i + 1}")
         return out
 
     @property
@@ -81,7 +90,8 @@ class Trajectory:
         """Read a CSV written by :meth:`to_csv`.
 
         The last m columns are the inputs: m = len(input_names) or ``n_inputs`` when given
-        (named inputs need one of them); otherwise the trailing columns named u1, u2, ...
+        (a CSV with named input columns needs one of them); otherwise the trailing columns
+        named u1, u2, ...
 
         Raises:
             ValueError: the file is not such a CSV, or has fewer columns than t and m inputs.
@@ -96,7 +106,7 @@ class Trajectory:
             nu = int(n_inputs)
         else:
             nu = 0
-            while nu < len(header) - 1 and re.fullmatch(r"u\d+", header[len(header) - 1 - nu]):
+            while nu < len(header) - 1 and _U_COLUMN.fullmatch(header[len(header) - 1 - nu]):
                 nu += 1
         if nu < 0 or len(header) < 1 + nu or table.shape[1] != len(header):
             raise ValueError(f"{len(header)} columns ({', '.join(header)}), {table.shape[1]} "
