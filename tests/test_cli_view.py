@@ -35,15 +35,34 @@ def line_trajectory(robot, end_xy, n: int = 21, names=None) -> Trajectory:
                       input_names=("u1", "u2", "u3"))
 
 
-def final_base_position(html: str) -> np.ndarray:
-    """(x, y) of the body plate's last keyframe in a page's animation."""
+def page_commands(html: str) -> list[dict]:
+    """The meshcat commands of a page (base64 data: URLs), decoded."""
     blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)', html)
-    (anim,) = [c for c in (umsgpack.unpackb(base64.b64decode(b)) for b in blobs)
-               if c["type"] == "set_animation"]
-    clip = next(a["clip"] for a in anim["animations"]
-                if a["path"] == "/meshcat/robot/visuals/body_3")  # the plate, on the body axis
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def final_base_position(html: str, k: int = 0) -> np.ndarray:
+    """(x, y) of motion k's body plate at its last keyframe in a page's animation."""
+    (anim,) = [c for c in page_commands(html) if c["type"] == "set_animation"]
+    clip = next(a["clip"] for a in anim["animations"]  # the plate, on the body axis
+                if a["path"] == f"/meshcat/motions/{k}/robot/visuals/body_3")
     track = next(t for t in clip["tracks"] if t["name"] == ".position")
     return np.array(track["keys"][-1]["value"][:2])
+
+
+def motion_count(html: str) -> int:
+    paths = {c["path"] for c in page_commands(html) if c["type"] == "set_object"}
+    return len({p.split("/")[3] for p in paths if p.startswith("/meshcat/motions/")})
+
+
+def goal_arrows(html: str) -> list[np.ndarray]:
+    """(x, y, heading) of each base-pose goal marker in a page."""
+    out = []
+    for c in page_commands(html):
+        if c["type"] == "set_transform" and c["path"].endswith("/arrow"):
+            M = np.array(c["matrix"]).reshape(4, 4).T
+            out.append(np.array([M[0, 3], M[1, 3], np.arctan2(M[1, 0], M[0, 0])]))
+    return out
 
 
 def plan_folder(tmp_path: Path, robot, model: str, end=(0.3, 0.1)) -> Path:
@@ -51,7 +70,8 @@ def plan_folder(tmp_path: Path, robot, model: str, end=(0.3, 0.1)) -> Path:
     folder.mkdir()
     line_trajectory(robot, end).to_csv(folder / "trajectory.csv")
     (folder / "results.json").write_text(json.dumps(
-        {"model": model, "trajectory": "trajectory.csv", "iterations": 7}))
+        {"model": model, "trajectory": "trajectory.csv", "iterations": 7,
+         "goal": [end[0], end[1], 0.0]}))
     return folder
 
 
@@ -64,7 +84,8 @@ def paper_folder(tmp_path: Path, robot) -> Path:
               "inverse": "DC", "trajectory": "body_DC.csv"},
              {"name": "joint-DC", "model": "trident_snake_joint", "inputs": "joint",
               "inverse": "DC", "trajectory": "joint_DC.csv"}]
-    (folder / "results.json").write_text(json.dumps({"cases": cases}))
+    (folder / "results.json").write_text(json.dumps({"problem": {"goal": [0.5, 0.4, 1.0]},
+                                                     "cases": cases}))
     return folder
 
 
@@ -115,6 +136,35 @@ def test_paper_result_picks_a_case(robot, tmp_path, capsys):
     assert run_view([str(folder), "--case", "joint-DC", "--html", str(second)], capsys)[0] == 0
     np.testing.assert_allclose(final_base_position(first.read_text()), [0.5, 0.0], atol=1e-9)
     np.testing.assert_allclose(final_base_position(second.read_text()), [0.0, 0.4], atol=1e-9)
+    assert motion_count(first.read_text()) == motion_count(second.read_text()) == 1
+    np.testing.assert_allclose(goal_arrows(first.read_text()), [[0.5, 0.4, 1.0]], atol=1e-12)
+
+
+def test_several_cases_and_folders_share_one_scene(robot, tmp_path, capsys):
+    paper = paper_folder(tmp_path, robot)
+    both = tmp_path / "both.html"
+    code, _, err = run_view([str(paper), "--case", "joint-DC", "--case", "body-DC",
+                             "--html", str(both)], capsys)
+    assert code == 0, err
+    html = both.read_text()
+    assert motion_count(html) == 2
+    # in the order asked for, one goal marker for the shared goal
+    np.testing.assert_allclose(final_base_position(html, 0), [0.0, 0.4], atol=1e-9)
+    np.testing.assert_allclose(final_base_position(html, 1), [0.5, 0.0], atol=1e-9)
+    assert len(goal_arrows(html)) == 1
+    # a plan folder and a paper folder together: the plan's motion and the paper's cases
+    plan = plan_folder(tmp_path, robot, "trident_snake_body", end=(0.3, 0.1))
+    mixed = tmp_path / "mixed.html"
+    code, _, err = run_view([str(plan), str(paper), "--case", "body-DC", "--html", str(mixed)],
+                            capsys)
+    assert code == 0, err
+    html = mixed.read_text()
+    assert motion_count(html) == 2
+    np.testing.assert_allclose(final_base_position(html, 0), [0.3, 0.1], atol=1e-9)
+    np.testing.assert_allclose(final_base_position(html, 1), [0.5, 0.0], atol=1e-9)
+    np.testing.assert_allclose(sorted(map(tuple, goal_arrows(html))),
+                               [[0.3, 0.1, 0.0], [0.5, 0.4, 1.0]], atol=1e-12)
+    assert "dcji-pin: plan, paper/body-DC" in html  # the page's title names them
 
 
 def test_columns_named_otherwise_are_taken_in_order_with_a_note(robot, tmp_path, capsys):
@@ -179,6 +229,18 @@ def test_missing_csv_unknown_model_and_wrong_columns(robot, tmp_path, capsys):
     (folder / "results.json").write_text(json.dumps({"model": "trident_snake_body"}))
     code, _, err = run_view([str(folder), "--html", html], capsys)
     assert_one_line_error(code, err, "'trajectory' must be a non-empty string")
+
+    (folder / "results.json").write_text(json.dumps({"model": "trident_snake_body",
+                                                     "trajectory": "trajectory.csv",
+                                                     "goal": "north"}))
+    code, _, err = run_view([str(folder), "--html", html], capsys)
+    assert_one_line_error(code, err, "'goal' must be a list of numbers")
+
+    (folder / "results.json").write_text(json.dumps({"model": "trident_snake_body",
+                                                     "trajectory": "trajectory.csv",
+                                                     "goal": [1.0, 2.0]}))
+    code, _, err = run_view([str(folder), "--html", html], capsys)
+    assert_one_line_error(code, err, "the goal has 2 values")
 
     short = Trajectory(t=np.array([0.0, 1.0]), c=np.zeros((2, 3)), u=np.zeros((2, 3)),
                        coordinate_names=("x", "y", "theta"), input_names=("u1", "u2", "u3"))

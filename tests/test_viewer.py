@@ -1,8 +1,9 @@
-"""The meshcat viewer: page contents, a real browser's rendering, the live server's sockets."""
+"""The meshcat viewer: the scene's geometry, the page, a real browser's rendering, the server."""
 
 from __future__ import annotations
 
 import base64
+import math
 import os
 import re
 import shutil
@@ -23,78 +24,166 @@ import umsgpack
 
 import dcji_pin
 from dcji_pin import viewer
-from dcji_pin.errors import DcjiError
+from dcji_pin.errors import DcjiError, FrameNotFound
 from dcji_pin.trajectory import Trajectory
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "trident_snake_body.toml"
 WIDTH, HEIGHT = 800, 600
-BODY_BLUE = (0.15, 0.35, 0.85)  # urdf/trident_snake.urdf, material body_blue
-LINK_ORANGE = (0.95, 0.5, 0.1)  # material link_orange
+GOAL = (0.5, 0.5, math.pi)
+MAGENTA = (0.85, 0.10, 0.60)  # a path colour that no URDF material of the trident snake has
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return dcji_pin.load(MODEL).robot
+def system():
+    return dcji_pin.load(MODEL)
 
 
-def short_trajectory(robot, T: float = 1.0, n: int = 51) -> Trajectory:
-    """A short arc of the trident snake (0.1 m, half a turn of the joints)."""
+@pytest.fixture(scope="module")
+def robot(system):
+    return system.robot
+
+
+def arc(robot, bend: float = 0.15, n: int = 61, T: float = 2.0) -> Trajectory:
+    """From the origin to GOAL's (x, y) on a bent path (bend > 0: left of the chord), joints
+    waving, θ from 0 to π."""
     t = np.linspace(0.0, T, n)
     s = t / T
-    c = np.column_stack([0.1 * np.sin(np.pi * s), 0.1 * (1 - np.cos(np.pi * s)), 0.5 * s,
-                         0.4 * np.sin(2 * np.pi * s), -0.4 * np.sin(2 * np.pi * s),
-                         0.3 * np.sin(2 * np.pi * s)])
+    chord = np.array(GOAL[:2])
+    normal = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+    xy = s[:, None] * chord + bend * np.sin(np.pi * s)[:, None] * normal
+    c = np.column_stack([xy, GOAL[2] * s, 0.4 * np.sin(2 * np.pi * s),
+                         -0.4 * np.sin(2 * np.pi * s), 0.3 * np.sin(2 * np.pi * s)])
     return Trajectory(t=t, c=c, u=np.zeros((n, 3)), coordinate_names=tuple(robot.coordinate_names),
                       input_names=("vx", "vy", "wz"))
 
 
+def motion(system, bend=0.15, label="", color=None) -> viewer.Motion:
+    return viewer.Motion(system.robot, arc(system.robot, bend), label,
+                         viewer.Goal("base_pose", GOAL), viewer.constrained_frames(system), color)
+
+
 def page_commands(html: str) -> list[dict]:
-    """The meshcat commands embedded in a page, decoded, in page order."""
+    """The meshcat commands embedded in a page, decoded, in page order.
+
+    Each is a ``fetch("data:application/octet-binary;base64,...")``, in dcji-pin's pages as
+    in meshcat server's.
+    """
     blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)', html)
     return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
 
 
-def material_color(rgb) -> int:
-    """The integer colour Pinocchio's MeshcatVisualizer gives a URDF rgba."""
-    r, g, b = (int(v * 255) for v in rgb)
-    return r * 256**2 + g * 256 + b
+def transforms(commands: list[dict]) -> dict[str, np.ndarray]:
+    """Path -> the last 4x4 set_transform of each node."""
+    return {c["path"]: np.array(c["matrix"]).reshape(4, 4).T
+            for c in commands if c["type"] == "set_transform"}
 
 
-# ----------------------------------------------------------------------------- the page itself
-def test_page_is_self_contained_and_holds_robot_and_animation(robot):
-    traj = short_trajectory(robot)
-    html = viewer.animation_html(robot, traj, fps=20)
-    # no server and no network: the viewer script is inlined; the only URL is an XML namespace
-    assert "<script src" not in html and "<link" not in html
-    assert set(re.findall(r"https?://[^\s\"'<>)]+", html)) <= {"http://www.w3.org/1999/xhtml"}
-    commands = page_commands(html)
+def project(camera: viewer.Camera, p) -> np.ndarray:
+    """Pixel (column, row) of a world point for a perspective camera of CAMERA_FOV (vertical)
+    at camera.position, looking at camera.target, z up, in a WIDTH x HEIGHT view."""
+    eye, target = np.asarray(camera.position), np.asarray(camera.target)
+    f = (target - eye) / np.linalg.norm(target - eye)
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    d = np.asarray(p, dtype=float) - eye
+    tan = np.tan(np.radians(viewer.CAMERA_FOV / 2))
+    ndc_x = (d @ r) / ((d @ f) * tan * WIDTH / HEIGHT)
+    ndc_y = (d @ u) / ((d @ f) * tan)
+    return np.array([(ndc_x + 1) / 2 * WIDTH, (1 - ndc_y) / 2 * HEIGHT])
+
+
+# ----------------------------------------------------------------------------- the geometry
+def test_path_traces_and_ghosts_are_the_trajectory(system, robot):
+    m = motion(system)
+    lay = viewer.layout([m])
+    (part,) = lay.motions
+    traj = m.trajectory
+    np.testing.assert_array_equal(part.path[:, :2], traj.xy)
+    np.testing.assert_array_equal(part.path[:, 2], 0.0)
+    np.testing.assert_array_equal(part.c_start, traj.c[0])
+    np.testing.assert_array_equal(part.c_final, traj.c[-1])
+    assert set(part.traces) == {"wheel_1", "wheel_2", "wheel_3"}
+    # the wheel traces: each wheel's world position by forward kinematics at every sample
+    data = robot.model.createData()
+    for k in (0, 17, len(traj.t) - 1):
+        pin.forwardKinematics(robot.model, data, robot.q_from_coordinates(traj.c[k]))
+        for name, trace in part.traces.items():
+            p = pin.updateFramePlacement(robot.model, data, robot.frame_id(name)).translation
+            np.testing.assert_allclose(trace[k], [p[0], p[1], 0.0], atol=1e-12)
+
+    # the drawn ghosts stand where forward kinematics puts each geometry at c(0) and c(T)
+    cmds = page_commands(viewer.scene_html([m]))
+    placed = transforms(cmds)
     geom = robot.geometry("visual")
-    objects = [c for c in commands if c["type"] == "set_object"]
-    assert len(objects) == len(geom.geometryObjects) == 13
-    colors = {c["object"]["materials"][0]["color"] for c in objects}
-    assert material_color(BODY_BLUE) in colors and material_color(LINK_ORANGE) in colors
-    (anim,) = [c for c in commands if c["type"] == "set_animation"]
-    assert commands[-1] is anim and anim["options"]["play"]
-    clips = {a["path"]: a["clip"] for a in anim["animations"]}
-    assert set(clips) == {f"/meshcat/robot/visuals/{g.name}" for g in geom.geometryObjects}
-
-    # keyframes every 1/fps s up to T, each at the geometry's placement by forward kinematics
-    clip = clips["/meshcat/robot/visuals/link_2_0"]
-    position = next(t for t in clip["tracks"] if t["name"] == ".position")
-    times = np.array([k["time"] for k in position["keys"]]) / clip["fps"]
-    np.testing.assert_allclose(times, np.arange(21) / 20, atol=1e-12)
-    data, gdata = robot.model.createData(), geom.createData()
-    gid = geom.getGeometryId("link_2_0")
-    for k in (0, 7, 20):
-        c = np.array([np.interp(times[k], traj.t, traj.c[:, j]) for j in range(robot.nv)])
+    gdata = geom.createData()
+    for which, c in (("start", traj.c[0]), ("final", traj.c[-1]), ("robot", traj.c[0])):
         pin.forwardKinematics(robot.model, data, robot.q_from_coordinates(c))
         pin.updateGeometryPlacements(robot.model, data, geom, gdata)
-        np.testing.assert_allclose(position["keys"][k]["value"], gdata.oMg[gid].translation,
-                                   atol=1e-9)
+        for gid, obj in enumerate(geom.geometryObjects):
+            M = placed[f"/meshcat/motions/0/{which}/visuals/{obj.name}"]
+            np.testing.assert_allclose(M[:3, 3], gdata.oMg[gid].translation, atol=1e-6)
+            np.testing.assert_allclose(M[:3, :3], gdata.oMg[gid].rotation, atol=1e-6)
+    # the ghosts are faint, the robot is not
+    materials = {c["path"]: c["object"]["materials"][0] for c in cmds
+                 if c["type"] == "set_object" and "/visuals/" in c["path"]}
+    assert all(mat["opacity"] == pytest.approx(viewer.GHOST_OPACITY) and mat["transparent"]
+               for p, mat in materials.items() if "/start/" in p or "/final/" in p)
+    assert all(not mat.get("transparent", False) for p, mat in materials.items()
+               if "/robot/" in p)
 
 
-def test_bad_fps_and_mismatched_trajectory(robot):
-    traj = short_trajectory(robot)
+def test_the_camera_sees_the_whole_motion(system, robot):
+    for bend in (0.15, -0.3):
+        m = motion(system, bend)
+        lay = viewer.layout([m])
+        lo, hi = lay.bounds
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
+        ground = np.vstack([corners, lay.legend_corners])
+        px = np.array([project(lay.camera, p) for p in ground])
+        assert np.all((px >= 0) & (px <= [WIDTH, HEIGHT])), px
+        # and it is not framed from afar: the picture fills most of the view
+        assert np.ptp(px[:, 0]) > 0.6 * WIDTH or np.ptp(px[:, 1]) > 0.6 * HEIGHT
+        # from above, at an angle, looking down
+        eye, target = np.array(lay.camera.position), np.array(lay.camera.target)
+        elevation = np.degrees(np.arcsin((eye - target)[2] / np.linalg.norm(eye - target)))
+        assert elevation == pytest.approx(55.0)
+        # every frame origin of the robot over the motion lies in the bounds
+        data = robot.model.createData()
+        for c in m.trajectory.c:
+            pin.framesForwardKinematics(robot.model, data, robot.q_from_coordinates(c))
+            for f in data.oMf:
+                assert np.all(f.translation >= lo - 1e-12) and np.all(f.translation <= hi + 1e-12)
+
+
+@pytest.mark.parametrize("model", ["trident_snake_body", "diff_drive", "tiago"])
+def test_the_grid_fits_the_robot_s_size(model):
+    system = dcji_pin.load(model)
+    robot = system.robot
+    c0 = robot.coordinates_from_q(robot.q_neutral)
+    c = np.tile(c0, (5, 1))
+    c[:, 0] = np.linspace(0.0, 0.4, 5)
+    traj = Trajectory(t=np.linspace(0, 1, 5), c=c, u=np.zeros((5, 1)),
+                      coordinate_names=tuple(robot.coordinate_names), input_names=("u",))
+    wheels = viewer.constrained_frames(system)
+    lay = viewer.layout([viewer.Motion(robot, traj, traced_frames=wheels)])
+    L = lay.scale
+    assert L == pytest.approx(float(np.max(lay.bounds[1] - lay.bounds[0])))
+    # a 1-2-5 step of about L/8: between L/8 and L/8 * 2.5
+    assert L / 8 <= lay.grid_step <= 2.5 * L / 8 + 1e-12
+    mantissa = lay.grid_step / 10 ** math.floor(math.log10(lay.grid_step) + 1e-9)
+    assert min(abs(mantissa - m) for m in (1, 2, 5)) < 1e-9
+    # the lines lie on multiples of the step and the grid covers the motion
+    xs = lay.grid_lines[:, :, :2].reshape(-1, 2)
+    np.testing.assert_allclose(np.round(xs / lay.grid_step) * lay.grid_step, xs, atol=1e-9)
+    assert np.all(xs.min(axis=0) < lay.bounds[0, :2]) and np.all(xs.max(axis=0) > lay.bounds[1, :2])
+
+
+def test_nice_step_and_bad_inputs(system, robot):
+    assert [viewer.nice_step(v) for v in (0.07, 0.1, 0.11, 0.3, 4.9, 7.0)] == \
+        pytest.approx([0.1, 0.1, 0.2, 0.5, 5.0, 10.0])
+    traj = arc(robot)
     for fps in (0, -5, float("nan")):
         with pytest.raises(ValueError, match="fps"):
             viewer.animation_html(robot, traj, fps=fps)
@@ -102,6 +191,62 @@ def test_bad_fps_and_mismatched_trajectory(robot):
                         input_names=traj.input_names)
     with pytest.raises(ValueError, match="nv = 6"):
         viewer.animation_html(robot, narrow)
+    with pytest.raises(FrameNotFound):
+        viewer.Motion(robot, traj, traced_frames=("no_such_frame",))
+    with pytest.raises(ValueError, match="kind"):
+        viewer.Goal("pose", (0, 0, 0))
+    with pytest.raises(ValueError, match="3 finite"):
+        viewer.Goal("base_pose", (0, 0))
+    with pytest.raises(ValueError, match="at least one"):
+        viewer.layout([])
+
+
+def test_goal_markers(system, robot):
+    lay = viewer.layout([motion(system)])
+    placed = transforms(page_commands(viewer.scene_html([motion(system)])))
+    arrow = placed["/meshcat/goals/0/arrow"]
+    # the heading arrow points along θ = π, above the robot at the goal's (x, y)
+    np.testing.assert_allclose(arrow[:3, 0], [math.cos(GOAL[2]), math.sin(GOAL[2]), 0], atol=1e-12)
+    np.testing.assert_allclose(arrow[:2, 3], GOAL[:2])
+    assert arrow[2, 3] > lay.bounds[1, 2]
+    # a frame-position goal is a point at the position
+    goal = viewer.Goal("frame_position", (0.3, -0.2, 0.4))
+    m = viewer.Motion(robot, arc(robot), goal=goal)
+    placed = transforms(page_commands(viewer.scene_html([m])))
+    np.testing.assert_allclose(placed["/meshcat/goals/0/point"][:3, 3], goal.value)
+    assert viewer.layout([m]).bounds[1, 2] >= 0.4
+
+
+def test_page_is_self_contained_and_plays_the_motion(system, robot):
+    m = motion(system)
+    html = viewer.scene_html([m], fps=20)
+    # no server and no network: the viewer script is inlined; the only URL is an XML namespace
+    assert "<script src" not in html and "<link" not in html
+    assert set(re.findall(r"https?://[^\s\"'<>)]+", html)) <= {"http://www.w3.org/1999/xhtml"}
+    # run one after another, in the order sent
+    feed = html.split("var viewer = new MeshCat.Viewer")[1]
+    assert feed.count("chain = chain.then(() => fetch(") == len(page_commands(html))
+    commands = page_commands(html)
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    assert commands[-1] is anim and anim["options"]["play"]
+    geom = robot.geometry("visual")
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    assert set(clips) == {f"/meshcat/motions/0/robot/visuals/{g.name}"
+                          for g in geom.geometryObjects}
+    # keyframes every 1/fps s up to T, each at the geometry's placement by forward kinematics
+    traj = m.trajectory
+    clip = clips["/meshcat/motions/0/robot/visuals/link_2_0"]
+    position = next(t for t in clip["tracks"] if t["name"] == ".position")
+    times = np.array([k["time"] for k in position["keys"]]) / clip["fps"]
+    np.testing.assert_allclose(times, np.arange(41) / 20, atol=1e-12)
+    data, gdata = robot.model.createData(), geom.createData()
+    gid = geom.getGeometryId("link_2_0")
+    for k in (0, 7, 40):
+        c = np.array([np.interp(times[k], traj.t, traj.c[:, j]) for j in range(robot.nv)])
+        pin.forwardKinematics(robot.model, data, robot.q_from_coordinates(c))
+        pin.updateGeometryPlacements(robot.model, data, geom, gdata)
+        np.testing.assert_allclose(position["keys"][k]["value"], gdata.oMg[gid].translation,
+                                   atol=1e-6)
 
 
 @pytest.mark.parametrize(("module", "pip_name"), [("meshcat", "meshcat"),
@@ -110,13 +255,13 @@ def test_missing_meshcat_is_a_viewer_error_with_an_install_hint(robot, monkeypat
                                                                 pip_name):
     monkeypatch.setitem(sys.modules, module, None)  # makes `import <module>` fail
     with pytest.raises(viewer.ViewerError) as info:
-        viewer.animation_html(robot, short_trajectory(robot))
+        viewer.animation_html(robot, arc(robot))
     err = info.value
     assert isinstance(err, DcjiError)
     assert err.missing == module
     assert f"pip install {pip_name}" in err.hint and f"pip install {pip_name}" in str(err)
     with pytest.raises(viewer.ViewerError):
-        viewer.serve(robot, short_trajectory(robot))
+        viewer.serve(robot, arc(robot))
 
 
 # ----------------------------------------------------------------------------- in a browser
@@ -146,61 +291,64 @@ def screenshot(html: str, folder: Path, name: str) -> np.ndarray:
     return mpimg.imread(png)[..., :3]
 
 
-def colour_mask(image: np.ndarray, rgb, tol: float = 0.06) -> np.ndarray:
-    """Pixels of a colour (any brightness), whose 3x3 neighbourhood all is: solid parts only.
+def colour_mask(image: np.ndarray, rgb, tol: float = 0.05) -> np.ndarray:
+    """Pixels of exactly this colour (unlit materials), whose 2x2 block all is: solid areas.
 
-    Chromaticity (r, g, b)/(r + g + b) is compared, so Phong shading's brightness changes do
-    not matter; the erosion drops thin antialiased lines (meshcat's axes, blended with the
-    background, pass through many hues).
+    The erosion drops 1-pixel lines (the wheel traces, the grid) and antialiased edges.
     """
-    total = image.sum(axis=-1, keepdims=True)
-    chroma = image / np.maximum(total, 1e-6)
-    target = np.asarray(rgb) / np.sum(rgb)
-    m = (np.abs(chroma - target).max(axis=-1) < tol) & (total[..., 0] > 0.25)
-    out = m.copy()
-    out[0, :] = out[-1, :] = out[:, 0] = out[:, -1] = False
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            out[1:-1, 1:-1] &= m[1 + dy:m.shape[0] - 1 + dy, 1 + dx:m.shape[1] - 1 + dx]
-    return out
+    m = np.abs(image - np.asarray(rgb)).max(axis=-1) < tol
+    return m[:-1, :-1] & m[1:, :-1] & m[:-1, 1:] & m[1:, 1:]
 
 
-def project(camera: viewer.Camera, p) -> np.ndarray:
-    """Pixel (column, row) of a world point for meshcat's perspective camera (75° vertical)."""
-    eye, target = np.asarray(camera.position), np.asarray(camera.target)
-    f = (target - eye) / np.linalg.norm(target - eye)
-    r = np.cross(f, [0.0, 0.0, 1.0])
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
-    d = np.asarray(p, dtype=float) - eye
-    tan = np.tan(np.radians(viewer.CAMERA_FOV / 2))
-    ndc_x = (d @ r) / ((d @ f) * tan * WIDTH / HEIGHT)
-    ndc_y = (d @ u) / ((d @ f) * tan)
-    return np.array([(ndc_x + 1) / 2 * WIDTH, (1 - ndc_y) / 2 * HEIGHT])
+def near(mask: np.ndarray, px, radius: float) -> int:
+    """How many mask pixels lie within radius of pixel px = (column, row)."""
+    rows, cols = np.nonzero(mask)
+    return int(np.sum(np.hypot(cols - px[0], rows - px[1]) <= radius))
 
 
-def test_browser_shows_the_robot_in_its_urdf_colours(robot, tmp_path):
-    traj = short_trajectory(robot)
-    camera = viewer.Camera.for_motion(robot, traj)
-    shot = screenshot(viewer.animation_html(robot, traj, camera=camera), tmp_path, "robot")
-    empty_vis = viewer.offline_visualizer()
-    viewer.setup_scene(empty_vis, camera)
-    empty = screenshot(empty_vis.static_html(), tmp_path, "empty")
+def test_browser_shows_path_start_goal_and_robot(system, robot, tmp_path):
+    m = motion(system, color=MAGENTA)
+    lay = viewer.layout([m])
+    shot = screenshot(viewer.scene_html([m]), tmp_path, "one")
+    path = colour_mask(shot, MAGENTA)
+    xy = m.trajectory.xy
+    start, goal = (project(lay.camera, (*xy[i], 0.0)) for i in (0, -1))
+    assert near(path, start, 60) > 20, "no path colour near the start"
+    assert near(path, goal, 60) > 20, "no path colour near the goal"
+    # along the path (away from the robots at its ends), the path colour is where it projects
+    for s in (0.3, 0.5, 0.7):
+        i = round(s * (len(xy) - 1))
+        assert near(path, project(lay.camera, (*xy[i], 0.0)), 8) > 0, f"path missing at {s}"
+    assert near(path, project(lay.camera, (0.5, -0.1, 0.0)), 60) == 0  # nothing where it isn't
+    # the goal marker: red at the pin's head, above the goal
+    red = colour_mask(shot, viewer.GOAL_COLOR)
+    head = project(lay.camera, (*GOAL[:2], lay.pin_height))
+    assert near(red, head, 20) > 20, f"{red.sum()} goal-red pixels, none at the pin"
+    # the robot in its URDF colours (lit: compare hue, not the exact colour), at the goal
+    body = (0.15, 0.35, 0.85)
+    chroma = shot / np.maximum(shot.sum(axis=-1, keepdims=True), 1e-6)
+    blue = np.abs(chroma - np.divide(body, sum(body))).max(axis=-1) < 0.05
+    assert near(blue, goal, 60) > 100
 
-    blue, orange = colour_mask(shot, BODY_BLUE), colour_mask(shot, LINK_ORANGE)
-    assert blue.sum() > 300, f"{blue.sum()} body-blue pixels"
-    assert orange.sum() > 40, f"{orange.sum()} link-orange pixels"
-    assert colour_mask(empty, BODY_BLUE).sum() <= 3
-    assert colour_mask(empty, LINK_ORANGE).sum() <= 3
-    # the blue body stands on the path: its centroid is where the camera sees the body's
-    # centre at some instant of the motion
-    rows, cols = np.nonzero(blue)
-    centroid = np.array([cols.mean(), rows.mean()])
-    body_z = 0.02  # body_joint: 0.02 m above base_link
-    on_path = [project(camera, (x, y, body_z)) for x, y in traj.xy]
-    assert min(np.linalg.norm(centroid - p) for p in on_path) < 25
-    # and the scene differs from the empty one mostly there
-    assert np.abs(shot - empty).max(axis=-1)[blue].min() > 0.05
+
+def test_browser_shows_two_cases_in_two_colours(system, tmp_path):
+    left, right = motion(system, 0.2, "left"), motion(system, -0.2, "right")
+    lay = viewer.layout([left, right])
+    colours = [p.color for p in lay.motions]
+    assert colours == [viewer.PALETTE[0], viewer.PALETTE[1]]
+    shot = screenshot(viewer.scene_html([left, right]), tmp_path, "two")
+    for m, colour, other in ((left, colours[0], colours[1]), (right, colours[1], colours[0])):
+        mine, theirs = colour_mask(shot, colour), colour_mask(shot, other)
+        xy = m.trajectory.xy
+        for s in (0.35, 0.5, 0.65):
+            p = project(lay.camera, (*xy[round(s * (len(xy) - 1))], 0.0))
+            assert near(mine, p, 8) > 0, f"{m.label}: its colour is missing at {s}"
+            assert near(theirs, p, 8) == 0, f"{m.label}: the other colour at {s}"
+    # the legend tile shows both swatches
+    legend = [project(lay.camera, p) for p in lay.legend_corners]
+    centre = np.mean(legend, axis=0)
+    for colour in colours:
+        assert near(colour_mask(shot, colour), centre, np.ptp(np.array(legend)[:, 0]) / 2) > 20
 
 
 # ----------------------------------------------------------------------------- live server
@@ -243,10 +391,27 @@ def non_loopback_address() -> str | None:
     return None if addr.startswith("127.") or addr == "0.0.0.0" else addr
 
 
+def scene_of(html: str) -> set[tuple[str, str, bytes]]:
+    """What a page leaves standing: (type, path, packed command), uuids blanked (they differ
+    per run); of several set_transform / set_object of one path, the last (a page runs them
+    in order; the server keeps the last)."""
+    last: dict[tuple[str, str], bytes] = {}
+    others = set()
+    for c in page_commands(html):
+        packed = re.sub(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", b"",
+                        umsgpack.packb(c))
+        key = (c["type"], c.get("path", ""))
+        if c["type"] in ("set_transform", "set_object"):
+            last[key] = packed
+        else:
+            others.add((*key, packed))
+    return others | {(*k, v) for k, v in last.items()}
+
+
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads Linux's /proc/net/tcp")
-def test_live_server_listens_on_loopback_only_and_close_stops_it(robot):
-    traj = short_trajectory(robot)
-    live = viewer.serve(robot, traj)
+def test_live_server_listens_on_loopback_only_and_shows_the_same_scene(system):
+    motions = [motion(system, 0.2, "a"), motion(system, -0.2, "b")]
+    live = viewer.serve_scene(motions)
     try:
         web, zmq = urlparse(live.url), urlparse(live.zmq_url)
         assert web.hostname == "127.0.0.1" and zmq.hostname == "127.0.0.1"
@@ -261,9 +426,8 @@ def test_live_server_listens_on_loopback_only_and_close_stops_it(robot):
             for port in (web.port, zmq.port):
                 with pytest.raises(OSError), socket.create_connection((other, port), timeout=3):
                     pass
-        # the server holds the whole scene: the same commands as the offline page
-        assert len(page_commands(live.visualizer.static_html())) == len(
-            page_commands(viewer.animation_html(robot, traj)))
+        # the server holds the same scene as the offline page
+        assert scene_of(live.visualizer.static_html()) == scene_of(viewer.scene_html(motions))
     finally:
         live.close()
     assert live.process.poll() is not None

@@ -1,16 +1,19 @@
-"""``dcji-pin view DIR``: show a result folder's motion in meshcat (HTML page or live server).
+"""``dcji-pin view DIR [DIR ...]``: show result folders' motions in meshcat, in one scene.
 
-DIR holds a ``results.json`` in one of two layouts:
+Each DIR holds a ``results.json`` in one of two layouts:
 
 * a plan result: ``{"model": "<model file or bundled name>", "trajectory": "trajectory.csv",
-  ...}``;
-* a paper result: ``{"cases": [{"name": "body-DC", "model": "trident_snake_body",
-  "trajectory": "body_DC.csv", ...}, ...]}`` — ``--case NAME`` picks one (default: the first).
+  "goal": [...], ...}``: one motion;
+* a paper result: ``{"problem": {"goal": [...]}, "cases": [{"name": "body_DC", "model":
+  "trident_snake_body", "trajectory": "body_DC.csv", ...}, ...]}``: the cases named by
+  ``--case NAME`` (repeatable; default: the first case).
 
-The model is looked for as given if absolute, else next to results.json, else as given
-(relative to the working directory, or a bundled model's name). The trajectory CSV is relative
-to DIR. ``--html FILE`` writes the self-contained page (atomically) and prints its path;
-without it a live server starts on 127.0.0.1, its URL is printed, and Ctrl-C stops it.
+Every motion is drawn in one scene, each in its own colour, with its goal and a legend
+(:mod:`dcji_pin.viewer`). The model is looked for as given if absolute, else next to
+results.json, else as given (relative to the working directory, or a bundled model's name).
+The trajectory CSV is relative to DIR. ``--html FILE`` writes the self-contained page
+(atomically) and prints its path; without it a live server starts on 127.0.0.1, its URL is
+printed, and Ctrl-C stops it.
 """
 
 from __future__ import annotations
@@ -26,11 +29,10 @@ from .. import viewer
 from ..errors import ResultError
 from ..io import atomic_write_text
 from ..results import read_results_json
-from ..system import load
+from ..system import System, load
 from ..trajectory import Trajectory
 
-__all__ = ["ViewTarget", "read_result", "register", "run"]
-
+__all__ = ["ViewTarget", "read_result", "read_targets", "register", "run"]
 
 
 @dataclass(frozen=True)
@@ -41,11 +43,16 @@ class ViewTarget:
         model: the model file path or bundled name, as resolved.
         trajectory: the trajectory CSV.
         case: the case name (paper results), or None (plan results).
+        goal: y_d as results.json records it (plan: ``goal``; paper: ``problem.goal``), or
+            None.
+        folder: the result folder.
     """
 
     model: str
     trajectory: Path
     case: str | None
+    goal: tuple[float, ...] | None = None
+    folder: Path | None = None
 
 
 def _fps(text: str) -> float:
@@ -61,13 +68,17 @@ def _fps(text: str) -> float:
 def register(subparsers) -> None:
     """Add the ``view`` subcommand."""
     p = subparsers.add_parser(
-        "view", help="show a result's motion in meshcat (HTML page or live viewer)",
-        description="Show the motion of a result folder (results.json + trajectory CSV) on "
-                    "the robot's URDF geometry with meshcat: write a self-contained HTML page "
-                    "(--html), or start a live viewer on 127.0.0.1 and wait for Ctrl-C.")
-    p.add_argument("dir", metavar="DIR", help="result folder (holds results.json)")
-    p.add_argument("--case", metavar="NAME",
-                   help="case of a paper result (default: the first case)")
+        "view", help="show results' motions in meshcat (HTML page or live viewer)",
+        description="Show the motions of result folders (results.json + trajectory CSV) in "
+                    "one 3-D scene with meshcat: each robot on its URDF geometry with its base "
+                    "path, wheel traces, start and final configuration and goal, each motion "
+                    "in its own colour. Write a self-contained HTML page (--html), or start a "
+                    "live viewer on 127.0.0.1 and wait for Ctrl-C.")
+    p.add_argument("dirs", nargs="+", metavar="DIR",
+                   help="result folder (holds results.json); several are shown together")
+    p.add_argument("--case", metavar="NAME", action="append",
+                   help="case of a paper result; repeat it to compare cases "
+                        "(default: the first case)")
     p.add_argument("--html", metavar="FILE",
                    help="write a self-contained HTML page to FILE instead of serving")
     p.add_argument("--fps", type=_fps, default=30.0, metavar="N",
@@ -91,41 +102,63 @@ def _resolve_model(model: str, folder: Path) -> str:
     return model
 
 
-def read_result(folder: str | os.PathLike, case: str | None = None) -> ViewTarget:
-    """Read ``DIR/results.json`` and say which model and trajectory to show.
+def _goal(value, path: Path, where: str) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and
+                                              not isinstance(v, bool) for v in value):
+        raise ResultError(path, f"'{where}' must be a list of numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def read_targets(folder: str | os.PathLike, cases: list[str] | None = None) -> list[ViewTarget]:
+    """Read ``DIR/results.json`` and say which models and trajectories to show.
+
+    Args:
+        folder: the result folder.
+        cases: the cases of a paper result (default: its first case); must be None or empty
+            for a plan result.
 
     Raises:
-        ResultError: DIR or results.json is missing, not JSON, has neither layout, the
-            case is unknown (the message lists the valid ones) or the CSV is missing.
+        ResultError: DIR or results.json is missing, not JSON, has neither layout, a case is
+            unknown (the message lists the valid ones) or a CSV is missing.
     """
     folder, path, data = read_results_json(folder)
-
     if "cases" in data:
-        cases = data["cases"]
-        if not isinstance(cases, list) or not cases or \
-                not all(isinstance(c, dict) for c in cases):
+        entries = data["cases"]
+        if not isinstance(entries, list) or not entries or \
+                not all(isinstance(c, dict) for c in entries):
             raise ResultError(path, "'cases' must be a non-empty list of objects")
-        names = [_string_field(c, "name", f"cases[{i}].", path) for i, c in enumerate(cases)]
-        if case is None:
-            index = 0
-        elif case in names:
-            index = names.index(case)
-        else:
-            raise ResultError(path, f"no case '{case}'; valid cases: {', '.join(names)}")
-        entry, where = cases[index], f"cases[{index}]."
-        name: str | None = names[index]
+        names = [_string_field(c, "name", f"cases[{i}].", path) for i, c in enumerate(entries)]
+        for case in cases or []:
+            if case not in names:
+                raise ResultError(path, f"no case '{case}'; valid cases: {', '.join(names)}")
+        problem = data.get("problem")
+        goal = _goal(problem.get("goal") if isinstance(problem, dict) else None, path,
+                     "problem.goal")
+        picked = [(names.index(c), c) for c in dict.fromkeys(cases)] if cases \
+            else [(0, names[0])]
+        chosen = [(entries[i], f"cases[{i}].", name, goal) for i, name in picked]
     elif "model" in data or "trajectory" in data:
-        if case is not None:
-            raise ResultError(path, f"--case {case}: this is a plan result, it has no cases")
-        entry, where, name = data, "", None
+        if cases:
+            raise ResultError(path, f"--case {cases[0]}: this is a plan result, it has no cases")
+        chosen = [(data, "", None, _goal(data.get("goal"), path, "goal"))]
     else:
         raise ResultError(path, "neither a plan result ('model', 'trajectory') nor a paper "
                                 "result ('cases')")
-    model = _resolve_model(_string_field(entry, "model", where, path), folder)
-    trajectory = folder / _string_field(entry, "trajectory", where, path)
-    if not trajectory.is_file():
-        raise ResultError(trajectory, f"no such trajectory file (named by {path})")
-    return ViewTarget(model, trajectory, name)
+    targets = []
+    for entry, where, name, goal in chosen:
+        model = _resolve_model(_string_field(entry, "model", where, path), folder)
+        trajectory = folder / _string_field(entry, "trajectory", where, path)
+        if not trajectory.is_file():
+            raise ResultError(trajectory, f"no such trajectory file (named by {path})")
+        targets.append(ViewTarget(model, trajectory, name, goal, folder))
+    return targets
+
+
+def read_result(folder: str | os.PathLike, case: str | None = None) -> ViewTarget:
+    """The one target of ``DIR`` (:func:`read_targets` with at most one case)."""
+    return read_targets(folder, [case] if case is not None else None)[0]
 
 
 def _read_trajectory(target: ViewTarget, coordinate_names: list[str]) -> Trajectory:
@@ -166,19 +199,52 @@ def _write_atomically(path: Path, text: str) -> None:
         raise ResultError(path, f"cannot write: {exc.strerror or exc}") from None
 
 
+def _motion(target: ViewTarget, system: System, label: str) -> viewer.Motion:
+    robot = system.robot
+    traj = _read_trajectory(target, robot.coordinate_names)
+    goal = None
+    if target.goal is not None:
+        kind = system.output_map.spec.type
+        if len(target.goal) != 3:
+            raise ResultError(target.folder / "results.json",
+                              f"the goal has {len(target.goal)} values, a {kind} goal has 3")
+        goal = viewer.Goal(kind, target.goal)
+    return viewer.Motion(robot, traj, label, goal, viewer.constrained_frames(system))
+
+
+def _labels(targets: list[ViewTarget], several_folders: bool) -> list[str]:
+    labels = []
+    for t in targets:
+        name = t.case if t.case is not None else (t.folder.name if t.folder else "plan")
+        if several_folders and t.case is not None and t.folder is not None:
+            name = f"{t.folder.name}/{t.case}"
+        labels.append(name)
+    return labels
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``dcji-pin view``; returns the exit code (user errors raise DcjiError)."""
-    target = read_result(args.dir, args.case)
-    robot = load(target.model).robot
-    traj = _read_trajectory(target, robot.coordinate_names)
+    folders = list(dict.fromkeys(args.dirs))
+    papers = [isinstance(read_results_json(d)[2].get("cases"), list) for d in folders]
+    # --case picks the cases of paper results; plan results given with them show their motion
+    targets = [t for d, paper in zip(folders, papers, strict=True)
+               for t in read_targets(d, args.case if paper or not any(papers) else None)]
+    systems: dict[str, System] = {}
+    for t in targets:
+        if t.model not in systems:
+            systems[t.model] = load(t.model)
+    labels = _labels(targets, len(folders) > 1)
+    motions = [_motion(t, systems[t.model], label)
+               for t, label in zip(targets, labels, strict=True)]
     if args.html:
         out = Path(args.html)
-        _write_atomically(out, viewer.animation_html(robot, traj, fps=args.fps))
+        _write_atomically(out, viewer.scene_html(motions, fps=args.fps,
+                                                 title="dcji-pin: " + ", ".join(labels)))
         print(out)
         return 0
-    live = viewer.serve(robot, traj, fps=args.fps, open_browser=args.open)
+    live = viewer.serve_scene(motions, fps=args.fps, open_browser=args.open)
     try:
-        what = f" (case {target.case})" if target.case else ""
+        what = f" ({', '.join(labels)})"
         print(f"meshcat viewer{what}: {live.url}", flush=True)
         print("press Ctrl-C to stop", file=sys.stderr, flush=True)
         code = live.wait()

@@ -1,0 +1,394 @@
+"""What the 3-D scene shows, as numbers: paths, traces, ghosts, goal, grid, legend, camera.
+
+Nothing here talks to meshcat: :func:`layout` turns :class:`Motion` objects into a
+:class:`Layout` (world coordinates, z up, metres) that :mod:`dcji_pin.viewer.scene` draws.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..model import RobotModel
+from ..trajectory import Trajectory
+
+__all__ = [
+    "ASPECT",
+    "CAMERA_FOV",
+    "GOAL_COLOR",
+    "PALETTE",
+    "START_COLOR",
+    "Camera",
+    "Goal",
+    "Layout",
+    "LegendEntry",
+    "Motion",
+    "MotionLayout",
+    "constrained_frames",
+    "layout",
+    "nice_step",
+]
+
+CAMERA_FOV = 40.0
+"""Vertical field of view the scene sets on meshcat's camera [deg] (meshcat's own: 75°; a
+narrower one foreshortens less, closer to a plan drawing)."""
+
+ASPECT = 4 / 3
+"""Width / height of the view the camera is framed for (a landscape browser window)."""
+
+PALETTE = ((0.122, 0.467, 0.706), (1.000, 0.498, 0.055), (0.580, 0.404, 0.741),
+           (0.549, 0.337, 0.294), (0.890, 0.467, 0.761), (0.090, 0.745, 0.812),
+           (0.737, 0.741, 0.133), (0.498, 0.498, 0.498))
+"""Colours of the motions, in order (RGB in [0, 1]): matplotlib's C0, C1, C4..C9, as in the
+PNG figures; C2 (green) and C3 (red) are left to the start and the goal."""
+
+START_COLOR = (0.173, 0.627, 0.173)
+GOAL_COLOR = (0.839, 0.153, 0.157)
+
+
+# ----------------------------------------------------------------------------- inputs
+@dataclass(frozen=True)
+class Goal:
+    """The output y_d a motion was planned to reach.
+
+    Attributes:
+        kind: "base_pose" (value = (x [m], y [m], θ [rad]) of the planar base) or
+            "frame_position" (value = a frame's world position (x, y, z) [m]).
+        value: y_d, (3,).
+    """
+
+    kind: str
+    value: tuple[float, float, float]
+
+    def __post_init__(self):
+        if self.kind not in ("base_pose", "frame_position"):
+            raise ValueError(f"Goal.kind must be 'base_pose' or 'frame_position', "
+                             f"got {self.kind!r}")
+        v = np.asarray(self.value, dtype=float).ravel()
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"Goal.value must be 3 finite numbers, got {self.value!r}")
+        object.__setattr__(self, "value", tuple(float(x) for x in v))
+
+    @property
+    def position(self) -> np.ndarray:
+        """Where the marker stands [m], (3,): (x, y, 0) for a base pose."""
+        x, y, z = self.value
+        return np.array([x, y, 0.0 if self.kind == "base_pose" else z])
+
+
+@dataclass(frozen=True)
+class Motion:
+    """One robot moving along a trajectory, as the scene shows it.
+
+    Attributes:
+        robot: the robot model (its URDF's visual geometry is drawn).
+        trajectory: the motion, c: (N, nv) in the robot's named coordinates.
+        label: the legend's text ("" : "base path").
+        goal: the goal marker, or None.
+        traced_frames: frames whose ground traces are drawn as thin lines (the wheels:
+            :func:`constrained_frames`).
+        color: the path's colour (RGB in [0, 1]); None: the next of :data:`PALETTE`. In a
+            scene of several motions the robots are tinted in it too.
+    """
+
+    robot: RobotModel
+    trajectory: Trajectory
+    label: str = ""
+    goal: Goal | None = None
+    traced_frames: tuple[str, ...] = ()
+    color: tuple[float, float, float] | None = None
+
+    def __post_init__(self):
+        traj, robot = self.trajectory, self.robot
+        if traj.c.ndim != 2 or traj.c.shape[1] != robot.nv:
+            raise ValueError(f"the trajectory has {np.shape(traj.c)[-1]} coordinates "
+                             f"({', '.join(traj.coordinate_names)}), the robot nv = {robot.nv} "
+                             f"({', '.join(robot.coordinate_names)})")
+        if len(traj.t) == 0 or len(traj.t) != len(traj.c):
+            raise ValueError(f"the trajectory needs N >= 1 samples with len(t) = len(c), "
+                             f"got {len(traj.t)} times and {len(traj.c)} rows")
+        for name in self.traced_frames:
+            robot.frame_id(name)  # FrameNotFound lists the valid names
+        object.__setattr__(self, "traced_frames", tuple(self.traced_frames))
+
+
+def constrained_frames(system) -> tuple[str, ...]:
+    """The frames of a system's wheel constraints: no_slip frames and rolling joints' frames."""
+    names = []
+    for spec in system.constraints.specs:
+        name = spec.frame if spec.type == "no_slip" else spec.joint
+        if name is not None and name not in names:
+            names.append(name)
+    return tuple(names)
+
+
+# ----------------------------------------------------------------------------- camera
+def _view_axes(elevation: float, azimuth: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(forward f, right r, up u) of a camera at (elevation, azimuth) [deg], world frame."""
+    el, az = math.radians(elevation), math.radians(azimuth)
+    f = -np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    r = np.array([-math.sin(az), math.cos(az), 0.0])
+    return f, r, np.cross(r, f)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Where the viewer looks from, in the world frame.
+
+    Attributes:
+        target: the point looked at (and orbited about) [m], (3,).
+        position: the eye [m], (3,).
+
+    meshcat 0.3.2 always orbits the scene origin, so the scene is drawn translated by
+    -target (:mod:`dcji_pin.viewer.scene`): what is seen is the world as it is, centred on
+    ``target``.
+    """
+
+    target: tuple[float, float, float]
+    position: tuple[float, float, float]
+
+    @classmethod
+    def framing(cls, points: np.ndarray, elevation: float = 55.0, azimuth: float = -90.0,
+                aspect: float = ASPECT) -> Camera:
+        """The nearest camera at (elevation, azimuth) that keeps every point in view.
+
+        With a vertical field of view of :data:`CAMERA_FOV` and a view ``aspect`` =
+        width / height, each point p satisfies |(p - eye)·r| <= tan(fov_x/2) (p - eye)·f and
+        likewise for the up axis u, with 12 % to spare; the target is moved in the view plane
+        (from the bounding box's centre) so that the points' picture is centred.
+
+        Args:
+            points: world points [m], (K, 3) (or (K, 2): z = 0).
+            elevation: the eye's elevation above the ground plane [deg] (0 < el < 90).
+            azimuth: the eye's direction about z, from +x [deg] (-90: x to the right,
+                y away from the viewer, as in a plan drawing).
+            aspect: the view's width / height.
+        """
+        pts = np.asarray(points, dtype=float)
+        pts = pts.reshape(-1, pts.shape[-1]) if pts.ndim else pts.reshape(0, 3)
+        if pts.shape[-1] == 2:
+            pts = np.column_stack([pts, np.zeros(len(pts))])
+        if pts.size == 0 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
+            raise ValueError("Camera.framing needs finite points, (K, 3) with K >= 1")
+        if not 0.0 < elevation < 90.0:
+            raise ValueError(f"elevation must be in (0, 90) degrees, got {elevation}")
+        f, r, u = _view_axes(elevation, azimuth)
+        ty = 0.88 * math.tan(math.radians(CAMERA_FOV / 2))  # 12 % of the view to spare
+        tx = ty * aspect
+        size = float(np.max(np.ptp(pts, axis=0)))
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        for _ in range(4):  # fit the distance, then centre the picture, and again
+            q = pts - centre
+            need = np.maximum(np.abs(q @ r) / tx, np.abs(q @ u) / ty) - q @ f
+            distance = max(float(need.max()), 0.25 * size, 0.2)
+            depth = distance + q @ f
+            x, y = (q @ r) / (depth * tx), (q @ u) / (depth * ty)  # in [-1, 1] when in view
+            centre = centre + distance * (0.5 * (x.min() + x.max()) * tx * r
+                                          + 0.5 * (y.min() + y.max()) * ty * u)
+        q = pts - centre
+        need = np.maximum(np.abs(q @ r) / tx, np.abs(q @ u) / ty) - q @ f
+        distance = max(float(need.max()), 0.25 * size, 0.2)
+        eye = centre - distance * f
+        return cls(tuple(float(v) for v in centre), tuple(float(v) for v in eye))
+
+
+# ----------------------------------------------------------------------------- the layout
+@dataclass(frozen=True)
+class LegendEntry:
+    """A legend row: a colour swatch of ``kind`` ("path", "start", "goal") and its text."""
+
+    text: str
+    color: tuple[float, float, float]
+    kind: str = "path"
+
+
+@dataclass
+class MotionLayout:
+    """One motion's part of the scene.
+
+    Attributes:
+        motion: the motion.
+        color: its colour (RGB in [0, 1]).
+        path: the base's path on the ground [m], (N, 3): the trajectory's (x, y) at every
+            sample, z = 0; None when the robot has no x, y coordinates.
+        traces: traced frame → its ground trace [m], (N, 3) (z = 0).
+        c_start, c_final: the named coordinates of the faint copies (nv,).
+        points: frame origins at instants of the motion [m], (K, 3) (what the camera frames).
+    """
+
+    motion: Motion
+    color: tuple[float, float, float]
+    path: np.ndarray | None
+    traces: dict[str, np.ndarray]
+    c_start: np.ndarray
+    c_final: np.ndarray
+    points: np.ndarray
+
+
+@dataclass
+class Layout:
+    """The whole scene as numbers (world frame, z up) [m].
+
+    Attributes:
+        motions: one :class:`MotionLayout` per motion.
+        goals: the distinct goals.
+        starts: the distinct start positions of the bases on the ground, (k, 3).
+        bounds: the bounding box of every frame origin over the motions and the goals,
+            (2, 3): min, max.
+        scale: the scene's size L = the largest side of ``bounds`` (>= 0.05 m).
+        grid_step: the ground grid's spacing (1, 2 or 5 times 10^k m, about L / 8).
+        grid_lines: the grid's segments, (G, 2, 3).
+        lift: the height of paths and markers above the grid (no z-fighting).
+        pin_height: the height of a base-pose goal's pin (above every robot, so that the
+            robot standing on the goal does not hide it).
+        path_width: the base path's ribbon width.
+        legend: the legend's rows.
+        legend_centre: the legend tile's centre, (3,); it lies flat on the ground.
+        legend_size: its (width, height) [m].
+        legend_yaw: its rotation about z [rad] (text along the screen's x).
+        camera: the initial view.
+    """
+
+    motions: list[MotionLayout]
+    goals: list[Goal]
+    starts: np.ndarray
+    bounds: np.ndarray
+    scale: float
+    grid_step: float
+    grid_lines: np.ndarray
+    lift: float
+    pin_height: float
+    path_width: float
+    legend: list[LegendEntry]
+    legend_centre: np.ndarray
+    legend_size: tuple[float, float]
+    legend_yaw: float
+    camera: Camera
+    duration: float = field(default=0.0)
+
+    @property
+    def legend_corners(self) -> np.ndarray:
+        """The legend tile's four corners [m], (4, 3)."""
+        w, h = self.legend_size
+        c, s = math.cos(self.legend_yaw), math.sin(self.legend_yaw)
+        ex, ey = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
+        return np.array([self.legend_centre + a * w / 2 * ex + b * h / 2 * ey
+                         for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+
+
+def nice_step(length: float) -> float:
+    """The smallest of 1, 2, 5 times 10^k that is >= length (> 0) [m]."""
+    k = math.floor(math.log10(length))
+    for m in (1.0, 2.0, 5.0, 10.0):
+        if m * 10.0**k >= length * (1 - 1e-12):
+            return m * 10.0**k
+    return 10.0 ** (k + 1)  # pragma: no cover - the loop ends at 10
+
+
+def _frame_positions(robot: RobotModel, c: np.ndarray, frames: Sequence[int]) -> np.ndarray:
+    """Origins of ``frames`` at each row of c, (N, len(frames), 3) [m]."""
+    model, data = robot.model, robot.model.createData()
+    out = np.empty((len(c), len(frames), 3))
+    for i, ci in enumerate(c):
+        pin.framesForwardKinematics(model, data, robot.q_from_coordinates(ci))
+        for k, fid in enumerate(frames):
+            out[i, k] = data.oMf[fid].translation
+    return out
+
+
+def _motion_layout(motion: Motion, color, samples: int = 40) -> MotionLayout:
+    robot, traj = motion.robot, motion.trajectory
+    names = list(traj.coordinate_names)
+    c = np.asarray(traj.c, dtype=float)
+    path = None
+    if "x" in names and "y" in names:
+        xy = traj.xy
+        path = np.column_stack([xy, np.zeros(len(xy))])
+    traces: dict[str, np.ndarray] = {}
+    if motion.traced_frames:
+        ids = [robot.frame_id(n) for n in motion.traced_frames]
+        pos = _frame_positions(robot, c, ids)
+        for k, name in enumerate(motion.traced_frames):
+            traces[name] = np.column_stack([pos[:, k, :2], np.zeros(len(c))])
+    idx = np.unique(np.linspace(0, len(c) - 1, max(samples, 2)).round().astype(int))
+    points = _frame_positions(robot, c[idx], range(robot.model.nframes)).reshape(-1, 3)
+    return MotionLayout(motion, tuple(float(v) for v in color), path, traces,
+                        c[0].copy(), c[-1].copy(), points)
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray, step: float) -> np.ndarray:
+    x0, y0 = (math.floor(v / step - 1e-9) * step for v in lo[:2])
+    x1, y1 = (math.ceil(v / step + 1e-9) * step for v in hi[:2])
+    xs = np.arange(round((x1 - x0) / step) + 1) * step + x0
+    ys = np.arange(round((y1 - y0) / step) + 1) * step + y0
+    lines = [((x, y0, 0.0), (x, y1, 0.0)) for x in xs]
+    lines += [((x0, y, 0.0), (x1, y, 0.0)) for y in ys]
+    return np.array(lines, dtype=float)
+
+
+def layout(motions: Sequence[Motion], camera: Camera | None = None, elevation: float = 55.0,
+           azimuth: float = -90.0) -> Layout:
+    """Lay out the scene of one or several motions.
+
+    Args:
+        motions: the motions (at least one).
+        camera: the view; None frames everything (:meth:`Camera.framing`) from
+            (elevation, azimuth).
+        elevation, azimuth: the default camera's direction [deg].
+
+    Raises:
+        ValueError: no motion.
+    """
+    motions = list(motions)
+    if not motions:
+        raise ValueError("the scene needs at least one motion")
+    palette = iter(PALETTE * (len(motions) // len(PALETTE) + 1))
+    parts = [_motion_layout(m, m.color if m.color is not None else next(palette))
+             for m in motions]
+    goals: list[Goal] = []
+    for m in motions:
+        if m.goal is not None and m.goal not in goals:
+            goals.append(m.goal)
+    starts: list[np.ndarray] = []
+    for p in parts:
+        if p.path is not None and not any(np.allclose(p.path[0], s, atol=1e-6) for s in starts):
+            starts.append(p.path[0])
+
+    pts = np.vstack([p.points for p in parts] + [g.position[None] for g in goals])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    scale = max(float(np.max(hi - lo)), 0.05)
+    lift = 0.002 * scale
+    pin_height = max(float(hi[2]), 0.0) + 0.12 * scale
+    pins = [np.r_[g.position[:2], pin_height] for g in goals if g.kind == "base_pose"]
+    pts = np.vstack([pts, *pins]) if pins else pts
+
+    # the legend: flat on the ground, below-left of everything as the camera sees it
+    legend = [LegendEntry(p.motion.label or "base path", p.color) for p in parts]
+    if starts:
+        legend.append(LegendEntry("start", START_COLOR, "start"))
+    if goals:
+        legend.append(LegendEntry("goal", GOAL_COLOR, "goal"))
+    row = 0.05 * scale
+    chars = max(len(e.text) for e in legend)
+    size = (row * (2.2 + 0.55 * chars), row * (len(legend) + 0.6))
+    _, r, _ = _view_axes(elevation, azimuth)
+    away = np.array([-r[1], r[0], 0.0])  # on the ground, away from the eye
+    a, b = pts @ r, pts @ away
+    centre = ((a.min() + size[0] / 2) * r + (b.min() - 0.5 * row - size[1] / 2) * away
+              + np.array([0.0, 0.0, lift]))
+    yaw = math.atan2(r[1], r[0])
+    base = Layout(parts, goals, np.array(starts).reshape(-1, 3), np.array([lo, hi]), scale,
+                  nice_step(scale / 8), np.zeros((0, 2, 3)), lift, pin_height, scale / 100, legend,
+                  centre, size, yaw, Camera((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)))
+    corners = base.legend_corners
+    ground = np.vstack([pts, corners])
+    glo, ghi = ground.min(axis=0), ground.max(axis=0)
+    base.grid_lines = _grid(glo - base.grid_step, ghi + base.grid_step, base.grid_step)
+    base.camera = camera if camera is not None else Camera.framing(
+        np.vstack([pts, corners, pts * [1, 1, 0]]), elevation, azimuth)
+    base.duration = max(float(m.trajectory.t[-1] - m.trajectory.t[0]) for m in motions)
+    return base
