@@ -6,13 +6,18 @@ independent, error-controlled integrator (:func:`dcji_pin.continuous.integrate`,
 while the continuous error e_c = ‖k(q(T)) − y_d‖ exceeds ``tol_continuous``, the grid is
 refined and λ corrected on it:
 
-1. N' = max(2N, ⌈N (e_c / (tol_continuous / 4))^{1/4}⌉), at most 16 N and ``steps_max``,
-   rounded up to an even number (RK4's global error is O(h⁴); the factor 4 leaves room for
-   the correction's own change of λ);
-2. λ is corrected on the N'-step map — Newton steps λ ← λ − J#(λ) e of the same inverse,
-   warm-started from the current λ (``refine = "newton"``, a few rollouts: the correction
-   is O(e_c)), or the whole scheme again from λ0 (``refine = "replan"``: the flow's limit on
-   the refined grid). A failed Newton correction falls back to the replan;
+1. λ is corrected on a finer grid, either by Newton steps λ ← λ − J#(λ) e of the same
+   inverse, warm-started from the current λ (a few rollouts; λ moves by O(e_c), and so does
+   the plan's distance from the flow's limit), or by the whole scheme again from λ0 (the
+   flow's limit on the finer grid, at the cost of a whole plan). ``refine`` chooses:
+   ``"newton"`` always, ``"replan"`` always, or ``"auto"`` (the default): a replan when the
+   grid was far off, e_c > ``replan_error`` · ‖e0‖, else Newton. A failed Newton
+   correction falls back to the replan;
+2. the finer grid: N' = max(2N, ⌈N (e_c / e_target)^{1/4}⌉), at most 16 N and
+   ``steps_max``, rounded up to an even number (RK4's global error is O(h⁴)); e_target is
+   tol_continuous / 4 for Newton (room for the correction's own change of λ) and
+   ``replan_error`` · ‖e0‖ / 4 for a replan (the replanned flow limit then needs at most a
+   Newton correction of that size);
 3. the continuous error is measured again.
 
 J stays the exact derivative of the K computed on every grid (the discrete variational
@@ -88,9 +93,10 @@ class Certificate:
                            "evaluations": g.evaluations} for g in self.grids]}
 
 
-def next_steps(steps: int, error: float, tol: float, steps_max: int) -> int:
-    """The refined step count after a continuous error ``error`` at ``steps`` (see above)."""
-    ratio = (error / (0.25 * tol)) ** 0.25 if math.isfinite(error) else 16.0
+def next_steps(steps: int, error: float, target: float, steps_max: int) -> int:
+    """The refined step count after a continuous error ``error`` at ``steps``, for an error
+    ``target`` / 4 (see the module docstring)."""
+    ratio = (error / (0.25 * target)) ** 0.25 if math.isfinite(error) else 16.0
     n = int(math.ceil(steps * min(max(ratio, 2.0), 16.0)))
     n += n % 2
     return min(n, steps_max)
@@ -138,12 +144,15 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                                    f"the controls miss the goal on the continuous system at the "
                                    f"finest grid allowed (steps_max = {opt.steps_max})",
                                    ctx.partial())
-        refined = next_steps(steps, e_c, opt.tol_continuous, opt.steps_max)
+        far = e_c > opt.replan_error * ctx.e0_norm
+        how = opt.refine if opt.refine != "auto" else ("replan" if far else "newton")
+        target = opt.replan_error * ctx.e0_norm if how == "replan" and far else opt.tol_continuous
+        refined = next_steps(steps, e_c, target, opt.steps_max)
         ctx.events.append(f"continuous error {e_c:.3e} > tol_continuous = "
-                          f"{opt.tol_continuous:.1e} at {steps} RK4 steps: refined to "
-                          f"{refined} steps ({opt.refine})")
+                          f"{opt.tol_continuous:.1e} at {steps} RK4 steps: {how} on "
+                          f"{refined} steps")
         ctx.use_grid(refined)
-        if opt.refine == "newton":
+        if how == "newton":
             try:
                 E = ctx.evaluate(lam, iterations)
                 lam, E, iterations = ctx.newton(lam, E, iterations, iterations + NEWTON_BUDGET)

@@ -15,7 +15,7 @@ __all__ = ["REFINE", "SCHEMES", "PlannerOptions", "with_options"]
 
 SCHEMES = ("homotopy", "flow", "euler")
 """The continuation schemes (:mod:`dcji_pin.schemes`)."""
-REFINE = ("newton", "replan")
+REFINE = ("auto", "newton", "replan")
 """How the certification finds λ on a refined grid (:mod:`dcji_pin.certify`)."""
 
 
@@ -57,9 +57,12 @@ class PlannerOptions:
         steps_max: the finest RK4 grid the refinement may use; beyond it the plan fails
             with :class:`~dcji_pin.errors.IntegrationError`.
         refine: how a refined grid's λ is found: "newton" (Newton steps of the same inverse
-            from the current λ, a few rollouts) or "replan" (the whole scheme again from λ0
-            on the refined grid: the flow's limit on that grid). "newton" falls back to
-            "replan" when its steps fail.
+            from the current λ, a few rollouts), "replan" (the whole scheme again from λ0
+            on the refined grid: the flow's limit on that grid) or "auto" (a replan when the
+            continuous error exceeds replan_error · ‖e0‖, else Newton). Newton falls back
+            to a replan when its steps fail (:mod:`dcji_pin.certify`).
+        replan_error: ``refine = "auto"``: the continuous error, relative to ‖e0‖, above
+            which the grid counts as far off and the plan is made again on a finer one.
         continuous_rtol: the relative tolerance of the independent integrator (its absolute
             tolerance is continuous_rtol / 10).
     """
@@ -84,7 +87,8 @@ class PlannerOptions:
     pece: bool = False
     tol_continuous: float = 1e-6
     steps_max: int = 6400
-    refine: str = "newton"
+    refine: str = "auto"
+    replan_error: float = 1e-5
     continuous_rtol: float = 1e-11
 
     def validate(self) -> PlannerOptions:
@@ -97,7 +101,7 @@ class PlannerOptions:
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
                      "ds0", "ds_min", "ds_max", "corrector_tol", "tol_continuous",
-                     "continuous_rtol"):
+                     "continuous_rtol", "replan_error"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")

@@ -81,9 +81,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--steps-max", metavar="N",
                    help="the finest RK4 grid the certification may refine to "
                         f"(default: {PlannerOptions.steps_max}, or --steps if larger)")
-    p.add_argument("--refine", metavar="{newton,replan}",
-                   help="on a refined grid: Newton steps from the current plan, or the whole "
-                        "scheme again (default: newton)")
+    p.add_argument("--refine", metavar="{auto,newton,replan}",
+                   help="on a refined grid: Newton steps from the current plan, the whole "
+                        "scheme again, or auto: a replan when the grid was far off "
+                        "(default: auto)")
     p.add_argument("--max-iterations", metavar="N",
                    help=f"iteration limit (default: {PlannerOptions.max_iterations})")
     p.add_argument("--on-singular", default="raise", metavar="{raise,damp}",
