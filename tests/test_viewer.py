@@ -217,6 +217,21 @@ def test_goal_markers(system, robot):
     assert viewer.layout([m]).bounds[1, 2] >= 0.4
 
 
+def test_a_plan_s_motion_carries_its_goal_and_wheels(system):
+    problem = dcji_pin.Problem.from_system(system)
+    result = dcji_pin.plan(problem, dcji_pin.PlannerOptions(steps=40, tol=1e-8))
+    m = viewer.Motion.from_plan(result, "dc")
+    assert m.goal.kind == "base_pose" and m.traced_frames == ("wheel_1", "wheel_2", "wheel_3")
+    np.testing.assert_array_equal(m.goal.value, problem.goal)
+    # the path drawn ends where the plan put the base: at the goal's (x, y)
+    part = viewer.layout([m]).motions[0]
+    np.testing.assert_allclose(part.path[-1, :2], problem.goal[:2], atol=1e-6)
+    tiago = dcji_pin.load("tiago")
+    goal = viewer.Goal(tiago.output_map.spec.type, (1.0, 0.2, 0.9))
+    assert goal.kind == "frame_position" and goal.position[2] == 0.9
+    assert viewer.constrained_frames(tiago) == ("wheel_left_joint", "wheel_right_joint")
+
+
 def test_page_is_self_contained_and_plays_the_motion(system, robot):
     m = motion(system)
     html = viewer.scene_html([m], fps=20)

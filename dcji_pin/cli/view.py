@@ -46,6 +46,7 @@ class ViewTarget:
         goal: y_d as results.json records it (plan: ``goal``; paper: ``problem.goal``), or
             None.
         folder: the result folder.
+        inverse: the Jacobian inverse a plan result names ("dc", "mp", ...), or None.
     """
 
     model: str
@@ -53,6 +54,7 @@ class ViewTarget:
     case: str | None
     goal: tuple[float, ...] | None = None
     folder: Path | None = None
+    inverse: str | None = None
 
 
 def _fps(text: str) -> float:
@@ -146,13 +148,15 @@ def read_targets(folder: str | os.PathLike, cases: list[str] | None = None) -> l
     else:
         raise ResultError(path, "neither a plan result ('model', 'trajectory') nor a paper "
                                 "result ('cases')")
+    inverse = data.get("inverse") if isinstance(data.get("inverse"), str) and \
+        "cases" not in data else None
     targets = []
     for entry, where, name, goal in chosen:
         model = _resolve_model(_string_field(entry, "model", where, path), folder)
         trajectory = folder / _string_field(entry, "trajectory", where, path)
         if not trajectory.is_file():
             raise ResultError(trajectory, f"no such trajectory file (named by {path})")
-        targets.append(ViewTarget(model, trajectory, name, goal, folder))
+        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse))
     return targets
 
 
@@ -161,11 +165,12 @@ def read_result(folder: str | os.PathLike, case: str | None = None) -> ViewTarge
     return read_targets(folder, [case] if case is not None else None)[0]
 
 
-def _read_trajectory(target: ViewTarget, coordinate_names: list[str]) -> Trajectory:
+def _read_trajectory(target: ViewTarget, coordinate_names: list[str],
+                     noted: set | None = None) -> Trajectory:
     """The CSV as a Trajectory in the robot's coordinates.
 
     Columns are matched by name; when only the names differ (same count), by position, with a
-    note on stderr.
+    note on stderr (once per pair of name lists in ``noted``).
     """
     try:
         traj = Trajectory.from_csv(target.trajectory)
@@ -182,8 +187,11 @@ def _read_trajectory(target: ViewTarget, coordinate_names: list[str]) -> Traject
         order = [names.index(n) for n in coordinate_names]
         c = traj.c[:, order]
     else:
-        print(f"dcji-pin view: note: columns {', '.join(names)} taken as the model's "
-              f"coordinates {', '.join(coordinate_names)}, in this order", file=sys.stderr)
+        if noted is None or (tuple(names), tuple(coordinate_names)) not in noted:
+            print(f"dcji-pin view: note: columns {', '.join(names)} taken as the model's "
+                  f"coordinates {', '.join(coordinate_names)}, in this order", file=sys.stderr)
+        if noted is not None:
+            noted.add((tuple(names), tuple(coordinate_names)))
         c = traj.c
     return Trajectory(t=traj.t, c=c, u=traj.u, coordinate_names=tuple(coordinate_names),
                       input_names=traj.input_names)
@@ -199,9 +207,9 @@ def _write_atomically(path: Path, text: str) -> None:
         raise ResultError(path, f"cannot write: {exc.strerror or exc}") from None
 
 
-def _motion(target: ViewTarget, system: System, label: str) -> viewer.Motion:
+def _motion(target: ViewTarget, system: System, label: str, noted: set) -> viewer.Motion:
     robot = system.robot
-    traj = _read_trajectory(target, robot.coordinate_names)
+    traj = _read_trajectory(target, robot.coordinate_names, noted)
     goal = None
     if target.goal is not None:
         kind = system.output_map.spec.type
@@ -216,6 +224,8 @@ def _labels(targets: list[ViewTarget], several_folders: bool) -> list[str]:
     labels = []
     for t in targets:
         name = t.case if t.case is not None else (t.folder.name if t.folder else "plan")
+        if t.case is None and t.inverse:
+            name += f" ({t.inverse})"
         if several_folders and t.case is not None and t.folder is not None:
             name = f"{t.folder.name}/{t.case}"
         labels.append(name)
@@ -234,7 +244,8 @@ def run(args: argparse.Namespace) -> int:
         if t.model not in systems:
             systems[t.model] = load(t.model)
     labels = _labels(targets, len(folders) > 1)
-    motions = [_motion(t, systems[t.model], label)
+    noted: set = set()
+    motions = [_motion(t, systems[t.model], label, noted)
                for t, label in zip(targets, labels, strict=True)]
     if args.html:
         out = Path(args.html)

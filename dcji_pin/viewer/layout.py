@@ -115,6 +115,20 @@ class Motion:
             robot.frame_id(name)  # FrameNotFound lists the valid names
         object.__setattr__(self, "traced_frames", tuple(self.traced_frames))
 
+    @classmethod
+    def from_plan(cls, result, label: str = "", color=None) -> Motion:
+        """A plan's motion: its robot and trajectory, its goal y_d, its wheels traced.
+
+        Args:
+            result: a :class:`~dcji_pin.planner.PlanResult`.
+            label: the legend's text.
+            color: the path's colour, or None.
+        """
+        system = result.problem.system
+        goal = Goal(system.output_map.spec.type, tuple(np.asarray(result.problem.goal)))
+        return cls(system.robot, result.trajectory, label, goal, constrained_frames(system),
+                   color)
+
 
 def constrained_frames(system) -> tuple[str, ...]:
     """The frames of a system's wheel constraints: no_slip frames and rolling joints' frames."""
