@@ -1,10 +1,16 @@
 """Figures of a planned motion: XY paths with the robot drawn along them, error decay, u(t), c(t).
 
-All figures are plain :class:`matplotlib.figure.Figure` objects rendered by Agg (PNG) and the
-SVG backend: nothing here touches pyplot's global state, selects a backend, or shows a
-window, so the functions are safe in scripts, tests, CI and notebooks alike. Every function
-takes either an output path *stem* (``path``: writes ``<stem>.png`` and ``<stem>.svg``) or an
-existing :class:`~matplotlib.axes.Axes` to draw into (``ax``), and returns the figure.
+All figures are plain :class:`matplotlib.figure.Figure` objects rendered by Agg (PNG) and, when
+asked, the SVG backend: nothing here touches pyplot's global state, selects a backend, or
+shows a window, so the functions are safe in scripts, tests, CI and notebooks alike. Every
+function takes either an output path *stem* (``path``: writes ``<stem>.<format>`` for each
+of ``formats``, :data:`DEFAULT_FORMATS` = PNG and SVG; ``formats=("png",)`` is the fast
+choice) or an existing
+:class:`~matplotlib.axes.Axes` to draw into (``ax``), and returns the figure.
+
+Figures have fixed margins (no constrained layout, which draws every figure twice) and plain
+tick labels (no mathtext): the four figures of a plan take a fraction of a second
+(``benchmarks/bench_plots.py``).
 
 The robot is drawn generically from its Pinocchio kinematics at q = ``robot.q_from_coordinates(c)``,
 projected onto the ground plane XY:
@@ -13,9 +19,13 @@ projected onto the ground plane XY:
   through their origins, filled; one or two child joints are joined to it by segments;
 * each joint is joined by a segment to the body frames of its links that lie away from it
   and from its child joints (the trident snake's links end at their wheels);
-* each wheel frame (by default the frames whose name contains "wheel") is drawn as a short
-  bar along its local x axis (its rolling direction) — or, when that axis is near vertical
-  (a spinning wheel's link frame), across its local y axis (the axle).
+* each constrained frame is drawn as a short bar along its rolling direction, when a
+  :class:`~dcji_pin.system.System` is given: a ``no_slip`` frame across its no-slip axis
+  (an axle frame too), a ``rolling`` wheel across its spin axis, both in the ground plane;
+  given a robot only, the frames whose name contains "wheel" are drawn, along their local
+  x axis — or, when that axis is near vertical (a spinning wheel's link frame), across
+  their local y axis. The bar is the wheel's diameter (its visual cylinder or sphere at the
+  frame) or :data:`DEFAULT_WHEEL_LENGTH`.
 """
 
 from __future__ import annotations
@@ -30,7 +40,7 @@ import pinocchio as pin
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from .errors import DcjiError
 from .io import atomic_write_bytes
@@ -38,8 +48,11 @@ from .model import RobotModel
 from .trajectory import Trajectory
 
 __all__ = [
+    "DEFAULT_FORMATS",
+    "FORMATS",
     "ROBOT_GID",
     "RobotSketch",
+    "constrained_frames",
     "plot_controls",
     "plot_coordinates",
     "plot_error",
@@ -64,40 +77,65 @@ _EPS_XY = 1e-3  # [m]: points closer than this in XY are the same point of the s
 _PLANAR_BASE = ("x", "y", "theta")
 
 
+FORMATS = ("png", "svg")
+"""The file formats a figure can be saved in."""
+DEFAULT_FORMATS = ("png", "svg")
+"""The formats written when none are given. SVG costs about as much again as PNG: a caller
+that wants the figures fast (``dcji-pin plan`` without ``--svg``) passes ``formats=("png",)``."""
+
+
 # ----------------------------------------------------------------------------- saving
-def save_figure(fig: Figure, path_stem: str | os.PathLike) -> tuple[Path, Path]:
-    """Write ``<stem>.png`` (150 dpi) and ``<stem>.svg``, each atomically (temp file, rename).
+def save_figure(fig: Figure, path_stem: str | os.PathLike,
+                formats: Sequence[str] = DEFAULT_FORMATS) -> tuple[Path, ...]:
+    """Write ``<stem>.<format>`` for each format (png at 150 dpi, svg), each atomically.
 
     A trailing ``.png`` / ``.svg`` on ``path_stem`` is dropped, so ``fig2`` and ``fig2.png``
-    both give ``fig2.png`` and ``fig2.svg``. Missing parent directories are created.
+    both give ``fig2.png`` (and ``fig2.svg``). Missing parent directories are created. SVG
+    costs about as much again as PNG: ``formats=("png",)`` leaves it out.
 
     Returns:
-        (png path, svg path).
+        The paths written, in the order of ``formats``.
+
+    Raises:
+        ValueError: an unknown format, or none.
     """
+    formats = tuple(formats)
+    bad = [f for f in formats if f not in FORMATS]
+    if bad or not formats:
+        raise ValueError(f"formats must be some of {', '.join(FORMATS)}, got {formats!r}")
     stem = Path(path_stem)
     if stem.suffix.lower() in (".png", ".svg"):
         stem = stem.with_suffix("")
     stem.parent.mkdir(parents=True, exist_ok=True)
     written = []
-    for fmt in ("png", "svg"):
+    for fmt in formats:
         target = stem.parent / f"{stem.name}.{fmt}"
         buffer = io.BytesIO()
         # No date in the metadata: the same figure gives the same bytes.
         fig.savefig(buffer, format=fmt, dpi=150, metadata={"Date": None} if fmt == "svg" else {})
         written.append(atomic_write_bytes(target, buffer.getvalue()))
-    return written[0], written[1]
+    return tuple(written)
+
+
+def _margins(fig: Figure, rows: int = 1) -> None:
+    """Fixed margins in inches (room for the tick labels and axis labels), as fractions."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=0.85 / w, right=1 - 0.15 / w, bottom=0.55 / h, top=1 - 0.2 / h,
+                        hspace=0.3 / rows if rows > 1 else 0.2)
 
 
 def _new_axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
     if ax is not None:
         return ax.figure, ax
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize)
+    _margins(fig)
     return fig, fig.add_subplot()
 
 
-def _finish(fig: Figure, path: str | os.PathLike | None) -> Figure:
+def _finish(fig: Figure, path: str | os.PathLike | None,
+            formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
     if path is not None:
-        save_figure(fig, path)
+        save_figure(fig, path, formats)
     return fig
 
 
@@ -118,10 +156,46 @@ class RobotSketch:
         self.wheels = wheels
 
 
-def _wheel_frames(robot: RobotModel, names: Sequence[str] | None) -> list[int]:
-    if names is not None:
-        return [robot.frame_id(n) for n in names]
-    return [i for i, f in enumerate(robot.model.frames) if "wheel" in f.name.lower()]
+def constrained_frames(system) -> list[tuple[str, np.ndarray]]:
+    """The frames a system's wheel constraints act on, each with its rolling direction.
+
+    Returns:
+        [(frame name, axis (3,))]: the sketch's bar runs along ẑ × (R axis) in the ground
+        plane, R the frame's rotation — axis = the no-slip axis of a ``no_slip`` frame, the
+        spin axis (in the joint frame) of a ``rolling`` wheel. Rows from Python have none.
+    """
+    robot = system.robot
+    out: list[tuple[str, np.ndarray]] = []
+    for spec in system.constraints.specs:
+        if spec.type == "no_slip":
+            axis = np.eye(3)["xyz".index(spec.axis)]
+            out.append((spec.frame, axis))
+        elif spec.type == "rolling":
+            joint = robot.model.joints[robot.joint_id(spec.joint)]
+            axis = _joint_axis(joint)
+            if axis is not None:
+                out.append((spec.joint, axis))
+    return out
+
+
+def _joint_axis(joint) -> np.ndarray | None:
+    """The axis (3,) of a revolute joint in its own frame (None if not revolute)."""
+    kind = joint.shortname()
+    for suffix, axis in (("X", 0), ("Y", 1), ("Z", 2)):
+        if kind in (f"JointModelR{suffix}", f"JointModelRUB{suffix}"):
+            return np.eye(3)[axis]
+    if "Unaligned" in kind and "Revolute" in kind:
+        return np.asarray(joint.axis, dtype=float).copy()
+    return None
+
+
+def _bar_specs(robot: RobotModel, wheel_frames, system) -> list[tuple[int, np.ndarray | None]]:
+    """(frame id, axis or None) of every bar: the axis rule with an axis, else the name rule."""
+    if wheel_frames is not None:
+        return [(robot.frame_id(n), None) for n in wheel_frames]
+    if system is not None:
+        return [(robot.frame_id(n), axis) for n, axis in constrained_frames(system)]
+    return [(i, None) for i, f in enumerate(robot.model.frames) if "wheel" in f.name.lower()]
 
 
 def _wheel_length(robot: RobotModel, frame_id: int) -> float:
@@ -153,19 +227,27 @@ def _virtual_base_joints(robot: RobotModel) -> set[int]:
             if coords and coords <= {"x", "y"}}
 
 
-def robot_sketch(robot: RobotModel, c: np.ndarray,
-                 wheel_frames: Sequence[str] | None = None) -> RobotSketch:
+def robot_sketch(robot, c: np.ndarray,
+                 wheel_frames: Sequence[str] | None = None, *, _bars=None,
+                 _lengths=None) -> RobotSketch:
     """The ground-plane sketch of the robot at named coordinates c (nv,).
 
     Args:
-        robot: the robot model.
+        robot: the robot model, or a :class:`~dcji_pin.system.System` (then its
+            constrained frames are drawn: see the module docstring).
         c: named coordinates (nv,) [m, rad].
-        wheel_frames: frame names drawn as wheels; default: every frame whose name contains
-            "wheel" (frames at the same place are drawn once).
+        wheel_frames: frame names drawn as wheels; default: the system's constrained
+            frames, or, for a robot, every frame whose name contains "wheel" (frames at the
+            same place are drawn once).
 
     Raises:
         FrameNotFound: a name of ``wheel_frames`` is not a frame of the model.
     """
+    system = None if isinstance(robot, RobotModel) else robot
+    robot = robot if system is None else system.robot
+    bars = _bars if _bars is not None else _bar_specs(robot, wheel_frames, system)
+    lengths = _lengths if _lengths is not None else {
+        fid: _wheel_length(robot, fid) for fid, _ in bars}
     model, data = robot.model, robot.model.createData()
     q = robot.q_from_coordinates(np.asarray(c, dtype=float))
     pin.forwardKinematics(model, data, q)
@@ -206,19 +288,26 @@ def robot_sketch(robot: RobotModel, c: np.ndarray,
 
     wheels: list[np.ndarray] = []
     centres: list[np.ndarray] = []
-    for fid in _wheel_frames(robot, wheel_frames):
+    for fid, axis in bars:
         M = data.oMf[fid]
         p = M.translation[:2]
         if any(np.linalg.norm(p - o) <= _EPS_XY for o in centres):
             continue
-        x_xy, y_xy = M.rotation[:2, 0], M.rotation[:2, 1]
-        if np.linalg.norm(x_xy) >= 0.5:
-            d = x_xy / np.linalg.norm(x_xy)
-        elif np.linalg.norm(y_xy) >= 0.5:
-            d = np.array([-y_xy[1], y_xy[0]]) / np.linalg.norm(y_xy)
-        else:  # a wheel frame lying flat: no rolling direction in the ground plane
-            continue
-        half = 0.5 * _wheel_length(robot, fid) * d
+        if axis is not None:  # along ẑ × (R axis): across the no-slip or spin axis
+            a = M.rotation @ axis
+            d = np.array([-a[1], a[0]])
+            if np.linalg.norm(d) < 0.5:  # the axis is near vertical: no direction to draw
+                continue
+            d /= np.linalg.norm(d)
+        else:
+            x_xy, y_xy = M.rotation[:2, 0], M.rotation[:2, 1]
+            if np.linalg.norm(x_xy) >= 0.5:
+                d = x_xy / np.linalg.norm(x_xy)
+            elif np.linalg.norm(y_xy) >= 0.5:
+                d = np.array([-y_xy[1], y_xy[0]]) / np.linalg.norm(y_xy)
+            else:  # a wheel frame lying flat: no rolling direction in the ground plane
+                continue
+        half = 0.5 * lengths[fid] * d
         centres.append(p.copy())
         wheels.append(np.array([p - half, p + half]))
     return RobotSketch(polygons, segments, wheels)
@@ -253,19 +342,23 @@ def _instant_indices(t: np.ndarray, instants: int) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- figures
 def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
-            robot: RobotModel | None = None,
+            robot=None,
             path: str | os.PathLike | None = None,
             instants: int = 5,
             goal: Sequence[float] | np.ndarray | None = None,
             ax: Axes | None = None,
-            wheel_frames: Sequence[str] | None = None) -> Figure:
+            wheel_frames: Sequence[str] | None = None,
+            formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
     """The base's XY paths, with the robot drawn at several instants along each.
 
     Args:
         trajectories: {label: trajectory} (or one trajectory, labelled "path"); each needs
             coordinates named x and y.
-        robot: the robot to draw; ``None`` draws the paths only.
-        path: output path stem (writes ``<stem>.png`` and ``<stem>.svg``), or ``None``.
+        robot: the robot to draw (a :class:`~dcji_pin.model.RobotModel`, or a
+            :class:`~dcji_pin.system.System`: then every constrained frame is drawn as a
+            bar); ``None`` draws the paths only.
+        path: output path stem (writes ``<stem>.<format>`` for each of ``formats``), or
+            ``None``.
         instants: the number of instants, evenly spaced in time from the first to the last
             sample (each drawn at the nearest sample), at which the robot is drawn on each
             path (0: none).
@@ -273,6 +366,7 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
             the straight segment from the start to it is dashed. ``None``: no goal.
         ax: axes to draw into (a new figure otherwise).
         wheel_frames: frames drawn as wheels (see :func:`robot_sketch`).
+        formats: the file formats written with ``path`` (``("png",)``: PNG only, fast).
 
     Returns:
         The figure. Robot artists carry a ``gid`` starting with :data:`ROBOT_GID`.
@@ -287,6 +381,12 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
     if instants < 0:
         raise ValueError(f"instants must be >= 0, got {instants}")
     fig, ax = _new_axes(ax, (6.0, 6.0))
+    system = None if robot is None or isinstance(robot, RobotModel) else robot
+    model = robot if system is None else system.robot
+    bars = lengths = None
+    if model is not None:
+        bars = _bar_specs(model, wheel_frames, system)
+        lengths = {fid: _wheel_length(model, fid) for fid, _ in bars}
     starts: list[np.ndarray] = []
     for k, (label, traj) in enumerate(trajectories.items()):
         if "x" not in traj.coordinate_names or "y" not in traj.coordinate_names:
@@ -297,14 +397,15 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
         ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1.8, label=label, zorder=2, gid="path")
         if len(xy) and not any(np.linalg.norm(xy[0] - s) <= _EPS_XY for s in starts):
             starts.append(xy[0])
-        if robot is not None:
-            if traj.c.shape[1] != robot.nv:
+        if model is not None:
+            if traj.c.shape[1] != model.nv:
                 raise ValueError(f"trajectory '{label}' has {traj.c.shape[1]} coordinates, "
-                                 f"the robot nv = {robot.nv}")
+                                 f"the robot nv = {model.nv}")
             idx = _instant_indices(traj.t, instants)
             for n, i in enumerate(idx):
                 alpha = 0.45 + 0.55 * (n + 1) / len(idx)
-                _draw_robot(ax, robot_sketch(robot, traj.c[i], wheel_frames), color, alpha)
+                _draw_robot(ax, robot_sketch(model, traj.c[i], _bars=bars, _lengths=lengths),
+                            color, alpha)
     for n, s in enumerate(starts):
         ax.plot(*s, "o", color=START_COLOR, ms=8, zorder=6, gid="start",
                 label="start" if n == 0 else "_nolegend_")
@@ -327,14 +428,20 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
-    return _finish(fig, path)
+    return _finish(fig, path, formats)
+
+
+def _log_label(y: float, _pos=None) -> str:
+    """A decade's tick label as plain text, 1e-06 (mathtext costs more than the figure)."""
+    return f"{y:.0e}" if y > 0 else ""
 
 
 def plot_error(errors: Sequence[float] | np.ndarray | Mapping[str, Sequence[float]],
                path: str | os.PathLike | None = None,
                ax: Axes | None = None,
-               label: str | None = None) -> Figure:
-    """The error norm ‖e‖ per iteration, log scale.
+               label: str | None = None,
+               formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
+    """The error norm ‖e‖ per iteration, log scale (``formats``: as :func:`plot_xy`).
 
     Args:
         errors: one series (‖e_k‖ for k = 0, 1, ..., (K,), in the output's units), or
@@ -352,18 +459,22 @@ def plot_error(errors: Sequence[float] | np.ndarray | Mapping[str, Sequence[floa
         e = np.asarray(values, dtype=float).ravel()
         ax.plot(np.arange(e.size), e, marker=".", label=name)
     ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=8))
+    ax.yaxis.set_major_formatter(FuncFormatter(_log_label))
+    ax.yaxis.set_minor_formatter(NullFormatter())
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("iteration")
     ax.set_ylabel("‖e‖")
-    ax.grid(True, which="both", alpha=0.3)
+    ax.grid(True, which="major", alpha=0.3)
     if any(name is not None for name in series):
         ax.legend(loc="best", fontsize="small")
-    return _finish(fig, path)
+    return _finish(fig, path, formats)
 
 
 def plot_controls(traj: Trajectory, path: str | os.PathLike | None = None,
-                  ax: Axes | None = None) -> Figure:
-    """The controls u_i(t) against t [s], one line per input (traj.u: (N, m))."""
+                  ax: Axes | None = None, formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
+    """The controls u_i(t) against t [s], one line per input (traj.u: (N, m)), each labelled
+    with its name (``[[inputs]] name``) — ``formats``: as :func:`plot_xy`."""
     fig, ax = _new_axes(ax, (6.0, 4.0))
     for i in range(traj.u.shape[1]):
         name = traj.input_names[i] if i < len(traj.input_names) else ""
@@ -374,11 +485,13 @@ def plot_controls(traj: Trajectory, path: str | os.PathLike | None = None,
     ax.grid(True, alpha=0.3)
     if traj.u.shape[1]:
         ax.legend(loc="best", fontsize="small")
-    return _finish(fig, path)
+    return _finish(fig, path, formats)
 
 
-def plot_coordinates(traj: Trajectory, path: str | os.PathLike | None = None) -> Figure:
-    """The joint coordinates (all but x, y, θ) and θ against t [s], in two panels.
+def plot_coordinates(traj: Trajectory, path: str | os.PathLike | None = None,
+                     formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
+    """The joint coordinates (all but x, y, θ) and θ against t [s], in two panels
+    (``formats``: as :func:`plot_xy`).
 
     Joint angles are in rad (a prismatic joint's length in m); a panel with nothing to show
     (no joints, or no θ) is left out.
@@ -386,7 +499,8 @@ def plot_coordinates(traj: Trajectory, path: str | os.PathLike | None = None) ->
     names = traj.coordinate_names
     joints = [n for n in names if n not in _PLANAR_BASE]
     panels = (["joints"] if joints else []) + (["theta"] if "theta" in names else [])
-    fig = Figure(figsize=(6.0, 2.6 * max(len(panels), 1) + 0.6), layout="constrained")
+    fig = Figure(figsize=(6.0, 2.6 * max(len(panels), 1) + 0.6))
+    _margins(fig, max(len(panels), 1))
     axes = fig.subplots(max(len(panels), 1), 1, sharex=True, squeeze=False)[:, 0]
     for ax, panel in zip(axes, panels, strict=False):
         if panel == "joints":
@@ -399,4 +513,4 @@ def plot_coordinates(traj: Trajectory, path: str | os.PathLike | None = None) ->
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("t [s]")
-    return _finish(fig, path)
+    return _finish(fig, path, formats)
