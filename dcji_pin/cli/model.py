@@ -4,8 +4,9 @@ FILE is a URDF (``*.urdf`` / ``*.xml``, loaded on the planar base x, y, θ) or a
 (a path, or the name of a bundled model such as ``trident_snake_body``). The report lists
 the joints with their indices in q (nq) and in v (nv), the frames, the bodies with their
 masses, the total mass and M(q) at the neutral configuration; for a model file also the
-constraint rows, rank l, the m inputs, the output, G(q0) and F(q0) = Gᵀ M G at the model
-file's q0. ``--frame NAME`` prints only that frame's placement at the neutral configuration.
+constraint rows, rank l, the m inputs, the output, the URDF's joint limits, and at the model
+file's q0 the matrices A(q0) (the raw constraint rows), S(q0), G(q0) and F(q0) = Gᵀ M G, with
+row and column names. ``--frame NAME`` prints only that frame's placement at the neutral configuration.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..limits import joint_limits
 from ..model import BASE_JOINTS, RobotModel, load_robot
 from ..system import System, load
 
@@ -33,7 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Print what dcji-pin reads from a URDF or a model file: the joints "
                     "(indices in q and v), frames, bodies and masses, and M(q) at the neutral "
                     "configuration; for a model file also the constraint rows, rank l, the "
-                    "inputs, the output, G(q0) and F(q0).",
+                    "inputs, the output, the joint limits and A(q0), S(q0), G(q0), F(q0) with "
+                    "row and column names.",
     )
     parser.add_argument("file", metavar="FILE",
                         help="a URDF (*.urdf, *.xml; loaded on a planar base) or a model file "
@@ -141,8 +144,14 @@ def report(robot: RobotModel, system: System | None = None) -> str:
         out.append(f"name        {spec.name}" + (f": {spec.description}" if spec.description
                                                  else ""))
     out.append(f"URDF        {robot.urdf}")
-    base = ("planar (joints " + ", ".join(BASE_JOINTS) + " added by dcji-pin, coordinates "
-            "x [m], y [m], theta [rad])") if robot.has_planar_base else "fixed"
+    if robot.root_joint is not None:
+        base = (f"planar: the URDF's root joint '{robot.root_joint}' as the joints "
+                + ", ".join(BASE_JOINTS) + " (coordinates x [m], y [m], theta [rad])")
+    elif robot.has_planar_base:
+        base = ("planar (joints " + ", ".join(BASE_JOINTS) + " added by dcji-pin, coordinates "
+                "x [m], y [m], theta [rad])")
+    else:
+        base = "fixed"
     out.append(f"base        {base}")
     if robot.locked:
         out.append(f"locked      {', '.join(robot.locked)}")
@@ -176,21 +185,41 @@ def _system_report(system: System) -> list[str]:
            + (" (rows reduced by rank)" if cons.redundant else "") + ":"]
     out.extend(f"  {k + 1}. {label}" for k, label in enumerate(cons.labels))
     out.append(f"Inputs u (m = nv - l = {system.nv} - {system.l} = {system.m}):")
-    out.extend(f"  u{k + 1} = {label}" for k, label in enumerate(system.input_labels))
+    for k, (label, spec_) in enumerate(zip(system.input_labels, system.inputs, strict=True)):
+        what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}"
+        out.append(f"  u{k + 1} = {label}" + (f" ({what})" if label != what else ""))
     spec = system.output_map.spec
     kind = spec.type + (f" of {spec.frame}" if spec.frame else "")
+    lims = joint_limits(robot)
+    if lims:
+        out.append("Joint limits (URDF <limit>, reported, not planned for):")
+        out.extend(f"  {n}: [{lim.lower:.6g}, {lim.upper:.6g}] {lim.unit}"
+                   for n, lim in lims.items())
     out.append(f"Output y = k(q): {kind}, r = {system.r}: {', '.join(system.output_map.names)}")
     c0 = system.c0()
     q0 = system.q0()
     out.append("")
     out.append("q0 (problem.q0 of the model file), named coordinates c0:")
     out.append("  " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, c0, strict=True)))
-    labels = [f"u{k + 1}" for k in range(system.m)]
+    labels = _input_columns(system)
+    A_raw = cons.raw_matrix(q0)
+    rows = [f"{k + 1}. {label}" for k, label in enumerate(cons.labels)]
+    out.append(f"A(q0), the raw constraint rows, (rows × nv) = ({cons.raw.n} × {system.nv})"
+               + (f", rank {system.l}" if cons.redundant else "") + ":")
+    out.append(format_matrix(A_raw, rows, names))
+    out.append(f"S(q0), the input rows (u = S v), (m × nv) = ({system.m} × {system.nv}):")
+    out.append(format_matrix(system.S(q0), labels, names))
     out.append(f"G(q0), (nv × m) = ({system.nv} × {system.m}):")
     out.append(format_matrix(system.G(q0), names, labels))
     out.append(f"F(q0) = Gᵀ M G, (m × m) = ({system.m} × {system.m}):")
     out.append(format_matrix(system.F(q0), labels, labels))
     return out
+
+
+def _input_columns(system: System) -> list[str]:
+    """u1 (name), u2 (name), ...: a column label per input."""
+    return [f"u{k + 1}" + (f" ({label})" if label != f"u{k + 1}" else "")
+            for k, label in enumerate(system.input_labels)]
 
 
 def frame_report(robot: RobotModel, name: str) -> str:
