@@ -407,20 +407,15 @@ def non_loopback_address() -> str | None:
 
 
 def scene_of(html: str) -> set[tuple[str, str, bytes]]:
-    """What a page leaves standing: (type, path, packed command), uuids blanked (they differ
-    per run); of several set_transform / set_object of one path, the last (a page runs them
-    in order; the server keeps the last)."""
-    last: dict[tuple[str, str], bytes] = {}
-    others = set()
+    """What a page leaves standing, as a browser runs it: (type, path, packed command), uuids
+    blanked (they differ per run); of several set_transform / set_object of one path, or
+    set_property of one property, the last."""
+    last: dict[tuple[str, ...], bytes] = {}
     for c in page_commands(html):
         packed = re.sub(rb"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", b"",
                         umsgpack.packb(c))
-        key = (c["type"], c.get("path", ""))
-        if c["type"] in ("set_transform", "set_object"):
-            last[key] = packed
-        else:
-            others.add((*key, packed))
-    return others | {(*k, v) for k, v in last.items()}
+        last[(c["type"], c.get("path", ""), c.get("property", ""))] = packed
+    return {(k[0], k[1], v) for k, v in last.items()}
 
 
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads Linux's /proc/net/tcp")
@@ -443,6 +438,9 @@ def test_live_server_listens_on_loopback_only_and_shows_the_same_scene(system):
                     pass
         # the server holds the same scene as the offline page
         assert scene_of(live.visualizer.static_html()) == scene_of(viewer.scene_html(motions))
+        live.draw(motions[:1], fps=10)  # a new scene replaces the old one
+        assert scene_of(live.visualizer.static_html()) == scene_of(
+            viewer.scene_html(motions[:1], fps=10))
     finally:
         live.close()
     assert live.process.poll() is not None

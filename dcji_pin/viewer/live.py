@@ -157,13 +157,16 @@ class LiveViewer:
 
     def draw(self, motions: Sequence[Motion], fps: float = 30.0,
              camera: Camera | None = None) -> None:
-        """Draw the scene of ``motions`` (as :func:`~dcji_pin.viewer.html.scene_html` does).
+        """Draw the scene of ``motions`` in place of what the server shows (as
+        :func:`~dcji_pin.viewer.html.scene_html` draws it).
 
         Raises:
+            ValueError: no motion, or fps not positive.
             ViewerError: the server did not answer within :data:`SERVER_TIMEOUT`.
         """
         lay = layout(motions, camera)
         try:
+            self.visualizer.delete()
             self.robots = draw_scene(self.visualizer, lay, fps)
         except self._zmq.ZMQError as exc:
             raise ViewerError("meshcat server", self.server_output() or "see its output",
