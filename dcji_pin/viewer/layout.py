@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -282,16 +282,19 @@ class Layout:
     legend_size: tuple[float, float]
     legend_yaw: float
     camera: Camera
-    duration: float = field(default=0.0)
 
     @property
     def legend_corners(self) -> np.ndarray:
         """The legend tile's four corners [m], (4, 3)."""
-        w, h = self.legend_size
-        c, s = math.cos(self.legend_yaw), math.sin(self.legend_yaw)
-        ex, ey = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
-        return np.array([self.legend_centre + a * w / 2 * ex + b * h / 2 * ey
-                         for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        return _tile_corners(self.legend_centre, self.legend_size, self.legend_yaw)
+
+
+def _tile_corners(centre: np.ndarray, size: tuple[float, float], yaw: float) -> np.ndarray:
+    """Corners (4, 3) of a w x h rectangle on the ground, turned by yaw about z."""
+    (w, h), c, s = size, math.cos(yaw), math.sin(yaw)
+    ex, ey = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
+    return np.array([centre + a * w / 2 * ex + b * h / 2 * ey
+                     for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
 
 
 def nice_step(length: float) -> float:
@@ -395,14 +398,12 @@ def layout(motions: Sequence[Motion], camera: Camera | None = None, elevation: f
     centre = ((a.min() + size[0] / 2) * r + (b.min() - 0.5 * row - size[1] / 2) * away
               + np.array([0.0, 0.0, lift]))
     yaw = math.atan2(r[1], r[0])
-    base = Layout(parts, goals, np.array(starts).reshape(-1, 3), np.array([lo, hi]), scale,
-                  nice_step(scale / 8), np.zeros((0, 2, 3)), lift, pin_height, scale / 100, legend,
-                  centre, size, yaw, Camera((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)))
-    corners = base.legend_corners
+    corners = _tile_corners(centre, size, yaw)
+
     ground = np.vstack([pts, corners])
-    glo, ghi = ground.min(axis=0), ground.max(axis=0)
-    base.grid_lines = _grid(glo - base.grid_step, ghi + base.grid_step, base.grid_step)
-    base.camera = camera if camera is not None else Camera.framing(
-        np.vstack([pts, corners, pts * [1, 1, 0]]), elevation, azimuth)
-    base.duration = max(float(m.trajectory.t[-1] - m.trajectory.t[0]) for m in motions)
-    return base
+    step = nice_step(scale / 8)
+    grid = _grid(ground.min(axis=0) - step, ground.max(axis=0) + step, step)
+    if camera is None:  # everything, and its shadow on the ground
+        camera = Camera.framing(np.vstack([ground, pts * [1, 1, 0]]), elevation, azimuth)
+    return Layout(parts, goals, np.array(starts).reshape(-1, 3), np.array([lo, hi]), scale,
+                  step, grid, lift, pin_height, scale / 100, legend, centre, size, yaw, camera)
