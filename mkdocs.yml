@@ -78,4 +78,3 @@ plugins:
             heading_level: 2
             merge_init_into_class: true
             show_signature_annotations: false
-            separate_signature: true
