@@ -235,7 +235,7 @@ def _labels(targets: list[ViewTarget], several_folders: bool) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Run ``dcji-pin view``; returns the exit code (user errors raise DcjiError)."""
     folders = list(dict.fromkeys(args.dirs))
-    papers = [isinstance(read_results_json(d)[2].get("cases"), list) for d in folders]
+    papers = ["cases" in read_results_json(d)[2] for d in folders]
     # --case picks the cases of paper results; plan results given with them show their motion
     targets = [t for d, paper in zip(folders, papers, strict=True)
                for t in read_targets(d, args.case if paper or not any(papers) else None)]
