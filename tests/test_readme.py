@@ -3,6 +3,7 @@ quick start is what CI runs."""
 
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -72,3 +73,18 @@ def test_quick_start_commands_are_the_ones_ci_runs():
                  "pytest -q", "mkdocs build --strict", "python -m build",
                  "dcji-pin paper --out"):
         assert step in ci, step
+
+
+def test_plan_examples_run_as_written(tmp_path):
+    (block,) = _blocks(_section("`dcji-pin plan`"), "bash")
+    commands = [shlex.split(line.split("#", 1)[0]) for line in block.splitlines() if line.strip()]
+    assert len(commands) >= 3 and all(c[0] == "dcji-pin" for c in commands)
+    shutil.copytree(ROOT / "models", tmp_path / "models")  # `models/diff_drive.toml` ...
+    shutil.copytree(ROOT / "urdf", tmp_path / "urdf")      # ... names ../urdf/
+    for command in commands:
+        extra = ["--quiet", "--no-plots"] if command[1] == "plan" else []
+        proc = subprocess.run([sys.executable, "-m", "dcji_pin", *command[1:], *extra],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, f"{command}: {proc.stderr}"
+    assert (tmp_path / "parking" / "results.json").is_file()
+    assert (tmp_path / "plan.html").stat().st_size > 10_000
