@@ -88,3 +88,22 @@ def test_plan_examples_run_as_written(tmp_path):
         assert proc.returncode == 0, f"{command}: {proc.stderr}"
     assert (tmp_path / "parking" / "results.json").is_file()
     assert (tmp_path / "plan.html").stat().st_size > 10_000
+
+
+def test_paper_table_is_what_dcji_pin_paper_computes(tmp_path):
+    rows = [line.strip("|").split("|") for line in _section("The paper").splitlines()
+            if line.startswith("| body") or line.startswith("| joint")]
+    assert len(rows) == 4
+    proc = subprocess.run([sys.executable, "-m", "dcji_pin", "paper", "--no-variants",
+                           "--out", str(tmp_path / "paper")], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    cases = json.loads((tmp_path / "paper" / "results.json").read_text())["cases"]
+    got = {(c["inputs"], c["inverse"]): c for c in cases if not c["variant"]}
+    for inputs, inverse, paper_length, length, paper_area, area, rollouts in rows:
+        case = got[(inputs.split()[0], inverse.strip())]
+        assert float(paper_length) == round(case["paper_length"], 6)
+        assert float(paper_area) == round(case["paper_area"], 6)
+        assert float(length) == round(case["length"], 6)
+        assert float(area) == round(case["area"], 6)
+        assert int(rollouts) == case["rollouts"]
