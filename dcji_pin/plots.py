@@ -160,7 +160,7 @@ def constrained_frames(system) -> list[tuple[str, np.ndarray]]:
     """The frames a system's wheel constraints act on, each with its rolling direction.
 
     Returns:
-        [(frame name, axis (3,))]: the sketch's bar runs along ẑ × (R axis) in the ground
+        [(frame name, axis (3,))]: the sketch's bar runs along (R axis) × ẑ in the ground
         plane, R the frame's rotation — axis = the no-slip axis of a ``no_slip`` frame, the
         spin axis (in the joint frame) of a ``rolling`` wheel. Rows from Python have none.
     """
@@ -293,9 +293,9 @@ def robot_sketch(robot, c: np.ndarray,
         p = M.translation[:2]
         if any(np.linalg.norm(p - o) <= _EPS_XY for o in centres):
             continue
-        if axis is not None:  # along ẑ × (R axis): across the no-slip or spin axis
+        if axis is not None:  # along (R axis) × ẑ: across the no-slip or spin axis
             a = M.rotation @ axis
-            d = np.array([-a[1], a[0]])
+            d = np.array([a[1], -a[0]])
             if np.linalg.norm(d) < 0.5:  # the axis is near vertical: no direction to draw
                 continue
             d /= np.linalg.norm(d)

@@ -136,3 +136,35 @@ def test_api_errors_carry_their_data(tmp_path):
     with pytest.raises(ModelFileError) as info:
         dcji_pin.load("no_such")
     assert info.value.path == "no_such"
+
+
+def test_report_prints_A_S_G_F_with_row_and_column_names(capsys):
+    assert main(["model", "car"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    system = dcji_pin.load("car")
+    q0 = system.q0()
+    names = ["x", "y", "theta", "steering"]
+    cols = ["u1 (v)", "u2 (omega)"]
+
+    def block(title: str, rows: list[str], header: list[str]) -> np.ndarray:
+        start = next(i for i, line in enumerate(lines) if line.startswith(title))
+        assert lines[start + 1].split() == " ".join(header).split()
+        values = []
+        for k, row in enumerate(rows):
+            line = lines[start + 2 + k].strip()
+            assert line.startswith(row)
+            values.append([float(x) for x in line[len(row):].split()])
+        return np.array(values)
+
+    A = block("A(q0)", ["1. no_slip(base_link)", "2. no_slip(front_axle)"], names)
+    np.testing.assert_allclose(A, system.A(q0), atol=1e-6)
+    S = block("S(q0)", cols, names)
+    np.testing.assert_allclose(S, system.S(q0), atol=1e-6)
+    G = block("G(q0)", names, cols)
+    np.testing.assert_allclose(G, system.G(q0), atol=1e-6)
+    F = block("F(q0)", cols, cols)
+    np.testing.assert_allclose(F, system.F(q0), rtol=1e-5, atol=1e-12)
+    assert "steering: [-0.5, 0.5] rad" in out
+    assert "the URDF's root joint 'base_joint'" in out
+    assert "u1 = v (base_link.vx)" in out and "u2 = omega (steering)" in out

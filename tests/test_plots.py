@@ -221,3 +221,51 @@ def test_plot_controls_and_coordinates_draw_the_data(robot):
     assert [line.get_label() for line in joints_ax.lines] == ["joint_1", "joint_2", "joint_3"]
     np.testing.assert_array_equal(joints_ax.lines[2].get_ydata(), traj.column("joint_3"))
     np.testing.assert_array_equal(theta_ax.lines[0].get_ydata(), traj.column("theta"))
+
+
+# ----------------------------------------------------------------------------- formats, axles
+def test_formats_writes_only_what_is_asked(robot, tmp_path):
+    fig = plots.plot_controls(arc_trajectory(robot), tmp_path / "c", formats=("png",))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.png"]
+    (svg,) = plots.save_figure(fig, tmp_path / "d", formats=("svg",))
+    assert svg.name == "d.svg" and ET.parse(svg).getroot().tag.endswith("svg")
+    for bad in ((), ("pdf",)):
+        with pytest.raises(ValueError, match="formats"):
+            plots.save_figure(fig, tmp_path / "e", formats=bad)
+
+
+def test_every_constrained_frame_is_drawn_along_its_rolling_direction():
+    """The car's two axles (no_slip frames without "wheel" in their names) are bars along
+    the car's heading (rear) and the steered heading θ + φ (front), at the axles' middles."""
+    car = dcji_pin.load("car")
+    L = 0.32  # the wheelbase of urdf/car.urdf
+    c = np.array([0.4, -0.2, 0.7, 0.3])  # x, y, θ, steering φ
+    sketch = plots.robot_sketch(car, c)
+    assert len(sketch.wheels) == 2
+    rear, front = sketch.wheels
+    front_mid = c[:2] + L * np.array([np.cos(c[2]), np.sin(c[2])])
+    for bar, mid, heading in ((rear, c[:2], c[2]), (front, front_mid, c[2] + c[3])):
+        np.testing.assert_allclose(bar.mean(axis=0), mid, atol=1e-12)
+        d = bar[1] - bar[0]
+        np.testing.assert_allclose(d / np.linalg.norm(d), [np.cos(heading), np.sin(heading)],
+                                   atol=1e-12)
+    # given the robot alone, the name rule draws the four wheel links instead, off the axles
+    by_name = plots.robot_sketch(car.robot, c).wheels
+    assert len(by_name) == 4
+    assert min(np.linalg.norm(b.mean(axis=0) - c[:2]) for b in by_name) > 0.1
+    traj = Trajectory(np.array([0.0, 1.0]), np.vstack([c, c]), np.zeros((2, 2)),
+                      tuple(car.robot.coordinate_names), ("v", "omega"))
+    fig = plots.plot_xy(traj, car, instants=2)
+    assert len(robot_artists(fig, "wheel")) == 4
+
+
+def test_diff_drive_wheels_are_drawn_across_their_spin_axis():
+    system = dcji_pin.load("diff_drive")
+    c = np.array([0.0, 0.0, 0.5, 1.3, -2.0])  # the wheels' spin angles do not turn the bars
+    sketch = plots.robot_sketch(system, c)
+    assert len(sketch.wheels) == 2
+    for bar in sketch.wheels:
+        d = bar[1] - bar[0]
+        np.testing.assert_allclose(abs(d @ [np.cos(0.5), np.sin(0.5)]), np.linalg.norm(d),
+                                   rtol=1e-12)
+        assert np.linalg.norm(d) == pytest.approx(0.1)  # the tyre's diameter, 2 × 0.05 m
