@@ -548,3 +548,123 @@ def test_rank_drop_at_q_is_not_reported_as_singular_inputs(tmp_path):
     with pytest.raises(InputCountError) as info:
         dcji_pin.load(write_model(tmp_path, data))
     assert (info.value.count, info.value.expected, info.value.rank) == (4, 5, 1)
+
+
+# ------------------------------------------------------------------ named inputs
+def test_inputs_take_a_name(tmp_path):
+    data = diff_drive()
+    data["inputs"][0]["name"] = "w_left"
+    s = dcji_pin.load(write_model(tmp_path, data))
+    assert s.input_labels == ["w_left", "right_wheel_joint"]
+    for bad, key in (("2fast", "inputs[0].name"), ("w left", "inputs[0].name")):
+        data["inputs"][0]["name"] = bad
+        assert model_file_error(tmp_path, data).key == key
+    data["inputs"][0]["name"] = "right_wheel_joint"  # the other input's label
+    err = model_file_error(tmp_path, data)
+    assert err.key == "inputs[1]" and "two inputs" in err.reason
+    data["inputs"][0]["name"] = "theta"  # a coordinate: the CSV would have two such columns
+    assert model_file_error(tmp_path, data).key == "inputs[0].name"
+
+
+def test_unknown_constraint_key_lists_the_keys_of_its_type(tmp_path):
+    data = diff_drive()
+    data["constraints"][0]["axis"] = "y"
+    err = model_file_error(tmp_path, data)
+    assert err.key == "constraints[0]"
+    assert "allowed: joint, radius, type" in err.reason and "frame" not in err.reason
+
+
+def test_the_frame_and_joint_errors_name_the_file_and_key(tmp_path):
+    data = diff_drive()
+    data["inputs"][1] = {"frame": "base_lnk", "component": "wz"}
+    path = write_model(tmp_path, data)
+    with pytest.raises(FrameNotFound) as info:
+        dcji_pin.load(path)
+    assert (info.value.path, info.value.key) == (str(path), "inputs[1].frame")
+    assert str(info.value).startswith(f"model file {path} [inputs[1].frame]: frame 'base_lnk'")
+    data = diff_drive()
+    data["constraints"][1]["joint"] = "caster_joint"  # a fixed joint: not among the 1-dof ones
+    with pytest.raises(JointNotFound) as info:
+        dcji_pin.load(write_model(tmp_path, data))
+    assert info.value.key == "constraints[1].joint" and "left_wheel_joint" in info.value.joints
+
+
+# ------------------------------------------------------------------ the URDF's root joint
+ROOT_URDF = """<robot name="r">
+  <link name="world">{world_extra}</link>
+  <joint name="base_joint" type="{kind}">
+    <parent link="world"/><child link="base_link"/>
+    <origin xyz="{xyz}" rpy="0 0 {yaw}"/>{axis}
+  </joint>
+  <link name="base_link"><inertial><mass value="2"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="arm" type="revolute"><parent link="base_link"/><child link="tip"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>
+  </joint>
+  <link name="tip"><inertial><mass value="0.5"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>"""
+
+
+def root_urdf(tmp_path, kind="planar", xyz="0 0 0", yaw=0.0, axis='<axis xyz="0 0 1"/>',
+              world_extra=""):
+    path = tmp_path / f"root_{kind}.urdf"
+    path.write_text(ROOT_URDF.format(kind=kind, xyz=xyz, yaw=yaw, axis=axis,
+                                     world_extra=world_extra))
+    return path
+
+
+def test_a_planar_root_joint_is_the_base_exactly_as_pinocchio_places_it(tmp_path):
+    """Frames at (x, y, θ, arm) agree with Pinocchio's own planar joint at (x, y, cos, sin),
+    also with an origin that is not identity; nq = nv = 4 instead of Pinocchio's 5 and 4."""
+    path = root_urdf(tmp_path, xyz="0.2 -0.1 0.05", yaw=0.4)
+    robot = load_robot(path)
+    assert robot.root_joint == "base_joint" and robot.has_planar_base
+    assert robot.coordinate_names == ["x", "y", "theta", "arm"] and (robot.nq, robot.nv) == (4, 4)
+    ref = pin.buildModelFromUrdf(str(path))
+    assert (ref.nq, ref.nv) == (5, 4)
+    ref_data = ref.createData()
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        x, y, th, a = rng.uniform(-3, 3, 4)
+        pin.framesForwardKinematics(robot.model, robot.data,
+                                    robot.q_from_coordinates(np.array([x, y, th, a])))
+        pin.framesForwardKinematics(ref, ref_data, np.array([x, y, np.cos(th), np.sin(th), a]))
+        for frame in ("base_link", "tip"):
+            np.testing.assert_allclose(robot.data.oMf[robot.frame_id(frame)].homogeneous,
+                                       ref_data.oMf[ref.getFrameId(frame)].homogeneous,
+                                       atol=1e-12)
+    assert robot.total_mass == pytest.approx(2.5)
+
+
+@pytest.mark.parametrize("case, words", [
+    ("floating", "floating root joint"),
+    ("tilted axis", "axis 0 0 1"),
+    ("world with mass", "must be empty"),
+    ("root fixed", 'robot.root = "fixed"'),
+])
+def test_root_joints_that_cannot_be_the_base_say_what_to_do(tmp_path, case, words):
+    from dcji_pin.errors import UnsupportedJoint
+    from dcji_pin.spec import RobotSpec
+
+    if case == "floating":
+        path = root_urdf(tmp_path, kind="floating", axis="")
+    elif case == "tilted axis":
+        path = root_urdf(tmp_path, axis='<axis xyz="1 0 0"/>')
+    elif case == "world with mass":
+        path = root_urdf(tmp_path, world_extra='<inertial><mass value="1"/><inertia ixx="1" '
+                                               'iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>')
+    else:
+        path = root_urdf(tmp_path)
+    spec = RobotSpec(path, root="fixed" if case == "root fixed" else "planar")
+    with pytest.raises(UnsupportedJoint) as info:
+        load_robot(spec)
+    assert info.value.joint == "base_joint" and words in str(info.value)
+    assert "lock" in info.value.hint or case in ("tilted axis", "world with mass")
+
+
+def test_a_locked_planar_root_joint_rides_on_dcji_pins_base(tmp_path):
+    from dcji_pin.spec import RobotSpec
+
+    robot = load_robot(RobotSpec(root_urdf(tmp_path), lock_joints=("base_joint",)))
+    assert robot.root_joint is None and robot.coordinate_names == ["x", "y", "theta", "arm"]
