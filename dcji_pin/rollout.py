@@ -44,8 +44,8 @@ __all__ = ["DEFAULT_STEPS", "Endogenous", "Rollout"]
 DEFAULT_STEPS = 100
 """RK4 steps of a rollout unless asked otherwise (the planner's and ``dcji-pin paper``'s default).
 
-Chosen from the accuracy table of ``scripts/bench.py`` (README, "Performance"): at 100 steps the
-length and area of the four paper cells' flow limits are within 1e-4 relative of 400 steps
+Chosen from the step-count table of ``benchmarks/bench_steps.py`` (docs, "Performance"): at 100
+steps the length and area of the four paper cells' flow limits are within 1e-4 relative of 400 steps
 (the largest deviation, 9e-5, is the joint-MP area; the length's is 3e-5).
 """
 

@@ -1,6 +1,6 @@
 """The trident snake's rollout from the paper's closed forms, in vectorised numpy: a cost reference.
 
-``scripts/bench.py`` times one rollout (K, J, R) of the generic Pinocchio path
+``benchmarks/bench_rollout.py`` times one rollout (K, J, R) of the generic Pinocchio path
 (:class:`dcji_pin.rollout.Rollout` on the URDF and a model file) against this one, which
 computes the same things from the closed forms of section 5 of the paper:
 

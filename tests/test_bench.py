@@ -1,172 +1,281 @@
-"""``scripts/bench.py --quick`` runs and writes a JSON whose records are complete and consistent.
+"""``python -m benchmarks --quick`` runs every study and writes a consistent page and JSON.
 
-No timing thresholds: the numbers are checked for being finite and for agreeing with each other
-(a ratio is its quotient, a relative difference is its quotient minus one, a converged plan is
-below its tolerance, the closed-form rollout agrees with the generic one, the recommended step
-count follows from the accuracy table).
+A smoke test, no speed thresholds: the tables are well-formed, the numbers agree with each
+other (a count is at most its total, a ratio is its quotient, a relative difference is its
+quotient minus one, a median lies between the extremes, a verdict line says what its numbers
+say), the random goals lie in the documented regions, and the closed-form rollout agrees with
+the generic one.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
+import statistics
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import dcji_pin
+from dcji_pin import errors
 from dcji_pin.rollout import DEFAULT_STEPS
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "bench.py"
-SECTIONS = {"machine", "settings", "schemes", "targets", "homotopy_settings", "rollout_cost",
-            "stage_cost", "profile", "steps_accuracy", "experiment", "baseline",
-            "same_steps_as_baseline", "scaling"}
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ("certified", "robustness", "schemes", "steps", "rollout")
+TITLES = ("## Certified end point", "## Robustness", "## Schemes", "## The step count",
+          "## One rollout")
 
 
 @pytest.fixture(scope="module")
 def bench(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bench") / "x.json"
-    proc = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--json", str(out)],
-                          capture_output=True, text=True, timeout=600)
+    out = tmp_path_factory.mktemp("bench")
+    proc = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--json",
+                           str(out / "b.json"), "--markdown", str(out / "b.md")],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
-    return json.loads(out.read_text()), proc.stdout
+    data = json.loads((out / "b.json").read_text())
+    return data, (out / "b.md").read_text(), data["studies"]
 
 
 def finite(*values) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
 
-def test_sections_and_tables(bench):
-    data, stdout = bench
-    assert SECTIONS <= set(data)
-    assert data["settings"]["quick"] is True
-    assert data["machine"]["cores"] >= 1 and data["machine"]["cpu"]
-    for title in ("### Schemes", "### One rollout", "### Accuracy against the step count",
-                  "### Whole experiment", "### Scaling of one rollout"):
-        assert title in stdout
+def verdict(met: bool) -> str:
+    return "met" if met else "**not met**"
 
 
-def test_scheme_records(bench):
-    data, _ = bench
-    records = data["schemes"]
-    cells = {tuple(c) for c in data["settings"]["cells"]}
-    assert cells and {(r["inputs"], r["inverse"]) for r in records} == cells
-    for cell in cells:
-        mine = [r for r in records if (r["inputs"], r["inverse"]) == cell]
-        assert sorted(r["scheme"] for r in mine) == ["euler", "flow", "flow_limit", "homotopy"]
-        by = {r["scheme"]: r for r in mine}
-        assert by["flow_limit"]["length_rel_diff"] == 0.0
-        assert by["flow_limit"]["options"]["flow_rtol"] == data["settings"]["flow_limit_rtol"]
-        assert by["euler"]["options"]["gamma_dtheta"] == 0.1
+def cells(line: str) -> list[str]:
+    """The cells of a Markdown table row ("\\|" is a "|" inside a cell)."""
+    return [c.strip() for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
+
+
+def test_the_page_names_its_command_machine_and_studies(bench):
+    data, page, studies = bench
+    assert tuple(studies) == STUDIES and data["quick"] is True
+    assert page.startswith("# Performance\n")
+    assert "`python -m benchmarks --quick --json" in page and "Quick run" in page
+    m = data["machine"]
+    assert m["cores"] >= 1 and m["cpu"] and m["date"].endswith("UTC")
+    assert f"**{m['cores']} cores**" in page and f"pinocchio {m['pinocchio']}" in page
+    assert m["numpy"] == np.__version__ and m["dcji_pin"] == dcji_pin.__version__
+    positions = [page.index(t) for t in TITLES]
+    assert positions == sorted(positions)
+
+
+def test_every_table_is_well_formed(bench):
+    _, page, _ = bench
+    lines = page.splitlines()
+    tables = 0
+    for i, line in enumerate(lines):
+        if line.startswith("|") and (i == 0 or not lines[i - 1].startswith("|")):
+            tables += 1
+            width = len(cells(line))
+            assert re.fullmatch(r"\|( --- \|)+", lines[i + 1]), lines[i + 1]
+            j = i + 2
+            while j < len(lines) and lines[j].startswith("|"):
+                assert len(cells(lines[j])) == width, lines[j]
+                assert "nan" not in cells(lines[j]), lines[j]
+                j += 1
+            assert j > i + 2, f"a table without rows: {line}"
+    assert tables >= 12
+
+
+def test_the_verdicts_agree_with_the_targets_table_and_the_lines(bench):
+    _, page, studies = bench
+    summary = [cells(ln) for ln in page.split("## Certified end point")[0].splitlines()
+               if ln.startswith("| ") and not ln.startswith(("| study", "| ---"))]
+    targets = [t for s in studies.values() for t in s["targets"]]
+    assert len(summary) == len(targets) >= 8
+    for row, t in zip(summary, targets, strict=True):
+        assert row[1].replace("\\|", "|") == t["target"]
+        assert row[2] == verdict(t["met"])
+        assert f"Target: {t['target']}: {verdict(t['met'])} ({t['result']})." in page
+
+
+def test_certified_paper_cells(bench):
+    *_, studies = bench
+    p = studies["certified"]["paper"]
+    assert [c["cell"] for c in p["cells"]] == ["body MP", "body DC", "joint MP", "joint DC"]
+    for c in p["cells"]:
+        assert c["continuous_error"] <= 1e-6 and c["final_error"] < 1e-9
+        assert c["grids"][0] == DEFAULT_STEPS and c["grids"][-1] == c["steps"]
+        assert c["grids"] == sorted(c["grids"]) and c["seconds_min"] <= c["seconds"]
+    assert p["planning_seconds_median"] == statistics.median(p["planning_seconds"])
+    assert p["worst_continuous_error"] == max(c["continuous_error"] for c in p["cells"])
+    assert p["met"] == (p["planning_seconds_median"] <= 2.0
+                        and p["worst_continuous_error"] <= 1e-6)
+    rollouts = studies["robustness"]["paper_rollouts"]["cells"]
+    assert rollouts == {c["cell"]: c["rollouts"] for c in p["cells"]}
+    assert studies["robustness"]["paper_rollouts"]["met"] == all(
+        v <= 40 for v in rollouts.values())
+
+
+def check_summary(s: dict, runs: list[dict]) -> None:
+    ok = [r for r in runs if r["success"]]
+    assert s["total"] == len(runs) and s["successes"] == len(ok) <= s["total"]
+    assert s["successes"] + sum(s["failures"].values()) == s["total"]
+    assert s["refined"] == sum(r["refined"] for r in ok) <= s["successes"]
+    if ok:
+        seconds = [r["seconds"] for r in ok]
+        assert min(seconds) <= s["median_seconds"] <= s["max_seconds"] == max(seconds)
+        assert s["max_rollouts"] == max(r["rollouts"] for r in ok)
+        assert s["max_steps"] == max(r["steps"] for r in ok)
+
+
+def test_certified_random_goals_and_the_replans(bench):
+    *_, studies = bench
+    goals = studies["certified"]["goals"]
+    runs = goals["runs"]
+    assert len(goals["summaries"]) == 4 and len(runs) == 4 * goals["n"]
+    for s in goals["summaries"]:
+        check_summary(s, [r for r in runs if (r["model"], r["inverse"]) == (s["model"],
+                                                                              s["inverse"])])
+    for r in runs:
+        if r["success"]:
+            assert r["continuous_error"] <= 1e-6 and r["steps"] >= DEFAULT_STEPS
+            assert r["refined"] == (r["steps"] > DEFAULT_STEPS)
+            assert r["first_grid_rollouts"] <= r["rollouts"]
+            assert r["first_grid_seconds"] <= r["seconds"]
+        else:  # a typed error of the package, never a success above tolerance
+            assert issubclass(getattr(errors, r["failure"]), errors.DcjiError)
+    replan = studies["certified"]["replan"]
+    refined = [r for r in runs if r["success"] and r["refined"]]
+    assert len(replan["rows"]) == min(1, len(refined))  # quick: the first refined goal
+    for x in replan["rows"]:
+        assert (x["model"], x["inverse"], x["index"]) == (
+            x["auto"]["model"], x["auto"]["inverse"], x["auto"]["index"])
+        assert x["replan"]["goal"] == x["auto"]["goal"]
+        if x["replan"]["success"]:
+            assert x["length_rel_diff"] == pytest.approx(
+                x["auto"]["length"] / x["replan"]["length"] - 1, rel=1e-12, abs=1e-15)
+
+
+def test_robustness_counts_regions_and_tiago(bench):
+    *_, studies = bench
+    rb = studies["robustness"]["success"]
+    assert {(s["model"], s["inverse"]) for s in rb["summaries"]} == {
+        (m, i) for m in ("trident_snake_body", "trident_snake_joint", "diff_drive", "tiago")
+        for i in ("dc", "mp")}
+    for s in rb["summaries"]:
+        assert s["met"] == (s["successes"] >= s["target"])
+        assert sum(s["failures"].values()) == s["total"] - s["successes"]
+    assert rb["met"] == all(s["met"] for s in rb["summaries"])
+    # the goals lie in the documented regions (the same goals for DC and MP)
+    runs = studies["certified"]["goals"]["runs"] + rb["failures"]
+    for r in runs:
+        if r["model"].startswith("trident"):
+            x, y, th = r["goal"]
+            assert abs(x) <= 0.6 and abs(y) <= 0.6 and abs(th) <= math.pi
+    tiago = dcji_pin.load("tiago")
+    from benchmarks._runner import random_goals  # the study's own sampler, checked here
+
+    start = tiago.output(tiago.q0())
+    for g in random_goals("tiago", 3):
+        assert np.all(np.abs(g - start) <= 0.3)
+    for name in ("diff_drive", "trident_snake_joint"):
+        goals = np.array(random_goals(name, 20))
+        assert np.all(np.abs(goals) <= [0.6, 0.6, math.pi]) and len(np.unique(goals)) == 60
+    t = studies["robustness"]["tiago"]
+    assert [r["inverse"] for r in t["rows"]] == ["dc", "mp"]
+    dc = t["rows"][0]
+    assert t["met"] == (dc["success"] and dc["rollouts"] <= 60)
+    for r in t["rows"]:
+        assert not r["success"] or r["continuous_error"] <= 1e-6
+
+
+def test_schemes_against_the_flow_limit(bench):
+    *_, studies = bench
+    sc = studies["schemes"]
+    for cell in sc["cells"]:
+        mine = {r["scheme"]: r for r in sc["records"] if [r["inputs"], r["inverse"]] == cell}
+        assert sorted(mine) == ["euler", "flow", "flow_limit", "homotopy"]
+        assert mine["flow_limit"]["length_rel_diff"] == 0.0
+        assert mine["flow_limit"]["options"]["refine"] == "replan"
         # the flow at its default tolerance reaches the same limit; Euler's γΔθ = 0.1 does not
-        assert abs(by["flow"]["length_rel_diff"]) < 1e-6
-        assert abs(by["euler"]["length_rel_diff"]) > 10 * abs(by["flow"]["length_rel_diff"])
-        assert by["homotopy"]["rollouts"] < by["flow"]["rollouts"]
-    for r in records:
-        assert finite(r["seconds"], r["final_error"], r["length"], r["area"],
-                      r["length_flow_limit"], r["length_rel_diff"], r["area_rel_diff"])
-        assert r["seconds"] > 0 and r["rollouts"] >= 1 and r["steps"] == data["settings"]["steps"]
-        assert r["converged"] == (r["final_error"] < r["tol"])
-        assert r["converged"]  # every scheme converges on the paper's problem
+        assert abs(mine["flow"]["length_rel_diff"]) < 1e-6
+        assert abs(mine["euler"]["length_rel_diff"]) > 10 * abs(mine["flow"]["length_rel_diff"])
+        assert mine["homotopy"]["rollouts"] < mine["flow"]["rollouts"]
+    for r in sc["records"]:
+        assert r["success"] and r["continuous_error"] <= 1e-6 and r["seconds"] > 0
         assert r["length_rel_diff"] == pytest.approx(r["length"] / r["length_flow_limit"] - 1,
                                                      rel=1e-12, abs=1e-15)
         assert r["area_rel_diff"] == pytest.approx(r["area"] / r["area_flow_limit"] - 1,
                                                    rel=1e-12, abs=1e-15)
-
-
-def test_targets_follow_the_homotopy_records(bench):
-    data, _ = bench
-    homotopy = {(r["inputs"], r["inverse"]): r for r in data["schemes"]
+    homotopy = {(r["inputs"], r["inverse"]): r for r in sc["records"]
                 if r["scheme"] == "homotopy"}
-    assert len(data["targets"]) == len(homotopy)
-    for t in data["targets"]:
-        r = homotopy[(t["inputs"], t["inverse"])]
-        assert t["rollouts"] == r["rollouts"] and t["final_error"] == r["final_error"]
-        assert t["rollouts_ok"] == (r["rollouts"] <= 40)
-        assert t["length_ok"] == (abs(r["length_rel_diff"]) <= 1e-4)
-        assert t["error_ok"] == (r["final_error"] < 1e-9)
-        assert t["met"] == (t["rollouts_ok"] and t["length_ok"] and t["error_ok"])
-
-
-def test_homotopy_settings(bench):
-    data, _ = bench
-    homotopy = {(r["inputs"], r["inverse"]): r for r in data["schemes"]
-                if r["scheme"] == "homotopy"}
-    settings = data["homotopy_settings"]
-    assert len({json.dumps(r["options"], sort_keys=True) for r in settings}) >= 2
-    for r in settings:
-        assert finite(r["length"], r["length_rel_diff"], r["final_error"])
-        assert r["length_rel_diff"] == pytest.approx(r["length"] / r["length_flow_limit"] - 1,
-                                                     rel=1e-12, abs=1e-15)
-        if not r["options"]:  # the defaults: the same plan as the scheme table's (deterministic)
+    for t in sc["homotopy_targets"]:
+        r = homotopy[tuple(t["cell"].split())]
+        assert t["met"] == (r["rollouts"] <= 40 and abs(r["length_rel_diff"]) <= 1e-4
+                            and r["continuous_error"] <= 1e-6)
+    for r in sc["settings"]:
+        if not r["options"]:  # the defaults: the same plan as the scheme table's
             h = homotopy[(r["inputs"], r["inverse"])]
             assert (r["rollouts"], r["length"]) == (h["rollouts"], h["length"])
 
 
-def test_rollout_cost_and_agreement_with_the_closed_forms(bench):
-    data, stdout = bench
-    records = data["rollout_cost"]
-    assert {r["robot"] for r in records} == {"trident_snake_body", "trident_snake_joint"}
-    for r in records:
-        assert finite(r["seconds_generic"], r["seconds_closed_form"], r["ratio"])
-        assert r["seconds_generic"] > 0 and r["seconds_closed_form"] > 0
-        assert r["ratio"] == pytest.approx(r["seconds_generic"] / r["seconds_closed_form"],
-                                           rel=1e-12)
-        assert r["s"] == 15 and r["steps"] == data["settings"]["steps"]
-        agree = r["agreement"]
-        assert agree["K_abs"] < 1e-10 and agree["J_rel"] < 1e-10
-        assert agree["R_rel"] < 1e-10 and agree["c_abs"] < 1e-10
-    for r in data["stage_cost"]:
-        values = [v for k, v in r.items() if k.startswith("us_")]
-        assert len(values) == 7 and finite(*values) and min(values) > 0
-        # the Pinocchio calls are a part of the loop's stage (a quarter of it, so this holds
-        # however noisy the machine)
-        assert r["us_pinocchio_calls"] < r["us_stage_loop"]
-    target = data["rollout_cost_target"]
-    assert target["ratio_worst"] == max(r["ratio"] for r in records)
-    assert target["met"] == (target["ratio_worst"] <= target["ratio_max"] == 1.0)
-    verdict = "met" if target["met"] else "NOT met"
-    assert f"Target ratio ≤ 1 for both input choices: {verdict}" in stdout
-    profile = "\n".join(data["profile"])
-    assert "ncalls" in profile and "rollout.py" in profile and "system.py" in profile
-
-
-def test_steps_accuracy_and_the_recommendation(bench):
-    data, _ = bench
-    sa = data["steps_accuracy"]
-    assert sa["default"] == DEFAULT_STEPS and sa["reference_steps"] == sa["steps"][-1]
-    cells = {tuple(c) for c in data["settings"]["cells"]}
-    assert len(sa["records"]) == len(cells) * len(sa["steps"])
+def test_step_count_table_and_its_recommendation(bench):
+    *_, studies = bench
+    st = studies["steps"]
     worst = {}
-    for r in sa["records"]:
-        assert finite(r["length"], r["area"], r["length_rel_diff"], r["area_rel_diff"])
-        assert r["final_error"] < 1e-9
-        if r["steps"] == sa["reference_steps"]:
+    for r in st["records"]:
+        assert r["final_steps"] == r["steps"]  # kept on its grid: no refinement
+        if r["steps"] == st["steps"][-1]:
             assert r["length_rel_diff"] == 0.0 and r["area_rel_diff"] == 0.0
         dev = max(abs(r["length_rel_diff"]), abs(r["area_rel_diff"]))
         worst[r["steps"]] = max(worst.get(r["steps"], 0.0), dev)
-    # RK4 converges: the coarsest grid is the furthest from the finest
-    assert worst[sa["steps"][0]] > worst[sa["steps"][1]] > 0
-    ok = [n for n in sa["steps"][:-1] if worst[n] <= sa["rtol"]]
-    assert sa["recommended"] == (min(ok) if ok else sa["reference_steps"])
+    assert {int(k): v for k, v in st["worst"].items()} == worst
+    n = st["steps"]
+    assert worst[n[0]] > worst[n[1]] > 0  # RK4 converges: the coarsest grid is furthest
+    for cell in st["cells"]:  # and its continuous error falls with the step count
+        ec = [r["continuous_error"] for r in st["records"] if [r["inputs"], r["inverse"]] == cell]
+        assert ec[0] > ec[-1]
+    ok = [k for k in n[:-1] if worst[k] <= st["rtol"]]
+    assert st["recommended"] == (min(ok) if ok else n[-1])
 
 
-def test_experiment_and_scaling(bench):
-    data, _ = bench
-    ex = data["experiment"]
-    planning = [r["planning_seconds"] for r in ex["runs"]]
-    assert len(planning) == ex["repetitions"] and finite(*planning)
-    assert ex["planning_seconds_min"] == min(planning)
-    assert ex["met"] == (ex["planning_seconds_median"] <= ex["target_seconds"])
-    assert all(len(r["rollouts"]) == 4 for r in ex["runs"])
-    sc = data["scaling"]
+def test_rollout_cost_agreement_and_scaling(bench):
+    *_, studies = bench
+    ro = studies["rollout"]
+    for r in ro["rollout_cost"]:
+        assert r["ratio"] == pytest.approx(r["seconds_generic"] / r["seconds_closed_form"],
+                                           rel=1e-12)
+        a = r["agreement"]
+        assert max(a["K_abs"], a["J_rel"], a["R_rel"], a["c_abs"]) < 1e-10
+    assert ro["target"]["ratio_worst"] == max(r["ratio"] for r in ro["rollout_cost"])
+    assert ro["target"]["met"] == (ro["target"]["ratio_worst"] <= 1.0)
+    for r in ro["stage_cost"]:
+        values = [v for k, v in r.items() if k.startswith("us_")]
+        assert len(values) == 7 and finite(*values) and min(values) > 0
+        assert r["us_pinocchio_calls"] < r["us_stage_loop"]  # a part of the loop's stage
+    sc = ro["scaling"]
     for r in sc["s"]:
         assert r["s"] == 3 * (2 * r["harmonics"] + 1)
     for r in sc["s"] + sc["steps"] + sc["robots"]:
-        assert finite(r["seconds"], r["seconds_K_only"], r["us_per_stage"])
         assert 0 < r["seconds_K_only"] < r["seconds"]
         assert r["us_per_stage"] == pytest.approx(1e6 * r["seconds"] / (4 * r["steps"]))
     robots = {r["robot"]: r for r in sc["robots"]}
-    assert robots["trident_snake_body"]["nv"] == 6 and robots["diff_drive"]["nv"] == 5
-    assert robots["diff_drive"]["nq"] == 7 and robots["diff_drive"]["m"] == 2
+    assert robots["diff_drive"]["nq"] == 7 and robots["diff_drive"]["nv"] == 5
+
+
+def test_a_study_runs_alone_as_a_file(tmp_path):
+    out = tmp_path / "steps.md"
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_steps.py"),
+                           "--quick", "--markdown", str(out)],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    text = out.read_text()
+    assert "## The step count" in text and "python -m benchmarks.bench_steps --quick" in text
+
+
+def test_nothing_refers_to_the_old_script():
+    hits = [str(p.relative_to(ROOT)) for d in ("dcji_pin", "docs", "tests")
+            for p in (ROOT / d).rglob("*") if p.suffix in (".py", ".md")
+            and p.name != "test_bench.py" and "scripts/bench.py" in p.read_text()]
+    hits += ["README.md"] * ("scripts/bench.py" in (ROOT / "README.md").read_text())
+    assert not hits
+    assert not (ROOT / "scripts" / "bench.py").exists()

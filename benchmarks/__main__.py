@@ -1,0 +1,20 @@
+"""``python -m benchmarks [--quick] [--markdown docs/performance.md] [--json out.json]``.
+
+Runs every study, in page order: the certified end point, robustness, the schemes, the step
+count, the cost of one rollout. The sweep and plot benchmarks (``bench_sweep.py``,
+``bench_plots.py``) run on their own.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from benchmarks import bench_certified, bench_robustness, bench_rollout, bench_schemes, bench_steps
+from benchmarks._runner import main
+
+STUDIES = (bench_certified.run, bench_robustness.run, bench_schemes.run, bench_steps.run,
+           bench_rollout.run)
+"""Every study of the performance page, in page order."""
+
+if __name__ == "__main__":
+    sys.exit(main(STUDIES, None, "benchmarks"))

@@ -1,0 +1,157 @@
+"""Robustness (issue #12): how often the planner succeeds, and how it fails, on random goals.
+
+A study, not a pass/fail test: it measures what the planner does today, against the issue's
+targets (≥ 29 of 30 certified successes per model and inverse; TIAGo with the DC inverse in
+≤ 60 rollouts; the paper's four cells ≤ 40 rollouts each).
+
+* 30 seeded random goals per shipped model (:func:`benchmarks._runner.random_goals`), DC and
+  MP, default options otherwise (the model file's problem: q0, T, basis, λ0):
+  ``trident_snake_body`` and ``trident_snake_joint`` |x|, |y| ≤ 0.6 m, |θ| ≤ π;
+  ``diff_drive`` the base pose in the same box (with the model file's λ0: moving forward);
+  ``tiago`` the tool position within ±0.3 m per axis of its start;
+* every failure by its type, and the list of failures;
+* TIAGo's default problem with DC and MP: rollouts, seconds.
+
+    python -m benchmarks.bench_robustness [--quick] [--markdown out.md] [--json out.json]
+"""
+
+from __future__ import annotations
+
+if __package__ in (None, ""):  # run as a file: python benchmarks/bench_robustness.py
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import time
+
+from benchmarks._runner import (
+    GOAL_SEED,
+    Study,
+    Table,
+    e,
+    goal_runs,
+    main_for,
+    num,
+    paper_runs,
+    progress,
+    system,
+    verdict,
+)
+from benchmarks.bench_certified import failures_text, goal_summary
+from dcji_pin.errors import DcjiError
+from dcji_pin.planner import PlannerOptions, Problem, plan
+
+MODELS = ("trident_snake_body", "trident_snake_joint", "diff_drive", "tiago")
+REGIONS = {"trident_snake_body": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose)",
+           "trident_snake_joint": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose)",
+           "diff_drive": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose), the model file's λ0",
+           "tiago": "tool position: its start ± 0.3 m per axis"}
+TARGET_SUCCESS = 29
+"""Of 30 goals."""
+TARGET_TIAGO_DC_ROLLOUTS = 60
+TARGET_PAPER_ROLLOUTS = 40
+
+
+def success_section(study: Study, n: int) -> list:
+    """Successes and failures by type, per model and inverse."""
+    summaries, failures = [], []
+    for name in MODELS:
+        for inverse in ("dc", "mp"):
+            progress(f"robustness: {n} goals, {name} {inverse}")
+            runs = goal_runs(name, inverse, n)
+            s = goal_summary(runs)
+            target = n - (30 - TARGET_SUCCESS) * n // 30
+            s.update(region=REGIONS[name], target=target, met=s["successes"] >= target)
+            summaries.append(s)
+            failures += [r for r in runs if not r.success]
+    met = all(s["met"] for s in summaries)
+    study.add("### Success on random goals",
+              f"{n} seeded random goals per model (seed {GOAL_SEED}; one generator per model, "
+              f"the same goals for DC and MP), default options, each model file's default "
+              f"problem otherwise (q0, T, basis, λ0). A success is a certified one (continuous "
+              f"error ≤ 1e-6). Seconds and rollouts are medians over the successes.",
+              Table(["model", "goal region", "inverse", "successes", "failures",
+                     "median s", "median rollouts", "target"],
+                    [[s["model"], s["region"], s["inverse"].upper(),
+                      f"{s['successes']}/{s['total']}", failures_text(s["failures"]),
+                      num(s["median_seconds"]), num(s["median_rollouts"], "g"),
+                      f"≥ {s['target']}: {verdict(s['met'])}"] for s in summaries]),
+              study.target(f"≥ {TARGET_SUCCESS} of 30 random goals for every model and "
+                           f"inverse", met,
+                           f"{sum(s['successes'] for s in summaries)} of "
+                           f"{sum(s['total'] for s in summaries)} goals in all; fewest "
+                           f"{min(s['successes'] for s in summaries)}/{n}"))
+    if failures:
+        study.add("The failures (goal in output units; the error's message, shortened):",
+                  Table(["model", "inverse", "goal", "y_d", "type", "seconds", "message"],
+                        [[r.model, r.inverse.upper(), r.index,
+                          "(" + ", ".join(f"{x:.3f}" for x in r.goal) + ")", r.failure,
+                          num(r.seconds), r.message.replace("|", "/").replace("\n", " ")]
+                         for r in failures]))
+    study.records["success"] = {"n": n, "summaries": summaries, "failures": failures,
+                                "target": TARGET_SUCCESS, "met": met}
+    return summaries
+
+
+def tiago_section(study: Study, steps: int | None) -> None:
+    """TIAGo's default problem with the DC and the MP inverse."""
+    rows = []
+    problem = Problem.from_system(system("tiago"))
+    for inverse in ("dc", "mp"):
+        progress(f"robustness: tiago default problem, {inverse}")
+        options = PlannerOptions(inverse=inverse) if steps is None else \
+            PlannerOptions(inverse=inverse, steps=steps)
+        t0 = time.perf_counter()
+        try:
+            res = plan(problem, options)
+        except DcjiError as exc:
+            rows.append({"inverse": inverse, "success": False, "failure": type(exc).__name__,
+                         "rollouts": 0, "seconds": time.perf_counter() - t0,
+                         "steps": 0, "continuous_error": float("nan"),
+                         "mobility_sigma_min": float("nan")})
+            continue
+        rows.append({"inverse": inverse, "success": res.success, "failure": "",
+                     "rollouts": res.rollouts, "seconds": time.perf_counter() - t0,
+                     "steps": res.steps, "continuous_error": res.continuous_error,
+                     "mobility_sigma_min": res.conditioning["mobility_sigma_min"]})
+    dc = rows[0]
+    met = dc["success"] and dc["rollouts"] <= TARGET_TIAGO_DC_ROLLOUTS
+    study.add("### TIAGo, the model file's problem",
+              f"`tiago`'s default problem (tool to ("
+              f"{', '.join(f'{x:.3f}' for x in problem.goal)}) m, T = "
+              f"{problem.basis.T:g} s, s = {problem.basis.s}"
+              + ("" if steps is None else f", {steps} RK4 steps") + "):",
+              Table(["inverse", "success", "rollouts", "seconds", "final steps",
+                     "‖e‖ continuous", "min σ_min of the mobility matrix"],
+                    [[r["inverse"].upper(), "yes" if r["success"] else r["failure"],
+                      r["rollouts"], num(r["seconds"]), r["steps"], e(r["continuous_error"]),
+                      e(r["mobility_sigma_min"])] for r in rows]),
+              study.target(f"TIAGo DC ≤ {TARGET_TIAGO_DC_ROLLOUTS} rollouts", met,
+                           f"{dc['rollouts']} rollouts"))
+    study.records["tiago"] = {"rows": rows, "target_rollouts": TARGET_TIAGO_DC_ROLLOUTS,
+                              "met": met}
+
+
+def paper_rollouts_section(study: Study, repeats: int) -> None:
+    """The paper's four cells' rollouts (the runs of the certified study)."""
+    report = paper_runs(repeats)[-1]
+    cells = {f"{c.inputs} {c.inverse}": c.result.rollouts for c in report.cases}
+    met = all(v <= TARGET_PAPER_ROLLOUTS for v in cells.values())
+    study.add(study.target(f"the paper's four cells ≤ {TARGET_PAPER_ROLLOUTS} rollouts each",
+                           met, ", ".join(f"{k} {v}" for k, v in cells.items())))
+    study.records["paper_rollouts"] = {"cells": cells, "target": TARGET_PAPER_ROLLOUTS,
+                                       "met": met}
+
+
+def run(quick: bool) -> Study:
+    """The study (quick: one goal per model and inverse, TIAGo at 24 RK4 steps)."""
+    study = Study("robustness", "Robustness: success on random goals")
+    success_section(study, 1 if quick else 30)
+    tiago_section(study, 24 if quick else None)
+    paper_rollouts_section(study, 1 if quick else 3)
+    return study
+
+
+if __name__ == "__main__":
+    main_for(run, "bench_robustness")
