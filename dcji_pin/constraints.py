@@ -266,7 +266,7 @@ class Constraints:
             raw.extend([([], None)] * int(obj.n))
             self.labels.extend(obj.labels)
         self.raw = VelocityRows(robot.nv, raw)
-        self.raw.python = list(zip(firsts, self.python))
+        self.raw.python = list(zip(firsts, self.python, strict=True))
         sigma = np.linalg.svd(self.raw_matrix(q_ref), compute_uv=False)
         self.rank = self.rank_of(sigma)
         self.redundant = self.rank < self.raw.n

@@ -64,7 +64,7 @@ __all__ = ["BASE_JOINTS", "JACOBIAN_CHECK_STEP", "RobotModel", "check_jacobian",
 
 BASE_JOINTS = ("base_x", "base_y", "base_theta")
 """Names of the planar base's joints; their coordinates are named x, y, theta."""
-_BASE_COORDS = dict(zip(BASE_JOINTS, ("x", "y", "theta")))
+_BASE_COORDS = dict(zip(BASE_JOINTS, ("x", "y", "theta"), strict=True))
 _ABELIAN_1DOF = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
                  "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
@@ -81,7 +81,7 @@ def planar_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]
     base = pin.Model()
     parent = 0
     joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRZ())
-    for k, (name, joint) in enumerate(zip(BASE_JOINTS, joints)):
+    for k, (name, joint) in enumerate(zip(BASE_JOINTS, joints, strict=True)):
         where = placement if (k == 0 and placement is not None) else pin.SE3.Identity()
         parent = base.addJoint(parent, joint, where, name)
         base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())

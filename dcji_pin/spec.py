@@ -26,11 +26,11 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 __all__ = [
+    "OUTPUT_TYPES",
     "BasisSpec",
     "ConstraintSpec",
     "InputSpec",
     "ModelSpec",
-    "OUTPUT_TYPES",
     "OutputSpec",
     "ProblemSpec",
     "RobotSpec",

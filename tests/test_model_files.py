@@ -652,8 +652,9 @@ def test_root_joints_that_cannot_be_the_base_say_what_to_do(tmp_path, case, word
     elif case == "tilted axis":
         path = root_urdf(tmp_path, axis='<axis xyz="1 0 0"/>')
     elif case == "world with mass":
-        path = root_urdf(tmp_path, world_extra='<inertial><mass value="1"/><inertia ixx="1" '
-                                               'iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>')
+        inertial = ('<inertial><mass value="1"/>'
+                    '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>')
+        path = root_urdf(tmp_path, world_extra=inertial)
     else:
         path = root_urdf(tmp_path)
     spec = RobotSpec(path, root="fixed" if case == "root fixed" else "planar")

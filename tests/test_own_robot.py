@@ -46,7 +46,8 @@ URDF = f"""<?xml version="1.0"?>
   <link name="trailer">
     <inertial><origin xyz="-{LT / 2} 0 0.05"/><mass value="1.5"/>
       <inertia ixx="0.01" iyy="0.03" izz="0.03" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="-{LT / 2} 0 0.05"/><geometry><box size="{LT} 0.18 0.06"/></geometry></visual>
+    <visual><origin xyz="-{LT / 2} 0 0.05"/>
+      <geometry><box size="{LT} 0.18 0.06"/></geometry></visual>
   </link>
   <joint name="trailer_axle_joint" type="fixed">
     <parent link="trailer"/><child link="trailer_axle"/><origin xyz="-{LT} 0 0"/>

@@ -127,7 +127,8 @@ def test_a_plan_keeps_the_knife_edge_along_its_own_integration(sled):
 
     def point(t):
         x, y, th = sol.sol(t)
-        return np.array([x + A_ * np.cos(th) - B_ * np.sin(th), y + A_ * np.sin(th) + B_ * np.cos(th)])
+        return np.array([x + A_ * np.cos(th) - B_ * np.sin(th),
+                         y + A_ * np.sin(th) + B_ * np.cos(th)])
 
     across = []
     for t in ts:

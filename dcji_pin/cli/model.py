@@ -6,7 +6,8 @@ the joints with their indices in q (nq) and in v (nv), the frames, the bodies wi
 masses, the total mass and M(q) at the neutral configuration; for a model file also the
 constraint rows, rank l, the m inputs, the output, the URDF's joint limits, and at the model
 file's q0 the matrices A(q0) (the raw constraint rows), S(q0), G(q0) and F(q0) = Gᵀ M G, with
-row and column names. ``--frame NAME`` prints only that frame's placement at the neutral configuration.
+row and column names. ``--frame NAME`` prints only that frame's placement at the neutral
+configuration.
 """
 
 from __future__ import annotations
