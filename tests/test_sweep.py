@@ -128,9 +128,8 @@ def test_sweep_equals_serial_loop_bit_for_bit(swept):
         assert row["rollouts"] == expected.rollouts
         assert row["iterations"] == expected.iterations
         assert (row["goal_x"], row["goal_y"], row["goal_theta"]) == tuple(task.params["goal"])
-        if hasattr(expected, "continuous_error"):
-            assert row["continuous_error"] == expected.continuous_error
-            assert row["steps"] == expected.steps
+        assert row["continuous_error"] == expected.continuous_error
+        assert row["steps"] == expected.steps
         # E = λᵀ R λ against an independent integration of ∫ uᵀ F u dt (RK4, 40 steps)
         assert row["energy"] == pytest.approx(_energy_by_ivp(expected), rel=1e-4)
     assert df["success"].sum() == 4

@@ -14,6 +14,8 @@ Each task's key is ``plan-<task id>``, so a task keeps its name on the cluster.
 
 from __future__ import annotations
 
+import gc
+import logging
 import math
 import os
 import re
@@ -169,7 +171,8 @@ def connect(scheduler: str | None = None, workers: int | None = None):
     if n < 1:
         raise SweepError(str(n), "workers", "must be >= 1")
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, env=dict(BLAS_ENV))
+                           dashboard_address=None, env=dict(BLAS_ENV),
+                           preload=["dcji_pin.sweep.worker_init"], silence_logs=logging.ERROR)
     return Client(cluster, set_as_default=False), cluster
 
 
@@ -225,6 +228,7 @@ def run_sweep(sweep: Sweep, out: str | Path, scheduler: str | None = None,
             store.write_part(rows)
             written += len(rows)
             rows = []
+            gc.collect()  # the futures' reference cycles: keep the client's memory flat
         last_flush = time.perf_counter()
         store.update(done=len(finished) + written, failed=failed_before + state.failed)
 

@@ -164,6 +164,19 @@ def _markdown(numbers: dict, manifest: dict, figures: dict[str, list[str]]) -> s
         L.append(f"| {e['model']} | {e['inverse']} | {e['tasks']} | {e['success']} | "
                  f"{_pct(e['success_rate'])} | {fails} | {_g(e['median_seconds'])} | "
                  f"{_g(e['median_rollouts'], '.0f')} | {ce} |")
+    rates = {(e["model"], e["inverse"]): e for e in numbers["by_inverse"]}
+    for model, e in numbers["pairs"].items():
+        q, qe = e["length_ratio"], e["energy_ratio"]
+        if not q.get("n"):
+            continue
+        dc, mp = rates.get((model, "dc")), rates.get((model, "mp"))
+        L += ["", f"**{model}**: the DC plan is shorter than the MP plan for "
+                  f"{_pct(q['below_1'])} of the {q['n']} goals where both succeeded "
+                  f"(length DC/MP: median {_g(q['median'])}, 5 % {_g(q['q05'])}, "
+                  f"95 % {_g(q['q95'])}); its energy is lower for {_pct(qe.get('below_1'))} "
+                  f"(median ratio {_g(qe.get('median'))}). The DCJI failed on "
+                  f"{_pct(1 - dc['success_rate']) if dc else '-'} of the goals, Moore-Penrose "
+                  f"on {_pct(1 - mp['success_rate']) if mp else '-'}."]
     if numbers["pairs"]:
         L += ["", "DC/MP ratios, paired by goal (both plans succeeded; < 1: DC smaller):", "",
               "| model | pairs | both ok | only DC failed | only MP failed | both failed | "

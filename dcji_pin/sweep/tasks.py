@@ -52,10 +52,10 @@ def options_of(params: dict) -> PlannerOptions:
 
 def energy(result: PlanResult) -> float:
     """E = ∫₀ᵀ uᵀ F(q) u dt = λᵀ R(λ) λ of a plan [J·s for SI inputs], with R(λ) the DCJI
-    metric of one rollout on the plan's grid (F = Gᵀ M G: twice the kinetic energy)."""
+    metric of one rollout on the plan's certified grid (``result.steps`` RK4 steps;
+    F = Gᵀ M G: twice the kinetic energy)."""
     problem = result.problem
-    steps = result.steps if hasattr(result, "steps") else result.options.steps
-    rollout = Rollout(problem.system, problem.basis, problem.c0, int(steps))
+    rollout = Rollout(problem.system, problem.basis, problem.c0, int(result.steps))
     R = rollout.evaluate(result.lam, jacobian=False, metric=True).R
     return float(result.lam @ R @ result.lam)
 
@@ -93,9 +93,8 @@ def row_of(task: dict, problem: Problem | None = None, result: PlanResult | None
             row["energy"] = energy(result)
         except DcjiError:  # e.g. a grid too coarse for the metric: no energy, still a plan
             pass
-        if hasattr(result, "continuous_error"):
-            row["continuous_error"] = float(result.continuous_error)
-        row["steps"] = int(result.steps if hasattr(result, "steps") else result.options.steps)
+        row["continuous_error"] = float(result.continuous_error)
+        row["steps"] = int(result.steps)
         if not result.success:
             row["error_type"] = "NotConverged"
             row["error_message"] = (f"final error {result.final_error:.3e} >= tol "
