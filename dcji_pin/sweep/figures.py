@@ -53,7 +53,8 @@ def _panel(ax, a, b, c, norm, cmap, grid: bool):
             Z = np.full((len(ub), len(ua)), np.nan)
             Z[np.searchsorted(ub, b), np.searchsorted(ua, a)] = c
             return ax.pcolormesh(ua, ub, Z, norm=norm, cmap=cmap, shading="nearest")
-    return ax.scatter(a, b, c=c, norm=norm, cmap=cmap, s=9, linewidths=0)
+    return ax.scatter(a, b, c=c, norm=norm, cmap=cmap, s=16, edgecolors="0.55",
+                      linewidths=0.3)
 
 
 def map_figure(g, p, model: str) -> Figure | None:

@@ -192,7 +192,7 @@ def _markdown(numbers: dict, manifest: dict, figures: dict[str, list[str]]) -> s
                          f"{_g(q.get('median'))} | {_g(q.get('q05'))} | {_g(q.get('q95'))} |")
         for model, e in numbers["pairs"].items():
             where = e["where"]
-            for key, label in (("abs_theta", "|θ_d| [rad]"), ("distance", "‖(x_d, y_d)‖ [m]")):
+            for key, label in (("abs_theta", "abs(θ_d) [rad]"), ("distance", "‖(x_d, y_d)‖ [m]")):
                 if key not in where:
                     continue
                 L += ["", f"{model}: where DC is shorter, by {label}:", "",
@@ -213,18 +213,20 @@ def _markdown(numbers: dict, manifest: dict, figures: dict[str, list[str]]) -> s
 
 
 def write_block(path: str | Path, name: str, text: str) -> None:
-    """Replace the text between ``<!-- name:begin -->`` and ``<!-- name:end -->`` in ``path``
-    (appending the block when the markers are missing)."""
+    """Replace the lines between the marker lines ``<!-- name:begin -->`` and
+    ``<!-- name:end -->`` in ``path`` (each alone on its line; appended when missing)."""
     path = Path(path)
     begin, end = BEGIN.format(name=name), END.format(name=name)
-    old = path.read_text() if path.exists() else ""
-    block = f"{begin}\n{text.rstrip()}\n{end}"
-    if begin in old and end in old:
-        head, rest = old.split(begin, 1)
-        new = head + block + rest.split(end, 1)[1]
+    lines = path.read_text().splitlines() if path.exists() else []
+    block = [begin, *text.rstrip().splitlines(), end]
+    stripped = [line.strip() for line in lines]
+    if begin in stripped and end in stripped[stripped.index(begin):]:
+        i = stripped.index(begin)
+        j = stripped.index(end, i)
+        lines[i:j + 1] = block
     else:
-        new = (old.rstrip() + "\n\n" if old else "") + block + "\n"
-    path.write_text(new)
+        lines += ([""] if lines else []) + block
+    path.write_text("\n".join(lines) + "\n")
 
 
 def summarize(folder: str | Path, docs: str | Path | None = None, figures: bool = True) -> dict:

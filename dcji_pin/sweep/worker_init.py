@@ -11,7 +11,7 @@ import signal
 import threading
 
 
-def dask_setup(worker) -> None:  # noqa: ARG001 - the preload hook's signature
+def dask_setup(worker) -> None:
     """Ignore SIGINT in this worker process (only the main thread may set handlers)."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
