@@ -12,12 +12,13 @@ DIR`` writes the summary of a folder again (``--docs PAGE.md``: into a docs page
 Exit codes: 0 every task finished (failed plans are results); 1 some task raised an
 unexpected exception (a bug: no row, rerun to retry); 2 bad input (a bad sweep file, an
 output folder that holds something else, an unreachable scheduler) — nothing written;
-130 Ctrl-C (the finished tasks are on disk; rerun to resume).
+130 Ctrl-C or SIGTERM (the finished tasks are on disk; rerun to resume).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -58,6 +59,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def _summary(folder, docs, figures: bool) -> None:
     from ..sweep import summarize
 
@@ -84,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
 
     sweep = read_sweep(args.sweep)
     out = Path(args.out) if args.out is not None else Path("results") / sweep.name
+    previous = signal.signal(signal.SIGTERM, _terminate)  # a batch system's stop: as Ctrl-C
     try:
         report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
                            batch=args.batch, progress=not args.quiet)
@@ -91,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"dcji-pin: interrupted; the finished tasks are in {out} (rerun the same "
               f"command to resume)", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     if not args.no_summary:
         _summary(out, None, not args.no_figures)
     print(f"{report.ran} tasks run ({report.failed} failed plans), {report.skipped} found on "
