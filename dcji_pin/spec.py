@@ -1,7 +1,7 @@
 """Model files: a TOML description of a wheeled robot, read and validated.
 
 A model file names the URDF, the planar base, the wheel constraints, the inputs, the output
-map and a default planning problem. The format is documented in the README ("Model files");
+map and a default planning problem. The format is documented in ``docs/model-files.md``;
 every key is checked: unknown keys, wrong types and missing fields raise
 :class:`~dcji_pin.errors.ModelFileError` naming the key.
 

@@ -58,6 +58,23 @@ def test_the_urdf_root_joint_is_the_base(car):
     assert car.output_map.names == ["x", "y", "theta", "steering"]
 
 
+def test_the_visual_geometry_rides_on_the_mapped_base(car):
+    """The chassis box sits at its URDF origin (0.16, 0, 0.09) in base_link, at any (x, y, θ)."""
+    import pinocchio as pin
+
+    robot = car.robot
+    geom = robot.geometry("visual")
+    assert geom.ngeoms == 7  # chassis body and cabin, four wheels, the front axle
+    c = np.array([1.0, 2.0, 0.5, 0.2])
+    data, gdata = robot.model.createData(), geom.createData()
+    pin.forwardKinematics(robot.model, data, robot.q_from_coordinates(c))
+    pin.updateGeometryPlacements(robot.model, data, geom, gdata)
+    body = [o.name for o in geom.geometryObjects].index("chassis_0")
+    np.testing.assert_allclose(gdata.oMg[body].translation,
+                               [1.0 + 0.16 * np.cos(0.5), 2.0 + 0.16 * np.sin(0.5), 0.09],
+                               atol=1e-12)
+
+
 def test_G_and_its_derivative_are_the_bicycle_model(car):
     rng = np.random.default_rng(7)
     for _ in range(8):
