@@ -7,6 +7,7 @@ the model file's ``[[inputs]] name``, else the joint or ``frame.component``).
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +15,21 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["Trajectory"]
+
+
+def _result_inputs(path: Path) -> int | None:
+    """The number of inputs that a results.json beside ``path`` gives for it, if any."""
+    meta = path.parent / "results.json"
+    try:
+        data = json.loads(meta.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("trajectory") != path.name:
+        return None
+    inputs = data.get("inputs")
+    if isinstance(inputs, list) and all(isinstance(n, str) for n in inputs):
+        return len(inputs)
+    return None
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _U_COLUMN = re.compile(r"u\d+")
@@ -89,9 +105,10 @@ class Trajectory:
                  n_inputs: int | None = None) -> Trajectory:
         """Read a CSV written by :meth:`to_csv`.
 
-        The last m columns are the inputs: m = len(input_names) or ``n_inputs`` when given
-        (a CSV with named input columns needs one of them); otherwise the trailing columns
-        named u1, u2, ...
+        The last m columns are the inputs: m = len(input_names) or ``n_inputs`` when given;
+        else, for the CSV of a result folder (a ``results.json`` beside it whose
+        ``"trajectory"`` names this file), the number of its ``"inputs"``; else the trailing
+        columns named u1, u2, ... (a CSV with named input columns needs one of these).
 
         Raises:
             ValueError: the file is not such a CSV, or has fewer columns than t and m inputs.
@@ -104,6 +121,8 @@ class Trajectory:
             nu = len(input_names)
         elif n_inputs is not None:
             nu = int(n_inputs)
+        elif (found := _result_inputs(path)) is not None:
+            nu = found
         else:
             nu = 0
             while nu < len(header) - 1 and _U_COLUMN.fullmatch(header[len(header) - 1 - nu]):

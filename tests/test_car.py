@@ -125,6 +125,27 @@ def test_a_parking_plan_reaches_the_goal_by_the_closed_form(car, inverse):
         assert found["lower"].worst == pytest.approx(phi.min(), abs=1e-3)
 
 
+def test_named_inputs_head_the_csv_and_read_back(car, tmp_path):
+    t = np.linspace(0.0, 1.0, 5)
+    c = np.column_stack([t, 0.5 * t, 0.1 * t, 0.2 * np.sin(t)])
+    u = np.column_stack([np.cos(t), np.sin(t)])
+    traj = dcji_pin.trajectory.Trajectory(t, c, u, tuple(car.robot.coordinate_names),
+                                          tuple(car.input_labels))
+    path = tmp_path / "trajectory.csv"
+    traj.to_csv(path)
+    assert path.read_text().splitlines()[0] == "t,x,y,theta,steering,v,omega"
+    for back in (dcji_pin.trajectory.Trajectory.from_csv(path, input_names=("v", "omega")),
+                 dcji_pin.trajectory.Trajectory.from_csv(path, n_inputs=2)):
+        assert back.coordinate_names == traj.coordinate_names
+        assert back.input_names == ("v", "omega")
+        np.testing.assert_array_equal(back.u, u)
+    # without a hint, a results.json beside the CSV says how many inputs there are
+    assert dcji_pin.trajectory.Trajectory.from_csv(path).u.shape == (5, 0)
+    (tmp_path / "results.json").write_text('{"trajectory": "trajectory.csv", '
+                                           '"inputs": ["v", "omega"]}')
+    np.testing.assert_array_equal(dcji_pin.trajectory.Trajectory.from_csv(path).c, c)
+
+
 def test_the_example_parks_and_reports_the_limits(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "example_car.py"), "--quick",
                            "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
