@@ -199,14 +199,15 @@ def _markdown(numbers: dict, manifest: dict, figures: dict[str, list[str]]) -> s
                       f"| {label} | pairs | DC shorter | median length ratio |",
                       "|---|---:|---:|---:|"]
                 L += [f"| {b['low']:.2f} to {b['high']:.2f} | {b['n']} | "
-                      f"{_pct(b['dc_shorter'])} | {_g(b['median'])} |" for b in where[key]]
+                      f"{_pct(b['dc_shorter'])} | {_g(b['median'], '.4f')} |"
+                      for b in where[key]]
             if e["worst"]:
                 names = [k for k in e["worst"][0] if k != "length_ratio"]
                 L += ["", f"{model}: the goals where DC loses most (largest length ratio):", "",
                       "| " + " | ".join(names) + " | length ratio |",
                       "|" + "---:|" * (len(names) + 1)]
                 L += ["| " + " | ".join(f"{w[n]:.3f}" for n in names)
-                      + f" | {w['length_ratio']:.3f} |" for w in e["worst"]]
+                      + f" | {w['length_ratio']:.4f} |" for w in e["worst"]]
     for model, links in figures.items():
         L += [""] + [f"![{Path(link).stem} ({model})]({link})" for link in links]
     return "\n".join(L) + "\n"
