@@ -77,8 +77,8 @@ def paper_section(study: Study, repeats: int) -> None:
                      for c in cells]),
               study.target(f"`dcji-pin paper`'s four cells ≤ {TARGET_PLANNING_SECONDS:g} s of "
                            f"planning, every cell ≤ 1e-6 on the continuous system", met,
-                           f"{total:.2f} s, median of {len(totals)}; largest continuous "
-                           f"error {e(worst)}"))
+                           f"{total:.2f} s, median of {len(totals)} (min {min(totals):.2f} "
+                           f"s); largest continuous error {e(worst)}"))
     study.records["paper"] = {"cells": cells, "planning_seconds": totals,
                               "planning_seconds_median": total, "worst_continuous_error": worst,
                               "target_seconds": TARGET_PLANNING_SECONDS,
@@ -97,6 +97,8 @@ def goal_summary(runs: list[GoalRun]) -> dict:
             "median_seconds": median([r.seconds for r in ok]),
             "max_seconds": max((r.seconds for r in ok), default=float("nan")),
             "median_first_grid_seconds": median([r.first_grid_seconds for r in ok]),
+            "median_certification_share": median([1.0 - r.first_grid_seconds / r.seconds
+                                                  for r in ok]),
             "median_rollouts": median([r.rollouts for r in ok]),
             "max_rollouts": max((r.rollouts for r in ok), default=0),
             "refined": sum(r.refined for r in ok),
@@ -126,13 +128,17 @@ def goals_section(study: Study, n: int) -> list[GoalRun]:
               f"for DC and MP), default options. Times and counts are over the successes; "
               f"'first grid' is the part of a plan spent on the first (100-step) grid, the "
               f"rest is the certification (the DOP853 check and, where needed, the "
-              f"refinement); 'refined' counts the plans whose final grid is finer.",
+              f"refinement), whose share of each plan's time is a ratio within one plan (less "
+              f"sensitive to the machine's load); 'refined' counts the plans whose final grid "
+              f"is finer.",
               Table(["model", "inverse", "successes", "failures", "median s", "max s",
-                     "median s, first grid", "rollouts median / max", "refined",
+                     "median s, first grid", "certification's share, median",
+                     "rollouts median / max", "refined",
                      "final steps median / max", "max ‖e‖ continuous"],
                     [[s["model"], s["inverse"].upper(), f"{s['successes']}/{s['total']}",
                       failures_text(s["failures"]), num(s["median_seconds"]),
                       num(s["max_seconds"]), num(s["median_first_grid_seconds"]),
+                      num(100 * s["median_certification_share"], ".0f") + " %",
                       f"{num(s['median_rollouts'], 'g')} / {s['max_rollouts']}", s["refined"],
                       f"{num(s['median_steps'], 'g')} / {s['max_steps']}",
                       e(s["max_continuous_error"])] for s in summaries]),

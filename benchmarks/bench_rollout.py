@@ -160,7 +160,8 @@ def run(quick: bool) -> Study:
     steps = 24 if quick else DEFAULT_STEPS
     study = Study("rollout", "One rollout: the generic path, the closed forms, scaling")
     progress("rollout: generic against closed forms")
-    pairs = [closed_form(inputs, steps, 3 if quick else 15, 200 if quick else 2000)
+    repeats = 3 if quick else 25
+    pairs = [closed_form(inputs, steps, repeats, 200 if quick else 2000)
              for inputs in ("body", "joint")]
     recs, stages = [p[0] for p in pairs], [p[1] for p in pairs]
     worst = max(recs, key=lambda r: r["ratio"])
@@ -169,7 +170,7 @@ def run(quick: bool) -> Study:
               f"One rollout (K, J, R; trident snake, the paper's problem, λ seeded) of the "
               f"generic Pinocchio path and of the paper's closed forms in vectorised numpy "
               f"(`scripts/trident_closed_form.py`), same RK4 with {steps} steps, timed "
-              f"interleaved (best of {3 if quick else 15} each); K, J, R agree to rounding:",
+              f"interleaved (best of {repeats} each); K, J, R agree to rounding:",
               Table(["robot", "steps", "s", "generic [ms]", "closed form [ms]", "ratio",
                      "K diff", "J rel. diff", "R rel. diff"],
                     [[r["robot"], r["steps"], r["s"], ms(r["seconds_generic"]),
@@ -194,7 +195,7 @@ def run(quick: bool) -> Study:
               ("trident_snake_body", "trident_snake_joint", "diff_drive", "diff_drive_unicycle",
                "tiago"))
     sc = scaling((2, 4) if quick else (2, 4, 7, 12), (12, 24) if quick else (100, 300, 1000),
-                 robots, steps, 2 if quick else 7)
+                 robots, steps, 2 if quick else 15)
     study.add("### Scaling",
               f"One rollout (K, J, R, and K alone, timed interleaved) against s (trident "
               f"snake, body inputs, {steps} steps), the step count (s = 15) and the robot "

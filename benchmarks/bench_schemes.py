@@ -137,7 +137,8 @@ def run(quick: bool) -> Study:
     study.add(f"The paper's four cells (as `dcji-pin paper` builds them; {steps} RK4 steps at "
               "first, tol 1e-9 on the grid, tol_continuous 1e-6) by the paper's Euler scheme "
               "(γΔθ = 0.1), the adaptive flow in θ (`flow`, DOP853) and the default "
-              f"`homotopy`, each against the flow limit (`flow`, flow_rtol = {flow_limit['flow_rtol']:g}, "
+              f"`homotopy`, each against the flow limit (`flow`, flow_rtol = "
+              f"{flow_limit['flow_rtol']:g}, "
               f"`refine = \"replan\"`: the flow's limit on the certified grid). Lengths are "
               f"those of the accurate motion; seconds are the best of {repeats}; rollouts "
               f"include the certification's.",

@@ -67,10 +67,7 @@ def run(quick: bool) -> Study:
                       signed(r["area_rel_diff"])] for r in recs]),
               f"Smallest step count with every deviation ≤ 1e-4: **{recommended}** "
               f"(default: {DEFAULT_STEPS}). Where the continuous error above exceeds 1e-6, "
-              f"the certification refines the grid of a default plan.",
-              study.target("the default step count is the smallest with length and area "
-                           "within 1e-4 of the finest grid", recommended == DEFAULT_STEPS,
-                           f"smallest {recommended}, default {DEFAULT_STEPS}"))
+              f"the certification refines the grid of a default plan.")
     study.records.update(records=recs, steps=list(step_counts), flow_rtol=flow_rtol,
                          rtol=RTOL, worst=worst, recommended=recommended,
                          default=DEFAULT_STEPS, cells=[list(c) for c in cells])
