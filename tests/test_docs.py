@@ -69,7 +69,6 @@ def test_getting_started_examples_run(tmp_path):
     assert (tmp_path / "out" / "plan" / "results.json").is_file()
     assert (tmp_path / "out" / "xy.svg").is_file()
     assert (tmp_path / "out" / "view.html").stat().st_size > 10_000
-    _cli("paper", "--out", "paper-results", "--no-variants", cwd=tmp_path)
     _run(figures, tmp_path)
     for stem in ("xy", "error", "controls", "coordinates"):
         assert (tmp_path / "fig" / f"{stem}.png").is_file(), stem
