@@ -18,7 +18,8 @@ refined and λ corrected on it:
    tol_continuous / 4 for Newton (room for the correction's own change of λ) and
    ``replan_error`` · ‖e0‖ / 4 for a replan (the replanned flow limit then needs at most a
    Newton correction of that size);
-3. the continuous error is measured again.
+3. the continuous error is measured again. One certification replans at most once; later
+   refinements are Newton corrections.
 
 J stays the exact derivative of the K computed on every grid (the discrete variational
 equation of :mod:`dcji_pin.rollout`). A plan that still misses at ``steps_max`` raises
@@ -122,6 +123,7 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
     opt, p = ctx.options, ctx.problem
     rtol, atol = opt.continuous_rtol, 0.1 * opt.continuous_rtol
     grids: list[GridCheck] = []
+    replanned = False
     while True:
         steps = ctx.rollout.steps
         try:
@@ -146,6 +148,8 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                                    ctx.partial())
         far = e_c > opt.replan_error * ctx.e0_norm
         how = opt.refine if opt.refine != "auto" else ("replan" if far else "newton")
+        if how == "replan" and replanned and opt.refine == "auto":
+            how = "newton"
         target = opt.replan_error * ctx.e0_norm if how == "replan" and far else opt.tol_continuous
         refined = next_steps(steps, e_c, target, opt.steps_max)
         ctx.events.append(f"continuous error {e_c:.3e} > tol_continuous = "
@@ -160,4 +164,5 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
             except (PlanningError, NonholonomicSystemError) as exc:
                 ctx.events.append(f"Newton on {refined} steps failed ({exc}); replanned "
                                   f"from lam0")
+        replanned = True
         lam, E, iterations = replan(ctx)

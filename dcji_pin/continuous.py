@@ -36,6 +36,13 @@ RTOL = 1e-11
 """Relative tolerance of the continuous integration (DOP853)."""
 ATOL = 1e-12
 """Absolute tolerance of the continuous integration [m, rad]."""
+MAX_EVALUATIONS = 200_000
+"""Right-hand-side evaluations after which an integration counts as failed (a motion that
+nears a singular configuration makes DOP853's steps shrink without end)."""
+
+
+class _Budget(Exception):
+    """The integration ran out of evaluations."""
 
 
 @dataclass(frozen=True)
@@ -84,7 +91,8 @@ def _q_of(system: System):
 
 
 def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
-              rtol: float = RTOL, atol: float = ATOL) -> ContinuousMotion:
+              rtol: float = RTOL, atol: float = ATOL,
+              max_evaluations: int = MAX_EVALUATIONS) -> ContinuousMotion:
     """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853.
 
     Args:
@@ -95,10 +103,11 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         rtol, atol: the integrator's tolerances (the error it controls is local; with the
             defaults the end point is accurate to ~1e-10 on the shipped models, far below the
             planner's default ``tol_continuous`` = 1e-6).
+        max_evaluations: the evaluation budget (:data:`MAX_EVALUATIONS`).
 
     Raises:
         IntegrationError: the integrator failed (its step fell below the machine's
-            resolution, or the motion became non-finite).
+            resolution, it used up ``max_evaluations``, or the motion became non-finite).
         SingularInputError / ConstraintRankError: the motion reaches a singular
             configuration of the system.
     """
@@ -109,13 +118,24 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
     tape = StageTape(system, 1)  # v = G(q)u by one LU of N(q), as a rollout's stage
     velocity, functions = tape.velocity, basis.functions
 
+    count = [0]
+
     def rhs(t, c):
+        count[0] += 1
+        if count[0] > max_evaluations:
+            raise _Budget
         tape.n = 0
         return velocity(q_of(c), functions(t) @ Lam.T)
 
-    with np.errstate(over="ignore", invalid="ignore"):
-        sol = solve_ivp(rhs, (0.0, basis.T), np.asarray(c0, dtype=float), method="DOP853",
-                        rtol=rtol, atol=atol, dense_output=True)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = solve_ivp(rhs, (0.0, basis.T), np.asarray(c0, dtype=float), method="DOP853",
+                            rtol=rtol, atol=atol, dense_output=True)
+    except _Budget:
+        raise IntegrationError(float("nan"), float("nan"), 0,
+                               f"the continuous integration used up its {max_evaluations} "
+                               f"evaluations: the motion nears a singular configuration of "
+                               f"the system") from None
     c_T = sol.y[:, -1].copy()
     if not sol.success or not np.all(np.isfinite(c_T)):
         raise IntegrationError(float("nan"), float("nan"), 0,

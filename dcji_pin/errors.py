@@ -28,6 +28,7 @@ what went wrong without parsing a message.
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
         ├── IterationLimit         no convergence within the limit (iterations, error)
+        ├── Stalled                ‖e‖ has not dropped over a window (iteration, error, best)
         └── IntegrationError       controls miss the goal on the continuous system (error, steps)
 """
 
@@ -58,6 +59,7 @@ __all__ = [
     "SingularInputError",
     "SingularJacobian",
     "SingularMatrixError",
+    "Stalled",
     "SweepError",
     "URDFError",
     "UnsupportedJoint",
@@ -385,13 +387,15 @@ class SingularJacobian(PlanningError):
         threshold: the threshold it fell below.
     """
 
-    def __init__(self, iteration: int, sigma_min: float, threshold: float, result: object = None):
+    def __init__(self, iteration: int, sigma_min: float, threshold: float, result: object = None,
+                 hint: str = ""):
         self.iteration = iteration
         self.sigma_min = float(sigma_min)
         self.threshold = float(threshold)
+        self.hint = hint
         super().__init__(
             f"singular Jacobian at iteration {iteration}: sigma_min of the mobility matrix "
-            f"= {self.sigma_min:.3e} <= {self.threshold:.1e}",
+            f"= {self.sigma_min:.3e} <= {self.threshold:.1e}" + (f"; {hint}" if hint else ""),
             result,
         )
 
@@ -428,6 +432,28 @@ class IterationLimit(PlanningError):
             f"iteration limit {iterations} reached with ‖e‖ = {error:.3e} > tol = {tol:.1e}",
             result,
         )
+
+
+class Stalled(PlanningError):
+    """‖e‖ has not dropped over a window of iterations: the plan stopped early.
+
+    Attributes:
+        iteration: the iteration at which it stopped.
+        error: ‖e‖ there.
+        best: the smallest ‖e‖ reached, at iteration ``best_iteration``.
+        window: the window [iterations] without a drop of ‖e‖ by 1 %.
+    """
+
+    def __init__(self, iteration: int, error: float, best: float, best_iteration: int,
+                 window: int, result: object = None):
+        self.iteration = iteration
+        self.error = float(error)
+        self.best = float(best)
+        self.best_iteration = best_iteration
+        self.window = window
+        super().__init__(f"stalled at iteration {iteration}: ‖e‖ = {self.error:.3e} has not "
+                         f"dropped below 0.99 × {self.best:.3e} (iteration {best_iteration}) "
+                         f"in {window} iterations", result)
 
 
 class IntegrationError(PlanningError):

@@ -65,6 +65,14 @@ class PlannerOptions:
             which the grid counts as far off and the plan is made again on a finer one.
         continuous_rtol: the relative tolerance of the independent integrator (its absolute
             tolerance is continuous_rtol / 10).
+        stall_window: Euler and Newton iterations: :class:`~dcji_pin.errors.Stalled` when
+            ‖e‖ has not dropped by 1 % over this many iterations.
+        rest_perturbation: the start-at-rest rule: when the mobility matrix at λ0 is
+            singular, start from λ0 + rest_perturbation · ξ, ξ ~ N(0, I_s) seeded by
+            ``seed`` (:meth:`~dcji_pin.schemes.base.Continuation.start`); 0 turns it off.
+        restarts: how many bent paths the planner tries when the scheme fails on the
+            straight one (a waypoint in the output space, :func:`dcji_pin.planner.plan`).
+        seed: the seed of the start-at-rest rule and of the waypoints (reproducible).
     """
 
     inverse: str = "dc"
@@ -90,6 +98,10 @@ class PlannerOptions:
     refine: str = "auto"
     replan_error: float = 1e-5
     continuous_rtol: float = 1e-11
+    stall_window: int = 50
+    rest_perturbation: float = 0.1
+    restarts: int = 4
+    seed: int = 0
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -105,6 +117,14 @@ class PlannerOptions:
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
+        for name, low in (("stall_window", 1), ("restarts", 0), ("seed", 0)):
+            x = getattr(self, name)
+            if isinstance(x, bool) or not (isinstance(x, (int, np.integer)) and x >= low):
+                raise ProblemError(name, x, f"must be an integer >= {low}")
+        if not (isinstance(self.rest_perturbation, (int, float))
+                and math.isfinite(self.rest_perturbation) and self.rest_perturbation >= 0):
+            raise ProblemError("rest_perturbation", self.rest_perturbation,
+                               "must be a finite number >= 0")
         if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
                 and self.damping >= 0):
             raise ProblemError("damping", self.damping, "must be a finite number >= 0")

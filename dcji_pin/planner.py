@@ -7,6 +7,12 @@ e(θ) = e0 e^{−γθ}; the plan is its limit θ → ∞. :func:`plan` runs one 
 (:mod:`dcji_pin.certify`), refining the grid as needed, and returns a :class:`PlanResult`
 whose trajectory and metrics are those of the accurate motion.
 
+When the scheme fails on the straight output segment from K(λ0) to y_d (or its plan does
+not certify), the planner tries up to ``options.restarts`` bent paths: a seeded waypoint
+y_m in the output space (:func:`waypoint`), planned to from λ0 and then on to y_d from
+there; ``PlanResult.strategy`` says which path produced the plan. If every path fails, the
+first failure is raised, with the attempts in ``error.result["attempts"]``.
+
 It stops with a specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the
 mobility matrix below ``singular_rtol`` · σ_max), :class:`~dcji_pin.errors.Diverged`
 (non-finite values, or ‖e‖ > ``divergence_factor`` · ‖e0‖),
@@ -24,7 +30,18 @@ from pathlib import Path
 import numpy as np
 
 from .certify import Certificate, certify
-from .errors import Diverged, PlanningError
+from .errors import (
+    ConstraintRankError,
+    Diverged,
+    IntegrationError,
+    IterationLimit,
+    PlanningError,
+    SingularInputError,
+    SingularJacobian,
+    Stalled,
+)
+from .inverses import make_inverse
+from .limits import LimitViolation, limit_violations
 from .metrics import metrics as path_metrics
 from .options import SCHEMES, PlannerOptions, with_options
 from .problem import Problem, model_reference
@@ -37,7 +54,7 @@ FORMAT_VERSION = 2
 """Its ``format_version`` (2: the certified end point, λ in the history)."""
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
-           "PlannerOptions", "PlanningError", "Problem", "plan", "with_options"]
+           "PlannerOptions", "PlanningError", "Problem", "plan", "waypoint", "with_options"]
 
 
 @dataclass
@@ -65,6 +82,12 @@ class PlanResult:
             ``rows_sigma_min_t`` [s] (the smallest σ_min of N(q) = [A; S] along the final
             motion: small near the system's singular set), ``speed_max`` and ``speed_max_t``
             (the largest ‖G(q)u‖ along the final motion).
+        strategy: how the plan was found: ``path`` "straight" (the scheme on the straight
+            output segment) or "waypoint" (a bent path, after the straight one failed:
+            ``waypoint``, ``lam_waypoint``, and the failed ``attempts``), and ``lam0`` (the
+            λ0 the scheme started from, after the start-at-rest rule).
+        limit_violations: every URDF joint limit the motion crosses (on the final grid's
+            nodes; :func:`dcji_pin.limits.limit_violations`), empty when none.
     """
 
     problem: Problem
@@ -80,6 +103,8 @@ class PlanResult:
     events: list[str] = field(default_factory=list)
     certificate: Certificate | None = None
     conditioning: dict[str, float] = field(default_factory=dict)
+    strategy: dict = field(default_factory=dict)
+    limit_violations: list[LimitViolation] = field(default_factory=list)
 
     @property
     def continuous_error(self) -> float:
@@ -140,6 +165,8 @@ class PlanResult:
             "events": list(self.events),
             "certification": self.certificate.to_dict(),
             "conditioning": dict(self.conditioning),
+            "strategy": dict(self.strategy),
+            "limit_violations": [v.as_dict() for v in self.limit_violations],
             "history": [asdict(h) for h in self.history],
             "trajectory": "trajectory.csv",
         }
@@ -175,6 +202,74 @@ def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[
             "speed_max": float(speed[i_speed]), "speed_max_t": float(traj.t[i_speed])}
 
 
+RECOVERABLE = (Diverged, SingularJacobian, IterationLimit, Stalled, IntegrationError,
+               SingularInputError, ConstraintRankError)
+"""The failures after which the planner tries bent paths (``options.restarts``)."""
+
+
+def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
+    """The k-th waypoint (k = 1, 2, …) of a bent output path from y0 to y_d, (r,).
+
+    y_m = y0 + ½ (y_d − y0) + ‖y_d − y0‖ ξ_k, ξ_k ~ U(−1, 1)^r from
+    ``numpy.random.default_rng([seed, k])``: the midpoint, moved by up to the whole distance
+    in each output component (reproducible). The scale was chosen on seeded joint-input
+    trident snake goals that fail on the straight path: half the distance recovered 2 of 5,
+    the whole distance 4 of 5.
+    """
+    xi = np.random.default_rng([seed, k]).uniform(-1.0, 1.0, goal.size)
+    return y0 + 0.5 * (goal - y0) + float(np.linalg.norm(goal - y0)) * xi
+
+
+def _run(ctx: Continuation, scheme):
+    """Plan and certify on the straight output path; after a failure, on bent paths.
+
+    Returns (λ, its rollout, iterations, :class:`~dcji_pin.certify.Certificate`, strategy).
+    """
+    problem, options = ctx.problem, ctx.options
+    try:
+        lam, E, iterations = scheme(ctx)
+        return (*certify(ctx, lam, E, iterations, scheme), {"path": "straight"})
+    except RECOVERABLE as exc:
+        if options.restarts == 0:
+            raise
+        first = exc
+    attempts = [{"path": "straight", "failure": type(first).__name__, "message": str(first)}]
+
+    at_waypoint: dict[str, np.ndarray] = {}
+
+    def legs(y_m: np.ndarray):
+        """The scheme from λ0 to the waypoint, then from there to y_d (on ctx's grid)."""
+        try:
+            ctx.goal, ctx.lam0 = y_m, problem.lam0
+            lam_m, _, _ = scheme(ctx)
+            at_waypoint["lam"] = lam_m
+            ctx.goal, ctx.lam0 = problem.goal, lam_m
+            return scheme(ctx)
+        finally:
+            ctx.goal, ctx.lam0 = problem.goal, problem.lam0
+
+    for k in range(1, options.restarts + 1):
+        y_m = waypoint(ctx.y0, problem.goal, options.seed, k)
+        ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
+                          f"bent path {k} through the waypoint "
+                          f"{np.array2string(y_m, precision=4)}")
+        ctx.inverse = make_inverse(options.inverse, options.damping)
+        ctx.use_grid(options.steps)
+        try:
+            lam, E, iterations = legs(y_m)
+            out = certify(ctx, lam, E, iterations, lambda _ctx, y_m=y_m: legs(y_m))
+            return (*out, {"path": "waypoint", "waypoint": y_m.tolist(),
+                           "lam_waypoint": at_waypoint["lam"].tolist(), "attempts": attempts})
+        except RECOVERABLE as exc:
+            attempts.append({"path": f"waypoint {k}", "waypoint": y_m.tolist(),
+                             "failure": type(exc).__name__, "message": str(exc)})
+    first.args = (f"{first}; {options.restarts} bent paths through waypoints failed too",)
+    if isinstance(getattr(first, "result", None), dict):
+        first.result.update(attempts=attempts, history=list(ctx.history),
+                            events=list(ctx.events))
+    raise first
+
+
 def plan(problem: Problem, options: PlannerOptions | None = None,
          progress: ProgressFn | None = None) -> PlanResult:
     """Plan a motion: find λ with k(q(T)) = y_d on the continuous system, by continuation.
@@ -194,8 +289,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     options = (options or PlannerOptions()).validate()
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
-    lam, E, iterations = scheme(ctx)
-    lam, E, iterations, cert = certify(ctx, lam, E, iterations, scheme)
+    lam, E, iterations, cert, strategy = _run(ctx, scheme)
     final_error = float(np.linalg.norm(E.K - problem.goal))
     if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout
         raise Diverged(iterations, final_error, "the final rollout is not finite", ctx.partial())
@@ -203,5 +297,8 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     conditioning = _conditioning(ctx, lam, traj)
     seconds = time.perf_counter() - ctx.t0
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
+    strategy["lam0"] = ctx.lam0_used.tolist()
+    violations = limit_violations(problem.system.robot, traj)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
-                      seconds, ctx.history, traj, mets, ctx.events, cert, conditioning)
+                      seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
+                      violations)

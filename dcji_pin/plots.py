@@ -54,6 +54,7 @@ __all__ = [
     "RobotSketch",
     "constrained_frames",
     "plot_controls",
+    "plot_convergence",
     "plot_coordinates",
     "plot_error",
     "plot_xy",
@@ -513,4 +514,41 @@ def plot_coordinates(traj: Trajectory, path: str | os.PathLike | None = None,
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("t [s]")
+    return _finish(fig, path, formats)
+
+
+def plot_convergence(errors: Sequence[float] | np.ndarray,
+                     sigma_min: Sequence[float] | np.ndarray,
+                     path: str | os.PathLike | None = None,
+                     label: str | None = None,
+                     formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
+    """‖e‖ per iteration beside σ_min of the mobility matrix per iteration (why a plan is
+    hard: σ_min falls where the motion nears a singular endogenous configuration).
+
+    Args:
+        errors: ‖e_k‖ per iteration, (K,), in the output's units.
+        sigma_min: σ_min of the mobility matrix per iteration, (K,) (nan where the scheme
+            did not compute it; left out).
+        path: output path stem, or ``None``; label: the legend label; formats: as
+            :func:`plot_xy`.
+
+    Returns:
+        The figure: two axes side by side, both log scale.
+    """
+    fig = Figure(figsize=(10.0, 4.0))
+    _margins(fig)
+    ax_e, ax_s = fig.subplots(1, 2)
+    plot_error(errors, ax=ax_e, label=label)
+    s = np.asarray(sigma_min, dtype=float).ravel()
+    it = np.arange(s.size)
+    keep = np.isfinite(s) & (s > 0)
+    ax_s.plot(it[keep], s[keep], marker=".", color="tab:orange", label=label)
+    ax_s.set_yscale("log")
+    ax_s.yaxis.set_major_locator(LogLocator(base=10.0, numticks=8))
+    ax_s.yaxis.set_major_formatter(FuncFormatter(_log_label))
+    ax_s.yaxis.set_minor_formatter(NullFormatter())
+    ax_s.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax_s.set_xlabel("iteration")
+    ax_s.set_ylabel("σ_min of the mobility matrix")
+    ax_s.grid(True, which="major", alpha=0.3)
     return _finish(fig, path, formats)

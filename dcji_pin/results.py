@@ -6,10 +6,11 @@ A result folder holds::
                         T, basis, options, metrics, events, history (one entry per iteration)
     trajectory.csv      t, the model's named coordinates (x, y, theta, ... — θ continuous),
                         u1..um (:meth:`Trajectory.to_csv <dcji_pin.trajectory.Trajectory.to_csv>`)
-    xy.png, xy.svg      the base's XY path with the robot drawn along it (planar base only)
-    error.png, .svg     ‖e‖ per iteration (log scale)
-    controls.png, .svg  u(t)
-    coordinates.png, .svg  the joint coordinates and θ against t
+    xy.png              the base's XY path with the robot drawn along it (planar base only)
+    error.png           ‖e‖ and σ_min of the mobility matrix per iteration (log scale)
+    controls.png        u(t)
+    coordinates.png     the joint coordinates and θ against t
+    (each figure also as .svg with ``svg=True``, ``dcji-pin plan --svg``)
 
 :func:`save_plan` builds the folder under a temporary name and renames it into place
 (:func:`dcji_pin.io.atomic_directory`): an error or Ctrl-C leaves either the old folder or the
@@ -110,8 +111,8 @@ def check_output_folder(out_dir: str | os.PathLike) -> Path:
     return target
 
 
-def _write_plots(result: PlanResult, folder: Path) -> list[str]:
-    """The figures of a plan into ``folder``; returns the file names written."""
+def _write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> list[str]:
+    """The figures of a plan into ``folder`` in ``formats``; returns the file names written."""
     from . import plots  # matplotlib only when plots are asked for
 
     problem = result.problem
@@ -120,26 +121,28 @@ def _write_plots(result: PlanResult, folder: Path) -> list[str]:
     label = LABELS.get(result.options.inverse, result.options.inverse)
     stems: list[str] = []
     if system.robot.has_planar_base and {"x", "y"} <= set(traj.coordinate_names):
-        # the goal marks the XY plot only when the output is the base pose (x, y, θ)
-        goal = problem.goal if system.output_map.spec.type == "base_pose" else None
-        plots.plot_xy({label: traj}, system.robot, folder / "xy",
-                      goal=goal)
+        # the goal marks the XY plot when the output starts with the base pose (x, y, θ)
+        names = list(system.output_map.names)
+        goal = problem.goal[:3] if names[:3] == ["x", "y", "theta"] else None
+        plots.plot_xy({label: traj}, system, folder / "xy", goal=goal, formats=formats)
         stems.append("xy")
-    plots.plot_error(result.errors, folder / "error", label=label)
-    plots.plot_controls(traj, folder / "controls")
-    plots.plot_coordinates(traj, folder / "coordinates")
+    plots.plot_convergence(result.errors, [h.sigma_min for h in result.history],
+                           folder / "error", label=label, formats=formats)
+    plots.plot_controls(traj, folder / "controls", formats=formats)
+    plots.plot_coordinates(traj, folder / "coordinates", formats=formats)
     stems += ["error", "controls", "coordinates"]
-    return [f"{stem}.{ext}" for stem in stems for ext in ("png", "svg")]
+    return [f"{stem}.{ext}" for stem in stems for ext in formats]
 
 
 def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True,
-              model: str | None = None) -> Path:
+              model: str | None = None, svg: bool = False) -> Path:
     """Write a plan's result folder (results.json, trajectory.csv, plots), atomically.
 
     Args:
         result: what :func:`~dcji_pin.planner.plan` returned.
         out_dir: the result folder; created, or replaced if it is already a result folder.
-        plots: also write the figures (PNG + SVG; see the module docstring).
+        plots: also write the figures (PNG; see the module docstring).
+        svg: write every figure as SVG too.
         model: what to record as ``model`` (default: :func:`model_reference` of the
             problem's model file).
 
@@ -159,7 +162,8 @@ def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True
     try:
         with atomic_directory(target) as tmp:
             result.trajectory.to_csv(tmp / TRAJECTORY_FILE)
-            summary["plots"] = _write_plots(result, tmp) if plots else []
+            formats = ("png", "svg") if svg else ("png",)
+            summary["plots"] = _write_plots(result, tmp, formats) if plots else []
             text = json.dumps(_jsonable(summary), indent=2, allow_nan=False)
             atomic_write_text(tmp / RESULTS_FILE, text + "\n")
     except OSError as exc:

@@ -57,7 +57,7 @@ def test_plan_reaches_the_goal(default_plan):
     assert row["t"] == 2.0
     for stem in ("xy", "error", "controls", "coordinates"):
         assert (folder / f"{stem}.png").stat().st_size > 1000
-        assert (folder / f"{stem}.svg").is_file()
+        assert not (folder / f"{stem}.svg").exists()  # SVG only with --svg
 
 
 def test_summary_and_path_on_stdout(default_plan):

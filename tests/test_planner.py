@@ -53,7 +53,7 @@ def test_euler_error_decays_like_the_flow(problem):
 
 def test_iteration_limit_keeps_the_history(problem):
     with pytest.raises(IterationLimit) as info:
-        plan(problem, PlannerOptions(scheme="euler", max_iterations=3, steps=20))
+        plan(problem, PlannerOptions(scheme="euler", max_iterations=3, steps=20, restarts=0))
     assert info.value.iterations == 3
     assert len(info.value.result["history"]) == 4
     assert info.value.error > 1e-3

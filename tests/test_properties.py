@@ -260,7 +260,7 @@ def test_error_decays_exponentially_along_the_flow(name, direction, inverse):
     for a in (0.04, 0.02):
         n = round(0.8 / a)  # to γθ = 0.8
         opts = PlannerOptions(inverse=inverse, scheme="euler", gamma_dtheta=a,
-                              steps=ROLLOUT_STEPS, max_iterations=n, tol=1e-300)
+                              steps=ROLLOUT_STEPS, max_iterations=n, tol=1e-300, restarts=0)
         with pytest.raises(dcji_pin.errors.IterationLimit) as info:
             plan(prob, opts)
         history = info.value.result["history"]

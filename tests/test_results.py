@@ -30,8 +30,8 @@ from dcji_pin.viewer import ResultError as ViewerResultError
 ROOT = Path(__file__).resolve().parents[1]
 TOL = 1e-8
 OPTIONS = PlannerOptions(steps=60, tol=TOL)
-PLOT_FILES = {f"{s}.{e}" for s in ("xy", "error", "controls", "coordinates")
-              for e in ("png", "svg")}
+PLOT_FILES = {f"{s}.png" for s in ("xy", "error", "controls", "coordinates")}
+"""A result folder's figures: PNG unless SVG is asked for (``save_plan(svg=True)``)."""
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,16 @@ def leftovers(parent: Path) -> list[str]:
 
 
 # ---------------------------------------------------------------------- the folder
+def test_svg_only_when_asked(planned, tmp_path):
+    folder = save_plan(planned, tmp_path / "svg", svg=True)
+    svgs = {p.name for p in folder.glob("*.svg")}
+    assert svgs == {n.replace(".png", ".svg") for n in PLOT_FILES}
+    for svg in folder.glob("*.svg"):
+        assert b"<svg" in svg.read_bytes()[:2000]
+    assert set(json.loads((folder / RESULTS_FILE).read_text())["plots"]) == (
+        PLOT_FILES | svgs)
+
+
 def test_folder_holds_json_csv_and_plots(saved, planned):
     names = {p.name for p in saved.iterdir()}
     assert names == {RESULTS_FILE, TRAJECTORY_FILE} | PLOT_FILES

@@ -39,6 +39,7 @@ from dcji_pin.errors import (
     SingularInputError,
     SingularJacobian,
     SingularMatrixError,
+    UnsupportedJoint,
     URDFError,
 )
 from dcji_pin.inverses import Damped, DynamicallyConsistent, MoorePenrose, make_inverse
@@ -48,6 +49,8 @@ from dcji_pin.tape import stage
 
 ROOT = Path(__file__).resolve().parents[1]
 TRIDENT = ROOT / "urdf" / "trident_snake.urdf"
+PLAIN = {"restarts": 0, "rest_perturbation": 0.0}
+"""The plain scheme: no bent paths, no start-at-rest rule (tests of the scheme's own failures)."""
 DIFF_DRIVE = ROOT / "urdf" / "diff_drive.urdf"
 EXIT_PLANNING_FAILED = 1  # dcji_pin.cli.plan: the planner failed
 
@@ -220,7 +223,7 @@ def test_a_joint_that_is_not_1_dof_is_a_model_error(tmp_path):
     data["robot"]["urdf"] = str(urdf)
     with pytest.raises(ModelError) as info:
         dcji_pin.load(write_model(tmp_path, data))
-    assert type(info.value) is ModelError
+    assert isinstance(info.value, UnsupportedJoint)
     assert "joint 'free'" in str(info.value) and "lock_joints" in str(info.value)
 
 
@@ -438,7 +441,7 @@ def test_singular_start_raises_singular_jacobian(inverse, scheme):
     order), its mobility matrices have rank 2. Was a bare numpy LinAlgError."""
     problem = Problem.from_system(system("diff_drive"), lam0="zero", goal=[0.3, 0.3, 0.0])
     with pytest.raises(SingularJacobian) as info:
-        plan(problem, PlannerOptions(inverse=inverse, scheme=scheme, steps=10))
+        plan(problem, PlannerOptions(**PLAIN, inverse=inverse, scheme=scheme, steps=10))
     err = info.value
     assert err.sigma_min == 0.0 and err.threshold > 0.0
     assert err.sigma_min <= err.threshold
@@ -452,13 +455,13 @@ def test_singular_start_raises_singular_jacobian(inverse, scheme):
 
 def test_singular_start_switches_to_the_damped_inverse_on_request():
     problem = Problem.from_system(system("diff_drive"), lam0="zero", goal=[0.3, 0.3, 0.0])
-    result = plan(problem, PlannerOptions(steps=10, on_singular="damp"))
+    result = plan(problem, PlannerOptions(**PLAIN, steps=10, on_singular="damp"))
     assert result.success and np.all(np.isfinite(result.lam))
     assert "singular at iteration 0" in result.events[0]
     assert "damped inverse (mu = 0.001)" in result.events[0]
     # no damping, no fallback
     with pytest.raises(SingularJacobian) as info:
-        plan(problem, PlannerOptions(steps=10, on_singular="damp", damping=0.0))
+        plan(problem, PlannerOptions(**PLAIN, steps=10, on_singular="damp", damping=0.0))
     assert info.value.iteration == 0
 
 
@@ -467,7 +470,7 @@ def test_damping_cannot_move_along_a_direction_the_jacobian_does_not_see():
     so the damped step is exactly zero; the plan ends at the iteration limit, not in NaN."""
     problem = Problem.from_system(system("diff_drive"), lam0="zero")
     with pytest.raises(IterationLimit) as info:
-        plan(problem, PlannerOptions(scheme="euler", steps=10, on_singular="damp",
+        plan(problem, PlannerOptions(**PLAIN, scheme="euler", steps=10, on_singular="damp",
                                      max_iterations=3))
     assert info.value.error == pytest.approx(0.3, rel=1e-12)
     assert [h.error for h in info.value.result["history"]] == [info.value.error] * 4
@@ -486,7 +489,7 @@ def test_rank_of_the_constraints_changing_during_a_rollout(tmp_path):
         assert abs(c[s.robot.coordinate_index("joint_1")]) < 1e-12  # where the rows meet
         assert err.sigma[-1] < 1e-12
     with pytest.raises(ConstraintRankError):
-        plan(problem, PlannerOptions(steps=4))
+        plan(problem, PlannerOptions(**PLAIN, steps=4))
 
 
 def test_input_choice_turning_singular_along_the_path():
@@ -508,7 +511,9 @@ def test_singular_start_and_rank_change_on_the_command_line(capfd, tmp_path):
                         (parallel_rows(), "rank of the constraints A(q) is 1, expected 2")):
         model = write_model(tmp_path, data, f"{data['name']}.toml")
         out = tmp_path / "out"
-        assert main(plan_args(str(model), out, "--steps", "10")) == EXIT_PLANNING_FAILED
+        args = plan_args(str(model), out, "--steps", "10", "--restarts", "0",
+                         "--rest-perturbation", "0")
+        assert main(args) == EXIT_PLANNING_FAILED
         line = one_error_line(capfd, "dcji-pin: planning failed: ")
         assert words in line and line.endswith("no result written")
         assert not out.exists()
@@ -517,7 +522,8 @@ def test_singular_start_and_rank_change_on_the_command_line(capfd, tmp_path):
 # ============================================================ divergence, iteration limit
 def test_divergence_raises_diverged_with_the_partial_history():
     problem = Problem.from_system(system("trident_snake_body"))
-    opts = PlannerOptions(scheme="euler", gamma_dtheta=5.0, divergence_factor=2.0, steps=10)
+    opts = PlannerOptions(**PLAIN, scheme="euler", gamma_dtheta=5.0, divergence_factor=2.0,
+                          steps=10)
     with pytest.raises(Diverged) as info:
         plan(problem, opts)
     err = info.value
@@ -532,7 +538,7 @@ def test_an_overflowing_rollout_is_diverged_without_warnings(capfd, tmp_path):
     and no RuntimeWarning printed (the CLI's one line stays one line)."""
     problem = Problem.from_system(system("trident_snake_body"))
     with pytest.raises(Diverged) as info:
-        plan(problem, PlannerOptions(scheme="euler", gamma_dtheta=1e3))
+        plan(problem, PlannerOptions(**PLAIN, scheme="euler", gamma_dtheta=1e3))
     assert info.value.iteration == 1 and math.isnan(info.value.error)
     assert "non-finite" in str(info.value)
     assert capfd.readouterr().err == ""
@@ -548,7 +554,7 @@ def test_iteration_limit_of_the_homotopy_keeps_the_history():
     tests/test_cli_plan.py::test_planner_failure_exits_1_with_one_line_and_writes_nothing."""
     problem = Problem.from_system(system("trident_snake_body"))
     with pytest.raises(IterationLimit) as info:
-        plan(problem, PlannerOptions(max_iterations=3, steps=10))
+        plan(problem, PlannerOptions(**PLAIN, max_iterations=3, steps=10))
     err = info.value
     history = err.result["history"]
     assert err.iterations == 3 and err.tol == 1e-9 and err.error > err.tol
@@ -559,7 +565,7 @@ def test_iteration_limit_of_the_homotopy_keeps_the_history():
 # ================================================================ NaN is never a success
 @functools.cache
 def small_plan() -> PlanResult:
-    return plan(Problem.from_system(system("trident_snake_body")), PlannerOptions(steps=10))
+    return plan(Problem.from_system(system("trident_snake_body")), PlannerOptions(**PLAIN, steps=10))
 
 
 def test_a_result_with_nan_is_never_a_success():

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from ..errors import NonholonomicSystemError, PlanningError, ProblemError
+from ..limits import format_violations
 from ..options import REFINE, SCHEMES
 from ..planner import IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
@@ -90,9 +91,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--on-singular", default="raise", metavar="{raise,damp}",
                    help="on a singular mobility matrix: raise (fail) or damp (switch to the "
                         "damped inverse) (default: raise)")
+    p.add_argument("--restarts", metavar="N",
+                   help="bent paths (waypoints) to try when the straight path fails "
+                        f"(default: {PlannerOptions.restarts})")
+    p.add_argument("--rest-perturbation", metavar="X",
+                   help="the start-at-rest rule: perturb a singular λ0 by X·N(0, I); 0: off "
+                        f"(default: {PlannerOptions.rest_perturbation:g})")
+    p.add_argument("--seed", metavar="N",
+                   help="seed of the start-at-rest rule and the waypoints "
+                        f"(default: {PlannerOptions.seed})")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
+    p.add_argument("--svg", action="store_true", help="write every plot as SVG too (slower)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
@@ -144,10 +155,16 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
             if not (math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
             changes[name] = x
-    for name in ("steps", "max_iterations", "steps_max"):
-        n = _integer(getattr(args, name), name, 1)
+    for name, low in (("steps", 1), ("max_iterations", 1), ("steps_max", 1), ("restarts", 0),
+                      ("seed", 0)):
+        n = _integer(getattr(args, name), name, low)
         if n is not None:
             changes[name] = n
+    rest = _number(args.rest_perturbation, "rest_perturbation")
+    if rest is not None:
+        if not (math.isfinite(rest) and rest >= 0):
+            raise ProblemError("rest_perturbation", rest, "must be a finite number >= 0")
+        changes["rest_perturbation"] = rest
     if "steps_max" not in changes:
         changes["steps_max"] = max(PlannerOptions.steps_max, changes.get("steps", 0))
     return PlannerOptions(**changes).validate()
@@ -209,6 +226,12 @@ def format_summary(result, model_name: str) -> str:
             for k, v in result.metrics.items()))
     for event in result.events:
         lines.append(f"event        {event}")
+    for line in format_violations(result.limit_violations):
+        lines.append(f"limits       {line}")
+    if result.strategy.get("path") == "waypoint":
+        lines.append(f"strategy     a bent path through the waypoint "
+                     f"{', '.join(f'{v:.4g}' for v in result.strategy['waypoint'])} (the straight "
+                     f"path failed: {result.strategy['attempts'][0]['failure']})")
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
                  f"{cond['rows_sigma_min_t']:.3g} s, max |G(q)u| = {cond['speed_max']:.3g} at "
@@ -231,7 +254,7 @@ def run(args: argparse.Namespace) -> int:
     except (PlanningError, NonholonomicSystemError) as exc:
         print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)
         return EXIT_PLANNING_FAILED
-    folder = save_plan(result, out, plots=not args.no_plots)
+    folder = save_plan(result, out, plots=not args.no_plots, svg=args.svg)
     print(format_summary(result, name))
     print(folder)
     return 0

@@ -9,13 +9,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import Diverged, IterationLimit, SingularJacobian, SingularMatrixError
+from ..errors import Diverged, IterationLimit, SingularJacobian, SingularMatrixError, Stalled
 from ..inverses import Damped, JacobianInverse, make_inverse
 from ..options import PlannerOptions
 from ..problem import Problem
 from ..rollout import Endogenous, Rollout
 
-__all__ = ["Continuation", "IterationRecord", "ProgressFn"]
+__all__ = ["STEP_MAX", "Continuation", "IterationRecord", "ProgressFn"]
+
+STEP_MAX = 1e8
+"""A step ‖Δλ‖ beyond STEP_MAX · max(‖λ‖, ‖λ0‖, 1) is divergence (:meth:`Continuation.step`)."""
 
 
 @dataclass
@@ -58,6 +61,11 @@ class Continuation:
     A scheme is a function ``run(ctx: Continuation) -> (λ, Endogenous at λ, iterations)``
     (:mod:`dcji_pin.schemes`). :meth:`use_grid` swaps the rollout for one on another RK4
     grid (the certification's refinement); the rollout count runs on over the swap.
+
+    Attributes:
+        goal: the output the schemes drive K to, (r,): the problem's y_d, or a waypoint of
+            the planner's bent path (:func:`dcji_pin.planner.plan`).
+        lam0: where :meth:`start` begins, (s,): the problem's λ0, or a previous leg's λ.
     """
 
     def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
@@ -71,6 +79,11 @@ class Continuation:
         self.events: list[str] = []
         self.t0 = time.perf_counter()
         self.e0_norm = float("nan")
+        self.goal = problem.goal
+        self.lam0 = problem.lam0
+        self.lam0_used = problem.lam0  # after the start-at-rest rule, if it applied
+        self.y0 = np.full(problem.system.r, np.nan)  # K(λ0), once start() ran
+        self._best = (math.inf, 0)  # (‖e‖, iteration) of the last drop by 1 %
 
     @property
     def rollouts(self) -> int:
@@ -95,7 +108,15 @@ class Continuation:
         return E
 
     def error(self, E: Endogenous, target: np.ndarray | None = None) -> np.ndarray:
-        return E.K - (self.problem.goal if target is None else target)
+        return E.K - (self.goal if target is None else target)
+
+    def regular(self, E: Endogenous) -> bool:
+        """Whether the chosen inverse's mobility matrix at E is regular (σ_min test)."""
+        try:
+            res = self.inverse.inverse(E.J, E.R)
+        except SingularMatrixError:
+            return False
+        return bool(res.sigma_min > self.options.singular_rtol * res.sigma_max)
 
     def sharp(self, E: Endogenous, iteration: int):
         try:
@@ -113,8 +134,14 @@ class Continuation:
                                    f"inverse (mu = {self.options.damping:g})")
                 res = self.inverse.inverse(E.J, E.R)
             elif singular or not isinstance(self.inverse, Damped):
+                hint = ("J(λ0) is singular — a robot at rest (λ0 = 0) is one such start: give a "
+                        "λ0 that moves it (lam0 in the model file's [problem], "
+                        "Problem.from_system(lam0=...)), set PlannerOptions.rest_perturbation "
+                        "> 0 (the start-at-rest rule), or on_singular='damp' "
+                        "(--on-singular damp)") if iteration == 0 else ""
                 raise SingularJacobian(iteration, res.sigma_min,
-                                       self.options.singular_rtol * res.sigma_max, self.partial())
+                                       self.options.singular_rtol * res.sigma_max, self.partial(),
+                                       hint)
         return res
 
     def record(self, iteration: int, err: float, lam: np.ndarray, step: float,
@@ -126,22 +153,67 @@ class Continuation:
         if self.progress is not None:
             self.progress(rec)
 
-    def check(self, iteration: int, err: float) -> None:
+    def check(self, iteration: int, err: float, stall: bool = True) -> None:
+        """Diverged on a non-finite or growing ‖e‖; with ``stall``, Stalled when ‖e‖ has not
+        dropped by 1 % over ``stall_window`` iterations (the homotopy's corrector residual and
+        the flow's trial points are checked without it)."""
         if not math.isfinite(err):
             raise Diverged(iteration, err, "the error is not finite", self.partial())
         if err > self.options.divergence_factor * max(self.e0_norm, 1.0):
             raise Diverged(iteration, err, f"‖e‖ grew beyond {self.options.divergence_factor:g}"
                                            f" × max(‖e0‖, 1)", self.partial())
+        if not stall:
+            return
+        best, at = self._best
+        if err < 0.99 * best:
+            self._best = (err, iteration)
+        elif iteration - at >= self.options.stall_window:
+            raise Stalled(iteration, err, best, at, self.options.stall_window, self.partial())
+
+    def step(self, lam: np.ndarray, dlam: np.ndarray, iteration: int) -> np.ndarray:
+        """λ + Δλ, or Diverged when the step is not finite or ‖Δλ‖ exceeds
+        :data:`STEP_MAX` · max(‖λ‖, ‖λ0‖, 1) (an overflowing step, γΔθ = 1e300 say, never
+        reaches a rollout, whose motion would overflow into a rank error)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            size = float(np.linalg.norm(dlam))
+        bound = STEP_MAX * max(float(np.linalg.norm(lam)), float(np.linalg.norm(self.lam0)), 1.0)
+        if not size <= bound:
+            raise Diverged(iteration, float(self.history[-1].error) if self.history
+                           else float("nan"),
+                           f"the step ‖Δλ‖ = {size:.3e} exceeds {bound:.3e} "
+                           f"({STEP_MAX:.0e} × max(‖λ‖, ‖λ0‖, 1))", self.partial())
+        return lam + dlam
 
     def partial(self):
         return {"history": list(self.history), "events": list(self.events)}
 
     def start(self) -> tuple[np.ndarray, Endogenous, np.ndarray]:
-        """Evaluate λ0, record iteration 0 and set ‖e0‖; returns (λ0, its rollout, e0)."""
-        lam = self.problem.lam0.copy()
+        """Evaluate λ0, record iteration 0 and set ‖e0‖; returns (λ0, its rollout, e0).
+
+        The start-at-rest rule: when the mobility matrix at λ0 is singular (a robot at rest,
+        λ0 = 0, for one) and ``rest_perturbation`` δ > 0, λ0 is replaced by λ0 + δ ξ_k with
+        ξ_k ~ N(0, I_s) drawn from ``numpy.random.default_rng([seed, k])``, k = 1, 2, …, 8,
+        the first that is regular (an event says which; :attr:`lam0_used` holds it).
+        """
+        lam = self.lam0.copy()
         E = self.evaluate(lam, 0)
+        delta = self.options.rest_perturbation
+        if delta > 0 and not self.regular(E):
+            for k in range(1, 9):
+                xi = np.random.default_rng([self.options.seed, k]).standard_normal(lam.size)
+                trial = self.lam0 + delta * xi
+                E_trial = self.evaluate(trial, 0)
+                if self.regular(E_trial):
+                    self.events.append(f"J(lam0) singular: started from lam0 + {delta:g} xi_{k} "
+                                       f"(xi ~ N(0, I) from default_rng([{self.options.seed}, "
+                                       f"{k}])), the start-at-rest rule")
+                    lam, E = trial, E_trial
+                    break
+        self.lam0_used = lam.copy()
+        self.y0 = E.K.copy()
         e0 = self.error(E)
         self.e0_norm = float(np.linalg.norm(e0))
+        self._best = (self.e0_norm, 0)
         self.record(0, self.e0_norm, lam, 0.0, speed_max=E.speed_max)
         return lam, E, e0
 
@@ -153,7 +225,7 @@ class Continuation:
             if iteration >= budget:
                 raise IterationLimit(budget, err, self.options.tol, self.partial())
             res = self.sharp(E, iteration)
-            lam = lam - res.Jsharp @ e
+            lam = self.step(lam, -(res.Jsharp @ e), iteration)
             iteration += 1
             E = self.evaluate(lam, iteration)
             e = self.error(E)

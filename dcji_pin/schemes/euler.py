@@ -23,7 +23,7 @@ def run(run: Continuation):
         if it >= opt.max_iterations:
             raise IterationLimit(opt.max_iterations, err, opt.tol, run.partial())
         res = run.sharp(E, it)
-        lam = lam - opt.gamma_dtheta * (res.Jsharp @ e)
+        lam = run.step(lam, -opt.gamma_dtheta * (res.Jsharp @ e), it)
         it += 1
         E = run.evaluate(lam, it)
         e = run.error(E)

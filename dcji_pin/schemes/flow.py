@@ -33,7 +33,7 @@ def run(run: Continuation):
         E = run.evaluate(lam, counter["n"])
         e = run.error(E)
         counter["error"] = float(np.linalg.norm(e))
-        run.check(counter["n"], counter["error"])
+        run.check(counter["n"], counter["error"], stall=False)
         return -(run.sharp(E, counter["n"]).Jsharp @ e)
 
     sol = solve_ivp(rhs, (0.0, theta_end), lam0, method="DOP853", rtol=opt.flow_rtol,

@@ -46,7 +46,7 @@ def run(run: Continuation):
     """
     opt = run.options
     lam, E, e0 = run.start()
-    goal = run.problem.goal
+    goal = run.goal
     if run.e0_norm < opt.tol:
         return lam, E, 0
     res = run.sharp(E, 0)
@@ -111,7 +111,7 @@ def run(run: Continuation):
         lam = lam_am - resp.Jsharp @ (r + Ep.J @ (lam_am - lam_p))
         it += 1
         s_now = s_new
-        run.check(it, rnorm)
+        run.check(it, rnorm, stall=False)
         run.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min, Ep.speed_max)
         if opt.pece:
             # evaluate at the corrected point: k there, not at λ_p (2 rollouts a step)
