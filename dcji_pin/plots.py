@@ -459,14 +459,7 @@ def plot_error(errors: Sequence[float] | np.ndarray | Mapping[str, Sequence[floa
     for name, values in series.items():
         e = np.asarray(values, dtype=float).ravel()
         ax.plot(np.arange(e.size), e, marker=".", label=name)
-    ax.set_yscale("log")
-    ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=8))
-    ax.yaxis.set_major_formatter(FuncFormatter(_log_label))
-    ax.yaxis.set_minor_formatter(NullFormatter())
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("‖e‖")
-    ax.grid(True, which="major", alpha=0.3)
+    _log_per_iteration(ax, "‖e‖")
     if any(name is not None for name in series):
         ax.legend(loc="best", fontsize="small")
     return _finish(fig, path, formats)
@@ -543,12 +536,17 @@ def plot_convergence(errors: Sequence[float] | np.ndarray,
     it = np.arange(s.size)
     keep = np.isfinite(s) & (s > 0)
     ax_s.plot(it[keep], s[keep], marker=".", color="tab:orange", label=label)
-    ax_s.set_yscale("log")
-    ax_s.yaxis.set_major_locator(LogLocator(base=10.0, numticks=8))
-    ax_s.yaxis.set_major_formatter(FuncFormatter(_log_label))
-    ax_s.yaxis.set_minor_formatter(NullFormatter())
-    ax_s.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax_s.set_xlabel("iteration")
-    ax_s.set_ylabel("σ_min of the mobility matrix")
-    ax_s.grid(True, which="major", alpha=0.3)
+    _log_per_iteration(ax_s, "σ_min of the mobility matrix")
     return _finish(fig, path, formats)
+
+
+def _log_per_iteration(ax: Axes, ylabel: str) -> None:
+    """A log-scale y against integer iterations, with plain labels (no mathtext: fast)."""
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10.0, numticks=8))
+    ax.yaxis.set_major_formatter(FuncFormatter(_log_label))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel("iteration")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which="major", alpha=0.3)
