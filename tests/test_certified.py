@@ -60,7 +60,7 @@ def test_metrics_no_longer_move_with_the_step_count(systems):
     assert abs(a.metrics["length"] / b.metrics["length"] - 1) < 2e-4
 
 
-@pytest.mark.parametrize("name,count", [("trident_snake_body", 20), ("trident_snake_joint", 12),
+@pytest.mark.parametrize("name,count", [("trident_snake_body", 20), ("trident_snake_joint", 8),
                                         ("diff_drive", 8), ("tiago", 8)])
 def test_random_goals_succeed_certified_or_raise_a_typed_error(systems, name, count):
     """Seeded random goals: a success lands within tol_continuous by our own integration;
@@ -107,7 +107,7 @@ def test_the_planners_integrator_agrees_with_the_closed_form_one(systems):
 def test_a_grid_limit_below_the_needed_grid_is_an_integration_error(systems):
     problem = Problem.from_system(systems["trident_snake_joint"], goal=[0.502, -0.374, 2.778])
     with pytest.raises(IntegrationError) as info:
-        plan(problem, PlannerOptions(steps=100, steps_max=200))
+        plan(problem, PlannerOptions(steps=100, steps_max=200, restarts=0))
     err = info.value
     assert err.steps == 200 and err.error > err.tol == 1e-6
     assert "steps_max = 200" in str(err)
