@@ -13,6 +13,7 @@ import pytest
 import umsgpack
 
 import dcji_pin
+from dcji_pin import viewer
 from dcji_pin.cli import main
 from dcji_pin.trajectory import Trajectory
 
@@ -269,3 +270,17 @@ def test_missing_meshcat_says_how_to_install(robot, tmp_path, capsys, monkeypatc
     code, _, err = run_view([str(folder), "--html", str(tmp_path / "v.html")], capsys)
     assert_one_line_error(code, err, "meshcat", "pip install meshcat")
     assert not (tmp_path / "v.html").exists()
+
+
+def test_a_car_result_with_a_four_value_goal_is_shown(tmp_path):
+    """The car's output is (x, y, theta, steering): its goal marker is the pose part."""
+    folder = tmp_path / "car"
+    assert main(["plan", "car", "--quiet", "--no-plots", "--out", str(folder)]) == 0
+    page = tmp_path / "car.html"
+    assert main(["view", str(folder), "--html", str(page)]) == 0
+    assert page.read_text().startswith("<!DOCTYPE html>")
+    system = dcji_pin.load("car")
+    goal = viewer.Goal.of_output(system, [0.6, 0.35, 0.1, 0.2])
+    assert goal.kind == "base_pose" and goal.value == (0.6, 0.35, 0.1)
+    tiago = dcji_pin.load("tiago")
+    assert viewer.Goal.of_output(tiago, [1.0, 0.2, 0.9]).kind == "frame_position"

@@ -212,11 +212,11 @@ def _motion(target: ViewTarget, system: System, label: str, noted: set) -> viewe
     traj = _read_trajectory(target, robot.coordinate_names, noted)
     goal = None
     if target.goal is not None:
-        kind = system.output_map.spec.type
-        if len(target.goal) != 3:
+        if len(target.goal) != system.r:
             raise ResultError(target.folder / "results.json",
-                              f"the goal has {len(target.goal)} values, a {kind} goal has 3")
-        goal = viewer.Goal(kind, target.goal)
+                              f"the goal has {len(target.goal)} values, the model's output "
+                              f"({', '.join(system.output_map.names)}) has {system.r}")
+        goal = viewer.Goal.of_output(system, target.goal)
     return viewer.Motion(robot, traj, label, goal, viewer.constrained_frames(system))
 
 

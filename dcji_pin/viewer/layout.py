@@ -73,6 +73,23 @@ class Goal:
             raise ValueError(f"Goal.value must be 3 finite numbers, got {self.value!r}")
         object.__setattr__(self, "value", tuple(float(x) for x in v))
 
+    @classmethod
+    def of_output(cls, system, goal) -> Goal | None:
+        """The marker of a system's goal y_d (r,), by its output's kind.
+
+        ``base_pose`` and ``frame_pose`` (x, y, heading) and a ``coordinates`` output that
+        starts with x, y, theta give a pose marker from the first three values;
+        ``frame_position`` a point. Other outputs (a Python k(q), other coordinates) have no
+        marker in the plane: None.
+        """
+        spec, names = system.output_map.spec, list(system.output_map.names)
+        y = tuple(float(v) for v in np.asarray(goal, dtype=float).ravel())
+        if spec.type in ("base_pose", "frame_pose") or names[:3] == ["x", "y", "theta"]:
+            return cls("base_pose", y[:3])
+        if spec.type == "frame_position":
+            return cls("frame_position", y)
+        return None
+
     @property
     def position(self) -> np.ndarray:
         """Where the marker stands [m], (3,): (x, y, 0) for a base pose."""
@@ -125,7 +142,7 @@ class Motion:
             color: the path's colour, or None.
         """
         system = result.problem.system
-        goal = Goal(system.output_map.spec.type, tuple(np.asarray(result.problem.goal)))
+        goal = Goal.of_output(system, result.problem.goal)
         return cls(system.robot, result.trajectory, label, goal, constrained_frames(system),
                    color)
 
