@@ -11,8 +11,10 @@ The usual way through the package::
 
 from . import errors
 from .basis import LegendreBasis, TrigBasis
+from .constraints import PfaffianRows
 from .errors import DcjiError
 from .inverses import Damped, DynamicallyConsistent, MoorePenrose
+from .outputs import PythonOutput
 from .planner import PlannerOptions, PlanResult, Problem, plan
 from .results import load_result, save_plan
 from .rollout import Rollout
@@ -25,9 +27,11 @@ __all__ = [
     "DynamicallyConsistent",
     "LegendreBasis",
     "MoorePenrose",
+    "PfaffianRows",
     "PlanResult",
     "PlannerOptions",
     "Problem",
+    "PythonOutput",
     "Rollout",
     "System",
     "Trajectory",
