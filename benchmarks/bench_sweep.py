@@ -13,12 +13,12 @@ Sections:
     options), side by side in one run: a plain serial loop of :func:`dcji_pin.plan` calls,
     then :func:`dcji_pin.sweep.run_sweep` on a LocalCluster of 1 and of 2 single-threaded
     worker processes (into a fresh folder each). Throughput = tasks / wall time of the sweep
-    (the cluster's start, timed apart, is not in it). Target: ≥ 1.8 × the serial loop with 2
+    (the cluster's start, timed apart, is not in it). Target: ≥ 1.8 x the serial loop with 2
     workers on a 2-core machine.
 ``overhead``
-    What the Dask path costs per task beyond planning, on 1 worker: (sweep wall time − serial
+    What the Dask path costs per task beyond planning, on 1 worker: (sweep wall time - serial
     loop wall time) / tasks, against the median plan time (target ≤ 5 %), and the worker-side
-    part of it (task seconds − plan seconds: the row, the energy's rollout).
+    part of it (task seconds - plan seconds: the row, the energy's rollout).
 ``memory``
     Peak Python memory of the client process (``tracemalloc``: client, scheduler and
     nannies of the LocalCluster live there) against the number of tasks, with a task that
@@ -51,7 +51,7 @@ _TEMPLATE: dict = {}
 
 
 def make_sweep(tasks: int, seed: int = 11):
-    """A sweep of ``tasks`` plans (tasks/2 random goals × DC, MP) of the body-input snake."""
+    """A sweep of ``tasks`` plans (tasks/2 random goals x DC, MP) of the body-input snake."""
     return parse_sweep({"name": "bench", "model": "trident_snake_body", "inverse": ["dc", "mp"],
                         "batch": 50, "goals": {"random": max(tasks // 2, 1), "seed": seed,
                                                **BOX}}, "bench.toml")
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
     median_plan = statistics.median(plan_times)
     rows = [("serial loop of plan()", 1, "-", t_serial, n / t_serial, 1.0)]
     for r in runs:
-        rows.append((f"dcji-pin sweep, LocalCluster", r["workers"], f"{r['start']:.1f}",
+        rows.append(("dcji-pin sweep, LocalCluster", r["workers"], f"{r['start']:.1f}",
                      r["wall"], r["ran"] / r["wall"], t_serial / r["wall"]))
     one = runs[0]
     overhead = (one["wall"] - t_serial) / n
@@ -184,7 +184,7 @@ def main(argv=None) -> int:
         "|---|---:|---:|---:|---:|---:|",
         *[f"| {a} | {b} | {c} | {d:.1f} | {e:.2f} | {f:.2f} |" for a, b, c, d, e, f in rows],
         "", "Overhead of the Dask path per task (1 worker):", "",
-        "| median plan [s] | (sweep − serial) / tasks [s] | share of the median plan | "
+        "| median plan [s] | (sweep - serial) / tasks [s] | share of the median plan | "
         "worker-side row + energy [s] |", "|---:|---:|---:|---:|",
         f"| {median_plan:.4f} | {overhead:.4f} | {100 * overhead / median_plan:.1f} % | "
         f"{worker_side:.4f} |",
