@@ -363,8 +363,8 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
         instants: the number of instants, evenly spaced in time from the first to the last
             sample (each drawn at the nearest sample), at which the robot is drawn on each
             path (0: none).
-        goal: the goal (x [m], y [m][, θ [rad]]), marked with a star (and its heading);
-            the straight segment from the start to it is dashed. ``None``: no goal.
+        goal: the goal, (x [m], y [m]) or (x [m], y [m], θ [rad]), marked with a star (and its
+            heading); the straight segment from the start to it is dashed. ``None``: no goal.
         ax: axes to draw into (a new figure otherwise).
         wheel_frames: frames drawn as wheels (see :func:`robot_sketch`).
         formats: the file formats written with ``path`` (``("png",)``: PNG only, fast).
