@@ -5,7 +5,7 @@ from q0 = 0 to y_d = (0.5, 0.5, π) over T = 2 with the trigonometric basis of a
 2 harmonics per input (s = 15), all through the generic URDF path (the closed forms of
 :mod:`dcji_pin.reference` are only test references).
 
-Choices the paper leaves open, and what this runner does (see the README, "Reproducing the
+Choices the paper leaves open, and what this runner does (see the docs' "Reproducing the
 paper"):
 
 * λ0 = 0; the plan is the limit of the continuous flow (default scheme "homotopy"; the
