@@ -110,21 +110,22 @@ class Continuation:
     def error(self, E: Endogenous, target: np.ndarray | None = None) -> np.ndarray:
         return E.K - (self.goal if target is None else target)
 
-    def regular(self, E: Endogenous) -> bool:
-        """Whether the chosen inverse's mobility matrix at E is regular (σ_min test)."""
-        try:
-            res = self.inverse.inverse(E.J, E.R)
-        except SingularMatrixError:
-            return False
-        return bool(res.sigma_min > self.options.singular_rtol * res.sigma_max)
-
-    def sharp(self, E: Endogenous, iteration: int):
+    def _invert(self, E: Endogenous):
+        """(the inverse's result or the SingularMatrixError, whether it counts as singular)."""
         try:
             res = self.inverse.inverse(E.J, E.R)
         except SingularMatrixError as exc:  # cannot even be factored (a zero row of J)
-            res = exc
+            return exc, True
+        return res, not res.sigma_min > self.options.singular_rtol * res.sigma_max
+
+    def regular(self, E: Endogenous) -> bool:
+        """Whether the chosen inverse's mobility matrix at E is regular (σ_min test)."""
+        return not self._invert(E)[1]
+
+    def sharp(self, E: Endogenous, iteration: int):
+        res, is_singular = self._invert(E)
         singular = isinstance(res, SingularMatrixError)
-        if singular or not res.sigma_min > self.options.singular_rtol * res.sigma_max:
+        if is_singular:
             if (self.options.on_singular == "damp" and not isinstance(self.inverse, Damped)
                     and self.options.damping > 0):
                 metric = "dc" if self.inverse.uses_metric else "mp"
