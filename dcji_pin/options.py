@@ -11,12 +11,14 @@ from .errors import ProblemError
 from .inverses import make_inverse
 from .rollout import DEFAULT_STEPS
 
-__all__ = ["REFINE", "SCHEMES", "PlannerOptions", "with_options"]
+__all__ = ["OBJECTIVES", "REFINE", "SCHEMES", "PlannerOptions", "with_options"]
 
 SCHEMES = ("homotopy", "flow", "euler")
 """The continuation schemes (:mod:`dcji_pin.schemes`)."""
 REFINE = ("auto", "newton", "replan")
 """How the certification finds λ on a refined grid (:mod:`dcji_pin.certify`)."""
+OBJECTIVES = ("energy",)
+"""The running costs ``optimize`` may name (:mod:`dcji_pin.optimize`, :mod:`dcji_pin.functional`)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,8 @@ class PlannerOptions:
         restarts: how many bent paths the planner tries when the scheme fails on the
             straight one (a waypoint in the output space, :func:`dcji_pin.planner.plan`).
         seed: the seed of the start-at-rest rule and of the waypoints (reproducible).
+        optimize: None, or a running cost of :data:`OBJECTIVES` ("energy": E = ∫ uᵀ F(q) u dt)
+            to lower among the λ with K(λ) = y_d after the plan (:func:`dcji_pin.optimize.minimize`).
     """
 
     inverse: str = "dc"
@@ -102,6 +106,7 @@ class PlannerOptions:
     rest_perturbation: float = 0.1
     restarts: int = 4
     seed: int = 0
+    optimize: str | None = None
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -109,6 +114,9 @@ class PlannerOptions:
             raise ProblemError("scheme", self.scheme, f"must be one of {', '.join(SCHEMES)}")
         if self.refine not in REFINE:
             raise ProblemError("refine", self.refine, f"must be one of {', '.join(REFINE)}")
+        if self.optimize is not None and self.optimize not in OBJECTIVES:
+            raise ProblemError("optimize", self.optimize,
+                               f"must be None or one of {', '.join(OBJECTIVES)}")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
