@@ -63,6 +63,9 @@ class Endogenous:
         trajectory: the motion on the step nodes, or None.
         c_T: final named coordinates (nv,).
         speed_max: max over the RK4 stages of ‖G(q)u‖ (nan if the motion diverged).
+        Xi: Ξ_n = ∂c_n/∂λ at every step node, (N+1, nv, s), Ξ_0 = 0, or None when not asked
+            for (``evaluate(sensitivities=True)``; the running costs of
+            :mod:`dcji_pin.functional` use it).
     """
 
     lam: np.ndarray
@@ -72,6 +75,7 @@ class Endogenous:
     trajectory: Trajectory | None
     c_T: np.ndarray
     speed_max: float = float("nan")
+    Xi: np.ndarray | None = None
 
     @property
     def mobility(self) -> np.ndarray:
@@ -105,6 +109,15 @@ def _compose_steps(Phi: np.ndarray, Gam: np.ndarray) -> np.ndarray:
             G_new = np.concatenate([G_new, Gam[-1:]])
         Phi, Gam = P_new, G_new
     return Gam[0]
+
+
+def _prefix_steps(Phi: np.ndarray, Gam: np.ndarray) -> np.ndarray:
+    """Ξ_n at every node, (N+1, nv, s), of Ξ_{n+1} = Φ_n Ξ_n + Γ_n, Ξ_0 = 0 (a sequential scan)."""
+    N = len(Phi)
+    Xi = np.zeros((N + 1, *Gam.shape[1:]))
+    for n in range(N):
+        Xi[n + 1] = Phi[n] @ Xi[n] + Gam[n]
+    return Xi
 
 
 def _simpson_weights(n_steps: int, h: float) -> np.ndarray:
@@ -197,8 +210,11 @@ class Rollout:
         return lam
 
     def evaluate(self, lam: np.ndarray, jacobian: bool = True, metric: bool = True,
-                 trajectory: bool = False) -> Endogenous:
+                 trajectory: bool = False, sensitivities: bool = False) -> Endogenous:
         """Run one rollout at λ (s,) and return K and, as asked, J, R and the trajectory.
+
+        ``sensitivities`` (needs ``jacobian``) adds Ξ_n at every node (:attr:`Endogenous.Xi`)
+        from the same per-step Φ_n, Γ_n that J is composed of; J itself is unchanged.
 
         A motion that overflows is not an error here: K (and J) come out non-finite, with no
         RuntimeWarning printed, and the planner reports it (Diverged).
@@ -209,9 +225,10 @@ class Rollout:
                 but the grid is too coarse for the basis (see :attr:`metric_resolved`).
         """
         with np.errstate(over="ignore", invalid="ignore"):
-            return self._evaluate(lam, jacobian, metric, trajectory)
+            return self._evaluate(lam, jacobian, metric, trajectory, sensitivities)
 
-    def _evaluate(self, lam, jacobian: bool, metric: bool, trajectory: bool) -> Endogenous:
+    def _evaluate(self, lam, jacobian: bool, metric: bool, trajectory: bool,
+                  sensitivities: bool = False) -> Endogenous:
         lam = self._check_lam(lam)
         if metric and not self.metric_resolved:
             raise ProblemError("steps", self.steps,
@@ -259,13 +276,18 @@ class Rollout:
         n_ok, G_all, D_all = tape.finish(derivatives=jacobian and finite)
         K = sysm.output_map.value(q_T)
         J = None
+        Xi_nodes = None
         if jacobian:
             if finite:
                 Xi = self._xi(G_all[:4 * N].reshape(N, 4, nv, m),
-                              D_all[:4 * N].reshape(N, 4, nv, nv), s)
+                              D_all[:4 * N].reshape(N, 4, nv, nv), s, sensitivities)
+                if sensitivities:
+                    Xi, Xi_nodes = Xi
                 J = sysm.output_map.jacobian(q_T) @ Xi
             else:
                 J = np.full((sysm.r, s), np.nan)
+                if sensitivities:
+                    Xi_nodes = np.full((N + 1, nv, s), np.nan)
         R = None
         traj = None
         if (trajectory or metric) and finite:
@@ -283,14 +305,15 @@ class Rollout:
                 R = R.reshape(m, m, k, k).transpose(0, 2, 1, 3).reshape(s, s)
                 R = 0.5 * (R + R.T)
         speed = float(np.sqrt((tape.v ** 2).sum(axis=1)).max()) if finite else float("nan")
-        return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed)
+        return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed, Xi_nodes)
 
-    def _xi(self, G: np.ndarray, D: np.ndarray, s: int) -> np.ndarray:
+    def _xi(self, G: np.ndarray, D: np.ndarray, s: int, nodes: bool = False):
         """Ξ_N = ∂c_N/∂λ (nv, s) from the stages' G (N, 4, nv, m) and ∂(G u)/∂q (N, 4, nv, nv).
 
         With d_i = D_i (Ξ + a_i h d_{i−1}) + G_i P(t_i) (a = 0, ½, ½, 1) and
         Ξ_{n+1} = Ξ_n + h/6 (d_1 + 2 d_2 + 2 d_3 + d_4): each d_i = P_i Ξ_n + Q_i, and the step
         is Ξ_{n+1} = Φ_n Ξ_n + Γ_n, Φ_n = I + h/6 (P_1 + 2P_2 + 2P_3 + P_4), Γ_n likewise.
+        With ``nodes``: (Ξ_N, Ξ at every node (N+1, nv, s)).
         """
         N, _, nv, _ = G.shape
         h = self.h
@@ -302,6 +325,8 @@ class Rollout:
         P4, Q4 = A4 + h * (A4 @ P3), B[:, 3] + h * (A4 @ Q3)
         Phi = np.eye(nv) + (h / 6.0) * (P1 + 2.0 * P2 + 2.0 * P3 + P4)
         Gam = (h / 6.0) * (Q1 + 2.0 * Q2 + 2.0 * Q3 + Q4)
+        if nodes:
+            return _compose_steps(Phi, Gam), _prefix_steps(Phi, Gam)
         return _compose_steps(Phi, Gam)
 
     def K(self, lam: np.ndarray) -> np.ndarray:
