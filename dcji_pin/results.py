@@ -43,7 +43,8 @@ import numpy as np
 
 from .errors import ResultError
 from .io import atomic_directory, atomic_write_text
-from .planner import FORMAT, IterationRecord, PlannerOptions, PlanResult, Problem
+from .plan_result import FORMAT, PlanResult
+from .planner import IterationRecord, PlannerOptions, Problem
 from .problem import model_reference
 from .trajectory import Trajectory
 
