@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ModelFileError
+from .fields import FieldReader, parse_number
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -175,82 +176,12 @@ class ModelSpec:
     problem: ProblemSpec
 
 
-_NUM = r"[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?"
-_EXPR = re.compile(rf"^\s*([-+])?\s*(?:({_NUM})\s*\*?\s*)?(pi)?\s*(?:/\s*({_NUM}))?\s*$")
-
-
-def parse_number(value: Any, where: str = "value") -> float:
-    """A float from a TOML number or a small expression of π ("pi", "-pi/2", "2*pi", "0.5").
-
-    Raises:
-        ValueError: not a number or such an expression.
-    """
-    if isinstance(value, bool):
-        raise ValueError(f"{where}: expected a number, got a boolean")
-    if isinstance(value, (int, float)):
-        return float(value)
-    if isinstance(value, str):
-        match = _EXPR.match(value)
-        if match and (match.group(2) or match.group(3)):
-            sign, coef, pi, den = match.groups()
-            x = float(coef) if coef else 1.0
-            if pi:
-                x *= math.pi
-            if den:
-                x /= float(den)
-            return -x if sign == "-" else x
-    raise ValueError(f"{where}: expected a number or an expression like 'pi/2', got {value!r}")
-
-
-class _Reader:
-    """Walks a TOML table, checking keys and types and naming the key on failure."""
+class _Reader(FieldReader):
+    """Walks a model file's TOML tables (:class:`~dcji_pin.fields.FieldReader` raising
+    :class:`~dcji_pin.errors.ModelFileError` with the file and the key)."""
 
     def __init__(self, path: Path):
-        self.path = path
-
-    def fail(self, key: str, reason: str) -> ModelFileError:
-        return ModelFileError(str(self.path), key, reason)
-
-    def table(self, data: Any, key: str, allowed: set[str], required: set[str] = frozenset()):
-        if not isinstance(data, dict):
-            raise self.fail(key, f"expected a table, got {type(data).__name__}")
-        unknown = sorted(set(data) - allowed)
-        if unknown:
-            raise self.fail(key, f"unknown key(s) {', '.join(unknown)}; allowed: "
-                                 f"{', '.join(sorted(allowed))}")
-        missing = sorted(required - set(data))
-        if missing:
-            raise self.fail(key, f"missing required key(s) {', '.join(missing)}")
-        return data
-
-    def typed(self, data: dict, key: str, name: str, kind: type | tuple[type, ...], default=None):
-        if name not in data:
-            return default
-        value = data[name]
-        ok = isinstance(value, kind) and not (isinstance(value, bool) and kind is not bool)
-        if not ok:
-            kinds = kind if isinstance(kind, tuple) else (kind,)
-            want = " or ".join(k.__name__ for k in kinds)
-            raise self.fail(f"{key}.{name}" if key else name,
-                            f"expected {want}, got {type(value).__name__} {value!r}")
-        return value
-
-    def number(self, data: dict, key: str, name: str, default=None) -> float | None:
-        if name not in data:
-            return default
-        try:
-            x = parse_number(data[name], name)
-        except ValueError as exc:
-            raise self.fail(f"{key}.{name}", str(exc)) from None
-        if not math.isfinite(x):
-            raise self.fail(f"{key}.{name}", f"must be finite, got {x}")
-        return x
-
-    def choice(self, data: dict, key: str, name: str, options: tuple[str, ...], default=None):
-        value = self.typed(data, key, name, str, default)
-        if value is not None and value not in options:
-            raise self.fail(f"{key}.{name}", f"must be one of {', '.join(options)}, got {value!r}")
-        return value
+        super().__init__(path, lambda key, reason: ModelFileError(str(path), key, reason))
 
 
 def _example_robot_data_dirs() -> list[Path]:
