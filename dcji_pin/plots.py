@@ -45,13 +45,16 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 from .errors import DcjiError
 from .io import atomic_write_bytes
 from .model import RobotModel
+from .plots_obstacles import ClearanceMark, clearance_mark, draw_obstacles
 from .trajectory import Trajectory
 
 __all__ = [
     "DEFAULT_FORMATS",
     "FORMATS",
     "ROBOT_GID",
+    "ClearanceMark",
     "RobotSketch",
+    "clearance_mark",
     "constrained_frames",
     "plot_controls",
     "plot_convergence",
@@ -349,7 +352,10 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
             goal: Sequence[float] | np.ndarray | None = None,
             ax: Axes | None = None,
             wheel_frames: Sequence[str] | None = None,
-            formats: Sequence[str] = DEFAULT_FORMATS) -> Figure:
+            formats: Sequence[str] = DEFAULT_FORMATS, *,
+            obstacles: Sequence = (),
+            margin: float = 0.0,
+            clearance=None) -> Figure:
     """The base's XY paths, with the robot drawn at several instants along each.
 
     Args:
@@ -368,13 +374,24 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
         ax: axes to draw into (a new figure otherwise).
         wheel_frames: frames drawn as wheels (see :func:`robot_sketch`).
         formats: the file formats written with ``path`` (``("png",)``: PNG only, fast).
+        obstacles: ``Circle`` / ``Polygon`` obstacles (:mod:`dcji_pin.obstacles`), drawn
+            filled under the paths; the axes hold the paths and the obstacles.
+        margin: the clearance margin [m], drawn as each obstacle's dashed offset outline
+            (0: none).
+        clearance: the minimum clearance to mark, a
+            :class:`~dcji_pin.plots_obstacles.ClearanceMark` (e.g. from
+            :func:`~dcji_pin.plots_obstacles.clearance_mark`), a mapping of its fields, a
+            sequence of them, or None: a segment from the frame to the obstacle, labelled
+            with the value in mm (m from 1 m).
 
     Returns:
-        The figure. Robot artists carry a ``gid`` starting with :data:`ROBOT_GID`.
+        The figure. Robot artists carry a ``gid`` starting with :data:`ROBOT_GID`; the
+        obstacles', the margins' and the marks' are in :mod:`dcji_pin.plots_obstacles`.
 
     Raises:
         ValueError: ``instants`` < 0, a trajectory without x and y coordinates or with
-            other than nv coordinates, or a goal that is not (x, y[, θ]).
+            other than nv coordinates, a goal that is not (x, y[, θ]), a negative margin,
+            or a clearance mark of an obstacle that is not given.
         FrameNotFound: a name of ``wheel_frames`` is not a frame of the model.
     """
     if isinstance(trajectories, Trajectory):
@@ -382,6 +399,7 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
     if instants < 0:
         raise ValueError(f"instants must be >= 0, got {instants}")
     fig, ax = _new_axes(ax, (6.0, 6.0))
+    draw_obstacles(ax, obstacles, margin, clearance)
     system = None if robot is None or isinstance(robot, RobotModel) else robot
     model = robot if system is None else system.robot
     bars = lengths = None

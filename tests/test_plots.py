@@ -269,3 +269,147 @@ def test_diff_drive_wheels_are_drawn_across_their_spin_axis():
         np.testing.assert_allclose(abs(d @ [np.cos(0.5), np.sin(0.5)]), np.linalg.norm(d),
                                    rtol=1e-12)
         assert np.linalg.norm(d) == pytest.approx(0.1)  # the tyre's diameter, 2 × 0.05 m
+
+
+# ----------------------------------------------------------------------------- obstacles
+def _obstacles():
+    from dcji_pin.obstacles import Circle, Polygon
+
+    return (Circle((0.45, 0.12), 0.08),
+            Polygon(((0.05, 0.35), (0.2, 0.3), (0.25, 0.5), (0.08, 0.55))),
+            Circle((1.6, -0.9), 0.3))  # far from the path: the axes must still hold it
+
+
+def _agg_draw(fig):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig).draw()  # applies the equal aspect: the limits as saved
+
+
+def test_plot_xy_draws_each_obstacle_as_given_and_its_margin(robot):
+    from dcji_pin.plots_obstacles import MARGIN_GID, OBSTACLE_GID
+
+    obstacles = _obstacles()
+    margin = 0.03
+    fig = plots.plot_xy({"DCJI": arc_trajectory(robot)}, robot, goal=(0.5, 0.5),
+                        obstacles=obstacles, margin=margin)
+    ax = fig.axes[0]
+    drawn = [p for p in ax.patches if p.get_gid() == OBSTACLE_GID]
+    margins = [p for p in ax.patches if p.get_gid() == MARGIN_GID]
+    assert len(drawn) == len(margins) == 3
+    circle, polygon, far = drawn
+    for patch, obstacle in ((circle, obstacles[0]), (far, obstacles[2])):
+        np.testing.assert_allclose(patch.center, obstacle.center, rtol=0, atol=0)
+        assert patch.radius == obstacle.radius
+        assert patch.get_fill() and 0 < patch.get_facecolor()[3] < 1  # semi-transparent
+        assert patch.get_edgecolor()[3] == 1.0
+    xy = polygon.get_xy()  # matplotlib closes the path: the first vertex again at the end
+    np.testing.assert_array_equal(xy[:-1], obstacles[1].vertices)
+    np.testing.assert_array_equal(xy[-1], obstacles[1].vertices[0])
+    # the margins: circles of radius r + m; the polygon's outline at distance m everywhere
+    assert margins[0].radius == pytest.approx(obstacles[0].radius + margin, abs=1e-15)
+    assert margins[0].get_linestyle() == "--" and not margins[0].get_fill()
+    outline = margins[1].get_xy()
+    np.testing.assert_allclose(obstacles[1].signed_distance(outline), margin, atol=1e-12)
+    # ... and it goes all the way round once: its area is the Minkowski sum's, A + P m + π m²
+    # (less the arcs' chords: 10° steps keep sin(θ)/θ of π m², 0.5 % of it)
+    V = np.asarray(obstacles[1].vertices)
+
+    def area(P):
+        return 0.5 * abs(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+
+    perimeter = np.sum(np.linalg.norm(np.roll(V, -1, axis=0) - V, axis=1))
+    assert area(outline) == pytest.approx(area(V) + perimeter * margin + np.pi * margin**2,
+                                          abs=0.006 * np.pi * margin**2)
+    assert [t.get_text() for t in ax.get_legend().get_texts()][:2] == ["obstacle",
+                                                                       "margin 30.0 mm"]
+
+
+def test_plot_xy_axes_hold_the_path_and_every_obstacle(robot):
+    obstacles = _obstacles()
+    traj = arc_trajectory(robot)
+    for draw_robot in (None, robot):
+        fig = plots.plot_xy(traj, draw_robot, obstacles=obstacles, margin=0.05)
+        _agg_draw(fig)
+        ax = fig.axes[0]
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        boxes = [np.array([[o.center[0] - o.radius - 0.05, o.center[1] - o.radius - 0.05],
+                           [o.center[0] + o.radius + 0.05, o.center[1] + o.radius + 0.05]])
+                 for o in obstacles if hasattr(o, "radius")]
+        boxes.append(np.vstack([np.min(obstacles[1].vertices, axis=0) - 0.05,
+                                np.max(obstacles[1].vertices, axis=0) + 0.05]))
+        boxes.append(np.vstack([traj.xy.min(axis=0), traj.xy.max(axis=0)]))
+        for lo, hi in boxes:
+            assert x0 <= lo[0] and hi[0] <= x1 and y0 <= lo[1] and hi[1] <= y1, \
+                ((x0, x1, y0, y1), lo, hi)
+    # no obstacles: the figure is as before (no obstacle artist, the same limits)
+    plain = plots.plot_xy(traj, robot)
+    _agg_draw(plain)
+    assert not [p for p in plain.axes[0].patches if "obstacle" in str(p.get_gid())]
+    assert plain.axes[0].get_xlim()[1] < 1.3  # the far circle (x >= 1.3) is not in view
+
+
+def test_clearance_mark_is_the_closed_form_minimum_and_is_drawn():
+    from dcji_pin.obstacles import Circle, Polygon
+    from dcji_pin.plots_obstacles import CLEARANCE_GID
+
+    # the base along y = 0 from x = 0 to 1: 0.3 m from the circle (at x = 0.3), 0.2 m from
+    # the square's top edge y = -0.2 (for x in [0.6, 0.8])
+    n = 101
+    t = np.linspace(0.0, 1.0, n)
+    traj = Trajectory(t=t, c=np.column_stack([t, np.zeros(n), np.zeros(n)]), u=np.zeros((n, 2)),
+                      coordinate_names=("x", "y", "theta"), input_names=("v", "w"))
+    obstacles = (Circle((0.3, 0.5), 0.2),
+                 Polygon(((0.6, -0.5), (0.8, -0.5), (0.8, -0.2), (0.6, -0.2))))
+    mark = plots.clearance_mark(obstacles, traj, radius=0.05)
+    assert mark.obstacle == 1 and mark.value == pytest.approx(0.2 - 0.05, abs=1e-12)
+    assert 0.6 - 1e-12 <= mark.point[0] <= 0.8 + 1e-12 and mark.point[1] == 0.0
+    assert plots.clearance_mark(obstacles[:1], traj).point == pytest.approx((0.3, 0.0))
+    assert plots.clearance_mark((), traj) is None
+    fig = plots.plot_xy(traj, obstacles=obstacles, clearance=mark)
+    ax = fig.axes[0]
+    (segment,) = [line for line in ax.lines if line.get_gid() == CLEARANCE_GID]
+    np.testing.assert_allclose(segment.get_xydata(), [mark.point, (mark.point[0], -0.2)],
+                               atol=1e-12)
+    (label,) = [a for a in ax.texts if a.get_gid() == CLEARANCE_GID]
+    assert label.get_text() == "150.0 mm"
+    (disc,) = [p for p in ax.patches if p.get_gid() == f"{CLEARANCE_GID}-frame"]
+    assert disc.radius == 0.05 and tuple(disc.center) == mark.point
+    # a mapping of the fields does the same; a mark of an obstacle not drawn is an error
+    fig2 = plots.plot_xy(traj, obstacles=obstacles, clearance={
+        "point": [0.3, 0.0], "obstacle": 0, "value": 1.25, "frame": "base"})
+    (label2,) = [a for a in fig2.axes[0].texts if a.get_gid() == CLEARANCE_GID]
+    assert label2.get_text() == "base: 1.250 m"
+    with pytest.raises(ValueError, match="obstacle 2"):
+        plots.plot_xy(traj, obstacles=obstacles, clearance=dataclass_replace(mark, obstacle=2))
+    with pytest.raises(ValueError, match="margin"):
+        plots.plot_xy(traj, obstacles=obstacles, margin=-0.01)
+
+
+def dataclass_replace(obj, **changes):
+    import dataclasses
+
+    return dataclasses.replace(obj, **changes)
+
+
+def test_clearance_mark_of_the_wheels_is_their_closed_form_distance(robot):
+    from dcji_pin.obstacles import Circle
+
+    traj = arc_trajectory(robot)
+    disc = Circle((0.45, 0.12), 0.08)
+    rho = 0.02
+    mark = plots.clearance_mark([disc], traj, robot, frames=dict.fromkeys(
+        ("wheel_1", "wheel_2", "wheel_3"), rho))
+    # the wheels by the trident snake's closed form: body vertex, then the link
+    x, y, th = traj.c[:, 0], traj.c[:, 1], traj.c[:, 2]
+    best = np.inf
+    for i, a in enumerate(ALPHAS):
+        phi = traj.c[:, 3 + i]
+        wx = x + R_BODY * np.cos(th + a) + L_LINK * np.cos(th + a + phi)
+        wy = y + R_BODY * np.sin(th + a) + L_LINK * np.sin(th + a + phi)
+        d = np.hypot(wx - 0.45, wy - 0.12) - 0.08 - rho
+        if d.min() < best:
+            best, where, frame = d.min(), (wx[d.argmin()], wy[d.argmin()]), f"wheel_{i + 1}"
+    assert mark.value == pytest.approx(best, abs=1e-12)
+    assert mark.point == pytest.approx(where, abs=1e-12) and mark.frame == frame
+    assert mark.radius == rho
