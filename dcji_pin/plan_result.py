@@ -7,12 +7,15 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
-from .certify import Certificate
+from .certify import Certificate, GridCheck
+from .errors import ResultError
+from .fields import FieldReader
 from .limits import LimitViolation
 from .options import PlannerOptions
 from .problem import Problem, model_reference
@@ -20,6 +23,9 @@ from .schemes import IterationRecord
 from .trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "PlanResult"]
+
+RESULTS_NAME = "results.json"
+"""The file a result folder keeps :meth:`PlanResult.to_dict` in."""
 
 FORMAT = "dcji-pin plan result"
 """The ``format`` field of a plan's results.json."""
@@ -153,3 +159,138 @@ class PlanResult:
     def errors(self) -> np.ndarray:
         """‖e‖ per iteration."""
         return np.array([h.error for h in self.history])
+
+    @classmethod
+    def from_dict(cls, data: dict, trajectory: Trajectory, system=None,
+                  path: str | Path = RESULTS_NAME, folder: str | Path | None = None) -> PlanResult:
+        """The plan that :meth:`to_dict` recorded as ``data``, rebuilt.
+
+        The problem is rebuilt on the recorded model (or on ``system``): its goal, T, basis,
+        q0 and λ0 are the saved ones, so that planning it with ``options`` repeats the plan.
+        ``certificate.motion`` is None (the accurate motion is not saved; ``trajectory`` holds
+        its samples), and ``success`` is checked against the saved errors.
+
+        Args:
+            data: results.json's object.
+            trajectory: the plan's motion (trajectory.csv).
+            system: the system to plan on (default: :func:`dcji_pin.load` of ``data["model"]``,
+                a bundled name or a path, relative paths first tried against ``folder``).
+            path: the file ``data`` came from (for the errors).
+            folder: the result folder (to find a model file saved beside it).
+
+        Raises:
+            ResultError: a field is missing or of the wrong type or size, the saved values
+                disagree with each other, or the model's coordinates or basis differ from
+                the saved ones.
+            ModelError and subclasses: the model cannot be loaded.
+            ProblemError: a saved value is out of range for the model.
+        """
+        rd = FieldReader(path, lambda key, reason: ResultError(path, f"'{key}' {reason}"))
+        model = rd.typed(data, "", "model", str, required=True)
+        if not model:
+            raise rd.fail("model", "must be a non-empty string")
+        output = rd.strings(data, "", "output")
+        goal = rd.vector(data, "", "goal", len(output))
+        lam = rd.vector(data, "", "lam")
+        lam0 = rd.vector(data, "", "lam0", lam.size)
+        coordinates = rd.strings(data, "", "coordinates")
+        q0 = rd.typed(data, "", "q0", dict, required=True)
+        if list(q0) != coordinates:
+            raise rd.fail("q0", "must map each of 'coordinates' to a finite number, in order")
+        c0 = np.array([rd.number(q0, "q0", name) for name in coordinates])
+        basis = rd.typed(data, "", "basis", dict, required=True)
+        if basis.get("s") != lam.size:
+            raise rd.fail("basis", f"has s = {basis.get('s')!r}, but 'lam' has {lam.size} values")
+        size = basis.get("harmonics", basis.get("degree"))
+        if not isinstance(size, int) or isinstance(size, bool):
+            raise rd.fail("basis", "needs an integer 'harmonics' (trig) or 'degree' (legendre)")
+        metrics = rd.typed(data, "", "metrics", dict, required=True)
+        metrics = {k: rd.number(metrics, "metrics", k) for k in metrics}
+        events = rd.strings(data, "", "events")
+        inputs = rd.strings(data, "", "inputs")
+        if list(trajectory.coordinate_names) != coordinates or trajectory.u.shape[1] != len(inputs):
+            raise rd.fail("trajectory", f"columns {', '.join(trajectory.header)} do not match "
+                                        f"results.json (coordinates {', '.join(coordinates)}; "
+                                        f"{len(inputs)} inputs)")
+        history = [_record(rd, h, i) for i, h in enumerate(rd.typed(data, "", "history", list,
+                                                                   required=True))]
+        certificate = _certificate(rd, rd.typed(data, "", "certification", dict, required=True))
+        for name, value in (("continuous_error", certificate.continuous_error),
+                            ("steps", certificate.steps)):
+            saved = rd.number(data, "", name, required=True, finite=False)
+            if not (saved == value or (math.isnan(saved) and math.isnan(value))):
+                raise rd.fail(name, f"is {saved!r}, but certification.{name} is {value!r}")
+        options = rd.typed(data, "", "options", dict, required=True)
+        known = {f.name for f in fields(PlannerOptions)}
+        options = PlannerOptions(**{k: v for k, v in options.items() if k in known}).validate()
+        conditioning = rd.typed(data, "", "conditioning", dict, {})
+        violations = [LimitViolation(**v) for v in rd.typed(data, "", "limit_violations", list, [])]
+
+        if system is None:
+            from .system import load
+
+            given = Path(model)
+            local = Path(folder) / given if folder is not None else None
+            system = load(str(local) if local is not None and not given.is_absolute()
+                          and local.is_file() else model)
+        names = list(system.robot.coordinate_names)
+        if names != coordinates:
+            raise ResultError(path, f"the model's coordinates ({', '.join(names)}) differ from "
+                                    f"the saved ones ({', '.join(coordinates)})")
+        problem = Problem.from_system(system, goal=goal, T=rd.number(data, "", "T", required=True),
+                                      harmonics=size, family=basis.get("family"),
+                                      normalized=basis.get("normalized"), c0=c0, lam0=lam0)
+        rebuilt = problem.basis.describe()
+        if any(rebuilt.get(k) != basis.get(k) for k in ("family", "m", "k", "s")):
+            raise ResultError(path, f"the saved basis {basis} does not fit the model "
+                                    f"(rebuilt: {rebuilt})")
+        result = cls(problem, options, lam,
+                     rd.number(data, "", "final_error", required=True, finite=False),
+                     rd.typed(data, "", "iterations", int, required=True),
+                     rd.typed(data, "", "rollouts", int, required=True),
+                     rd.number(data, "", "seconds", required=True), history, trajectory,
+                     metrics, events, certificate,
+                     {k: rd.number(conditioning, "conditioning", k, finite=False)
+                      for k in conditioning},
+                     dict(rd.typed(data, "", "strategy", dict, {})), violations)
+        success = rd.typed(data, "", "success", bool, required=True)
+        if success != result.success:
+            raise rd.fail("success", f"is {success}, but the saved errors say {result.success}")
+        return result
+
+
+def _record(rd: FieldReader, h, i: int) -> IterationRecord:
+    """history[i] as an :class:`~dcji_pin.schemes.base.IterationRecord`."""
+    key = f"history[{i}]"
+    if not isinstance(h, dict):
+        raise rd.fail(key, "must be an object")
+    return IterationRecord(rd.typed(h, key, "iteration", int, required=True),
+                           rd.number(h, key, "error", required=True, finite=False),
+                           rd.vector(h, key, "lam"),
+                           rd.number(h, key, "time", required=True, finite=False),
+                           rd.typed(h, key, "rollouts", int, required=True),
+                           rd.number(h, key, "step", float("nan"), finite=False),
+                           rd.number(h, key, "sigma_min", float("nan"), finite=False),
+                           rd.number(h, key, "speed_max", float("nan"), finite=False),
+                           rd.typed(h, key, "steps", int, required=True))
+
+
+def _certificate(rd: FieldReader, c: dict) -> Certificate:
+    """The certification record as a :class:`~dcji_pin.certify.Certificate` (no motion)."""
+    key = "certification"
+    grids = []
+    for i, g in enumerate(rd.typed(c, key, "grids", list, required=True)):
+        where = f"{key}.grids[{i}]"
+        if not isinstance(g, dict):
+            raise rd.fail(where, "must be an object")
+        grids.append(GridCheck(rd.typed(g, where, "steps", int, required=True),
+                               rd.number(g, where, "discrete_error", required=True, finite=False),
+                               rd.number(g, where, "continuous_error", required=True,
+                                         finite=False),
+                               rd.typed(g, where, "evaluations", int, required=True)))
+    return Certificate(rd.number(c, key, "continuous_error", required=True, finite=False),
+                       rd.number(c, key, "tol", required=True),
+                       rd.typed(c, key, "steps", int, required=True), tuple(grids), None,
+                       rd.typed(c, key, "integrator", str, "DOP853"),
+                       rd.number(c, key, "rtol", float("nan"), finite=False),
+                       rd.number(c, key, "atol", float("nan"), finite=False))

@@ -13,12 +13,12 @@ import pytest
 
 import dcji_pin
 from dcji_pin import plots
-from dcji_pin.planner import PlannerOptions, Problem, plan
+from dcji_pin.planner import PlannerOptions, PlanResult, Problem, plan
 from dcji_pin.results import (
     RESULTS_FILE,
     TRAJECTORY_FILE,
-    LoadedResult,
     ResultError,
+    _jsonable,
     load_result,
     model_reference,
     save_plan,
@@ -114,10 +114,10 @@ def test_the_view_command_reads_the_folder(saved, tmp_path, monkeypatch):
 # ---------------------------------------------------------------------- round trip
 def test_round_trip_is_exact(saved, planned):
     loaded = load_result(saved)
-    assert isinstance(loaded, LoadedResult)
+    assert isinstance(loaded, PlanResult)
     assert loaded.lam.dtype == planned.lam.dtype
     assert loaded.lam.tobytes() == planned.lam.tobytes()          # bit-identical
-    assert loaded.lam0.tobytes() == planned.problem.lam0.tobytes()
+    assert loaded.problem.lam0.tobytes() == planned.problem.lam0.tobytes()
     tr, tl = planned.trajectory, loaded.trajectory
     np.testing.assert_array_equal(tl.t, tr.t)
     np.testing.assert_array_equal(tl.c, tr.c)
@@ -130,8 +130,8 @@ def test_round_trip_is_exact(saved, planned):
         (planned.iterations, planned.rollouts, planned.seconds)
     assert loaded.success is True
     assert loaded.events == planned.events
-    assert loaded.goal.tobytes() == planned.problem.goal.tobytes()
-    assert loaded.output == ["x", "y", "theta"]
+    assert loaded.problem.goal.tobytes() == planned.problem.goal.tobytes()
+    assert list(loaded.problem.system.output_map.names) == ["x", "y", "theta"]
     assert [h.iteration for h in loaded.history] == [h.iteration for h in planned.history]
     np.testing.assert_array_equal(loaded.errors, planned.errors)
     np.testing.assert_array_equal([h.sigma_min for h in loaded.history],
@@ -139,19 +139,41 @@ def test_round_trip_is_exact(saved, planned):
     np.testing.assert_array_equal([h.step for h in loaded.history],
                                   [h.step for h in planned.history])
     assert [h.rollouts for h in loaded.history] == [h.rollouts for h in planned.history]
-    assert loaded.planner_options() == planned.options
+    assert loaded.options == planned.options
+    assert loaded.certificate.to_dict() == planned.certificate.to_dict()
+    assert loaded.certificate.motion is None
+    assert loaded.strategy == planned.strategy and loaded.conditioning == planned.conditioning
+
+
+def test_one_schema_to_dict_of_the_loaded_result_is_the_saved_object(saved):
+    """load_result is PlanResult.from_dict: its to_dict is results.json again, field for field."""
+    data = json.loads((saved / RESULTS_FILE).read_text())
+    again = json.loads(json.dumps(_jsonable(load_result(saved).to_dict(data["model"]))))
+    data.pop("plots")
+    assert again == data
+
+
+def test_a_loaded_result_whose_success_disagrees_with_its_errors_is_refused(saved, tmp_path):
+    folder = tmp_path / "r"
+    shutil.copytree(saved, folder)
+    edit_json(folder, lambda d: d.update(continuous_error=1.0))    # beyond tol_continuous
+    with pytest.raises(ResultError, match="'continuous_error' is 1.0, but certification"):
+        load_result(folder)
+    edit_json(folder, lambda d: d["certification"].update(continuous_error=1.0))
+    with pytest.raises(ResultError, match="'success' is True, but the saved errors say False"):
+        load_result(folder)
 
 
 def test_problem_is_rebuilt(saved, planned):
     loaded = load_result(saved)
-    problem = loaded.problem()
+    problem = loaded.problem
     orig = planned.problem
     assert problem.goal.tobytes() == orig.goal.tobytes()
     assert problem.basis.describe() == orig.basis.describe()
     assert problem.c0.tobytes() == orig.c0.tobytes()
     assert problem.lam0.tobytes() == orig.lam0.tobytes()
     # the saved λ solves the rebuilt problem, as it solved the original one
-    rollout = Rollout(problem.system, problem.basis, problem.c0, loaded.planner_options().steps)
+    rollout = Rollout(problem.system, problem.basis, problem.c0, loaded.options.steps)
     K = rollout.K(loaded.lam)
     assert np.linalg.norm(K - problem.goal) == pytest.approx(planned.final_error, abs=1e-14)
     assert np.linalg.norm(K - problem.goal) < TOL
@@ -167,13 +189,13 @@ def test_overrides_survive_the_round_trip(tmp_path):
     result = plan(problem, PlannerOptions(inverse="mp", steps=40, tol=TOL))
     loaded = load_result(save_plan(result, tmp_path / "r", plots=False))
     assert not any(tmp_path.joinpath("r").glob("*.png"))
-    rebuilt = loaded.problem()
+    rebuilt = loaded.problem
     assert rebuilt.basis.describe() == {"family": "legendre", "T": 1.5, "m": 3, "k": 3, "s": 9,
                                         "normalized": False, "degree": 2}
     assert rebuilt.c0.tolist() == [0.05, 0.0, 0.0, 0.3, 0.0, 0.0]
     assert rebuilt.lam0.tolist() == [0.01] * 9
     assert rebuilt.goal.tolist() == [0.2, -0.1, -np.pi / 2]
-    assert loaded.inverse == "mp"
+    assert loaded.options.inverse == "mp"
     np.testing.assert_allclose(loaded.trajectory.c[-1, :3], [0.2, -0.1, -np.pi / 2], atol=1e-6)
 
 
@@ -193,8 +215,8 @@ def test_a_model_file_outside_the_package_is_recorded_by_absolute_path(tmp_path,
     assert json.loads((folder / RESULTS_FILE).read_text())["model"] == str(model_file)
     monkeypatch.chdir(tmp_path / "models")                # elsewhere: still found
     loaded = load_result(folder)
-    assert loaded.model_name == "my_snake"
-    assert loaded.problem().goal.tolist() == [0.1, 0.0, 0.0]
+    assert loaded.problem.system.spec.name == "my_snake"
+    assert loaded.problem.goal.tolist() == [0.1, 0.0, 0.0]
 
 
 def test_folder_modes_follow_the_umask(saved):
@@ -287,15 +309,15 @@ def edit_json(folder: Path, change) -> None:
     ("json list", "JSON object"),
     ("paper layout", "paper result"),
     ("no lam", "'lam' is missing"),
-    ("lam of strings", "'lam' must be a list of numbers"),
+    ("lam of strings", "'lam' expected a list of numbers"),
     ("lam wrong size", "'basis' has s = 15"),
-    ("goal wrong size", "'goal' must have 3 values"),
-    ("goal null", "'goal' must be a list of numbers"),
+    ("goal wrong size", "'goal' expected 3 values"),
+    ("goal null", "'goal' expected a list of numbers"),
     ("goal NaN", "'goal' must be finite"),
-    ("iterations float", "'iterations' must be int"),
-    ("success string", "'success' must be bool"),
+    ("iterations float", "'iterations' expected int"),
+    ("success string", "'success' expected bool"),
     ("q0 wrong names", "'q0'"),
-    ("history entry", "'history[1]'"),
+    ("history entry", "'history[1].rollouts' is missing"),
     ("no csv", "no such trajectory file"),
     ("csv columns", "do not match results.json"),
     ("csv garbage", "not a trajectory CSV"),
@@ -350,6 +372,5 @@ def test_a_model_with_other_coordinates_is_refused(saved, tmp_path):
     folder = tmp_path / "r"
     shutil.copytree(saved, folder)
     edit_json(folder, lambda d: d.update(model="diff_drive"))
-    loaded = load_result(folder)             # the folder itself is consistent ...
     with pytest.raises(ResultError, match="coordinates"):
-        loaded.problem()                     # ... but diff_drive is not the robot it planned
+        load_result(folder)                  # diff_drive is not the robot it planned
