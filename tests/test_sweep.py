@@ -19,7 +19,7 @@ pytest.importorskip("pandas")
 import pandas as pd
 
 import dcji_pin
-from dcji_pin.errors import DcjiError
+from dcji_pin.errors import DcjiError, SweepError
 from dcji_pin.sweep import load, read_manifest, read_sweep, run_sweep, summarize
 from dcji_pin.sweep.run import BLAS_ENV
 
@@ -168,6 +168,33 @@ def test_summary_numbers_from_the_table(swept, tmp_path):
     assert new.startswith("head\n") and new.endswith("tail\n") and "old" not in new
     assert "images/sweep_hist_trident_snake_body.png" in new
     assert (tmp_path / "images" / "sweep_hist_trident_snake_body.png").exists()
+
+
+def test_resume_refuses_rows_of_other_code(cluster, tmp_path, monkeypatch):
+    """A folder started by other code (another fingerprint of the sources) is not resumed."""
+    import dcji_pin.sweep.store as store
+
+    sweep = _sweep(tmp_path, BIG)
+    out = tmp_path / "out"
+
+    def interrupt(progress, row):
+        if progress.done == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(sweep, out, scheduler=cluster.scheduler_address, progress=False,
+                  on_result=interrupt)
+    code = read_manifest(out)["code"]
+    assert code == store.code_fingerprint() and len(code) == 16
+    monkeypatch.setattr(store, "code_fingerprint", lambda: "0123456789abcdef")
+    before = sorted(p.name for p in out.rglob("*"))
+    with pytest.raises(SweepError, match=f"fingerprint {code}, now 0123456789abcdef"):
+        run_sweep(sweep, out, scheduler=cluster.scheduler_address, progress=False)
+    assert sorted(p.name for p in out.rglob("*")) == before        # nothing written
+    report = run_sweep(sweep, out, scheduler=cluster.scheduler_address, progress=False,
+                       allow_code_change=True)
+    assert report.ran == len(sweep.tasks) - report.skipped
+    assert [r["code"] for r in read_manifest(out)["runs"]] == [code, "0123456789abcdef"]
 
 
 def test_resume_runs_only_the_missing_tasks(cluster, tmp_path):

@@ -56,6 +56,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="do not write the summary at the end of the sweep")
     p.add_argument("--no-figures", action="store_true", help="a summary without figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--allow-code-change", action="store_true",
+                   help="resume a folder whose rows other dcji-pin code planned (refused "
+                        "by default: the table would mix two planners)")
     p.set_defaults(func=run)
 
 
@@ -92,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate)  # a batch system's stop: as Ctrl-C
     try:
         report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                           batch=args.batch, progress=not args.quiet)
+                           batch=args.batch, progress=not args.quiet,
+                           allow_code_change=args.allow_code_change)
     except KeyboardInterrupt:
         print(f"dcji-pin: interrupted; the finished tasks are in {out} (rerun the same "
               f"command to resume)", file=sys.stderr)

@@ -180,7 +180,8 @@ def run_sweep(sweep: Sweep, out: str | Path, scheduler: str | None = None,
               workers: int | None = None, client=None, batch: int | None = None,
               flush_seconds: float = 30.0, progress: bool | TextIO = True,
               on_result: Callable[[Progress, dict], None] | None = None,
-              task_fn: Callable[[dict], dict] = run_task) -> SweepReport:
+              task_fn: Callable[[dict], dict] = run_task,
+              allow_code_change: bool = False) -> SweepReport:
     """Run the unfinished tasks of ``sweep`` and stream their rows into ``out``.
 
     Args:
@@ -195,15 +196,18 @@ def run_sweep(sweep: Sweep, out: str | Path, scheduler: str | None = None,
         progress: draw a progress bar on stderr (True), on a given stream, or not (False).
         on_result: called in the client with the progress and each row as it arrives.
         task_fn: the function a worker runs per task (:func:`.tasks.run_task`).
+        allow_code_change: resume a folder whose rows were planned by other code (another
+            :func:`.store.code_fingerprint`); refused by default.
 
     Raises:
-        SweepError: the output folder holds something else, or the scheduler is unreachable
+        SweepError: the output folder holds something else (or rows of other code), or the
+            scheduler is unreachable
             (both checked before anything is written).
         KeyboardInterrupt: after writing the rows received and marking the run interrupted.
     """
     from distributed import as_completed
 
-    store = Store(out, sweep)  # checks the folder before anything is written
+    store = Store(out, sweep, allow_code_change)  # checks the folder before anything is written
     finished = store.finished()
     todo = [t for t in sweep.tasks if t.id not in finished]
     failed_before = sum(not ok for ok in finished.values())

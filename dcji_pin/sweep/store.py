@@ -13,6 +13,7 @@ finished when its ``task_id`` is in some part; a rerun skips those.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
@@ -25,7 +26,7 @@ from ..errors import SweepError
 from .spec import Sweep
 from .tasks import ROW_FIELDS
 
-__all__ = ["MANIFEST", "SCHEMA", "Store", "load", "read_manifest"]
+__all__ = ["MANIFEST", "SCHEMA", "Store", "code_fingerprint", "load", "read_manifest"]
 
 MANIFEST = "sweep.json"
 FORMAT = "dcji-pin sweep"
@@ -51,6 +52,16 @@ def _write_atomic(path: Path, write) -> None:
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def code_fingerprint() -> str:
+    """The first 16 hex digits of the SHA-256 of the dcji_pin package's Python sources (their
+    paths and bytes, in path order): two runs with the same fingerprint ran the same planner."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 def read_manifest(folder: str | Path) -> dict:
@@ -83,7 +94,7 @@ class Store:
             that are not a sweep's).
     """
 
-    def __init__(self, folder: str | Path, sweep: Sweep):
+    def __init__(self, folder: str | Path, sweep: Sweep, allow_code_change: bool = False):
         self.folder = Path(folder)
         self.sweep = sweep
         self.parts = self.folder / "parts"
@@ -97,6 +108,12 @@ class Store:
                     raise SweepError(self.folder, "sweep_id",
                                      f"holds another sweep ({doc.get('sweep_file')}, "
                                      f"{doc.get('tasks')} tasks); choose another --out")
+                code, now = doc.get("code"), code_fingerprint()
+                if code is not None and code != now and not allow_code_change:
+                    raise SweepError(self.folder, "code",
+                                     f"was planned by other dcji-pin code (fingerprint {code}, "
+                                     f"now {now}): resuming would mix two planners' rows; "
+                                     f"choose another --out, or pass --allow-code-change")
                 self.manifest = doc
             elif any(self.folder.iterdir()):
                 raise SweepError(self.folder, "", f"exists, is not empty and is not a sweep "
@@ -130,9 +147,10 @@ class Store:
                 "format": FORMAT, "version": 1, "name": sw.name, "sweep_id": sw.id,
                 "sweep_file": str(sw.path), "sweep_text": sw.text, "tasks": len(sw.tasks),
                 "output_names": list(sw.output_names), "dcji_pin_version": __version__,
-                "created": now, "runs": [],
+                "code": code_fingerprint(), "created": now, "runs": [],
             }
-        self.manifest["runs"].append({"run": self.run_number, "started": now, **run_info})
+        self.manifest["runs"].append({"run": self.run_number, "started": now,
+                                      "code": code_fingerprint(), **run_info})
         self.update(status="running")
 
     def update(self, **fields) -> None:
