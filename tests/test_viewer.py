@@ -487,3 +487,132 @@ def test_live_server_exits_when_its_parent_is_killed(tmp_path):
     while not _gone(server_pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert _gone(server_pid), "the meshcat server outlived its parent"
+
+
+# ----------------------------------------------------------------------------- obstacles
+def obstacles():
+    from dcji_pin.obstacles import Circle, Polygon
+
+    return (Circle((0.45, 0.05), 0.07),
+            Polygon(((0.0, 0.3), (0.12, 0.25), (0.2, 0.42), (0.05, 0.48))))
+
+
+def with_obstacles(m: viewer.Motion, obs) -> viewer.Motion:
+    return viewer.Motion(m.robot, m.trajectory, m.label, m.goal, m.traced_frames, m.color, obs)
+
+
+def buffer(attribute: dict) -> np.ndarray:
+    """A BufferGeometry attribute (meshcat packs numpy arrays as msgpack Ext), (count, size)."""
+    dtype = {"Float32Array": np.float32, "Uint32Array": np.uint32}[attribute["type"]]
+    return np.frombuffer(attribute["array"].data, dtype=dtype).reshape(-1, attribute["itemSize"])
+
+
+def scene_objects(commands: list[dict]) -> dict[str, dict]:
+    return {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+
+
+def test_obstacles_are_drawn_as_solids_where_they_stand(system):
+    obs = obstacles()
+    m = with_obstacles(motion(system), obs)
+    lay = viewer.layout([m])
+    h = lay.obstacle_height
+    # as tall as the robot, at least a tenth of the scene
+    assert h == pytest.approx(max(viewer.layout([motion(system)]).bounds[1, 2], 0.1 * lay.scale))
+    cmds = page_commands(viewer.scene_html([m]))
+    objects, placed = scene_objects(cmds), transforms(cmds)
+    assert sorted(p for p in objects if p.startswith("/meshcat/obstacles/")) == [
+        "/meshcat/obstacles/0/edges", "/meshcat/obstacles/0/solid",
+        "/meshcat/obstacles/1/edges", "/meshcat/obstacles/1/solid"]
+    # the circle: a cylinder of its radius and height h, standing on the ground at its centre
+    (cylinder,) = objects["/meshcat/obstacles/0/solid"]["geometries"]
+    assert cylinder["type"] == "CylinderGeometry"
+    assert cylinder["radiusTop"] == cylinder["radiusBottom"] == obs[0].radius
+    assert cylinder["height"] == pytest.approx(h)
+    M = placed["/meshcat/obstacles/0/solid"]
+    # meshcat's cylinder: axis y, y in [-h/2, h/2], radius in the xz plane
+    a = np.linspace(0, 2 * np.pi, 9)
+    local = np.array([[r * np.cos(t), y, r * np.sin(t), 1.0] for t in a
+                      for y, r in ((-h / 2, obs[0].radius), (h / 2, obs[0].radius))])
+    world = (M @ local.T).T[:, :3]
+    np.testing.assert_allclose(np.hypot(*(world[:, :2] - obs[0].center).T), obs[0].radius,
+                               atol=1e-12)
+    np.testing.assert_allclose(sorted(set(np.round(world[:, 2], 12))), [0.0, h], atol=1e-12)
+    # the polygon: a closed prism over its vertices from z = 0 to h, faces facing out: its
+    # volume by the divergence theorem is area × h
+    (mesh,) = objects["/meshcat/obstacles/1/solid"]["geometries"]
+    V = buffer(mesh["data"]["attributes"]["position"]).astype(float)
+    F = buffer(mesh["data"]["index"]).astype(int)
+    P = np.asarray(obs[1].vertices)
+    expected = {(x, y, z) for x, y in P for z in (0.0, h)}
+    got = {tuple(v) for v in np.round(V, 6)}
+    assert got == {tuple(np.round(v, 6)) for v in expected}
+    volume = np.sum(np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]]))) / 6
+    area = 0.5 * np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1])
+    assert volume == pytest.approx(area * h, rel=1e-5)
+    for path in ("/meshcat/obstacles/0/solid", "/meshcat/obstacles/1/solid"):
+        (material,) = objects[path]["materials"]
+        r, g, b = (round(255 * v) for v in viewer.OBSTACLE_COLOR)
+        assert material["color"] == (r << 16) | (g << 8) | b
+    assert [e.kind for e in lay.legend][-1] == "obstacle"
+
+
+def test_obstacles_are_in_view_shared_once_and_absent_when_none(system):
+    from dcji_pin.obstacles import Circle
+
+    far = Circle((1.4, -0.6), 0.2)  # away from the motion: the camera must still frame it
+    m = with_obstacles(motion(system), (*obstacles(), far))
+    lay = viewer.layout([m, with_obstacles(motion(system, -0.2), (far,))])
+    assert lay.obstacles == (*obstacles(), far)  # shared ones once
+    ring = [(*far.center + far.radius * np.array([np.cos(t), np.sin(t)]), z)
+            for t in np.linspace(0, 2 * np.pi, 13) for z in (0.0, lay.obstacle_height)]
+    px = np.array([project(lay.camera, p) for p in ring])
+    assert np.all((px >= 0) & (px <= [WIDTH, HEIGHT])), px
+    assert np.all(lay.bounds[1, :2] >= np.asarray(far.center) + far.radius - 1e-9)
+    # a motion without obstacles: no obstacle node, as before
+    plain = page_commands(viewer.scene_html([motion(system)]))
+    assert not [c for c in plain if "/obstacles" in c.get("path", "")]
+    assert viewer.layout([motion(system)]).obstacles == ()
+
+
+def test_read_obstacles_from_results_json():
+    obs = obstacles()
+    data = {"obstacles": [o.to_dict() for o in obs]}
+    assert viewer.read_obstacles(data) == obs
+    assert viewer.read_obstacles({"model": "diff_drive"}) == ()  # an older result: none
+    bad = {"obstacles": [obs[0].to_dict(), {"type": "circle", "center": [0, 0], "radius": -1}]}
+    with pytest.raises(viewer.ResultError, match=r"obstacles\[1\].*radius"):
+        viewer.read_obstacles(bad, "plan/results.json")
+    with pytest.raises(viewer.ResultError, match="list"):
+        viewer.read_obstacles({"obstacles": {"type": "circle"}})
+
+
+def test_browser_shows_the_obstacles(system, tmp_path):
+    obs = obstacles()
+    m = with_obstacles(motion(system, color=MAGENTA), obs)
+    lay = viewer.layout([m])
+    shot = screenshot(viewer.scene_html([m]), tmp_path, "obstacles")
+    # lit and translucent: compare the hue (chromaticity), as for the robot
+    chroma = shot / np.maximum(shot.sum(axis=-1, keepdims=True), 1e-6)
+    target = np.divide(viewer.OBSTACLE_COLOR, sum(viewer.OBSTACLE_COLOR))
+    brown = np.abs(chroma - target).max(axis=-1) < 0.02
+    h = lay.obstacle_height
+    cylinder_top = project(lay.camera, (*obs[0].center, h))
+    prism_top = project(lay.camera, (*np.mean(obs[1].vertices, axis=0), h))
+    assert near(brown, cylinder_top, 10) > 100, "no obstacle colour on the cylinder"
+    assert near(brown, prism_top, 10) > 100, "no obstacle colour on the prism"
+    assert near(brown, project(lay.camera, (0.5, -0.1, 0.0)), 30) == 0  # the bare ground
+    # the same scene without obstacles has none of it there
+    plain = screenshot(viewer.scene_html([motion(system, color=MAGENTA)]), tmp_path, "plain")
+    chroma = plain / np.maximum(plain.sum(axis=-1, keepdims=True), 1e-6)
+    assert near(np.abs(chroma - target).max(axis=-1) < 0.02, cylinder_top, 10) == 0
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads Linux's /proc/net/tcp")
+def test_live_server_shows_the_obstacles_of_the_page(system):
+    motions = [with_obstacles(motion(system, 0.2, "a"), obstacles())]
+    with viewer.serve_scene(motions) as live:
+        assert {addr for addr, _ in listening_sockets(live.process.pid)} == {"127.0.0.1"}
+        held = scene_of(live.visualizer.static_html())
+        assert held == scene_of(viewer.scene_html(motions))
+        assert {path for _, path, _ in held if "/obstacles/" in path} == {
+            f"/meshcat/obstacles/{i}/{part}" for i in (0, 1) for part in ("solid", "edges")}

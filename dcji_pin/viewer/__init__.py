@@ -10,12 +10,14 @@ One scene, two ways to look at it:
 The scene (:func:`layout`, drawn by :func:`draw_scene`): each motion's base path as a ribbon
 on the ground and its wheels' traces as thin lines, faint copies of the robot at the start and
 the final configuration, the goal (a disc with a heading arrow for a base pose, a point for a
-frame position), a ground grid at the scene's scale, a legend tile, and a camera that frames
-it all from above at an angle. Several motions share one scene, each in its own colour.
+frame position), the obstacles (cylinders and prisms on the ground), a ground grid at the
+scene's scale, a legend tile, and a camera that frames it all from above at an angle. Several
+motions share one scene, each in its own colour.
 
 Modules: :mod:`~dcji_pin.viewer.layout` (the scene as numbers), :mod:`~dcji_pin.viewer.scene`
 (drawing it with meshcat and Pinocchio's ``MeshcatVisualizer``), :mod:`~dcji_pin.viewer.html`
-(the offline page), :mod:`~dcji_pin.viewer.live` (the live server).
+(the offline page), :mod:`~dcji_pin.viewer.live` (the live server),
+:mod:`~dcji_pin.viewer.solids` (the obstacles' solids, and reading them from results.json).
 """
 
 from ..errors import ResultError, ViewerError
@@ -38,6 +40,7 @@ from .layout import (
 )
 from .live import LOOPBACK, SERVER_TIMEOUT, LiveViewer, serve, serve_scene
 from .scene import GHOST_OPACITY, RobotScene, draw_scene
+from .solids import OBSTACLE_COLOR, OBSTACLE_OPACITY, prism, read_obstacles
 
 __all__ = [
     "ASPECT",
@@ -45,6 +48,8 @@ __all__ = [
     "GHOST_OPACITY",
     "GOAL_COLOR",
     "LOOPBACK",
+    "OBSTACLE_COLOR",
+    "OBSTACLE_OPACITY",
     "PALETTE",
     "SERVER_TIMEOUT",
     "START_COLOR",
@@ -65,6 +70,8 @@ __all__ = [
     "layout",
     "nice_step",
     "page",
+    "prism",
+    "read_obstacles",
     "record_scene",
     "scene_html",
     "serve",

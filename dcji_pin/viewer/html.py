@@ -86,7 +86,8 @@ def scene_html(motions: Sequence[Motion], fps: float = 30.0, camera: Camera | No
 
 def animation_html(robot: RobotModel, traj: Trajectory, fps: float = 30.0,
                    camera: Camera | None = None, goal: Goal | None = None,
-                   traced_frames: Sequence[str] = (), label: str = "") -> str:
+                   traced_frames: Sequence[str] = (), label: str = "",
+                   obstacles: Sequence = ()) -> str:
     """A self-contained HTML page of one robot's motion (:func:`scene_html` of one motion).
 
     Args:
@@ -97,10 +98,11 @@ def animation_html(robot: RobotModel, traj: Trajectory, fps: float = 30.0,
         goal: the goal marker, or None.
         traced_frames: frames whose ground traces are drawn (the wheels).
         label: the legend's text for the path.
+        obstacles: ``Circle`` / ``Polygon`` obstacles drawn on the ground.
 
     Raises:
         ValueError: fps not positive, or the trajectory does not fit the robot.
         ViewerError: meshcat is missing or broken.
     """
-    motion = Motion(robot, traj, label, goal, tuple(traced_frames))
+    motion = Motion(robot, traj, label, goal, tuple(traced_frames), obstacles=tuple(obstacles))
     return scene_html([motion], fps, camera, f"dcji-pin: {robot.model.name}")

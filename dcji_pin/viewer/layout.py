@@ -1,4 +1,5 @@
-"""What the 3-D scene shows, as numbers: paths, traces, ghosts, goal, grid, legend, camera.
+"""What the 3-D scene shows, as numbers: paths, traces, ghosts, goal, obstacles, grid, legend,
+camera.
 
 Nothing here talks to meshcat: :func:`layout` turns :class:`Motion` objects into a
 :class:`Layout` (world coordinates, z up, metres) that :mod:`dcji_pin.viewer.scene` draws.
@@ -15,6 +16,7 @@ import pinocchio as pin
 
 from ..model import RobotModel
 from ..trajectory import Trajectory
+from .solids import OBSTACLE_COLOR, footprint, obstacle_height, unique
 
 __all__ = [
     "ASPECT",
@@ -110,6 +112,9 @@ class Motion:
             :func:`constrained_frames`).
         color: the path's colour (RGB in [0, 1]); None: the next of :data:`PALETTE`. In a
             scene of several motions the robots are tinted in it too.
+        obstacles: the problem's obstacles (``Circle`` / ``Polygon`` of
+            :mod:`dcji_pin.obstacles`), drawn on the ground; motions that share them show
+            them once.
     """
 
     robot: RobotModel
@@ -118,6 +123,7 @@ class Motion:
     goal: Goal | None = None
     traced_frames: tuple[str, ...] = ()
     color: tuple[float, float, float] | None = None
+    obstacles: tuple = ()
 
     def __post_init__(self):
         traj, robot = self.trajectory, self.robot
@@ -131,10 +137,12 @@ class Motion:
         for name in self.traced_frames:
             robot.frame_id(name)  # FrameNotFound lists the valid names
         object.__setattr__(self, "traced_frames", tuple(self.traced_frames))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
 
     @classmethod
     def from_plan(cls, result, label: str = "", color=None) -> Motion:
-        """A plan's motion: its robot and trajectory, its goal y_d, its wheels traced.
+        """A plan's motion: its robot and trajectory, its goal y_d, its wheels traced, its
+        problem's obstacles.
 
         Args:
             result: a :class:`~dcji_pin.planner.PlanResult`.
@@ -144,7 +152,7 @@ class Motion:
         system = result.problem.system
         goal = Goal.of_output(system, result.problem.goal)
         return cls(system.robot, result.trajectory, label, goal, constrained_frames(system),
-                   color)
+                   color, tuple(getattr(result.problem, "obstacles", ())))
 
 
 def constrained_frames(system) -> tuple[str, ...]:
@@ -230,7 +238,8 @@ class Camera:
 # ----------------------------------------------------------------------------- the layout
 @dataclass(frozen=True)
 class LegendEntry:
-    """A legend row: a colour swatch of ``kind`` ("path", "start", "goal") and its text."""
+    """A legend row: a colour swatch of ``kind`` ("path", "start", "goal", "obstacle") and
+    its text."""
 
     text: str
     color: tuple[float, float, float]
@@ -268,8 +277,8 @@ class Layout:
         motions: one :class:`MotionLayout` per motion.
         goals: the distinct goals.
         starts: the distinct start positions of the bases on the ground, (k, 3).
-        bounds: the bounding box of every frame origin over the motions and the goals,
-            (2, 3): min, max.
+        bounds: the bounding box of every frame origin over the motions, the goals and
+            the obstacles (their footprints, up to ``obstacle_height``), (2, 3): min, max.
         scale: the scene's size L = the largest side of ``bounds`` (>= 0.05 m).
         grid_step: the ground grid's spacing (1, 2 or 5 times 10^k m, about L / 8).
         grid_lines: the grid's segments, (G, 2, 3).
@@ -282,6 +291,8 @@ class Layout:
         legend_size: its (width, height) [m].
         legend_yaw: its rotation about z [rad] (text along the screen's x).
         camera: the initial view.
+        obstacles: the motions' obstacles, each once (:mod:`~dcji_pin.viewer.solids`).
+        obstacle_height: their height h [m] (:func:`~dcji_pin.viewer.solids.obstacle_height`).
     """
 
     motions: list[MotionLayout]
@@ -299,6 +310,8 @@ class Layout:
     legend_size: tuple[float, float]
     legend_yaw: float
     camera: Camera
+    obstacles: tuple = ()
+    obstacle_height: float = 0.0
 
     @property
     def legend_corners(self) -> np.ndarray:
@@ -393,6 +406,15 @@ def layout(motions: Sequence[Motion], camera: Camera | None = None, elevation: f
             starts.append(p.path[0])
 
     pts = np.vstack([p.points for p in parts] + [g.position[None] for g in goals])
+    obstacles = unique(o for m in motions for o in m.obstacles)
+    height = 0.0
+    if obstacles:  # their footprints on the ground, then their tops at the scene's scale
+        ground = np.vstack([footprint(o) for o in obstacles])
+        ground = np.column_stack([ground, np.zeros(len(ground))])
+        both = np.vstack([pts, ground])
+        height = obstacle_height(max(float(pts[:, 2].max()), 0.0),
+                                 max(float(np.max(np.ptp(both, axis=0))), 0.05))
+        pts = np.vstack([both, ground + np.array([0.0, 0.0, height])])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     scale = max(float(np.max(hi - lo)), 0.05)
     lift = 0.002 * scale
@@ -406,6 +428,9 @@ def layout(motions: Sequence[Motion], camera: Camera | None = None, elevation: f
         legend.append(LegendEntry("start", START_COLOR, "start"))
     if goals:
         legend.append(LegendEntry("goal", GOAL_COLOR, "goal"))
+    if obstacles:
+        legend.append(LegendEntry("obstacle" if len(obstacles) == 1 else "obstacles",
+                                  OBSTACLE_COLOR, "obstacle"))
     row = 0.05 * scale
     chars = max(len(e.text) for e in legend)
     size = (row * (2.2 + 0.55 * chars), row * (len(legend) + 0.6))
@@ -423,4 +448,5 @@ def layout(motions: Sequence[Motion], camera: Camera | None = None, elevation: f
     if camera is None:  # everything, and its shadow on the ground
         camera = Camera.framing(np.vstack([ground, pts * [1, 1, 0]]), elevation, azimuth)
     return Layout(parts, goals, np.array(starts).reshape(-1, 3), np.array([lo, hi]), scale,
-                  step, grid, lift, pin_height, scale / 100, legend, centre, size, yaw, camera)
+                  step, grid, lift, pin_height, scale / 100, legend, centre, size, yaw, camera,
+                  obstacles, height)

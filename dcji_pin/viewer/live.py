@@ -248,8 +248,9 @@ def serve_scene(motions: Sequence[Motion], fps: float = 30.0, open_browser: bool
 
 def serve(robot: RobotModel, traj: Trajectory, fps: float = 30.0, open_browser: bool = False,
           camera: Camera | None = None, goal: Goal | None = None,
-          traced_frames: Sequence[str] = (), label: str = "") -> LiveViewer:
+          traced_frames: Sequence[str] = (), label: str = "",
+          obstacles: Sequence = ()) -> LiveViewer:
     """:func:`serve_scene` of one robot's motion (arguments as in
     :func:`~dcji_pin.viewer.html.animation_html`)."""
-    return serve_scene([Motion(robot, traj, label, goal, tuple(traced_frames))], fps,
-                       open_browser, camera)
+    return serve_scene([Motion(robot, traj, label, goal, tuple(traced_frames),
+                               obstacles=tuple(obstacles))], fps, open_browser, camera)

@@ -11,6 +11,7 @@ paths, traces, markers, grid and legend are meshcat geometry drawn here. Node na
     motions/<k>/robot         the animated robot (visuals under .../robot/visuals)
     motions/<k>/start|final   its faint copies
     starts/<i>, goals/<i>     the start discs, the goal markers
+    obstacles/<i>/solid|edges the obstacles: a cylinder or a prism, and its outline
     legend                    a tile on the ground with the legend as a texture
 """
 
@@ -23,6 +24,7 @@ import numpy as np
 
 from ._meshcat import meshcat_modules
 from .layout import CAMERA_FOV, GOAL_COLOR, START_COLOR, Layout, MotionLayout
+from .solids import draw_obstacles
 
 __all__ = ["BACKGROUND_BOTTOM", "BACKGROUND_TOP", "GHOST_OPACITY", "RobotScene", "draw_scene"]
 
@@ -152,8 +154,8 @@ def _legend_png(lay: Layout, px_per_row: int = 64) -> bytes:
             ax.plot([0.3, 1.5], [y, y], color=e.color, lw=0.16 * px_per_row * 72 / dpi,
                     solid_capstyle="butt")
         else:
-            ax.plot([0.9], [y], "o" if e.kind == "start" else "*", color=e.color,
-                    ms=0.45 * px_per_row * 72 / dpi)
+            marker = {"start": "o", "obstacle": "s"}.get(e.kind, "*")
+            ax.plot([0.9], [y], marker, color=e.color, ms=0.45 * px_per_row * 72 / dpi)
         ax.text(1.9, y, e.text, va="center", ha="left", fontsize=font, color="black")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, facecolor="white")
@@ -227,7 +229,8 @@ def _draw_markers(vis, mc, lay: Layout) -> None:
 
 
 def draw_scene(vis, lay: Layout, fps: float = 30.0, play: bool = True) -> list[RobotScene]:
-    """Draw the layout: background, grid, paths, traces, ghosts, markers, legend, camera, robots.
+    """Draw the layout: background, grid, obstacles, paths, traces, ghosts, markers, legend,
+    camera, robots.
 
     The robots stand at their start configurations, and one animation (every robot, one
     keyframe per 1/fps s) plays once when a page opens.
@@ -265,6 +268,7 @@ def draw_scene(vis, lay: Layout, fps: float = 30.0, play: bool = True) -> list[R
     grid = lay.grid_lines.reshape(-1, 3)
     vis["grid"].set_object(g.LineSegments(g.PointsGeometry(grid.T),
                                           g.LineBasicMaterial(color=_hex(GRID_COLOR))))
+    draw_obstacles(vis, g, lay.obstacles, lay.obstacle_height)
     tinted = len(lay.motions) > 1
     robots = [_draw_motion(vis, mc, lay, k, part, tinted) for k, part in enumerate(lay.motions)]
     _draw_markers(vis, mc, lay)
