@@ -29,7 +29,9 @@ what went wrong without parsing a message.
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
         ├── IterationLimit         no convergence within the limit (iterations, error)
         ├── Stalled                ‖e‖ has not dropped over a window (iteration, error, best)
-        └── IntegrationError       controls miss the goal on the continuous system (error, steps)
+        ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
+        └── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
+                                   (constraint, worst, t)
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ import numpy as np
 
 __all__ = [
     "ConstraintRankError",
+    "ConstraintViolation",
     "DcjiError",
     "DerivativeMismatch",
     "Diverged",
@@ -475,3 +478,27 @@ class IntegrationError(PlanningError):
         self.steps = int(steps)
         super().__init__(f"{reason} (continuous ‖e‖ = {self.error:.3e}, "
                          f"tol_continuous = {self.tol:.1e}, {self.steps} RK4 steps)", result)
+
+
+class ConstraintViolation(PlanningError):
+    """A state or input constraint cannot be met: the problem is infeasible up front (goal
+    inside an obstacle, start in collision, input bounds too small for the motion in T), or
+    the constraint stage (:func:`dcji_pin.state_constraints.enforce`) could not drive it to
+    zero with the end point kept.
+
+    Attributes:
+        constraint: the constraint's name ("base / circle (0.5, 0) r 0.15", ...).
+        worst: its worst slack (clearance [m], joint-limit margin [rad or m], u_max − |u|),
+            negative when violated.
+        t: when the worst value is reached [s] (nan when it is not a time: the goal).
+        reason: what was found.
+    """
+
+    def __init__(self, constraint: str, worst: float, t: float, reason: str,
+                 result: object = None):
+        self.constraint = constraint
+        self.worst = float(worst)
+        self.t = float(t)
+        self.reason = reason
+        at = f" at t = {self.t:.4g} s" if self.t == self.t else ""
+        super().__init__(f"{constraint}: {reason} (worst slack {self.worst:.4g}{at})", result)

@@ -36,7 +36,8 @@ import numpy as np
 
 from .errors import ProblemError
 
-__all__ = ["OBSTACLE_TYPES", "Circle", "Obstacle", "Polygon", "obstacle_from_dict"]
+__all__ = ["BASE_FRAME", "OBSTACLE_TYPES", "Circle", "ClearanceFrame", "Obstacle", "Polygon",
+           "obstacle_from_dict"]
 
 
 def _points(p) -> np.ndarray:
@@ -232,3 +233,58 @@ def _from_dict(d, expect: str | None) -> Circle | Polygon:
 def obstacle_from_dict(d: dict) -> Circle | Polygon:
     """A :class:`Circle` or :class:`Polygon` from its dict form (ProblemError on a bad one)."""
     return _from_dict(d, None)
+
+
+BASE_FRAME = "base"
+"""The name that stands for the planar base's own frame (``base_mount``: at (x, y))."""
+
+
+@dataclass(frozen=True)
+class ClearanceFrame:
+    """A disc of the robot that keeps clear of the obstacles: a point of a frame, a radius.
+
+    Its centre is the world XY position of ``frame``'s point ``offset``; it is clear of an
+    obstacle when the clearance d(p) − radius ≥ 0 (d the obstacle's signed distance).
+
+    Attributes:
+        frame: a frame of the robot, or ``"base"`` (:data:`BASE_FRAME`: the planar base's
+            frame at (x, y)).
+        radius: the disc's radius ρ ≥ 0 [m] (0: a point).
+        offset: the point in the frame's own axes [m], (3,) (a point along a link, say).
+    """
+
+    frame: str = BASE_FRAME
+    radius: float = 0.0
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        if not isinstance(self.frame, str) or not self.frame:
+            raise ProblemError("clearance_frames", self.frame, "frame: expected a frame name")
+        try:
+            radius = float(self.radius)
+            offset = np.asarray(self.offset, dtype=float)
+        except (TypeError, ValueError):
+            raise ProblemError("clearance_frames", (self.radius, self.offset),
+                               "radius and offset must be numbers") from None
+        if not (math.isfinite(radius) and radius >= 0):
+            raise ProblemError("clearance_frames", self.radius,
+                               f"{self.frame}: the radius must be a finite number >= 0 [m]")
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ProblemError("clearance_frames", self.offset,
+                               f"{self.frame}: the offset must be three finite numbers [m]")
+        object.__setattr__(self, "radius", radius)
+        object.__setattr__(self, "offset", tuple(float(x) for x in offset))
+
+    @property
+    def label(self) -> str:
+        """``frame`` or ``frame+(ox, oy, oz)`` when it has an offset."""
+        if not any(self.offset):
+            return self.frame
+        return f"{self.frame}+({', '.join(f'{x:g}' for x in self.offset)})"
+
+    def to_dict(self) -> dict:
+        """``{"frame": ..., "radius": ...}`` (and ``"offset"`` when it is not zero)."""
+        d: dict = {"frame": self.frame, "radius": self.radius}
+        if any(self.offset):
+            d["offset"] = list(self.offset)
+        return d

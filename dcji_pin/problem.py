@@ -11,10 +11,16 @@ import numpy as np
 
 from .basis import Basis, make_basis
 from .errors import ProblemError
+from .limits import joint_limits as urdf_joint_limits
+from .obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 from .spec import BasisSpec, bundled_models
 from .system import System
 
-__all__ = ["Problem", "model_reference"]
+__all__ = ["DEFAULT_MARGIN", "Problem", "model_reference"]
+
+DEFAULT_MARGIN = 0.02
+"""The constraints' default margin: 0.02 m of clearance, 0.02 rad (or m) from a joint limit,
+2 % of u_max,i below an input bound (:mod:`dcji_pin.state_constraints`)."""
 
 
 @dataclass
@@ -28,6 +34,14 @@ class Problem:
         c0: initial named coordinates (nv,).
         lam0: initial λ (s,).
         model: a name for reports (the model file).
+        obstacles: circles and convex polygons of the XY plane to keep clear of
+            (:mod:`dcji_pin.obstacles`).
+        clearance_frames: the robot's discs that keep clear of them (default: the base,
+            radius 0).
+        margin: the clearance the planner keeps beyond 0 [m]; also its margin from a joint
+            limit [rad or m] and, as a fraction of u_max,i, below an input bound.
+        joint_limits: whether the URDF's joint limits are planning constraints.
+        u_max: input bounds |u_i(t)| ≤ u_max,i (m,) (inf: unbounded), or None.
     """
 
     system: System
@@ -36,12 +50,24 @@ class Problem:
     c0: np.ndarray
     lam0: np.ndarray
     model: str = ""
+    obstacles: tuple[Circle | Polygon, ...] = ()
+    clearance_frames: tuple[ClearanceFrame, ...] = (ClearanceFrame(),)
+    margin: float = DEFAULT_MARGIN
+    joint_limits: bool = False
+    u_max: np.ndarray | None = None
+
+    @property
+    def has_state_constraints(self) -> bool:
+        """Whether the problem has obstacles, joint limits or input bounds to plan for."""
+        return bool(self.obstacles) or self.joint_limits or self.u_max is not None
 
     @classmethod
     def from_system(cls, system: System, goal=None, T: float | None = None,
                     harmonics: int | None = None, family: str | None = None,
                     normalized: bool | None = None, c0: dict | np.ndarray | None = None,
-                    lam0=None) -> Problem:
+                    lam0=None, obstacles=None, clearance_frames=None,
+                    margin: float | None = None, joint_limits: bool | None = None,
+                    u_max=None) -> Problem:
         """The model file's default problem, with any field overridden.
 
         Args:
@@ -53,9 +79,21 @@ class Problem:
                 (nv,) values in :attr:`RobotModel.coordinate_names
                 <dcji_pin.model.RobotModel.coordinate_names>` order (not a Pinocchio q).
             lam0: the initial λ (s,), or "zero".
+            obstacles: obstacles (:class:`~dcji_pin.obstacles.Circle`,
+                :class:`~dcji_pin.obstacles.Polygon`, or their dict forms) in place of the
+                model file's.
+            clearance_frames: the robot's discs that keep clear of the obstacles:
+                :class:`~dcji_pin.obstacles.ClearanceFrame`, ``{"frame": .., "radius": ..}``
+                or (frame, radius) (default: the model file's, else the base with radius 0).
+            margin: the constraints' margin (default: the model file's, else
+                :data:`DEFAULT_MARGIN`).
+            joint_limits: plan within the URDF's joint limits (default: the model file's).
+            u_max: input bounds (m,) (a number: the same for every input; None: the model
+                file's, if any).
 
         Raises:
             ProblemError: a wrong dimension, a non-finite value, T <= 0, s < r, ...
+            FrameNotFound: a clearance frame the robot does not have.
         """
         spec = system.spec.problem if system.spec is not None else None
         if spec is None and (goal is None or T is None):
@@ -109,7 +147,70 @@ class Problem:
         if not np.all(np.isfinite(lam0)):
             raise ProblemError("lam0", lam0.tolist(), "must be finite (no NaN or inf)")
         model = str(system.spec.path) if system.spec is not None else ""
-        return cls(system, goal, basis, c0, lam0, model)
+        constraints = _constraint_data(system, spec, obstacles, clearance_frames, margin,
+                                       joint_limits, u_max)
+        return cls(system, goal, basis, c0, lam0, model, *constraints)
+
+
+def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limits, u_max):
+    """(obstacles, clearance_frames, margin, joint_limits, u_max), validated (see from_system)."""
+    if obstacles is None:
+        obstacles = spec.obstacles if spec is not None else ()
+    out_obstacles = []
+    for o in obstacles:
+        out_obstacles.append(o if isinstance(o, (Circle, Polygon)) else obstacle_from_dict(o))
+    if frames is None:
+        frames = (spec.clearance_frames if spec is not None else ()) or ()
+    out_frames = []
+    for f in frames:
+        if isinstance(f, ClearanceFrame):
+            out_frames.append(f)
+        elif isinstance(f, dict):
+            unknown = sorted(set(f) - {"frame", "radius", "offset"})
+            if unknown or "frame" not in f:
+                raise ProblemError("clearance_frames", f, "expected {frame, radius, offset}")
+            out_frames.append(ClearanceFrame(f["frame"], f.get("radius", 0.0),
+                                             f.get("offset", (0.0, 0.0, 0.0))))
+        elif isinstance(f, (tuple, list)) and len(f) == 2:
+            out_frames.append(ClearanceFrame(f[0], f[1]))
+        else:
+            raise ProblemError("clearance_frames", f, "expected a ClearanceFrame, a "
+                               "{frame, radius} table or a (frame, radius) pair")
+    if not out_frames:
+        out_frames = [ClearanceFrame()]
+    robot = system.robot
+    for f in out_frames:
+        if f.frame == BASE_FRAME:
+            if not robot.has_planar_base and not robot.model.existFrame(BASE_FRAME):
+                raise ProblemError("clearance_frames", f.frame, "the robot has no planar base: "
+                                   "name a frame")
+        else:
+            robot.frame_id(f.frame)  # FrameNotFound lists the valid frames
+    if margin is None:
+        margin = spec.margin if spec is not None and spec.margin is not None else DEFAULT_MARGIN
+    margin_a = _floats("margin", margin)
+    if margin_a.shape != () or not (math.isfinite(margin_a) and margin_a >= 0):
+        raise ProblemError("margin", margin, "must be a finite number >= 0")
+    if joint_limits is None:
+        joint_limits = bool(spec.joint_limits) if spec is not None else False
+    if not isinstance(joint_limits, (bool, np.bool_)):
+        raise ProblemError("joint_limits", joint_limits, "must be true or false")
+    if joint_limits and not urdf_joint_limits(robot):
+        raise ProblemError("joint_limits", True, "the URDF gives no joint limits (<limit "
+                           "lower upper> on a revolute or prismatic joint) to plan within")
+    if u_max is None and spec is not None:
+        u_max = spec.u_max
+    if u_max is not None:
+        u_max = _floats("u_max", u_max)
+        if u_max.size == 1:
+            u_max = np.full(system.m, float(u_max.reshape(-1)[0]))
+        if u_max.shape != (system.m,):
+            raise ProblemError("u_max", u_max.tolist(), f"expected {system.m} bounds "
+                               f"({', '.join(system.input_labels)}) or one for all")
+        if np.any(np.isnan(u_max)) or not np.all(u_max > 0):
+            raise ProblemError("u_max", u_max.tolist(), "every bound must be > 0 (inf: none)")
+    return (tuple(out_obstacles), tuple(out_frames), float(margin_a), bool(joint_limits),
+            u_max)
 
 
 

@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ModelFileError
+from .errors import ModelFileError, ProblemError
 from .fields import FieldReader, parse_number
+from .obstacles import OBSTACLE_TYPES, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -153,6 +154,12 @@ class ProblemSpec:
         T: the time horizon [s].
         basis: the control basis.
         lam0: initial λ: "zero", or a list of s numbers.
+        obstacles: ``[[problem.obstacles]]``: circles and convex polygons of the XY plane.
+        clearance_frames: ``clearance_frames = [{frame = "base", radius = 0.1}]``: the
+            robot's discs that keep clear of the obstacles (empty: the base, radius 0).
+        margin: the constraints' margin (None: the default, 0.02).
+        joint_limits: plan within the URDF's joint limits.
+        u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -160,6 +167,11 @@ class ProblemSpec:
     T: float = 1.0
     basis: BasisSpec = field(default_factory=BasisSpec)
     lam0: str | tuple[float, ...] = "zero"
+    obstacles: tuple[Circle | Polygon, ...] = ()
+    clearance_frames: tuple[ClearanceFrame, ...] = ()
+    margin: float | None = None
+    joint_limits: bool = False
+    u_max: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -394,7 +406,8 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
-    t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0"})
+    t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
+                                   "clearance_frames", "margin", "joint_limits", "u_max"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -427,4 +440,55 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                          for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
-    return ProblemSpec(q0, tuple(goal), T, basis, lam0)
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t))
+
+
+def _read_state_constraints(rd: _Reader, t: dict):
+    """(obstacles, clearance_frames, margin, joint_limits, u_max) of the ``[problem]`` table."""
+    obstacles = []
+    for i, o in enumerate(rd.typed(t, "problem", "obstacles", list, [])):
+        key = f"problem.obstacles[{i}]"
+        if not isinstance(o, dict) or o.get("type") not in OBSTACLE_TYPES:
+            raise rd.fail(f"{key}.type", f"must be one of {', '.join(OBSTACLE_TYPES)}")
+        rd.table(o, key, {"type", *OBSTACLE_TYPES[o["type"]]}, {"type", *OBSTACLE_TYPES[o["type"]]})
+        numbers = dict(o)
+        if o["type"] == "circle":
+            numbers["radius"] = rd.number(o, key, "radius")
+            numbers["center"] = rd.vector(o, key, "center", 2).tolist()
+        else:
+            raw = rd.typed(o, key, "vertices", list)
+            verts = []
+            for j, v in enumerate(raw):
+                if not isinstance(v, list):
+                    raise rd.fail(f"{key}.vertices[{j}]", f"expected [x, y], got {v!r}")
+                verts.append(rd.vector({"v": v}, f"{key}.vertices[{j}]", "v", 2).tolist())
+            numbers["vertices"] = verts
+        try:
+            obstacles.append(obstacle_from_dict(numbers))
+        except ProblemError as exc:
+            raise rd.fail(key, exc.reason) from None
+    frames = []
+    for i, f in enumerate(rd.typed(t, "problem", "clearance_frames", list, [])):
+        key = f"problem.clearance_frames[{i}]"
+        rd.table(f, key, {"frame", "radius", "offset"}, {"frame"})
+        offset = rd.vector(f, key, "offset", 3, required=False)
+        try:
+            frames.append(ClearanceFrame(rd.typed(f, key, "frame", str),
+                                         rd.number(f, key, "radius", 0.0),
+                                         (0.0, 0.0, 0.0) if offset is None else tuple(offset)))
+        except ProblemError as exc:
+            raise rd.fail(key, exc.reason) from None
+    margin = rd.number(t, "problem", "margin")
+    if margin is not None and margin < 0:
+        raise rd.fail("problem.margin", f"must be >= 0, got {margin}")
+    joint_limits = rd.typed(t, "problem", "joint_limits", bool, False)
+    u_max = None
+    if "u_max" in t:
+        raw = t["u_max"]
+        raw = raw if isinstance(raw, list) else [raw]
+        u_max = tuple(rd.number({f"u_max[{i}]": x}, "problem", f"u_max[{i}]", finite=False)
+                      for i, x in enumerate(raw))
+        for i, x in enumerate(u_max):
+            if not x > 0:
+                raise rd.fail(f"problem.u_max[{i}]", f"must be > 0 (inf: no bound), got {x}")
+    return tuple(obstacles), tuple(frames), margin, joint_limits, u_max

@@ -1,0 +1,270 @@
+"""The constraint stage: drive every penalty to zero while K(λ) = y_d is kept.
+
+After the plain plan reached y_d, :func:`enforce` moves λ until every constraint holds on the
+rollout's nodes with its margin, s_i(t_n) ≥ σ_i, and ‖K(λ) − y_d‖ < tol again.
+
+**Extra outputs (the default, ``method = "imbalanced"``).** Each constraint i gives an extra
+output z_i(λ) = ∫ φ(g_i) dt ≥ 0 (:mod:`.terms`), to be driven to 0 together with K = y_d
+(Divelbiss & Wen 1997; Janiak & Tchoń 2011). Where constraint i holds, z_i = 0 *and*
+∇z_i = 0: its row of the extended Jacobian [J; ∇zᵀ] vanishes, and the plain extended
+inverse is singular. The regularisation here:
+
+1. *drop the vanishing rows*: only the active set a = {i : z_i > 0} enters (a row is exactly
+   zero, value and gradient, when its constraint holds at every node: φ is zero there);
+2. *normalise the rest*: Z̃_i = ∇z_iᵀ / ‖∇z_i‖_{W⁻¹}, z̃_i = β z_i / ‖∇z_i‖_{W⁻¹}
+   (W = R(λ) with the DC inverse, I with Moore–Penrose). z̃_i is the first-order distance in
+   λ to z_i = 0; since z has a zero of order > 1 (φ ~ g³), a Newton step removes only a
+   fraction of the violation, and β (``overshoot``) = 2 makes up for part of it;
+3. *damp only the constraint rows*: with A = [J; Z̃] (r + a, s) and b = [e; z̃],
+
+       Δλ = −W⁻¹ Aᵀ (A W⁻¹ Aᵀ + diag(0_r, μ I_a))⁻¹ b.
+
+   Its first block row reads J Δλ = −e exactly (the task's Newton step is not damped:
+   the error stays quadratically convergent), while μ (``damping``) bounds the step where
+   constraint rows are nearly dependent on J's rows or on each other (a constraint the task
+   opposes). With μ = 0 and independent rows this is the Newton step of the extended output
+   in the W-norm; with one active row it is J#e plus the W-orthogonal projection of the
+   normalised gradient on ker J, scaled to remove z̃/(1 + μ).
+
+**Null-space descent (``method = "nullspace"``).** Δλ = −J#e − α (I − J#J) W⁻¹ ∇C with
+C = Σ_i z_i, α by backtracking from twice the last accepted α (first: the projected
+Newton step to C = 0, α = C / ∇Cᵀ(I − J#J)W⁻¹∇C). ``benchmarks/bench_constraints.py``
+compares the two (docs, "Constraints").
+
+**Margins.** The penalties ask for s ≥ ``factor`` · σ (capped by the start's slack, which no
+λ changes), the stopping test for s ≥ σ at the nodes: since a violation of the doubled
+margin shrinks geometrically, the test is met after finitely many steps, and the accurate
+motion between the nodes keeps a clearance of about σ.
+
+**Steps.** A step is accepted when Σ z̃-penalties drop (or every check passes) and
+‖e‖ stays below ``error_cap`` · max(‖e0‖, 1e-3); else its length is halved (at most
+``backtracks`` times). Each trial is one rollout (K, J, R, the nodes' Ξ and the costs).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConstraintViolation, ProblemError
+from ..functional import values_of
+from .report import check_feasible, worst
+from .terms import Penalty, build
+
+__all__ = ["METHODS", "EnforceOptions", "enforce"]
+
+METHODS = ("imbalanced", "nullspace")
+"""The constraint stage's methods (see the module docstring)."""
+
+
+@dataclass(frozen=True)
+class EnforceOptions:
+    """Options of :func:`enforce`.
+
+    Attributes:
+        method: "imbalanced" (extra outputs, damped constraint rows) or "nullspace".
+        factor: the penalties ask for factor · σ of slack (σ: the margin), the test for σ.
+        overshoot: ω_max, the largest multiple of the constraint part of a step (the step's
+            multiple ω doubles after each accepted step, halves on each rejected trial).
+        damping: μ on the normalised constraint rows.
+        max_iterations: accepted steps before :class:`~dcji_pin.errors.ConstraintViolation`.
+        backtracks: halvings of a rejected step before giving up.
+        error_cap: a step may not raise ‖e‖ above error_cap · max(‖e0‖, 1e-3).
+    """
+
+    method: str = "imbalanced"
+    factor: float = 2.0
+    overshoot: float = 8.0
+    damping: float = 1e-2
+    max_iterations: int = 100
+    backtracks: int = 12
+    error_cap: float = 1e-2
+
+    def validate(self) -> EnforceOptions:
+        """Check the fields; ProblemError naming the field."""
+        if self.method not in METHODS:
+            raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
+        for name in ("factor", "overshoot", "error_cap"):
+            x = getattr(self, name)
+            if not (math.isfinite(x) and x > 0):
+                raise ProblemError(name, x, "must be a finite number > 0")
+        if self.factor < 1:
+            raise ProblemError("factor", self.factor, "must be >= 1")
+        if not (math.isfinite(self.damping) and self.damping >= 0):
+            raise ProblemError("damping", self.damping, "must be a finite number >= 0")
+        for name in ("max_iterations", "backtracks"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise ProblemError(name, getattr(self, name), "must be an integer >= 1")
+        return self
+
+
+class _State:
+    """λ with its rollout, penalties, checks and error (one evaluation)."""
+
+    def __init__(self, ctx, lam, penalties, constraints, metric: bool):
+        rollout = ctx.rollout
+        E = rollout.evaluate(lam, jacobian=True, metric=metric, trajectory=True,
+                             sensitivities=True)
+        self.lam, self.E = lam, E
+        self.finite = E.trajectory is not None and bool(np.all(np.isfinite(E.K)))
+        if not self.finite:
+            self.err = math.inf
+            return
+        cv = values_of(rollout, E, penalties)
+        self.z, self.Z = cv.values, cv.gradient
+        self.e = E.K - ctx.problem.goal
+        self.err = float(np.linalg.norm(self.e))
+        traj = E.trajectory
+        q = np.array([ctx.problem.system.robot.q_from_coordinates(c) for c in traj.c])
+        self.worst = [worst(ctx.problem, con, traj.t, traj.c, q, traj.u) for con in constraints]
+        self.held = all(s >= con.required for (s, _), con in zip(self.worst, constraints,
+                                                                  strict=True))
+
+    def merit(self) -> float:
+        return float(np.sum(self.z)) if self.finite else math.inf
+
+
+def _metric(ctx, E) -> np.ndarray:
+    """W (s, s): R(λ) for an inverse with the DC metric, else I."""
+    if ctx.inverse.uses_metric and E.R is not None:
+        return E.R
+    return np.eye(E.lam.size)
+
+
+def _imbalanced_parts(st: _State, W: np.ndarray, opt: EnforceOptions):
+    """(the task part Δ_e, the constraint part Δ_z) of the regularised extended step.
+
+    Δλ = −W⁻¹ Aᵀ (A W⁻¹ Aᵀ + diag(0, μI))⁻¹ [e; z̃] is linear in the right-hand side:
+    Δ_e takes [e; 0], Δ_z takes [0; z̃] (z̃ the normalised penalties).
+    """
+    J = st.E.J
+    r, s = J.shape
+    active = st.z > 0
+    Winv = np.linalg.inv(W)
+    rows, zt = [J], np.zeros(0)
+    if active.any():
+        Z = st.Z[active]
+        norms = np.sqrt(np.einsum("is,st,it->i", Z, Winv, Z))
+        keep = norms > 0
+        rows.append(Z[keep] / norms[keep, None])
+        zt = st.z[active][keep] / norms[keep]
+    A = np.vstack(rows)
+    Mtx = A @ Winv @ A.T
+    Mtx[r:, r:] += opt.damping * np.eye(len(zt))
+    B = np.column_stack([np.r_[st.e, np.zeros(len(zt))], np.r_[np.zeros(r), zt]])
+    Y = np.linalg.solve(Mtx, B)
+    D = -Winv @ (A.T @ Y)  # (s, 2)
+    return D[:, 0], D[:, 1]
+
+
+def _nullspace_parts(st: _State, W: np.ndarray):
+    """(−J#e, −α₀ (I − J#J) W⁻¹ ∇C) in the W-metric, α₀ the projected Newton step to C = 0."""
+    J = st.E.J
+    Winv = np.linalg.inv(W)
+    Jsharp = Winv @ J.T @ np.linalg.inv(J @ Winv @ J.T)
+    task = -Jsharp @ st.e
+    grad = st.Z.sum(axis=0)
+    d = Winv @ grad
+    d = -(d - Jsharp @ (J @ d))  # −(I − J#J) W⁻¹ ∇C
+    curv = float(-grad @ d)
+    alpha0 = st.merit() / curv if curv > 0 else 0.0
+    return task, alpha0 * d
+
+
+def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
+    """Drive every constraint penalty of ``ctx.problem`` to zero with K(λ) = y_d kept.
+
+    Args:
+        ctx: the planner's :class:`~dcji_pin.schemes.base.Continuation` (its rollout's grid
+            is the one the plain plan ended on).
+        lam: the plain plan's λ (s,), with ‖K(λ) − y_d‖ ≤ ``ctx.options.tol``.
+        E: its rollout (unused beyond its λ; kept for the planner's calling convention).
+        options: :class:`EnforceOptions` (default: the imbalanced method).
+
+    Returns:
+        (λ, its rollout :class:`~dcji_pin.rollout.Endogenous` with K, J (and R with the DC
+        inverse), the stage's record: ``method``, ``iterations``, ``rollouts``,
+        ``seconds``, ``initial`` and ``final`` worst slack per constraint on the nodes).
+
+    Raises:
+        ConstraintViolation: infeasible up front (:func:`check_feasible`), or the stage
+            could not meet a constraint within ``max_iterations`` (the worst one named).
+    """
+    opt = (options or EnforceOptions()).validate()
+    problem = ctx.problem
+    check_feasible(problem)
+    constraints = build(problem)
+    t0, rollouts0 = time.perf_counter(), ctx.rollouts
+    metric = bool(ctx.inverse.uses_metric)
+    # the start's slack caps the required slack: no λ changes the state at t = 0
+    c0, q0 = problem.c0[None, :], problem.system.robot.q_from_coordinates(problem.c0)[None, :]
+    penalties = []
+    for con in constraints:
+        factor = opt.factor
+        if con.required > 0 and con.kind != "input_bound":
+            s0 = float(con.slack(problem.system, np.zeros(1), c0, q0,
+                                 np.zeros((1, problem.system.m)), derivatives=False)[0][0])
+            factor = max(1.0, min(opt.factor, s0 / con.required))
+        penalties.append(Penalty(con, factor))
+    st = _State(ctx, np.asarray(lam, dtype=float), penalties, constraints, metric)
+    initial = [s for s, _ in st.worst]
+    tol = ctx.options.tol
+    e_cap = opt.error_cap * max(ctx.e0_norm if math.isfinite(ctx.e0_norm) else 1.0, 1e-3)
+    iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
+    accepted, omega = 0, 1.0
+    while not (st.held and st.err < tol):
+        if accepted >= opt.max_iterations:
+            _fail(ctx, st, constraints, f"not met after {opt.max_iterations} steps of the "
+                                        f"constraint stage ({opt.method})")
+        W = _metric(ctx, st.E)
+        if opt.method == "imbalanced":
+            task, dz = _imbalanced_parts(st, W, opt)
+        else:
+            task, dz = _nullspace_parts(st, W)
+        if st.held or not np.any(st.z > 0):
+            dz = np.zeros_like(dz)  # the constraints hold: only the end point to correct
+        w, t_scale = min(opt.overshoot, 2.0 * omega), 1.0
+        for _ in range(opt.backtracks + 1):
+            dlam = t_scale * task + w * dz
+            trial = _State(ctx, ctx.step(st.lam, dlam, iteration), penalties, constraints,
+                           metric)
+            ok = trial.finite and trial.err <= max(e_cap, st.err) and (
+                trial.held or trial.merit() < st.merit() or st.held)
+            if ok:
+                break
+            w *= 0.5
+            if st.held or not np.any(dz):
+                t_scale *= 0.5
+        else:
+            _fail(ctx, st, constraints, f"the constraint stage ({opt.method}) found no "
+                                        f"step that lowers the penalties")
+        omega = w if np.any(dz) else omega
+        st = trial
+        accepted += 1
+        ctx.record(iteration, st.err, st.lam, w, speed_max=st.E.speed_max)
+        iteration += 1
+    final = [s for s, _ in st.worst]
+    ctx.events.append(f"constraint stage ({opt.method}): {accepted} steps, "
+                      f"{ctx.rollouts - rollouts0} rollouts; smallest slack "
+                      f"{min(initial):.4g} -> {min(final):.4g}")
+    record = {"method": opt.method, "iterations": accepted,
+              "rollouts": ctx.rollouts - rollouts0, "seconds": time.perf_counter() - t0,
+              "initial": {con.name: s for con, s in zip(constraints, initial, strict=True)},
+              "final": {con.name: s for con, s in zip(constraints, final, strict=True)}}
+    return st.lam, st.E, record
+
+
+def _fail(ctx, st: _State, constraints, reason: str):
+    """Raise ConstraintViolation naming the constraint furthest below its margin."""
+    if not st.finite:
+        raise ConstraintViolation("all", float("nan"), float("nan"), reason, ctx.partial())
+    deficits = [s - con.required for (s, _), con in zip(st.worst, constraints, strict=True)]
+    i = int(np.argmin(deficits))
+    s, at = st.worst[i]
+    if deficits[i] >= 0:
+        raise ConstraintViolation("end point", s, at, f"{reason}: the constraints hold but "
+                                  f"‖e‖ = {st.err:.3e} >= tol", ctx.partial())
+    raise ConstraintViolation(constraints[i].name, s, at, reason, ctx.partial())
