@@ -45,7 +45,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 from .errors import DcjiError
 from .io import atomic_write_bytes
 from .model import RobotModel
-from .plots_obstacles import ClearanceMark, clearance_mark, draw_obstacles
+from .plots_obstacles import ClearanceMark, clearance_from_report, clearance_mark, draw_obstacles
 from .trajectory import Trajectory
 
 __all__ = [
@@ -54,6 +54,7 @@ __all__ = [
     "ROBOT_GID",
     "ClearanceMark",
     "RobotSketch",
+    "clearance_from_report",
     "clearance_mark",
     "constrained_frames",
     "plot_controls",

@@ -24,11 +24,14 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import Polygon as PolygonPatch
 
+from .obstacles import BASE_FRAME
+
 __all__ = [
     "CLEARANCE_GID",
     "MARGIN_GID",
     "OBSTACLE_GID",
     "ClearanceMark",
+    "clearance_from_report",
     "clearance_mark",
     "draw_obstacles",
     "format_clearance",
@@ -130,22 +133,51 @@ class ClearanceMark:
                    float(data.get("radius", 0.0)))
 
 
-def clearance_mark(obstacles: Sequence, traj, robot=None,
-                   frames: Mapping[str, float] | None = None,
+def _frame_xy(robot, c: np.ndarray, frames) -> dict[str, np.ndarray]:
+    """World XY (N, 2) [m] of each (name, radius, offset) disc's centre at every row of c.
+
+    ``"base"`` is the planar base's frame ``base_mount``, as for the planner's clearance
+    discs (:class:`~dcji_pin.obstacles.ClearanceFrame`).
+    """
+    model, data = robot.model, robot.model.createData()
+    ids = {}
+    for name, _, _ in frames:
+        frame = "base_mount" if name == BASE_FRAME and model.existFrame("base_mount") else name
+        ids[name] = robot.frame_id(frame)
+    out = {name: np.empty((len(c), 2)) for name in ids}
+    offsets = {name: np.asarray(o, dtype=float) for name, _, o in frames}
+    for k, ck in enumerate(np.asarray(c, dtype=float)):
+        pin.framesForwardKinematics(model, data, robot.q_from_coordinates(ck))
+        for name, fid in ids.items():
+            out[name][k] = data.oMf[fid].act(offsets[name])[:2]
+    return out
+
+
+def _discs(frames) -> list[tuple[str, float, tuple]]:
+    """(name, radius, offset) of each disc: from {name: radius} or ClearanceFrame-likes."""
+    if isinstance(frames, Mapping):
+        return [(str(n), float(r), (0.0, 0.0, 0.0)) for n, r in frames.items()]
+    return [(f.frame, float(f.radius), tuple(getattr(f, "offset", (0.0, 0.0, 0.0))))
+            for f in frames]
+
+
+def clearance_mark(obstacles: Sequence, traj, robot=None, frames=None,
                    radius: float = 0.0) -> ClearanceMark | None:
     """The minimum clearance over a trajectory's samples, as a :class:`ClearanceMark`.
 
-    The clearance of a frame of radius ρ to obstacle o at sample k is
-    o.signed_distance(p_k) - ρ, p_k the frame's (x, y) [m] at c_k; the mark is at the least
-    over the samples, the frames and the obstacles.
+    The clearance of a disc of radius ρ to obstacle o at sample k is
+    o.signed_distance(p_k) - ρ, p_k the disc's centre (x, y) [m] at c_k; the mark is at the
+    least over the samples, the discs and the obstacles.
 
     Args:
         obstacles: the obstacles (``Circle`` / ``Polygon``).
         traj: the trajectory, c: (N, nv).
         robot: a :class:`~dcji_pin.model.RobotModel` or a system (its ``robot``), needed
             with ``frames``.
-        frames: {frame name: radius ρ [m]} kept clear; None: the base's (x, y) coordinates
-            (``traj.xy``) with ``radius``.
+        frames: the discs kept clear: {frame name: radius ρ [m]}, or
+            :class:`~dcji_pin.obstacles.ClearanceFrame` objects (frame, radius, offset:
+            ``problem.clearance_frames``; ``"base"`` is the base's ``base_mount``); None:
+            the base's (x, y) coordinates (``traj.xy``) with ``radius``.
         radius: ρ of the base [m] when ``frames`` is None.
 
     Returns:
@@ -159,15 +191,9 @@ def clearance_mark(obstacles: Sequence, traj, robot=None,
     else:
         if robot is None:
             raise ValueError("clearance_mark: frames need a robot")
-        robot = getattr(robot, "robot", robot)
-        model, data = robot.model, robot.model.createData()
-        ids = {name: robot.frame_id(name) for name in frames}
-        xy = {name: np.empty((len(traj.c), 2)) for name in frames}
-        for k, c in enumerate(np.asarray(traj.c, dtype=float)):
-            pin.framesForwardKinematics(model, data, robot.q_from_coordinates(c))
-            for name, fid in ids.items():
-                xy[name][k] = data.oMf[fid].translation[:2]
-        points = {name: (xy[name], float(rho)) for name, rho in frames.items()}
+        discs = _discs(frames)
+        xy = _frame_xy(getattr(robot, "robot", robot), traj.c, discs)
+        points = {name: (xy[name], rho) for name, rho, _ in discs}
     best = None
     for name, (p, rho) in points.items():
         for i, obstacle in enumerate(obstacles):
@@ -176,6 +202,47 @@ def clearance_mark(obstacles: Sequence, traj, robot=None,
             if best is None or d[k] < best.value:
                 best = ClearanceMark((float(p[k, 0]), float(p[k, 1])), i, float(d[k]), name, rho)
     return best
+
+
+def clearance_from_report(entries: Sequence[Mapping], obstacles: Sequence, traj,
+                          robot) -> ClearanceMark | None:
+    """The mark of the least clearance a constraint report records (``results.json``'s
+    constraints: :func:`dcji_pin.state_constraints.report.report`).
+
+    Of the entries of kind ``"clearance"``, the one of least ``min_clearance`` [m] gives the
+    value, the obstacle (its dict form, matched in ``obstacles``, or its index), the disc
+    (``frame``, ``radius``, ``offset``) and the time ``t`` [s]; the mark stands at the disc's
+    centre at c(t), c interpolated linearly in the trajectory's samples.
+
+    Returns:
+        The mark, or None when no entry is a clearance.
+
+    Raises:
+        ValueError: the entry's obstacle is not one of ``obstacles``.
+    """
+    from .obstacles import obstacle_from_dict
+
+    clearances = [e for e in entries if e.get("kind") == "clearance"]
+    if not clearances:
+        return None
+    worst = min(clearances, key=lambda e: float(e["min_clearance"]))
+    obstacles = tuple(obstacles)
+    ref = worst["obstacle"]
+    if isinstance(ref, int):
+        index = ref
+    else:
+        target = obstacle_from_dict(ref) if isinstance(ref, Mapping) else ref
+        matches = [i for i, o in enumerate(obstacles) if o == target]
+        if not matches:
+            raise ValueError(f"the report's obstacle {ref!r} is not one of the obstacles drawn")
+        index = matches[0]
+    t = np.asarray(traj.t, dtype=float)
+    c = np.array([[np.interp(float(worst["t"]), t, col) for col in np.asarray(traj.c).T]])
+    disc = (str(worst.get("frame", BASE_FRAME)), float(worst.get("radius", 0.0)),
+            tuple(worst.get("offset", (0.0, 0.0, 0.0))))
+    p = _frame_xy(getattr(robot, "robot", robot), c, [disc])[disc[0]][0]
+    return ClearanceMark((float(p[0]), float(p[1])), index, float(worst["min_clearance"]),
+                         disc[0], disc[1])
 
 
 def _as_marks(clearance) -> list[ClearanceMark]:

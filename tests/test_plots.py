@@ -413,3 +413,48 @@ def test_clearance_mark_of_the_wheels_is_their_closed_form_distance(robot):
     assert mark.value == pytest.approx(best, abs=1e-12)
     assert mark.point == pytest.approx(where, abs=1e-12) and mark.frame == frame
     assert mark.radius == rho
+
+
+def test_clearance_from_report_marks_the_reported_minimum_where_the_disc_is(robot):
+    """The constraint report's least clearance, marked at the disc's centre at its time: the
+    base's disc with an offset, and a wheel, by the trident snake's closed form."""
+    from dcji_pin.obstacles import Circle, ClearanceFrame
+    from dcji_pin.state_constraints.report import report
+
+    system = dcji_pin.load(MODEL)
+    traj = arc_trajectory(robot)
+    disc = Circle((0.45, 0.12), 0.08)
+    frames = (ClearanceFrame("wheel_1", 0.02), ClearanceFrame("base", 0.1, (0.05, 0.0, 0.0)))
+    problem = dcji_pin.Problem.from_system(system, obstacles=[disc], clearance_frames=frames)
+    entries = report(problem, traj)
+    mark = plots.clearance_from_report(entries, problem.obstacles, traj, system)
+    # closed form at the samples: the base disc's centre (x, y) + R(θ) (0.05, 0)
+    x, y, th = traj.c[:, 0], traj.c[:, 1], traj.c[:, 2]
+    bx, by = x + 0.05 * np.cos(th), y + 0.05 * np.sin(th)
+    d_base = np.hypot(bx - 0.45, by - 0.12) - 0.08 - 0.1
+    phi = traj.c[:, 3]
+    wx = x + R_BODY * np.cos(th + ALPHAS[0]) + L_LINK * np.cos(th + ALPHAS[0] + phi)
+    wy = y + R_BODY * np.sin(th + ALPHAS[0]) + L_LINK * np.sin(th + ALPHAS[0] + phi)
+    d_wheel = np.hypot(wx - 0.45, wy - 0.12) - 0.08 - 0.02
+    assert d_base.min() < d_wheel.min()  # the base's disc is the nearer one here
+    k = int(np.argmin(d_base))
+    assert (mark.frame, mark.radius, mark.obstacle) == ("base", 0.1, 0)
+    assert mark.value == pytest.approx(d_base[k], abs=1e-12)
+    assert mark.point == pytest.approx((bx[k], by[k]), abs=1e-12)
+    # clearance_mark over the same discs finds the same minimum
+    again = plots.clearance_mark(problem.obstacles, traj, system, frames=problem.clearance_frames)
+    assert (again.frame, again.obstacle) == ("base", 0)
+    assert again.value == pytest.approx(d_base[k], abs=1e-12)
+    assert again.point == pytest.approx(mark.point, abs=1e-12)
+    # between samples: c(t) interpolated; no clearance entry: no mark; an unknown obstacle
+    half = dict(entries[0], t=float(traj.t[10] + traj.t[11]) / 2, min_clearance=-1.0)
+    between = plots.clearance_from_report([half], problem.obstacles, traj, system)
+    c_mid = 0.5 * (traj.c[10] + traj.c[11])
+    w = (c_mid[0] + R_BODY * np.cos(c_mid[2] + ALPHAS[0])
+         + L_LINK * np.cos(c_mid[2] + ALPHAS[0] + c_mid[3]),
+         c_mid[1] + R_BODY * np.sin(c_mid[2] + ALPHAS[0])
+         + L_LINK * np.sin(c_mid[2] + ALPHAS[0] + c_mid[3]))
+    assert between.point == pytest.approx(w, abs=1e-12) and between.value == -1.0
+    assert plots.clearance_from_report([{"kind": "joint_limit"}], (), traj, system) is None
+    with pytest.raises(ValueError, match="not one of"):
+        plots.clearance_from_report(entries, [Circle((9.0, 9.0), 1.0)], traj, system)

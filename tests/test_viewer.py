@@ -616,3 +616,13 @@ def test_live_server_shows_the_obstacles_of_the_page(system):
         assert held == scene_of(viewer.scene_html(motions))
         assert {path for _, path, _ in held if "/obstacles/" in path} == {
             f"/meshcat/obstacles/{i}/{part}" for i in (0, 1) for part in ("solid", "edges")}
+
+
+def test_a_plan_s_motion_carries_its_problem_s_obstacles(system, robot):
+    from types import SimpleNamespace
+
+    problem = dcji_pin.Problem.from_system(system, obstacles=[o.to_dict() for o in obstacles()])
+    result = SimpleNamespace(problem=problem, trajectory=arc(robot))  # what from_plan reads
+    m = viewer.Motion.from_plan(result, "dc")
+    assert m.obstacles == obstacles() == problem.obstacles
+    assert viewer.layout([m]).obstacles == obstacles()
