@@ -133,23 +133,21 @@ class ClearanceMark:
                    float(data.get("radius", 0.0)))
 
 
-def _frame_xy(robot, c: np.ndarray, frames) -> dict[str, np.ndarray]:
+def _frame_xy(robot, c: np.ndarray, frames) -> list[np.ndarray]:
     """World XY (N, 2) [m] of each (name, radius, offset) disc's centre at every row of c.
 
     ``"base"`` is the planar base's frame ``base_mount``, as for the planner's clearance
     discs (:class:`~dcji_pin.obstacles.ClearanceFrame`).
     """
     model, data = robot.model, robot.model.createData()
-    ids = {}
-    for name, _, _ in frames:
-        frame = "base_mount" if name == BASE_FRAME and model.existFrame("base_mount") else name
-        ids[name] = robot.frame_id(frame)
-    out = {name: np.empty((len(c), 2)) for name in ids}
-    offsets = {name: np.asarray(o, dtype=float) for name, _, o in frames}
+    ids = [robot.frame_id("base_mount" if name == BASE_FRAME and model.existFrame("base_mount")
+                          else name) for name, _, _ in frames]
+    offsets = [np.asarray(o, dtype=float) for _, _, o in frames]
+    out = [np.empty((len(c), 2)) for _ in frames]
     for k, ck in enumerate(np.asarray(c, dtype=float)):
         pin.framesForwardKinematics(model, data, robot.q_from_coordinates(ck))
-        for name, fid in ids.items():
-            out[name][k] = data.oMf[fid].act(offsets[name])[:2]
+        for xy, fid, o in zip(out, ids, offsets, strict=True):
+            xy[k] = data.oMf[fid].act(o)[:2]
     return out
 
 
@@ -187,15 +185,15 @@ def clearance_mark(obstacles: Sequence, traj, robot=None, frames=None,
     if not obstacles:
         return None
     if frames is None:
-        points = {"": (np.asarray(traj.xy, dtype=float), float(radius))}
+        points = [("", np.asarray(traj.xy, dtype=float), float(radius))]
     else:
         if robot is None:
             raise ValueError("clearance_mark: frames need a robot")
         discs = _discs(frames)
         xy = _frame_xy(getattr(robot, "robot", robot), traj.c, discs)
-        points = {name: (xy[name], rho) for name, rho, _ in discs}
+        points = [(name, p, rho) for (name, rho, _), p in zip(discs, xy, strict=True)]
     best = None
-    for name, (p, rho) in points.items():
+    for name, p, rho in points:
         for i, obstacle in enumerate(obstacles):
             d = np.asarray(obstacle.signed_distance(p), dtype=float).ravel() - rho
             k = int(np.argmin(d))
@@ -240,7 +238,7 @@ def clearance_from_report(entries: Sequence[Mapping], obstacles: Sequence, traj,
     c = np.array([[np.interp(float(worst["t"]), t, col) for col in np.asarray(traj.c).T]])
     disc = (str(worst.get("frame", BASE_FRAME)), float(worst.get("radius", 0.0)),
             tuple(worst.get("offset", (0.0, 0.0, 0.0))))
-    p = _frame_xy(getattr(robot, "robot", robot), c, [disc])[disc[0]][0]
+    (p,) = _frame_xy(getattr(robot, "robot", robot), c, [disc])[0]
     return ClearanceMark((float(p[0]), float(p[1])), index, float(worst["min_clearance"]),
                          disc[0], disc[1])
 

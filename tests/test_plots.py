@@ -458,3 +458,19 @@ def test_clearance_from_report_marks_the_reported_minimum_where_the_disc_is(robo
     assert plots.clearance_from_report([{"kind": "joint_limit"}], (), traj, system) is None
     with pytest.raises(ValueError, match="not one of"):
         plots.clearance_from_report(entries, [Circle((9.0, 9.0), 1.0)], traj, system)
+
+
+def test_clearance_mark_keeps_two_discs_of_one_frame_apart(robot):
+    from dcji_pin.obstacles import Circle, ClearanceFrame
+
+    traj = arc_trajectory(robot)
+    disc = Circle((0.45, 0.12), 0.08)
+    x, y, th = traj.c[:, 0], traj.c[:, 1], traj.c[:, 2]
+    best = {}
+    for dx in (0.3, -0.3):  # two points of the base, ahead and behind, radius 0
+        d = np.hypot(x + dx * np.cos(th) - 0.45, y + dx * np.sin(th) - 0.12) - 0.08
+        best[dx] = d.min()
+    for order in ((0.3, -0.3), (-0.3, 0.3)):
+        frames = [ClearanceFrame("base", 0.0, (dx, 0.0, 0.0)) for dx in order]
+        mark = plots.clearance_mark([disc], traj, robot, frames=frames)
+        assert mark.value == pytest.approx(min(best.values()), abs=1e-12)
