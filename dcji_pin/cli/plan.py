@@ -24,7 +24,7 @@ from pathlib import Path
 
 from ..errors import NonholonomicSystemError, PlanningError, ProblemError
 from ..limits import format_violations
-from ..options import REFINE, SCHEMES
+from ..options import OBJECTIVES, REFINE, SCHEMES
 from ..planner import IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
@@ -100,6 +100,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", metavar="N",
                    help="seed of the start-at-rest rule and the waypoints "
                         f"(default: {PlannerOptions.seed})")
+    p.add_argument("--optimize", metavar="{" + ",".join(OBJECTIVES) + "}",
+                   help="after reaching the goal, lower this running cost among the plans "
+                        "that reach it (energy: ∫ uᵀ F(q) u dt), the end point kept "
+                        "(default: none)")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -146,6 +150,9 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
     changes: dict = {"inverse": _choice(args.inverse, "inverse", INVERSES),
                      "scheme": _choice(args.scheme, "scheme", SCHEMES),
                      "on_singular": _choice(args.on_singular, "on_singular", ON_SINGULAR)}
+    optimize = _choice(getattr(args, "optimize", None), "optimize", OBJECTIVES)
+    if optimize is not None:
+        changes["optimize"] = optimize
     refine = _choice(args.refine, "refine", REFINE)
     if refine is not None:
         changes["refine"] = refine
