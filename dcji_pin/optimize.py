@@ -60,6 +60,9 @@ class OptimizeOptions:
         ftol: stop when the predicted decrease ½ δᵀ H δ ≤ ftol · φ.
         flow_step: ``flow``: the Euler step γ.
         max_halvings: how often a step is halved before the optimisation stops.
+        max_step: a step is shortened to ‖Δλ‖ ≤ max_step · max(‖λ‖, 1) before its line
+            search (H₀ = 2R knows nothing of the penalties' curvature, and little of how R
+            moves with λ: the first steps would be far too long).
         max_newton: most Newton corrections after one step.
     """
 
@@ -69,13 +72,14 @@ class OptimizeOptions:
     ftol: float = 1e-6
     flow_step: float = 0.25
     max_halvings: int = 12
+    max_step: float = 0.5
     max_newton: int = 8
 
     def validate(self) -> OptimizeOptions:
         """Check every field; raises ProblemError naming the field."""
         if self.method not in METHODS:
             raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
-        for name in ("mu", "ftol", "flow_step"):
+        for name in ("mu", "ftol", "flow_step", "max_step"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
                 raise ProblemError(name, x, "must be a finite number >= 0")
@@ -210,7 +214,8 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         if predicted <= opts.ftol * max(abs(p.phi), 1e-300):
             stopped = "converged"
             break
-        alpha = step
+        alpha = min(step, opts.max_step * max(float(np.linalg.norm(p.lam)), 1.0)
+                    / max(float(np.linalg.norm(delta)), 1e-300))
         accepted = None
         for _ in range(opts.max_halvings):
             trial = correct(point(p.lam + alpha * delta), 2.0 * abs(p.phi))
