@@ -4,14 +4,14 @@
   φ(g) = max(0, g)³ as a :class:`~dcji_pin.functional.RunningCost`;
 * :mod:`.report`: each constraint's worst value along a (dense, accurate) motion, and the
   checks that make an infeasible problem an error before planning;
-* :mod:`.enforce`: the planning stage that drives the penalties to zero while K(λ) = y_d
+* :mod:`.stage`: the planning stage that drives the penalties to zero while K(λ) = y_d
   (extra outputs with a regularised "imbalanced" Jacobian, or a null-space descent).
 
 The maths and the benchmark: docs, "Constraints".
 """
 
-from .enforce import METHODS, EnforceOptions, enforce
 from .report import check_feasible, report
+from .stage import METHODS, EnforceOptions, enforce
 from .terms import Clearance, Constraint, InputBound, JointLimitSide, Penalty, build
 
 __all__ = ["METHODS", "Clearance", "Constraint", "EnforceOptions", "InputBound",

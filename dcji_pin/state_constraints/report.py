@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import ConstraintViolation, NonholonomicSystemError
 from ..obstacles import BASE_FRAME
 from ..trajectory import Trajectory
-from .terms import Clearance, Constraint, InputBound, JointLimitSide, build, frame_points
+from .terms import Clearance, Constraint, InputBound, JointLimitSide, build
 
 __all__ = ["check_feasible", "report", "worst"]
 

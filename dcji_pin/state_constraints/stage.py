@@ -11,10 +11,12 @@ inverse is singular. The regularisation here:
 
 1. *drop the vanishing rows*: only the active set a = {i : z_i > 0} enters (a row is exactly
    zero, value and gradient, when its constraint holds at every node: φ is zero there);
-2. *normalise the rest*: Z̃_i = ∇z_iᵀ / ‖∇z_i‖_{W⁻¹}, z̃_i = β z_i / ‖∇z_i‖_{W⁻¹}
-   (W = R(λ) with the DC inverse, I with Moore–Penrose). z̃_i is the first-order distance in
-   λ to z_i = 0; since z has a zero of order > 1 (φ ~ g³), a Newton step removes only a
-   fraction of the violation, and β (``overshoot``) = 2 makes up for part of it;
+2. *normalise the rest on ker J*: Z̃_i = ∇z_iᵀ / n_i, z̃_i = z_i / n_i with
+   n_i² = ∇z_iᵀ (W⁻¹ − W⁻¹Jᵀ D⁻¹ J W⁻¹) ∇z_i, D = J W⁻¹ Jᵀ, the W⁻¹-norm of the part of
+   the gradient that can move without moving K (W = R(λ) with the DC inverse, I with
+   Moore–Penrose). z̃_i is the first-order distance in λ, along ker J, to z_i = 0. A row
+   with n_i ≤ 1e-12 ‖∇z_i‖ (its gradient lies in J's row space: the task alone decides it)
+   is dropped too;
 3. *damp only the constraint rows*: with A = [J; Z̃] (r + a, s) and b = [e; z̃],
 
        Δλ = −W⁻¹ Aᵀ (A W⁻¹ Aᵀ + diag(0_r, μ I_a))⁻¹ b.
@@ -66,6 +68,8 @@ class EnforceOptions:
 
     Attributes:
         method: "imbalanced" (extra outputs, damped constraint rows) or "nullspace".
+        rows: "imbalanced": one extra output z = Σ_i z_i ("sum", the issue's ż = Σ φ) or
+            one per constraint ("each").
         factor: the penalties ask for factor · σ of slack (σ: the margin), the test for σ.
         overshoot: ω_max, the largest multiple of the constraint part of a step (the step's
             multiple ω doubles after each accepted step, halves on each rejected trial).
@@ -76,6 +80,7 @@ class EnforceOptions:
     """
 
     method: str = "imbalanced"
+    rows: str = "sum"
     factor: float = 2.0
     overshoot: float = 8.0
     damping: float = 1e-2
@@ -85,6 +90,8 @@ class EnforceOptions:
 
     def validate(self) -> EnforceOptions:
         """Check the fields; ProblemError naming the field."""
+        if self.rows not in ("sum", "each"):
+            raise ProblemError("rows", self.rows, "must be 'sum' or 'each'")
         if self.method not in METHODS:
             raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
         for name in ("factor", "overshoot", "error_cap"):
@@ -141,16 +148,26 @@ def _imbalanced_parts(st: _State, W: np.ndarray, opt: EnforceOptions):
     Δ_e takes [e; 0], Δ_z takes [0; z̃] (z̃ the normalised penalties).
     """
     J = st.E.J
-    r, s = J.shape
-    active = st.z > 0
+    r = J.shape[0]
+    z, Zall = (st.z, st.Z) if opt.rows == "each" else (st.z.sum(keepdims=True),
+                                                          st.Z.sum(axis=0, keepdims=True))
+    active = z > 0
     Winv = np.linalg.inv(W)
     rows, zt = [J], np.zeros(0)
     if active.any():
-        Z = st.Z[active]
-        norms = np.sqrt(np.einsum("is,st,it->i", Z, Winv, Z))
-        keep = norms > 0
-        rows.append(Z[keep] / norms[keep, None])
-        zt = st.z[active][keep] / norms[keep]
+        Z = Zall[active]
+        # ‖∇z_i‖ in the W⁻¹-metric, projected on ker J (the directions that keep K):
+        # Z (W⁻¹ − W⁻¹Jᵀ D⁻¹ J W⁻¹) Zᵀ, D = J W⁻¹ Jᵀ
+        WZ = Winv @ Z.T  # (s, a)
+        JWZ = J @ WZ  # (r, a)
+        D = J @ Winv @ J.T
+        proj = np.einsum("si,si->i", Z.T, WZ) - np.einsum("ri,ri->i", JWZ,
+                                                              np.linalg.solve(D, JWZ))
+        full = np.einsum("si,si->i", Z.T, WZ)
+        keep = proj > 1e-12 * full
+        norms = np.sqrt(proj[keep])
+        rows.append(Z[keep] / norms[:, None])
+        zt = z[active][keep] / norms
     A = np.vstack(rows)
     Mtx = A @ Winv @ A.T
     Mtx[r:, r:] += opt.damping * np.eye(len(zt))

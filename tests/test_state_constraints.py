@@ -1,0 +1,311 @@
+"""State and input constraints: penalties' derivatives, and plans checked on their own motion.
+
+Every scenario is checked the way a user's robot would see it: the returned controls are
+integrated by the tests' own integrator (``tests/independent.py``: DOP853 at tight
+tolerances, G from [A; S]⁻¹ or the paper's closed forms), the clearances computed by
+Pinocchio's forward kinematics and closed-form distances (circles, axis-aligned boxes), the
+joint values and |u(t)| read from that motion on a dense grid.
+"""
+
+from __future__ import annotations
+
+import independent
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import dcji_pin
+from dcji_pin import functional as fn
+from dcji_pin.errors import ConstraintViolation, FrameNotFound, ProblemError
+from dcji_pin.obstacles import Circle, ClearanceFrame, Polygon
+from dcji_pin.planner import plan
+from dcji_pin.problem import Problem
+from dcji_pin.rollout import Rollout
+from dcji_pin.schemes.base import Continuation
+from dcji_pin.state_constraints import EnforceOptions, build, check_feasible, enforce, report
+from dcji_pin.state_constraints.terms import Penalty, frame_id, frame_points
+
+DENSE = 2001  # samples of the independent motion
+
+
+# ---------------------------------------------------------------- independent geometry
+def _box(x0, x1, y0, y1) -> Polygon:
+    return Polygon(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+
+
+def _box_sd(box: Polygon, p: np.ndarray) -> np.ndarray:
+    """The closed-form signed distance of an axis-aligned box."""
+    V = np.asarray(box.vertices)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    q = np.abs(p - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
+    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+
+def _sd(obstacle, p: np.ndarray) -> np.ndarray:
+    if isinstance(obstacle, Circle):
+        return np.hypot(p[:, 0] - obstacle.center[0], p[:, 1] - obstacle.center[1]) \
+            - obstacle.radius
+    return _box_sd(obstacle, p)
+
+
+def _xy(system, C: np.ndarray, disc: ClearanceFrame) -> np.ndarray:
+    """The disc's centre at every row of C (n, nv), by Pinocchio's forward kinematics."""
+    model = system.robot.model
+    data = model.createData()
+    name = "base_mount" if disc.frame == "base" else disc.frame
+    fid = model.getFrameId(name)
+    out = np.empty((len(C), 2))
+    for i, c in enumerate(C):
+        pin.framesForwardKinematics(model, data, pin.integrate(model, pin.neutral(model), c))
+        out[i] = data.oMf[fid].act(np.asarray(disc.offset))[:2]
+    return out
+
+
+def _motion(problem, lam):
+    """(t, c (n, nv), u (n, m)) of λ's controls on the tests' own integration."""
+    t = np.linspace(0.0, problem.basis.T, DENSE)
+    sol = independent.integrate(problem, lam, t_eval=t)
+    u = np.array([problem.basis.u(lam, ti) for ti in t])
+    return t, sol.y.T, u
+
+
+def _min_clearance(problem, lam) -> float:
+    _, C, _ = _motion(problem, lam)
+    return min(float(np.min(_sd(o, _xy(problem.system, C, d)) - d.radius))
+               for o in problem.obstacles for d in problem.clearance_frames)
+
+
+def _end_error(problem, lam) -> float:
+    sol = independent.integrate(problem, lam)
+    return float(np.linalg.norm(independent.output(problem.system, sol.y[:, -1])
+                                - problem.goal))
+
+
+def _constrained(problem, method="imbalanced", **kw):
+    """(the plain plan, λ after the constraint stage, the stage's record)."""
+    result = plan(problem)
+    ctx = Continuation(problem, result.options, None)
+    ctx.use_grid(result.steps)
+    lam, E, record = enforce(ctx, result.lam, None, EnforceOptions(method=method, **kw))
+    assert np.linalg.norm(E.K - problem.goal) < result.options.tol
+    return result, lam, record
+
+
+# ---------------------------------------------------------------- scenarios
+@pytest.fixture(scope="module")
+def diff_drive():
+    return dcji_pin.load("diff_drive")
+
+
+@pytest.fixture(scope="module")
+def trident():
+    return dcji_pin.load("trident_snake_body")
+
+
+def _parking(system) -> Problem:
+    """Parallel parking between two round obstacles 0.7 m apart (the robot a 0.1 m disc)."""
+    return Problem.from_system(system, goal=(1.0, 0.4, 0.0),
+                               obstacles=[Circle((0.65, 0.4), 0.15), Circle((1.35, 0.4), 0.15)],
+                               clearance_frames=[("base", 0.1)], margin=0.02)
+
+
+GAP = 0.15  # half-width of the trident's gap [m]
+FRAMES = ([ClearanceFrame(f"wheel_{i}", 0.02) for i in (1, 2, 3)]
+          + [ClearanceFrame(f"motor_{i}", 0.012) for i in (1, 2, 3)]
+          + [ClearanceFrame(f"link_{i}", 0.004, (0.06, 0.0, 0.0)) for i in (1, 2, 3)])
+
+
+def _gap(system) -> Problem:
+    """The trident snake drives 1 m through a 0.3 m gap between two walls at x ∈ [0, 0.1]."""
+    walls = [_box(0.0, 0.1, GAP, 0.6), _box(0.0, 0.1, -0.6, -GAP)]
+    return Problem.from_system(system, goal=(1.0, 0.0, 0.0), obstacles=walls,
+                               clearance_frames=FRAMES, margin=0.01)
+
+
+@pytest.mark.parametrize("method", ["imbalanced", "nullspace"])
+def test_diff_drive_parks_between_two_obstacles(diff_drive, method):
+    problem = _parking(diff_drive)
+    result, lam, _ = _constrained(problem, method)
+    assert _min_clearance(problem, result.lam) < -0.1  # the plain plan drives through one
+    assert _min_clearance(problem, lam) >= 0.0  # the constrained one keeps clear
+    assert _min_clearance(problem, lam) >= problem.margin - 2e-3  # and about its margin
+    assert _end_error(problem, lam) < 1e-6
+
+
+def test_trident_passes_a_gap_narrower_than_its_plain_sweep(trident):
+    problem = _gap(trident)
+    result, lam, _ = _constrained(problem)
+    # the plain motion's sweep where it crosses the walls' x range is wider than the gap
+    _, C, _ = _motion(problem, result.lam)
+    ys = []
+    for d in FRAMES:
+        p = _xy(trident, C, d)
+        inside = (p[:, 0] > 0.0) & (p[:, 0] < 0.1)
+        ys.append(np.abs(p[inside, 1]) + d.radius)
+    assert np.max(np.concatenate(ys)) > GAP
+    assert _min_clearance(problem, result.lam) < 0.0
+    assert _min_clearance(problem, lam) >= 0.0
+    assert _end_error(problem, lam) < 1e-6
+
+
+def test_joint_limits_keep_the_links_from_folding_through(trident):
+    problem = Problem.from_system(trident, joint_limits=True)  # the paper's goal
+    result, lam, _ = _constrained(problem)
+    lo, hi = -3.14159, 3.14159  # urdf/trident_snake.urdf
+    joints = [trident.robot.coordinate_index(f"joint_{i}") for i in (1, 2, 3)]
+    _, C_plain, _ = _motion(problem, result.lam)
+    assert C_plain[:, joints].min() < lo - 0.1  # without limits the link folds through
+    _, C, _ = _motion(problem, lam)
+    assert C[:, joints].min() >= lo and C[:, joints].max() <= hi
+    assert _end_error(problem, lam) < 1e-6
+
+
+def test_input_bounds(diff_drive):
+    plain = Problem.from_system(diff_drive)
+    base = plan(plain)
+    u_peak = np.abs(_motion(plain, base.lam)[2]).max(axis=0)
+    u_max = 0.8 * u_peak
+    problem = Problem.from_system(diff_drive, u_max=u_max)
+    _, lam, _ = _constrained(problem)
+    _, _, U = _motion(problem, lam)
+    assert np.all(np.abs(U).max(axis=0) <= u_max)
+    assert _end_error(problem, lam) < 1e-6
+
+
+def test_report_matches_the_independent_clearance(diff_drive):
+    problem = _parking(diff_drive)
+    result = plan(problem)
+    entries = report(problem, result.trajectory, result.certificate.motion)
+    assert [e["kind"] for e in entries] == ["clearance", "clearance"]
+    near = min(entries, key=lambda e: e["slack"])
+    assert near["obstacle"] == {"type": "circle", "center": [0.65, 0.4], "radius": 0.15}
+    assert not near["satisfied"]
+    # the report's dense minimum agrees with the independent motion's (both dense grids)
+    assert near["min_clearance"] == pytest.approx(_min_clearance(problem, result.lam), abs=2e-4)
+    assert 0.0 <= near["t"] <= problem.basis.T
+
+
+# ---------------------------------------------------------------- failures are explicit
+def test_goal_inside_an_obstacle(diff_drive):
+    problem = Problem.from_system(diff_drive, obstacles=[Circle((0.0, 0.3), 0.05)])
+    with pytest.raises(ConstraintViolation, match="goal is inside") as info:
+        check_feasible(problem)
+    assert info.value.worst == pytest.approx(-0.05)
+
+
+def test_start_in_collision(diff_drive):
+    problem = Problem.from_system(diff_drive, obstacles=[_box(-0.1, 0.1, -0.1, 0.05)])
+    with pytest.raises(ConstraintViolation, match="start is in collision") as info:
+        check_feasible(problem)
+    assert info.value.worst == pytest.approx(-0.05)
+    assert info.value.t == 0.0
+
+
+def test_input_bounds_too_small_for_the_distance(diff_drive):
+    # wheel radius 0.05 m: the base moves at most 0.05 u_max; 0.3 m in T = 10 s needs 0.6
+    problem = Problem.from_system(diff_drive, u_max=0.5)
+    with pytest.raises(ConstraintViolation, match=r"at most 0\.025 m/s"):
+        check_feasible(problem)
+    check_feasible(Problem.from_system(diff_drive, u_max=0.7))  # no conclusion: no error
+
+
+def test_a_wall_across_the_way_is_a_constraint_violation(diff_drive):
+    problem = Problem.from_system(diff_drive, obstacles=[_box(-50.0, 50.0, 0.14, 0.16)])
+    check_feasible(problem)  # start and goal are clear: only planning can tell
+    with pytest.raises(ConstraintViolation) as info:
+        _constrained(problem, max_iterations=15)
+    assert "polygon" in info.value.constraint and info.value.worst < 0.02
+
+
+# ---------------------------------------------------------------- derivatives
+def _random_nodes(system, n=7, seed=0):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-0.6, 0.6, (n, system.nv))
+    q = np.array([system.robot.q_from_coordinates(ci) for ci in c])
+    return np.linspace(0, 1, n), c, q, rng.uniform(-2, 2, (n, system.m))
+
+
+def _all_constraints(system):
+    kw = {"clearance_frames": [ClearanceFrame("wheel_1", 0.05, (0.03, 0.02, 0.0)),
+                               ("base", 0.1)],
+          "obstacles": [Circle((0.3, 0.2), 0.2), _box(-0.2, 0.1, -0.5, -0.25)],
+          "margin": 0.5, "joint_limits": True, "u_max": [1.5, 1.0, 0.8]}
+    return Problem.from_system(system, **kw)
+
+
+def test_penalty_partials_against_central_differences(trident):
+    problem = _all_constraints(trident)
+    t, c, q, u = _random_nodes(trident)
+    c[:, 3:] = np.random.default_rng(1).uniform(-3.0, 3.0, (len(c), 3))  # near the limits
+    q = np.array([trident.robot.q_from_coordinates(ci) for ci in c])
+    robot, h = trident.robot, 1e-6
+    kinds = set()
+    for con in build(problem):
+        pen = Penalty(con, 1.0)
+        ell, l_c, l_u = pen.terms(trident, t, c, q, u)
+        if not np.any(ell > 0):
+            continue
+        kinds.add(con.kind)
+        for k in range(trident.nv):
+            dc = np.zeros(trident.nv)
+            dc[k] = h
+            cp, cm = c + dc, c - dc
+            qp = np.array([robot.q_from_coordinates(x) for x in cp])
+            qm = np.array([robot.q_from_coordinates(x) for x in cm])
+            fd = (pen.terms(trident, t, cp, qp, u)[0]
+                  - pen.terms(trident, t, cm, qm, u)[0]) / (2 * h)
+            np.testing.assert_allclose(l_c[:, k], fd, rtol=1e-5, atol=1e-8)
+        for k in range(trident.m):
+            du = np.zeros(trident.m)
+            du[k] = h
+            fd = (pen.terms(trident, t, c, q, u + du)[0]
+                  - pen.terms(trident, t, c, q, u - du)[0]) / (2 * h)
+            np.testing.assert_allclose(l_u[:, k], fd, rtol=1e-5, atol=1e-8)
+    assert kinds == {"clearance", "joint_limit", "input_bound"}
+
+
+def test_frame_point_jacobian_with_an_offset(trident):
+    *_, q, _ = _random_nodes(trident, 3, seed=4)
+    fid = frame_id(trident, "link_2")
+    offset = (0.06, -0.01, 0.02)
+    _, Jp = frame_points(trident, q, fid, offset)
+    for i in range(len(q)):
+        fd = trident.robot.central_difference(
+            lambda qq: frame_points(trident, qq[None], fid, offset, False)[0][0], q[i])
+        np.testing.assert_allclose(Jp[i], fd, atol=1e-8)
+
+
+def test_penalty_integral_gradient_against_differences(trident):
+    """∇z(λ) (the running cost through the RK4 sensitivities) against central differences."""
+    problem = _all_constraints(trident)
+    rollout = Rollout(trident, problem.basis, problem.c0, steps=40)
+    lam = 0.4 * np.random.default_rng(2).normal(size=rollout.s)
+    pens = [Penalty(con, 1.0) for con in build(problem)]
+    cv = fn.evaluate(rollout, lam, pens)
+    assert np.sum(cv.values > 0) >= 3
+    h = 1e-6
+    for k in range(rollout.s):
+        d = np.zeros(rollout.s)
+        d[k] = h
+        fd = (fn.evaluate(rollout, lam + d, pens, gradient=False).values
+              - fn.evaluate(rollout, lam - d, pens, gradient=False).values) / (2 * h)
+        np.testing.assert_allclose(cv.gradient[:, k], fd, rtol=1e-5, atol=1e-10)
+
+
+# ---------------------------------------------------------------- problem data
+def test_problem_validation(diff_drive, trident):
+    with pytest.raises(ProblemError, match="u_max"):
+        Problem.from_system(diff_drive, u_max=[1.0, 2.0, 3.0])
+    with pytest.raises(ProblemError, match="u_max"):
+        Problem.from_system(diff_drive, u_max=[1.0, -2.0])
+    with pytest.raises(ProblemError, match="joint_limits"):
+        Problem.from_system(diff_drive, joint_limits=True)  # continuous wheels: no limits
+    with pytest.raises(FrameNotFound):
+        Problem.from_system(trident, obstacles=[Circle((1, 1), 0.1)],
+                            clearance_frames=[("wheel_9", 0.1)])
+    with pytest.raises(ProblemError, match="margin"):
+        Problem.from_system(trident, margin=-1.0)
+    p = Problem.from_system(trident)
+    assert not p.has_state_constraints and build(p) == []
+    p = Problem.from_system(trident, u_max=2.0)
+    assert p.has_state_constraints and p.u_max.tolist() == [2.0, 2.0, 2.0]
