@@ -309,3 +309,32 @@ def test_problem_validation(diff_drive, trident):
     assert not p.has_state_constraints and build(p) == []
     p = Problem.from_system(trident, u_max=2.0)
     assert p.has_state_constraints and p.u_max.tolist() == [2.0, 2.0, 2.0]
+
+
+# ---------------------------------------------------------------- command line
+def test_cli_obstacles_and_bounds_reach_the_problem(tmp_path, capsys):
+    from dcji_pin.cli import main
+    from dcji_pin.cli.plan import problem_from_args
+
+    args = build_args(["diff_drive", "--obstacle", "circle", "0.5", "0", "0.1",
+                       "--obstacle", "polygon", "1", "1", "2", "1", "2", "2",
+                       "--clearance-frame", "base", "0.1", "--margin", "0.05",
+                       "--u-max", "3", "4"])
+    _, problem = problem_from_args(args)
+    assert problem.obstacles == (Circle((0.5, 0.0), 0.1),
+                                 Polygon(((1.0, 1.0), (2.0, 1.0), (2.0, 2.0))))
+    assert problem.clearance_frames == (ClearanceFrame("base", 0.1),)
+    assert problem.margin == 0.05 and problem.u_max.tolist() == [3.0, 4.0]
+    assert main(["plan", "diff_drive", "--obstacle", "circle", "0", "0.3", "0.05",
+                 "--out", str(tmp_path / "r"), "--quiet", "--no-plots"]) == 1
+    assert "goal is inside" in capsys.readouterr().err
+    assert not (tmp_path / "r" / "results.json").exists()
+    assert main(["plan", "diff_drive", "--obstacle", "circle", "0", "0.3",
+                 "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    assert "circle X Y R" in capsys.readouterr().err
+
+
+def build_args(argv):
+    from dcji_pin.cli import build_parser
+
+    return build_parser().parse_args(["plan", *argv])

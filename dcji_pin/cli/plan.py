@@ -24,10 +24,13 @@ from pathlib import Path
 
 from ..errors import NonholonomicSystemError, PlanningError, ProblemError
 from ..limits import format_violations
+from ..obstacles import Circle, Polygon
 from ..options import OBJECTIVES, REFINE, SCHEMES
 from ..planner import IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
+from ..state_constraints import check_feasible
+from ..state_constraints import report as state_report
 from ..system import load
 
 __all__ = ["EXIT_PLANNING_FAILED", "format_summary", "register", "run"]
@@ -104,6 +107,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="after reaching the goal, lower this running cost among the plans "
                         "that reach it (energy: ∫ uᵀ F(q) u dt), the end point kept "
                         "(default: none)")
+    p.add_argument("--obstacle", action="append", nargs="+", metavar="ARG",
+                   help="an obstacle in the XY plane [m] (repeatable): 'circle X Y R' or "
+                        "'polygon x1 y1 x2 y2 x3 y3 ...' (convex); default: "
+                        "problem.obstacles")
+    p.add_argument("--clearance-frame", action="append", nargs=2, metavar=("FRAME", "RADIUS"),
+                   help="a robot disc that keeps clear of the obstacles (repeatable; 'base' "
+                        "is the planar base); default: problem.clearance_frames, else the "
+                        "base with radius 0")
+    p.add_argument("--margin", metavar="M",
+                   help="the clearance kept beyond 0 [m] (also from joint limits [rad], and "
+                        "as a fraction of u_max below input bounds) (default: problem.margin "
+                        "or 0.02)")
+    p.add_argument("--joint-limits", action="store_true",
+                   help="plan within the URDF's joint limits")
+    p.add_argument("--u-max", nargs="+", metavar="U",
+                   help="input bounds |u_i| <= U_i, one per input or one for all "
+                        "(default: problem.u_max)")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -194,9 +214,38 @@ def problem_from_args(args: argparse.Namespace):
     harmonics = _integer(args.harmonics, "harmonics", 0)
     family = _choice(args.basis, "basis", BASES)
     normalized = False if args.raw_basis else None
+    constraints: dict = {}
+    if getattr(args, "obstacle", None):
+        constraints["obstacles"] = [_obstacle(o, i) for i, o in enumerate(args.obstacle)]
+    if getattr(args, "clearance_frame", None):
+        constraints["clearance_frames"] = [
+            (f, _number(r, f"clearance_frames[{i}].radius"))
+            for i, (f, r) in enumerate(args.clearance_frame)]
+    if getattr(args, "margin", None) is not None:
+        constraints["margin"] = _number(args.margin, "margin")
+    if getattr(args, "joint_limits", False):
+        constraints["joint_limits"] = True
+    if getattr(args, "u_max", None):
+        constraints["u_max"] = [_number(u, f"u_max[{i}]") for i, u in enumerate(args.u_max)]
     problem = Problem.from_system(system, goal=goal, T=T, harmonics=harmonics, family=family,
-                                  normalized=normalized)
+                                  normalized=normalized, **constraints)
     return system, problem
+
+
+def _obstacle(words: list[str], i: int):
+    """An obstacle from ``--obstacle circle X Y R`` or ``--obstacle polygon x1 y1 ...``."""
+    field = f"obstacle[{i}]"
+    kind, values = words[0], [_number(w, field) for w in words[1:]]
+    if kind == "circle":
+        if len(values) != 3:
+            raise ProblemError(field, words, "expected: circle X Y R")
+        return Circle((values[0], values[1]), values[2])
+    if kind == "polygon":
+        if len(values) < 6 or len(values) % 2:
+            raise ProblemError(field, words, "expected: polygon x1 y1 x2 y2 x3 y3 ... "
+                                             "(at least 3 vertices)")
+        return Polygon(tuple(zip(values[0::2], values[1::2], strict=True)))
+    raise ProblemError(field, words, "the type must be circle or polygon")
 
 
 # ---------------------------------------------------------------------- output
@@ -239,11 +288,35 @@ def format_summary(result, model_name: str) -> str:
         lines.append(f"strategy     a bent path through the waypoint "
                      f"{', '.join(f'{v:.4g}' for v in result.strategy['waypoint'])} (the straight "
                      f"path failed: {result.strategy['attempts'][0]['failure']})")
+    lines.extend(_constraint_lines(result))
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
                  f"{cond['rows_sigma_min_t']:.3g} s, max |G(q)u| = {cond['speed_max']:.3g} at "
                  f"t = {cond['speed_max_t']:.3g} s")
     return "\n".join(lines)
+
+
+def _constraint_lines(result) -> list[str]:
+    """The summary's lines on the state constraints: the minimum clearance, the worst
+    joint-limit margin and input bound, on the accurate motion."""
+    problem = result.problem
+    if not getattr(problem, "has_state_constraints", False):
+        return []
+    entries = getattr(result, "constraints", None)
+    if not isinstance(entries, list):
+        entries = state_report(problem, result.trajectory, result.certificate.motion)
+    lines = []
+    for kind, label in (("clearance", "min clearance"), ("joint_limit", "joint limits"),
+                        ("input_bound", "input bounds")):
+        group = [e for e in entries if e["kind"] == kind]
+        if not group:
+            continue
+        e = min(group, key=lambda x: x["slack"])
+        ok = "ok" if e["slack"] >= 0 else "VIOLATED"
+        unit = f" {e['unit']}" if e["unit"] != "input" else ""
+        lines.append(f"constraints  {label} {e['slack']:.4g}{unit} ({e['name']}) at t = "
+                     f"{e['t']:.4g} s: {ok}")
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -257,6 +330,7 @@ def run(args: argparse.Namespace) -> int:
         print(_progress_line(rec), file=sys.stderr, flush=True)
 
     try:
+        check_feasible(problem)  # an infeasible problem fails before planning
         result = plan(problem, options, None if args.quiet else progress)
     except (PlanningError, NonholonomicSystemError) as exc:
         print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)
