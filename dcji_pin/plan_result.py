@@ -29,8 +29,9 @@ RESULTS_NAME = "results.json"
 
 FORMAT = "dcji-pin plan result"
 """The ``format`` field of a plan's results.json."""
-FORMAT_VERSION = 2
-"""Its ``format_version`` (2: the certified end point, λ in the history)."""
+FORMAT_VERSION = 3
+"""Its ``format_version`` (2: the certified end point, λ in the history; 3: the state
+constraints, their check on the accurate motion, the stages after the plain plan)."""
 
 
 @dataclass
@@ -64,6 +65,13 @@ class PlanResult:
             λ0 the scheme started from, after the start-at-rest rule).
         limit_violations: every URDF joint limit the motion crosses (on the final grid's
             nodes; :func:`dcji_pin.limits.limit_violations`), empty when none.
+        constraints: the problem's state constraints checked on the accurate motion (its
+            nodes and between them): one dict per constraint with its worst ``slack`` and
+            when (:func:`dcji_pin.state_constraints.report`); empty without constraints.
+        stages: the records of the stages after the plain plan (:mod:`dcji_pin.stages`):
+            ``"constraints"`` (:func:`dcji_pin.state_constraints.enforce`) and
+            ``"objective"`` (:func:`dcji_pin.optimize.minimize`: the cost ``before`` and
+            ``after``), each present when its stage ran.
     """
 
     problem: Problem
@@ -81,6 +89,8 @@ class PlanResult:
     conditioning: dict[str, float] = field(default_factory=dict)
     strategy: dict = field(default_factory=dict)
     limit_violations: list[LimitViolation] = field(default_factory=list)
+    constraints: list[dict] = field(default_factory=list)
+    stages: dict = field(default_factory=dict)
 
     @property
     def continuous_error(self) -> float:
@@ -143,6 +153,13 @@ class PlanResult:
             "conditioning": dict(self.conditioning),
             "strategy": dict(self.strategy),
             "limit_violations": [v.as_dict() for v in self.limit_violations],
+            "obstacles": [o.to_dict() for o in problem.obstacles],
+            "clearance_frames": [f.to_dict() for f in problem.clearance_frames],
+            "margin": problem.margin,
+            "joint_limits": problem.joint_limits,
+            "u_max": None if problem.u_max is None else problem.u_max.tolist(),
+            "constraints": [dict(c) for c in self.constraints],
+            "stages": dict(self.stages),
             "history": [asdict(h) for h in self.history],
             "trajectory": "trajectory.csv",
         }
@@ -237,9 +254,20 @@ class PlanResult:
         if names != coordinates:
             raise ResultError(path, f"the model's coordinates ({', '.join(names)}) differ from "
                                     f"the saved ones ({', '.join(coordinates)})")
+        u_max = rd.typed(data, "", "u_max", (list, type(None)))
+        if u_max is not None:   # JSON null is an unbounded input (inf)
+            bounds = dict(enumerate(u_max))
+            u_max = [math.inf if v is None else rd.number(bounds, "u_max", i)
+                     for i, v in bounds.items()]
         problem = Problem.from_system(system, goal=goal, T=rd.number(data, "", "T", required=True),
                                       harmonics=size, family=basis.get("family"),
-                                      normalized=basis.get("normalized"), c0=c0, lam0=lam0)
+                                      normalized=basis.get("normalized"), c0=c0, lam0=lam0,
+                                      obstacles=rd.typed(data, "", "obstacles", list),
+                                      clearance_frames=rd.typed(data, "", "clearance_frames",
+                                                                list),
+                                      margin=rd.number(data, "", "margin"),
+                                      joint_limits=rd.typed(data, "", "joint_limits", bool),
+                                      u_max=u_max)
         rebuilt = problem.basis.describe()
         if any(rebuilt.get(k) != basis.get(k) for k in ("family", "m", "k", "s")):
             raise ResultError(path, f"the saved basis {basis} does not fit the model "
@@ -252,7 +280,9 @@ class PlanResult:
                      metrics, events, certificate,
                      {k: rd.number(conditioning, "conditioning", k, finite=False)
                       for k in conditioning},
-                     dict(rd.typed(data, "", "strategy", dict, {})), violations)
+                     dict(rd.typed(data, "", "strategy", dict, {})), violations,
+                     list(rd.typed(data, "", "constraints", list, [])),
+                     dict(rd.typed(data, "", "stages", dict, {})))
         success = rd.typed(data, "", "success", bool, required=True)
         if success != result.success:
             raise rd.fail("success", f"is {success}, but the saved errors say {result.success}")

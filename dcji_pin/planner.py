@@ -45,6 +45,7 @@ from .options import SCHEMES, PlannerOptions, with_options
 from .plan_result import FORMAT, FORMAT_VERSION, PlanResult
 from .problem import Problem
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
+from .stages import check_constraints, run_stages
 from .trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
@@ -151,15 +152,19 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         SingularJacobian, Diverged, IterationLimit, IntegrationError: see the module
             docstring; each keeps the partial history in ``error.result``.
         SingularInputError, ConstraintRankError: the system is singular along the motion.
+        ConstraintViolation: an obstacle, joint limit or input bound of the problem cannot be
+            met, up front or on the accurate motion (:mod:`dcji_pin.stages`).
     """
     options = (options or PlannerOptions()).validate()
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
     lam, E, iterations, cert, strategy = _run(ctx, scheme)
+    lam, E, iterations, cert, stages = run_stages(ctx, scheme, lam, E, iterations, cert)
     final_error = float(np.linalg.norm(E.K - problem.goal))
     if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout
         raise Diverged(iterations, final_error, "the final rollout is not finite", ctx.partial())
     traj = cert.motion.sample(problem.system, problem.basis, ctx.rollout.t)
+    constraints = check_constraints(ctx, traj, cert)
     conditioning = _conditioning(ctx, lam, traj)
     seconds = time.perf_counter() - ctx.t0
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
@@ -167,4 +172,4 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     violations = limit_violations(problem.system.robot, traj)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
                       seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
-                      violations)
+                      violations, constraints, stages)

@@ -1,0 +1,91 @@
+"""The stages after the plain plan: keep the state constraints, lower the objective, certify.
+
+When the problem has state constraints (obstacles, joint limits, input bounds:
+:attr:`Problem.has_state_constraints <dcji_pin.problem.Problem.has_state_constraints>`) or
+the options name an objective (``PlannerOptions.optimize``), the plan λ* of the chosen inverse
+is moved along K(λ) = y_d:
+
+1. :func:`dcji_pin.state_constraints.enforce` drives every constraint's penalty to zero;
+2. :func:`dcji_pin.optimize.minimize` lowers the objective (energy), holding the penalties
+   at zero (``keep``);
+3. :func:`dcji_pin.certify.certify` certifies the end point on the continuous system again
+   (a finer grid runs the scheme and both stages again when Newton cannot correct it);
+4. :func:`dcji_pin.state_constraints.report` checks every constraint on the accurate motion
+   (its samples on the final grid's nodes and between them): a violation is a
+   :class:`~dcji_pin.errors.ConstraintViolation`, never a success.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .certify import Certificate, certify
+from .errors import ConstraintViolation
+from .functional import Energy, RunningCost
+from .optimize import minimize
+from .rollout import Endogenous
+from .schemes import Continuation
+from .state_constraints import Penalty, build, enforce, report
+
+__all__ = ["OBJECTIVE_COSTS", "check_constraints", "run_stages"]
+
+OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy}
+"""The running cost of each ``PlannerOptions.optimize`` name."""
+
+
+def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict):
+    """Stages 1 and 2 on ctx's grid; their records go into ``records``."""
+    problem, options = ctx.problem, ctx.options
+    if problem.has_state_constraints:
+        lam, E, records["constraints"] = enforce(ctx, lam, E)
+    if options.optimize is not None:
+        keep = [Penalty(con) for con in build(problem)]
+        lam, E, records["objective"] = minimize(ctx, lam, E, OBJECTIVE_COSTS[options.optimize](),
+                                                keep=keep)
+    return lam, E
+
+
+def run_stages(ctx: Continuation, scheme, lam: np.ndarray, E: Endogenous, iterations: int,
+               cert: Certificate) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
+    """The stages on the certified plan λ (see the module); returns (λ, its rollout,
+    iterations, the new :class:`~dcji_pin.certify.Certificate`, the stages' records:
+    ``"constraints"`` and ``"objective"``, each present when its stage ran). Without
+    constraints or objective, the plan comes back unchanged with no records.
+
+    Raises:
+        ConstraintViolation: a constraint cannot be met (see
+            :func:`dcji_pin.state_constraints.enforce`).
+        IntegrationError: the moved plan does not certify up to ``steps_max``.
+    """
+    problem, options = ctx.problem, ctx.options
+    if not (problem.has_state_constraints or options.optimize is not None):
+        return lam, E, iterations, cert, {}
+    records: dict = {}
+    lam, E = _improve(ctx, lam, E, records)
+
+    def replan(c: Continuation):
+        lam_r, E_r, it = scheme(c)
+        lam_r, E_r = _improve(c, lam_r, E_r, records)
+        return lam_r, E_r, max(it, c.history[-1].iteration if c.history else it)
+
+    iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
+    lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
+    return lam, E, iterations, cert, records
+
+
+def check_constraints(ctx: Continuation, trajectory, cert: Certificate) -> list[dict]:
+    """Every constraint's worst value on the accurate motion (:func:`report`, between the
+    nodes too); raises :class:`~dcji_pin.errors.ConstraintViolation` for the worst violated
+    one. Empty when the problem has no state constraints."""
+    if not ctx.problem.has_state_constraints:
+        return []
+    entries = report(ctx.problem, trajectory, cert.motion)
+    violated = [e for e in entries if not e["satisfied"]]
+    if violated:
+        worst = min(violated, key=lambda e: e["slack"])
+        raise ConstraintViolation(worst["name"], worst["slack"], worst["t"],
+                                  "violated on the accurate (continuous) motion of the plan",
+                                  ctx.partial())
+    return entries
