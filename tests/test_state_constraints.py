@@ -9,6 +9,8 @@ joint values and |u(t)| read from that motion on a dense grid.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import independent
 import numpy as np
 import pinocchio as pin
@@ -22,7 +24,14 @@ from dcji_pin.planner import plan
 from dcji_pin.problem import Problem
 from dcji_pin.rollout import Rollout
 from dcji_pin.schemes.base import Continuation
-from dcji_pin.state_constraints import EnforceOptions, build, check_feasible, enforce, report
+from dcji_pin.state_constraints import (
+    EnforceOptions,
+    build,
+    check_feasible,
+    enforce,
+    report,
+    require,
+)
 from dcji_pin.state_constraints.terms import Penalty, frame_id, frame_points
 
 DENSE = 2001  # samples of the independent motion
@@ -81,9 +90,14 @@ def _end_error(problem, lam) -> float:
                                 - problem.goal))
 
 
+def _plain(problem):
+    """The problem without its state constraints (same goal, basis, start)."""
+    return replace(problem, obstacles=(), joint_limits=False, u_max=None)
+
+
 def _constrained(problem, method="imbalanced", **kw):
-    """(the plain plan, λ after the constraint stage, the stage's record)."""
-    result = plan(problem)
+    """(the plain plan, λ after the constraint stage run from it, the stage's record)."""
+    result = plan(_plain(problem))
     ctx = Continuation(problem, result.options, None)
     ctx.use_grid(result.steps)
     lam, E, record = enforce(ctx, result.lam, None, EnforceOptions(method=method, **kw))
@@ -174,7 +188,7 @@ def test_input_bounds(diff_drive):
 
 def test_report_matches_the_independent_clearance(diff_drive):
     problem = _parking(diff_drive)
-    result = plan(problem)
+    result = plan(_plain(problem))
     entries = report(problem, result.trajectory, result.certificate.motion)
     assert [e["kind"] for e in entries] == ["clearance", "clearance"]
     near = min(entries, key=lambda e: e["slack"])
@@ -183,6 +197,9 @@ def test_report_matches_the_independent_clearance(diff_drive):
     # the report's dense minimum agrees with the independent motion's (both dense grids)
     assert near["min_clearance"] == pytest.approx(_min_clearance(problem, result.lam), abs=2e-4)
     assert 0.0 <= near["t"] <= problem.basis.T
+    with pytest.raises(ConstraintViolation, match="circle") as info:
+        require(entries)  # a plan that violates a constraint is no success
+    assert info.value.worst == near["slack"]
 
 
 # ---------------------------------------------------------------- failures are explicit

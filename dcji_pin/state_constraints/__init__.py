@@ -10,9 +10,9 @@
 The maths and the benchmark: docs, "Constraints".
 """
 
-from .report import check_feasible, report
+from .report import check_feasible, report, require
 from .stage import METHODS, EnforceOptions, enforce
 from .terms import Clearance, Constraint, InputBound, JointLimitSide, Penalty, build
 
 __all__ = ["METHODS", "Clearance", "Constraint", "EnforceOptions", "InputBound",
-           "JointLimitSide", "Penalty", "build", "check_feasible", "enforce", "report"]
+           "JointLimitSide", "Penalty", "build", "check_feasible", "enforce", "report", "require"]

@@ -20,6 +20,7 @@ in T (checked where the bound on the base's speed, max ‖G_xy(q) diag(u_max) σ
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from ..obstacles import BASE_FRAME
 from ..trajectory import Trajectory
 from .terms import Clearance, Constraint, InputBound, JointLimitSide, build
 
-__all__ = ["check_feasible", "report", "worst"]
+__all__ = ["check_feasible", "report", "require", "worst"]
 
 DENSE = 8
 """How many samples per node interval :func:`report` takes of a dense motion."""
@@ -103,6 +104,17 @@ def report(problem, trajectory: Trajectory | None, motion=None,
             entry["max_abs_u"] = con.u_max - s
         out.append(entry)
     return out
+
+
+def require(entries: list[dict], result: object = None) -> None:
+    """Raise :class:`~dcji_pin.errors.ConstraintViolation` for the worst entry of a
+    :func:`report` whose slack is negative (a plan that violates a constraint is no success).
+    """
+    bad = [e for e in entries if not e["slack"] >= 0.0]
+    if bad:
+        e = min(bad, key=lambda x: x["slack"] if x["slack"] == x["slack"] else -math.inf)
+        raise ConstraintViolation(e["name"], e["slack"], e["t"],
+                                  "the accurate motion violates the constraint", result)
 
 
 def _speed_bound(system, idx: np.ndarray, u_max: np.ndarray, q: np.ndarray) -> float:

@@ -3,14 +3,15 @@
 After the plain plan reached y_d, :func:`enforce` moves λ until every constraint holds on the
 rollout's nodes with its margin, s_i(t_n) ≥ σ_i, and ‖K(λ) − y_d‖ < tol again.
 
-**Extra outputs (the default, ``method = "imbalanced"``).** Each constraint i gives an extra
-output z_i(λ) = ∫ φ(g_i) dt ≥ 0 (:mod:`.terms`), to be driven to 0 together with K = y_d
-(Divelbiss & Wen 1997; Janiak & Tchoń 2011). Where constraint i holds, z_i = 0 *and*
-∇z_i = 0: its row of the extended Jacobian [J; ∇zᵀ] vanishes, and the plain extended
-inverse is singular. The regularisation here:
+**Extra outputs (the default, ``method = "imbalanced"``).** The constraints give an extra
+output z(λ) = Σ_i z_i(λ), z_i = ∫ φ(g_i) dt ≥ 0 (:mod:`.terms`) — the state ż = Σ φ(g_i)
+of Divelbiss & Wen (1997) and Janiak & Tchoń (2011) — to be driven to 0 together with
+K = y_d (``rows = "each"``: one extra output z_i per constraint instead). Where the
+constraints hold, z = 0 *and* ∇z = 0: the extra row of the extended ("imbalanced") Jacobian
+[J; ∇zᵀ] vanishes, and the extended inverse is singular. The regularisation:
 
-1. *drop the vanishing rows*: only the active set a = {i : z_i > 0} enters (a row is exactly
-   zero, value and gradient, when its constraint holds at every node: φ is zero there);
+1. *drop the vanishing rows*: a row enters only while z_i > 0 (it is exactly zero, value
+   and gradient, when its constraints hold at every node: φ is zero there);
 2. *normalise the rest on ker J*: Z̃_i = ∇z_iᵀ / n_i, z̃_i = z_i / n_i with
    n_i² = ∇z_iᵀ (W⁻¹ − W⁻¹Jᵀ D⁻¹ J W⁻¹) ∇z_i, D = J W⁻¹ Jᵀ, the W⁻¹-norm of the part of
    the gradient that can move without moving K (W = R(λ) with the DC inverse, I with
@@ -19,28 +20,32 @@ inverse is singular. The regularisation here:
    is dropped too;
 3. *damp only the constraint rows*: with A = [J; Z̃] (r + a, s) and b = [e; z̃],
 
-       Δλ = −W⁻¹ Aᵀ (A W⁻¹ Aᵀ + diag(0_r, μ I_a))⁻¹ b.
+       Δλ = −W⁻¹ Aᵀ (A W⁻¹ Aᵀ + diag(0_r, μ I_a))⁻¹ b = Δ_e + Δ_z
 
-   Its first block row reads J Δλ = −e exactly (the task's Newton step is not damped:
-   the error stays quadratically convergent), while μ (``damping``) bounds the step where
-   constraint rows are nearly dependent on J's rows or on each other (a constraint the task
-   opposes). With μ = 0 and independent rows this is the Newton step of the extended output
-   in the W-norm; with one active row it is J#e plus the W-orthogonal projection of the
-   normalised gradient on ker J, scaled to remove z̃/(1 + μ).
+   (Δ_e from [e; 0], Δ_z from [0; z̃]). The first block row reads J Δλ = −e exactly: the
+   task's Newton step is not damped and ‖e‖ converges quadratically, while μ
+   (``damping``) bounds the step where constraint rows are nearly dependent on each other.
+   With one row, Δ_z = −(I − J#J) W⁻¹ ∇z · z / (n² + μ): the projected Newton step to
+   z = 0, shortened by n²/(n² + μ).
 
-**Null-space descent (``method = "nullspace"``).** Δλ = −J#e − α (I − J#J) W⁻¹ ∇C with
-C = Σ_i z_i, α by backtracking from twice the last accepted α (first: the projected
-Newton step to C = 0, α = C / ∇Cᵀ(I − J#J)W⁻¹∇C). ``benchmarks/bench_constraints.py``
-compares the two (docs, "Constraints").
+**Null-space descent (``method = "nullspace"``).** Δλ = −J#e + ω Δ_C, Δ_C =
+−α₀ (I − J#J) W⁻¹ ∇C with C = Σ_i z_i and α₀ = C / ∇Cᵀ(I − J#J)W⁻¹∇C (the projected
+Newton step to C = 0): J#e comes first, the cost moves in ker J. The two differ in that
+the imbalanced step keeps the linearised z fixed while correcting e (Δ_e), and in μ.
+``benchmarks/bench_constraints.py`` compares them (docs, "Constraints").
+
+**The step's multiple ω.** z has a zero of order > 1 at the boundary (φ ~ g³, over a time
+window that shrinks with the violation), so a Newton step removes only a part of the
+violation; the constraint part of the step is taken ω times, ω doubling after each
+accepted step up to ``overshoot`` and halving on each rejected trial. A trial is accepted
+when C drops (or every check passes) and ‖e‖ stays below
+max(``error_cap`` · max(‖e0‖, 1e-3), ‖e‖); each trial is one rollout (K, J, R, the nodes'
+Ξ and the costs).
 
 **Margins.** The penalties ask for s ≥ ``factor`` · σ (capped by the start's slack, which no
 λ changes), the stopping test for s ≥ σ at the nodes: since a violation of the doubled
 margin shrinks geometrically, the test is met after finitely many steps, and the accurate
 motion between the nodes keeps a clearance of about σ.
-
-**Steps.** A step is accepted when Σ z̃-penalties drop (or every check passes) and
-‖e‖ stays below ``error_cap`` · max(‖e0‖, 1e-3); else its length is halved (at most
-``backtracks`` times). Each trial is one rollout (K, J, R, the nodes' Ξ and the costs).
 """
 
 from __future__ import annotations
