@@ -1,0 +1,104 @@
+"""plan() with state constraints and an objective: the stages after the plain plan, end to end.
+
+Every claim is checked on the tests' own integration of the returned controls
+(tests/independent.py): the end point, the clearance (by the obstacles' own closed-form
+distance, not the planner's), the energy (a fine quadrature of uᵀ F u on that motion).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from independent import end_point_error, integrate
+
+import dcji_pin
+from dcji_pin.errors import ConstraintViolation
+from dcji_pin.obstacles import Circle
+from dcji_pin.planner import PlannerOptions, Problem, plan
+from dcji_pin.results import RESULTS_FILE, load_result, save_plan
+
+
+@pytest.fixture(scope="module")
+def diff_drive():
+    return dcji_pin.load("diff_drive")
+
+
+def _parking(system) -> Problem:
+    """Parallel parking between two round obstacles 0.7 m apart (the robot a 0.1 m disc)."""
+    return Problem.from_system(system, goal=(1.0, 0.4, 0.0),
+                               obstacles=[Circle((0.65, 0.4), 0.15), Circle((1.35, 0.4), 0.15)],
+                               clearance_frames=[("base", 0.1)], margin=0.02)
+
+
+def _own_clearance(problem, lam) -> float:
+    """min over a dense accurate motion of |p_base − centre| − r − ρ, by hand."""
+    sol = integrate(problem, lam, np.linspace(0.0, problem.basis.T, 2001))
+    xy = sol.y[:2].T
+    return min(float(np.min(np.linalg.norm(xy - np.array(o.center), axis=1) - o.radius - 0.1))
+               for o in problem.obstacles)
+
+
+def _own_energy(problem, lam) -> float:
+    """∫ uᵀ F(q) u dt on the tests' own accurate motion (composite Simpson on 2001 nodes)."""
+    system, basis = problem.system, problem.basis
+    t = np.linspace(0.0, basis.T, 2001)
+    sol = integrate(problem, lam, t)
+    f = np.array([u @ system.F(system.robot.q_from_coordinates(c)) @ u
+                  for c, u in zip(sol.y.T, (basis.u(lam, ti) for ti in t), strict=True)])
+    h = t[1] - t[0]
+    w = np.full(t.size, 2.0)
+    w[1:-1:2], w[0], w[-1] = 4.0, 1.0, 1.0
+    return float(h / 3.0 * w @ f)
+
+
+@pytest.fixture(scope="module")
+def parked(diff_drive):
+    return plan(_parking(diff_drive))
+
+
+def test_plan_keeps_clear_of_the_obstacles_that_the_plain_plan_hits(diff_drive, parked):
+    problem = _parking(diff_drive)
+    plain = plan(replace(problem, obstacles=()))
+    assert _own_clearance(problem, plain.lam) < -0.05          # the plain plan drives through
+    assert parked.success and "constraints" in parked.stages
+    assert _own_clearance(problem, parked.lam) >= -1e-9        # clear on the real motion
+    assert end_point_error(parked) < 1e-6                      # and the end point exact
+    assert [c["satisfied"] for c in parked.constraints] == [True, True]
+    least = min(c["min_clearance"] for c in parked.constraints)
+    assert least == pytest.approx(_own_clearance(problem, parked.lam), abs=2e-4)
+
+
+def test_a_constrained_plan_survives_the_round_trip(parked, tmp_path):
+    folder = save_plan(parked, tmp_path / "r", plots=False)
+    data = json.loads((folder / RESULTS_FILE).read_text())
+    assert data["obstacles"] == [{"type": "circle", "center": [0.65, 0.4], "radius": 0.15},
+                                 {"type": "circle", "center": [1.35, 0.4], "radius": 0.15}]
+    loaded = load_result(folder)
+    assert loaded.problem.obstacles == parked.problem.obstacles
+    assert loaded.problem.clearance_frames == parked.problem.clearance_frames
+    assert loaded.constraints == json.loads(json.dumps(data["constraints"]))
+    assert loaded.lam.tobytes() == parked.lam.tobytes()
+
+
+def test_a_goal_inside_an_obstacle_is_a_typed_error(diff_drive):
+    problem = Problem.from_system(diff_drive, goal=(1.0, 0.4, 0.0),
+                                  obstacles=[Circle((1.0, 0.4), 0.2)])
+    with pytest.raises(ConstraintViolation) as info:
+        plan(problem)
+    assert info.value.worst < 0 and "circle" in info.value.constraint
+
+
+def test_optimize_energy_lowers_the_real_energy_and_keeps_the_end_point():
+    system = dcji_pin.load("trident_snake_body")
+    problem = Problem.from_system(system)                      # the paper's goal
+    plain = plan(problem)
+    best = plan(problem, PlannerOptions(optimize="energy"))
+    record = best.stages["objective"]
+    assert record["after"] < record["before"]
+    e_plain, e_best = _own_energy(problem, plain.lam), _own_energy(problem, best.lam)
+    assert e_best < 0.95 * e_plain                             # measured on the real motion
+    assert record["after"] == pytest.approx(e_best, rel=1e-3)
+    assert best.success and end_point_error(best) < 1e-6
