@@ -6,7 +6,8 @@ A result folder holds::
                         T, basis, options, metrics, events, history (one entry per iteration)
     trajectory.csv      t, the model's named coordinates (x, y, theta, ... — θ continuous),
                         u1..um (:meth:`Trajectory.to_csv <dcji_pin.trajectory.Trajectory.to_csv>`)
-    xy.png              the base's XY path with the robot drawn along it (planar base only)
+    xy.png              the base's XY path with the robot drawn along it (planar base only),
+                        the obstacles, their margin and the least clearance
     error.png           ‖e‖ and σ_min of the mobility matrix per iteration (log scale)
     controls.png        u(t)
     coordinates.png     the joint coordinates and θ against t
@@ -124,7 +125,15 @@ def _write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> 
         # the goal marks the XY plot when the output starts with the base pose (x, y, θ)
         names = list(system.output_map.names)
         goal = problem.goal[:3] if names[:3] == ["x", "y", "theta"] else None
-        plots.plot_xy({label: traj}, system, folder / "xy", goal=goal, formats=formats)
+        mark = None
+        if problem.obstacles and result.constraints:
+            from .plots_obstacles import clearance_from_report
+
+            mark = clearance_from_report(result.constraints, problem.obstacles, traj,
+                                         system.robot)
+        plots.plot_xy({label: traj}, system, folder / "xy", goal=goal, formats=formats,
+                      obstacles=problem.obstacles,
+                      margin=problem.margin if problem.obstacles else 0.0, clearance=mark)
         stems.append("xy")
     plots.plot_convergence(result.errors, [h.sigma_min for h in result.history],
                            folder / "error", label=label, formats=formats)

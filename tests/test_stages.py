@@ -102,3 +102,22 @@ def test_optimize_energy_lowers_the_real_energy_and_keeps_the_end_point():
     assert e_best < 0.95 * e_plain                             # measured on the real motion
     assert record["after"] == pytest.approx(e_best, rel=1e-3)
     assert best.success and end_point_error(best) < 1e-6
+
+
+def test_the_xy_figure_of_a_constrained_plan_draws_its_obstacles(parked, tmp_path, monkeypatch):
+    from dcji_pin import plots
+
+    seen = {}
+    real = plots.plot_xy
+
+    def spy(*args, **kwargs):
+        seen.update(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_xy", spy)
+    folder = save_plan(parked, tmp_path / "r")
+    assert (folder / "xy.png").is_file()
+    assert tuple(seen["obstacles"]) == parked.problem.obstacles
+    assert seen["margin"] == parked.problem.margin
+    least = min(c["min_clearance"] for c in parked.constraints)
+    assert seen["clearance"].value == pytest.approx(least)
