@@ -119,8 +119,8 @@ class Polygon:
 
     Attributes:
         vertices: its vertices ((x, y), ...) [m], stored counter-clockwise (a clockwise
-            list is reversed); at least three, strictly convex (no collinear or repeated
-            vertices).
+            list is reversed, its first vertex kept first); at least three, strictly
+            convex (no collinear or repeated vertices).
     """
 
     vertices: tuple[tuple[float, float], ...]
@@ -142,7 +142,7 @@ class Polygon:
         scale = float(np.max(np.linalg.norm(E, axis=1))) ** 2
         tol = 1e-12 * max(scale, 1e-300)
         if np.all(cross < -tol):
-            V = V[::-1]
+            V = np.roll(V[::-1], 1, axis=0)  # counter-clockwise, the first vertex kept
         elif not np.all(cross > tol):
             raise ProblemError("obstacle", self.vertices,
                                "polygon vertices must form a strictly convex polygon (no "

@@ -461,7 +461,7 @@ def _read_state_constraints(rd: _Reader, t: dict):
             for j, v in enumerate(raw):
                 if not isinstance(v, list):
                     raise rd.fail(f"{key}.vertices[{j}]", f"expected [x, y], got {v!r}")
-                verts.append(rd.vector({"v": v}, f"{key}.vertices[{j}]", "v", 2).tolist())
+                verts.append(rd.vector({j: v}, f"{key}.vertices", j, 2).tolist())
             numbers["vertices"] = verts
         try:
             obstacles.append(obstacle_from_dict(numbers))

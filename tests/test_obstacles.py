@@ -82,6 +82,7 @@ def test_clockwise_is_stored_counter_clockwise():
     V = np.asarray(cw.vertices)
     area2 = np.sum(V[:, 0] * np.roll(V[:, 1], -1) - np.roll(V[:, 0], -1) * V[:, 1])
     assert area2 == pytest.approx(2.0)  # positive: counter-clockwise
+    assert cw.vertices[0] == (0.0, 0.0)  # the first vertex kept
     p = np.random.default_rng(3).uniform(-1, 2, (50, 2))
     np.testing.assert_allclose(cw.signed_distance(p), _square_sd(p), atol=1e-14)
 

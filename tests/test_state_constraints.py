@@ -355,3 +355,55 @@ def build_args(argv):
     from dcji_pin.cli import build_parser
 
     return build_parser().parse_args(["plan", *argv])
+
+
+# ---------------------------------------------------------------- model files
+def _model_file(tmp_path, problem_lines: str, tail: str = ""):
+    from dcji_pin.spec import bundled_models
+
+    src = bundled_models()["diff_drive"]
+    urdf = (src.parent.parent / "urdf" / "diff_drive.urdf").as_posix()
+    text = src.read_text().replace('urdf = "../urdf/diff_drive.urdf"', f'urdf = "{urdf}"')
+    text = text.replace("T = 10.0\n", "T = 10.0\n" + problem_lines + "\n")
+    path = tmp_path / "dd.toml"
+    path.write_text(text + "\n" + tail)
+    return path
+
+
+def test_model_file_keys(tmp_path):
+    frames = ('clearance_frames = [{ frame = "base", radius = 0.1 }, '
+              '{ frame = "left_wheel", radius = 0.05, offset = [0, 0.01, 0] }]')
+    path = _model_file(tmp_path, frames + '\nmargin = 0.03\nu_max = [4.0, inf]',
+                       '[[problem.obstacles]]\ntype = "circle"\ncenter = [0.65, 0.4]\n'
+                       'radius = 0.15\n\n[[problem.obstacles]]\ntype = "polygon"\n'
+                       'vertices = [[1.2, 0.2], [1.2, 0.6], [1.5, 0.6], [1.5, 0.2]]\n')
+    problem = Problem.from_system(dcji_pin.load(path))
+    assert problem.obstacles == (Circle((0.65, 0.4), 0.15),
+                                 _box(1.2, 1.5, 0.2, 0.6))  # clockwise, stored CCW
+    assert problem.clearance_frames == (ClearanceFrame("base", 0.1),
+                                        ClearanceFrame("left_wheel", 0.05, (0.0, 0.01, 0.0)))
+    assert problem.margin == 0.03 and problem.u_max.tolist() == [4.0, np.inf]
+    assert [c.kind for c in build(problem)] == ["clearance"] * 4 + ["input_bound"]
+
+
+@pytest.mark.parametrize(("lines", "tail", "key"), [
+    ("margin = -1", "", "problem.margin"),
+    ("u_max = [1, -2]", "", "problem.u_max[1]"),
+    ('clearance_frames = [{ frame = "base", radius = -0.1 }]', "", "problem.clearance_frames[0]"),
+    ('clearance_frames = [{ frame = "base", size = 1 }]', "", "problem.clearance_frames[0]"),
+    ("", '[[problem.obstacles]]\ntype = "circle"\ncenter = [0, 0]\nradius = 0\n',
+     "problem.obstacles[0]"),
+    ("", '[[problem.obstacles]]\ntype = "square"\n', "problem.obstacles[0].type"),
+    ("", '[[problem.obstacles]]\ntype = "polygon"\nvertices = [[0, 0], [1, 0], [2, 0]]\n',
+     "problem.obstacles[0]"),
+    ("", '[[problem.obstacles]]\ntype = "polygon"\nvertices = [[0, 0], [1, "a"], [2, 1]]\n',
+     "problem.obstacles[0].vertices[1]"),
+])
+def test_model_file_errors_name_the_key(tmp_path, lines, tail, key):
+    from dcji_pin.errors import ModelFileError
+
+    path = _model_file(tmp_path, lines, tail)
+    with pytest.raises(ModelFileError) as info:
+        dcji_pin.load(path)
+    assert info.value.key == key
+    assert str(path) in str(info.value)
