@@ -20,6 +20,8 @@ nav:
   - Reproducing the paper: paper.md
   - Certified end point: certified.md
   - Robustness: robustness.md
+  - Constraints: constraints.md
+  - Minimum-energy plans: optimization.md
   - Viewer: viewer.md
   - Sweeps: sweep.md
   - Design: design.md

@@ -7,13 +7,9 @@ violation for a cheaper motion. Every rollout gives K, J, R, φ and ∇φ at onc
 (:func:`dcji_pin.functional.evaluate`); after every step Newton steps λ ← λ − J# e of the
 planner's inverse bring the error back to ‖e‖ ≤ tol, so every accepted point is a plan.
 
-Methods (``method``), both stepping from a point on K = y_d:
+Methods (``method``), each stepping from a point on K = y_d:
 
-* ``"sqp"`` (default): the SQP step of the KKT system
-
-      [H  Jᵀ] [δ]   [−∇φ]
-      [J  0 ] [ν] = [ −e ],
-
+* ``"sqp"`` (default): the SQP step of the KKT system ``[H Jᵀ; J 0] (δ, ν) = (−∇φ, −e)``,
   with a backtracking line search on φ at the corrected point (α = 1, ½, ¼, ...), and H the
   damped (Powell) BFGS approximation of the Hessian of the Lagrangian φ + νᵀ(K − y_d),
   started at H₀ = 2 R(λ₀) and updated with the change of ∇φ + Jᵀν along each accepted step.
@@ -22,12 +18,12 @@ Methods (``method``), both stepping from a point on K = y_d:
 * ``"flow"``: explicit Euler steps of the null-space flow of the issue,
   λ' = −J# e − (I − J# J) W⁻¹ ∇φ with the DC metric W = R and J# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹, of a
   fixed step γ = ``flow_step`` (halved when φ does not drop). With W = R it is the SQP step
-  scaled: the SQP step is the flow's Euler step of γ = ½ (H = 2R).
+  scaled: the Gauss–Newton step is the flow's Euler step of γ = ½.
 
-Both stop when the model's predicted decrease ½ δᵀ H δ of a full step is below
+All stop when the model's predicted decrease ½ δᵀ H δ of a full step is below
 ``ftol`` · φ (a first-order point on K = y_d in the metric R), or after ``max_iterations``
 steps, or when no step length lowers φ. The comparison that chose the default is
-``benchmarks/bench_energy.py`` (docs, "Optimization").
+``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
 """
 
 from __future__ import annotations

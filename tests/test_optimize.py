@@ -173,3 +173,47 @@ def test_options_are_checked():
     with pytest.raises(ProblemError, match="optimize"):
         PlannerOptions(optimize="time").validate()
     assert PlannerOptions(optimize="energy").validate().optimize == "energy"
+
+
+def test_the_docs_example_runs(tmp_path):
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    page = (root / "docs" / "optimization.md").read_text(encoding="utf-8")
+    (code,) = re.findall(r"```python\n(.*?)```", page, re.S)
+    (tmp_path / "example.py").write_text(code, encoding="utf-8")
+    proc = subprocess.run([sys.executable, "example.py"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "('energy', 'x_squared')" in proc.stdout
+
+
+def test_bench_energy_quick(tmp_path):
+    """The benchmark's quick run (only with casadi): our E within 1 % of IPOPT's, the end
+    point exact, the transcription equal to our rollout, the page block written."""
+    pytest.importorskip("casadi")
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    page = tmp_path / "page.md"
+    page.write_text("# x\n\n<!-- bench_energy:begin -->\nold\n<!-- bench_energy:end -->\n",
+                    encoding="utf-8")
+    proc = subprocess.run([sys.executable, "-m", "benchmarks.bench_energy", "--quick",
+                           "--page", str(page), "--json", str(tmp_path / "b.json")],
+                          cwd=root, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "b.json").read_text())["studies"]["energy"]
+    assert data["body_fairness"] < 1e-12
+    ours, ipopt = data["rows"]["body"][0], data["rows"]["body"][1]
+    assert ours["grid_error"] <= 1e-9 and ours["continuous_error"] <= 1e-6
+    assert ours["E"] < ours["E_plan"]
+    if ipopt["grid_error"] is not None and ipopt["grid_error"] <= 1e-8:
+        assert ours["E"] <= 1.01 * ipopt["E"]
+    text = page.read_text()
+    assert "old" not in text and "| plan + minimize (sqp) |" in text
