@@ -2,7 +2,9 @@
 
 Runs every study, in page order: the certified end point, robustness, the schemes, the step
 count, the cost of one rollout. The sweep and plot benchmarks (``bench_sweep.py``,
-``bench_plots.py``) run on their own.
+``bench_plots.py``) run on their own, and so does the minimum-energy study against IPOPT
+(``bench_energy.py``, the optional ``bench`` extra; it writes its block of
+docs/optimization.md: ``python -m benchmarks.bench_energy --page docs/optimization.md``).
 """
 
 from __future__ import annotations
