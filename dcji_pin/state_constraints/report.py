@@ -27,9 +27,9 @@ import numpy as np
 from ..errors import ConstraintViolation, NonholonomicSystemError
 from ..obstacles import BASE_FRAME
 from ..trajectory import Trajectory
-from .terms import Clearance, Constraint, InputBound, JointLimitSide, build
+from .terms import Clearance, Constraint, InputBound, JointLimitSide, build, frame_points
 
-__all__ = ["check_feasible", "report", "require", "worst"]
+__all__ = ["check_feasible", "report", "require", "slacks", "worst"]
 
 DENSE = 8
 """How many samples per node interval :func:`report` takes of a dense motion."""
@@ -60,11 +60,30 @@ def _samples(problem, trajectory: Trajectory | None, motion, dense: int):
     return t, c, q, u
 
 
-def worst(problem, con: Constraint, t, c, q, u) -> tuple[float, float]:
-    """(the smallest slack of ``con`` at the samples, its time [s])."""
-    s = con.slack(problem.system, t, c, q, u, derivatives=False)[0]
-    i = int(np.argmin(s))
-    return float(s[i]), float(t[i])
+def slacks(problem, constraints: list[Constraint], t, c, q, u) -> list[np.ndarray]:
+    """Every constraint's slack at the samples, (n,) each; a frame point's positions are
+    computed once for all the obstacles it keeps clear of."""
+    system = problem.system
+    points: dict = {}
+    out = []
+    for con in constraints:
+        if isinstance(con, Clearance):
+            key = (con.fid, con.disc.offset)
+            if key not in points:
+                points[key] = frame_points(system, q, con.fid, con.disc.offset, False)[0]
+            out.append(con.obstacle.signed_distance(points[key]) - con.disc.radius)
+        else:
+            out.append(con.slack(system, t, c, q, u, derivatives=False)[0])
+    return out
+
+
+def worst(problem, constraints: list[Constraint], t, c, q, u) -> list[tuple[float, float]]:
+    """(the smallest slack, its time [s]) of each constraint at the samples."""
+    out = []
+    for s in slacks(problem, constraints, t, c, q, u):
+        i = int(np.argmin(s))
+        out.append((float(s[i]), float(t[i])))
+    return out
 
 
 def report(problem, trajectory: Trajectory | None, motion=None,
@@ -92,8 +111,7 @@ def report(problem, trajectory: Trajectory | None, motion=None,
         return []
     t, c, q, u = _samples(problem, trajectory, motion, dense)
     out = []
-    for con in constraints:
-        s, at = worst(problem, con, t, c, q, u)
+    for con, (s, at) in zip(constraints, worst(problem, constraints, t, c, q, u), strict=True):
         entry = {**con.describe(), "slack": s, "t": at, "satisfied": bool(s >= 0.0),
                  "samples": len(t)}
         if isinstance(con, Clearance):

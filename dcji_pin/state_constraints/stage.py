@@ -131,7 +131,7 @@ class _State:
         self.err = float(np.linalg.norm(self.e))
         traj = E.trajectory
         q = np.array([ctx.problem.system.robot.q_from_coordinates(c) for c in traj.c])
-        self.worst = [worst(ctx.problem, con, traj.t, traj.c, q, traj.u) for con in constraints]
+        self.worst = worst(ctx.problem, constraints, traj.t, traj.c, q, traj.u)
         self.held = all(s >= con.required for (s, _), con in zip(self.worst, constraints,
                                                                   strict=True))
 
