@@ -313,8 +313,7 @@ def _constraint_lines(result) -> list[str]:
             continue
         e = min(group, key=lambda x: x["slack"])
         ok = "ok" if e["slack"] >= 0 else "VIOLATED"
-        unit = f" {e['unit']}" if e["unit"] != "input" else ""
-        lines.append(f"constraints  {label} {e['slack']:.4g}{unit} ({e['name']}) at t = "
+        lines.append(f"constraints  {label} {e['slack']:.4g} {e['unit']} ({e['name']}) at t = "
                      f"{e['t']:.4g} s: {ok}")
     return lines
 

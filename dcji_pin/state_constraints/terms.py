@@ -7,7 +7,7 @@ must stay ≥ 0 along the motion, in the constraint's own unit:
   radius ρ) from an obstacle with signed distance d: s = d(p(q)) − ρ [m];
 * a joint limit of the URDF (:func:`dcji_pin.limits.joint_limits`): s = upper − c_j or
   c_j − lower [rad or m];
-* an input bound: s = u_max,i − |u_i(t)| [the input's unit].
+* an input bound: s = u_max,i − |u_i(t)| [the input's unit: m/s or rad/s].
 
 The planner asks for more than s ≥ 0: s ≥ σ, the required slack (the problem's ``margin``
 [m, rad] for clearances and joint limits, ``margin`` · u_max,i for inputs), and drives the
@@ -181,7 +181,7 @@ class InputBound(Constraint):
     def __init__(self, system: System, index: int, u_max: float, margin: float):
         self.index, self.u_max = index, float(u_max)
         self.label = system.input_labels[index]
-        self.unit = "input"
+        self.unit = _input_unit(system, index)
         self.scale = self.u_max
         self.required = float(margin) * self.u_max
         self.name = f"|{self.label}| <= {self.u_max:g}"
@@ -197,6 +197,16 @@ class InputBound(Constraint):
 
     def describe(self) -> dict:
         return {**super().describe(), "input": self.label, "u_max": self.u_max}
+
+
+def _input_unit(system: System, index: int) -> str:
+    """The unit of input i: m/s (a prismatic joint, a frame's vx, vy, vz) or rad/s."""
+    spec = system.inputs[index]
+    if spec.joint is not None:
+        robot = system.robot
+        kind = robot.model.joints[robot.joint_id(spec.joint)].shortname()
+        return "m/s" if kind.startswith("JointModelP") else "rad/s"
+    return "m/s" if spec.component in ("vx", "vy", "vz") else "rad/s"
 
 
 def build(problem) -> list[Constraint]:
