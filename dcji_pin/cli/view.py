@@ -47,6 +47,7 @@ class ViewTarget:
             None.
         folder: the result folder.
         inverse: the Jacobian inverse a plan result names ("dc", "mp", ...), or None.
+        obstacles: the obstacles results.json lists under "obstacles" (none if absent).
     """
 
     model: str
@@ -55,6 +56,7 @@ class ViewTarget:
     goal: tuple[float, ...] | None = None
     folder: Path | None = None
     inverse: str | None = None
+    obstacles: tuple = ()
 
 
 def _fps(text: str) -> float:
@@ -150,13 +152,14 @@ def read_targets(folder: str | os.PathLike, cases: list[str] | None = None) -> l
                                 "result ('cases')")
     inverse = data.get("inverse") if isinstance(data.get("inverse"), str) and \
         "cases" not in data else None
+    obstacles = viewer.read_obstacles(data, path)  # ResultError on a malformed list
     targets = []
     for entry, where, name, goal in chosen:
         model = _resolve_model(_string_field(entry, "model", where, path), folder)
         trajectory = folder / _string_field(entry, "trajectory", where, path)
         if not trajectory.is_file():
             raise ResultError(trajectory, f"no such trajectory file (named by {path})")
-        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse))
+        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse, obstacles))
     return targets
 
 
@@ -217,7 +220,8 @@ def _motion(target: ViewTarget, system: System, label: str, noted: set) -> viewe
                               f"the goal has {len(target.goal)} values, the model's output "
                               f"({', '.join(system.output_map.names)}) has {system.r}")
         goal = viewer.Goal.of_output(system, target.goal)
-    return viewer.Motion(robot, traj, label, goal, viewer.constrained_frames(system))
+    return viewer.Motion(robot, traj, label, goal, viewer.constrained_frames(system),
+                         obstacles=target.obstacles)
 
 
 def _labels(targets: list[ViewTarget], several_folders: bool) -> list[str]:
