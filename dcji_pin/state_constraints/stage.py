@@ -38,9 +38,12 @@ the imbalanced step keeps the linearised z fixed while correcting e (Δ_e), and 
 window that shrinks with the violation), so a Newton step removes only a part of the
 violation; the constraint part of the step is taken ω times, ω doubling after each
 accepted step up to ``overshoot`` and halving on each rejected trial. A trial is accepted
-when C drops (or every check passes) and ‖e‖ stays below
-max(``error_cap`` · max(‖e0‖, 1e-3), ‖e‖); each trial is one rollout (K, J, R, the nodes'
-Ξ and the costs).
+when C drops (or every check passes), ‖e‖ stays below
+max(``error_cap`` · max(‖e0‖, 1e-3), ‖e‖) and the smallest σ_min of N(q) = [A; S] over the
+rollout's stages above ``sigma_factor`` times the plain plan's (a motion pushed toward a
+singular configuration, where the RK4 map and the continuous motion part ways: the trident
+snake with joint inputs, asked to keep its joint limits on the paper's goal, goes there);
+each trial is one rollout (K, J, R, the nodes' Ξ and the costs).
 
 **Margins.** The penalties ask for s ≥ ``factor`` · σ (capped by the start's slack, which no
 λ changes), the stopping test for s ≥ σ at the nodes: since a violation of the doubled
@@ -82,6 +85,10 @@ class EnforceOptions:
         max_iterations: accepted steps before :class:`~dcji_pin.errors.ConstraintViolation`.
         backtracks: halvings of a rejected step before giving up.
         error_cap: a step may not raise ‖e‖ above error_cap · max(‖e0‖, 1e-3).
+        sigma_factor: a step may not lower the smallest σ_min of N(q) = [A; S] over the
+            rollout's stages below sigma_factor times the plain plan's (a motion driven
+            toward a singular configuration of the system, where the RK4 map and the
+            continuous motion part ways).
     """
 
     method: str = "imbalanced"
@@ -92,6 +99,7 @@ class EnforceOptions:
     max_iterations: int = 100
     backtracks: int = 12
     error_cap: float = 1e-2
+    sigma_factor: float = 0.1
 
     def validate(self) -> EnforceOptions:
         """Check the fields; ProblemError naming the field."""
@@ -99,7 +107,7 @@ class EnforceOptions:
             raise ProblemError("rows", self.rows, "must be 'sum' or 'each'")
         if self.method not in METHODS:
             raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
-        for name in ("factor", "overshoot", "error_cap"):
+        for name in ("factor", "overshoot", "error_cap", "sigma_factor"):
             x = getattr(self, name)
             if not (math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
@@ -125,6 +133,8 @@ class _State:
         if not self.finite:
             self.err = math.inf
             return
+        # σ_min of N(q) = [A; S] over the stages (the tape is the next rollout's after this)
+        self.sigma = float(np.linalg.svd(rollout.tape.rows, compute_uv=False)[:, -1].min())
         cv = values_of(rollout, E, penalties)
         self.z, self.Z = cv.values, cv.gradient
         self.e = E.K - ctx.problem.goal
@@ -233,6 +243,7 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
         penalties.append(Penalty(con, factor))
     st = _State(ctx, np.asarray(lam, dtype=float), penalties, constraints, metric)
     initial = [s for s, _ in st.worst]
+    sigma_floor = opt.sigma_factor * st.sigma
     tol = ctx.options.tol
     e_cap = opt.error_cap * max(ctx.e0_norm if math.isfinite(ctx.e0_norm) else 1.0, 1e-3)
     iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
@@ -253,7 +264,8 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
             dlam = t_scale * task + w * dz
             trial = _State(ctx, ctx.step(st.lam, dlam, iteration), penalties, constraints,
                            metric)
-            ok = trial.finite and trial.err <= max(e_cap, st.err) and (
+            ok = trial.finite and trial.err <= max(e_cap, st.err) and not (
+                trial.sigma < sigma_floor) and (
                 trial.held or trial.merit() < st.merit() or st.held)
             if ok:
                 break
@@ -262,7 +274,10 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
                 t_scale *= 0.5
         else:
             _fail(ctx, st, constraints, f"the constraint stage ({opt.method}) found no "
-                                        f"step that lowers the penalties")
+                                        f"step that lowers the penalties (with ‖e‖ below "
+                                        f"{max(e_cap, st.err):.1e} and σ_min of [A; S] above "
+                                        f"{sigma_floor:.3g}, {opt.sigma_factor:g} × the plain "
+                                        f"plan's)")
         omega = w if np.any(dz) else omega
         st = trial
         accepted += 1
