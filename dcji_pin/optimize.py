@@ -56,6 +56,8 @@ class OptimizeOptions:
         ftol: stop when the predicted decrease ½ δᵀ H δ ≤ ftol · φ.
         flow_step: ``flow``: the Euler step γ.
         max_halvings: how often a step is halved before the optimisation stops.
+        inner_tol: the corrections between steps stop at ‖e‖ ≤ max(tol, inner_tol); the
+            last point is corrected to tol (0: every accepted point is within tol).
         max_step: a step is shortened to ‖Δλ‖ ≤ max_step · max(‖λ‖, 1) before its line
             search (H₀ = 2R knows nothing of the penalties' curvature, and little of how R
             moves with λ: the first steps would be far too long).
@@ -69,13 +71,14 @@ class OptimizeOptions:
     flow_step: float = 0.25
     max_halvings: int = 12
     max_step: float = 0.5
+    inner_tol: float = 0.0
     max_newton: int = 8
 
     def validate(self) -> OptimizeOptions:
         """Check every field; raises ProblemError naming the field."""
         if self.method not in METHODS:
             raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
-        for name in ("mu", "ftol", "flow_step", "max_step"):
+        for name in ("mu", "ftol", "flow_step", "max_step", "inner_tol"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
                 raise ProblemError(name, x, "must be a finite number >= 0")
@@ -175,7 +178,7 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         return _Point(x, evaluate(ctx.rollout, x, costs, gradient=True, metric=True),
                       opts.mu, goal)
 
-    def correct(p: _Point, phi_max: float = math.inf) -> _Point | None:
+    def correct(p: _Point, phi_max: float = math.inf, tol: float = tol) -> _Point | None:
         """Newton steps of the planner's inverse until ‖e‖ ≤ tol; None when they fail: a
         non-finite point, φ above ``phi_max``, or ‖e‖ not halved by a step (out of
         Newton's quadratic range: a shorter step is cheaper than more corrections)."""
@@ -198,7 +201,8 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
     if start is None:
         raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
                            "Newton steps did not bring it there")
-    p = start
+    p = exact = start
+    inner = max(tol, opts.inner_tol)
     before, phi_before = p.cost, p.phi
     step = opts.flow_step if opts.method == "flow" else 1.0
     H = None
@@ -214,7 +218,7 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
                     / max(float(np.linalg.norm(delta)), 1e-300))
         accepted = None
         for _ in range(opts.max_halvings):
-            trial = correct(point(p.lam + alpha * delta), 2.0 * abs(p.phi))
+            trial = correct(point(p.lam + alpha * delta), 2.0 * abs(p.phi), inner)
             if trial is not None and trial.phi < p.phi:
                 accepted = trial
                 break
@@ -230,8 +234,12 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
             y = accepted.grad - p.grad + (accepted.E.J - p.E.J).T @ nu
             H = _bfgs(H, accepted.lam - p.lam, y)
         p = accepted
+        if p.err <= tol:
+            exact = p
         iterations += 1
         ctx.record(iteration + iterations, p.err, p.lam, alpha, speed_max=p.E.speed_max)
+    if p.err > tol:  # onto tol; if that fails, the last accepted point within tol
+        p = correct(p) or exact
     report = {"objective": cost.name, "before": before, "after": p.cost,
               "objective_phi_before": phi_before, "objective_phi_after": p.phi,
               "iterations": iterations, "rollouts": ctx.rollouts - rollouts0,

@@ -217,3 +217,17 @@ def test_bench_energy_quick(tmp_path):
         assert ours["E"] <= 1.01 * ipopt["E"]
     text = page.read_text()
     assert "old" not in text and "| plan + minimize (sqp) |" in text
+
+
+def test_inner_tolerance_still_returns_a_plan_within_tol():
+    problem = paper_problem("trident_snake_body")
+    options = PlannerOptions()
+    result = plan(problem, options)
+    ctx, E = context(problem, options, result)
+    lam, _, report = minimize(ctx, result.lam, E, Energy(),
+                              options=OptimizeOptions(inner_tol=1e-6))
+    K = Rollout(problem.system, problem.basis, problem.c0, result.steps).K(lam)
+    assert np.linalg.norm(K - problem.goal) <= options.tol
+    assert report["after"] < 0.9 * report["before"]
+    with pytest.raises(ProblemError, match="inner_tol"):
+        OptimizeOptions(inner_tol=-1.0).validate()
