@@ -23,6 +23,10 @@ the RK4 nodes) subject to K(λ) = y_d.
 * IPOPT warm-started at the DCJI plan (symbolic, exact Hessian): the reference optimum when
   IPOPT from λ = 0 does not converge.
 
+Times: the least of 3 runs (1 for the slow rows and with ``--quick``); IPOPT's is its solve
+alone, its set-up (building the expression graph and ``nlpsol``) in a column of its own, so
+that the comparison is the one least favourable to us.
+
     python -m benchmarks.bench_energy [--quick] [--page docs/optimization.md] [--json out.json]
 
 ``--page`` rewrites the block between the markers ``<!-- bench_energy:begin -->`` and
@@ -242,7 +246,7 @@ def _check(problem, lam, steps: int = STEPS):
         return math.nan, math.nan, math.nan
 
 
-def ours(problem, method: str, max_iterations: int = 200) -> dict:
+def ours(problem, method: str, max_iterations: int = 200, inner_tol: float = 0.0) -> dict:
     """plan → minimize → one accurate integration, timed together."""
     options = PlannerOptions()
     t0 = time.perf_counter()
@@ -253,11 +257,13 @@ def ours(problem, method: str, max_iterations: int = 200) -> dict:
     E = ctx.evaluate(result.lam, 0)
     lam, _, report = minimize(ctx, result.lam, E, Energy(),
                               options=OptimizeOptions(method=method,
-                                                      max_iterations=max_iterations))
+                                                      max_iterations=max_iterations,
+                                                      inner_tol=inner_tol))
     motion = integrate(problem.system, problem.basis, problem.c0, lam)
     seconds = time.perf_counter() - t0
     energy, grid, _ = _check(problem, lam, result.steps)
-    return {"solver": f"plan + minimize ({method})", "start": "λ = 0 (plan)", "E": energy,
+    label = method + (f", inner_tol {inner_tol:g}" if inner_tol else "")
+    return {"solver": f"plan + minimize ({label})", "start": "λ = 0 (plan)", "E": energy,
             "E_plan": report["before"], "grid_error": grid,
             "continuous_error": float(np.linalg.norm(motion.y_T - problem.goal)),
             "seconds": seconds, "seconds_plan": t_plan, "seconds_setup": 0.0,
@@ -295,7 +301,7 @@ def ipopt(problem, inputs: str, how: str, x0, start: str, max_iter: int = 3000) 
     label = {"exact": "IPOPT symbolic, exact Hessian", "limited-memory":
              "IPOPT symbolic, L-BFGS", "callback": "IPOPT on our K, J, E, ∇E, L-BFGS"}[how]
     return {"solver": label, "start": start, "E": energy, "grid_error": grid,
-            "continuous_error": cont, "seconds": seconds + t_setup, "seconds_setup": t_setup,
+            "continuous_error": cont, "seconds": seconds, "seconds_setup": t_setup,
             "rollouts": counter.rollouts if counter else None, "iterations": iters,
             "status": status, "lam": x.tolist()}
 
@@ -310,6 +316,12 @@ def fairness(inputs: str, problem) -> float:
                abs(float(E) / cv.values[0] - 1.0))
 
 
+def best(fn, repeats: int) -> dict:
+    """The row of ``fn()`` with the least seconds over ``repeats`` calls."""
+    rows = [fn() for _ in range(repeats)]
+    return min(rows, key=lambda r: r["seconds"])
+
+
 def _converged(row: dict, tol: float = 1e-8) -> bool:
     return math.isfinite(row["E"]) and row["grid_error"] <= tol
 
@@ -318,15 +330,23 @@ def run(quick: bool = False) -> Study:
     """The study (``quick``: the body inputs, the default method and IPOPT's best only)."""
     study = Study("energy", "Minimum energy: null-space SQP against IPOPT")
     cells = ("body",) if quick else ("body", "joint")
+    repeats = 1 if quick else 3
     all_rows: dict[str, list[dict]] = {}
     for inputs in cells:
         problem = paper_problem(inputs)
-        rows = [ours(problem, m) for m in (("sqp",) if quick else METHODS)]
+        rows = [best(lambda: ours(problem, "sqp"), repeats)]
+        if not quick:
+            rows.append(best(lambda: ours(problem, "sqp", inner_tol=1e-6), repeats))
+            rows += [ours(problem, m) for m in METHODS if m != "sqp"]
         if ca is not None:
             hows = ("exact",) if quick else ("exact", "limited-memory", "callback")
             for how in hows:
-                rows.append(ipopt(problem, inputs, how, np.zeros(problem.basis.s), "λ = 0",
-                                  max_iter=3000 if how != "callback" else 300))
+                n = repeats if how != "callback" else 1
+
+                def peer(how=how):
+                    return ipopt(problem, inputs, how, np.zeros(problem.basis.s), "λ = 0",
+                                 max_iter=3000 if how != "callback" else 300)
+                rows.append(best(peer, n))
             plan_lam = np.array(rows[0]["lam"]) if quick else None
             if not quick:  # warm start at the DCJI plan: the reference optimum
                 plan_lam = plan(problem, PlannerOptions()).lam
@@ -346,30 +366,32 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
         E_ref = min((r["E"] for r in ipopt_ok), default=math.nan)
         study.add(f"### {inputs} inputs")
         table = Table(["solver", "start", "E", "vs IPOPT's optimum", "‖e‖ grid",
-                       "‖e‖ continuous", "rollouts", "iterations", "seconds", "status"], [])
+                       "‖e‖ continuous", "rollouts", "iterations", "seconds",
+                       "+ setup [s]", "status"], [])
         for r in rows:
             table.rows.append([r["solver"], r["start"], f"{r['E']:.5f}" if math.isfinite(
                 r["E"]) else "—", f"{r['E'] / E_ref - 1:+.2%}" if math.isfinite(
                 r["E"] / E_ref) else "—", e(r["grid_error"]), e(r["continuous_error"]),
                 "—" if r["rollouts"] is None else str(r["rollouts"]), str(r["iterations"]),
-                f"{r['seconds']:.2f}", r["status"]])
+                f"{r['seconds']:.3f}", f"{r['seconds_setup']:.3f}" if r["seconds_setup"]
+                else "", r["status"]])
         study.add(table)
         if rows[0].get("E_plan") is not None:
             study.add(f"Plain DCJI plan: E = {rows[0]['E_plan']:.5f}; ours (sqp) spends "
                       f"{rows[0]['seconds_plan']:.2f} s of its time in the plan.")
-        best = rows[0]
+        top = rows[0]
         if math.isfinite(E_ref):
             study.add(study.target(f"{inputs}: E within 1 % of IPOPT's optimum",
-                                   best["E"] <= 1.01 * E_ref,
-                                   f"{best['E']:.5f} vs {E_ref:.5f}"))
+                                   top["E"] <= 1.01 * E_ref,
+                                   f"{top['E']:.5f} vs {E_ref:.5f}"))
         study.add(study.target(f"{inputs}: end point exact (grid ≤ 1e-9, continuous ≤ 1e-6)",
-                               best["grid_error"] <= 1e-9 and best["continuous_error"] <= 1e-6,
-                               f"{e(best['grid_error'])}, {e(best['continuous_error'])}"))
+                               top["grid_error"] <= 1e-9 and top["continuous_error"] <= 1e-6,
+                               f"{e(top['grid_error'])}, {e(top['continuous_error'])}"))
         zero = [r for r in rows if r["solver"].startswith("IPOPT") and r["start"] == "λ = 0"]
         for r in zero:
             ok = _converged(r) and math.isfinite(E_ref) and r["E"] <= 1.01 * E_ref
-            faster = best["seconds"] < r["seconds"] or not ok
-            why = (f"{best['seconds']:.2f} s vs {r['seconds']:.2f} s" if ok else
+            faster = top["seconds"] < r["seconds"] or not ok
+            why = (f"{top['seconds']:.3f} s vs {r['seconds']:.3f} s (its solve alone)" if ok else
                    f"IPOPT did not reach the optimum from λ = 0 ({r['status']})")
             study.add(study.target(f"{inputs}: less time than {r['solver']} from λ = 0",
                                    faster, why))
