@@ -334,16 +334,17 @@ def run(quick: bool = False) -> Study:
     all_rows: dict[str, list[dict]] = {}
     for inputs in cells:
         problem = paper_problem(inputs)
-        rows = [best(lambda: ours(problem, "sqp"), repeats)]
+        rows = [best(lambda problem=problem: ours(problem, "sqp"), repeats)]
         if not quick:
-            rows.append(best(lambda: ours(problem, "sqp", inner_tol=1e-6), repeats))
+            rows.append(best(lambda problem=problem: ours(problem, "sqp", inner_tol=1e-6),
+                             repeats))
             rows += [ours(problem, m) for m in METHODS if m != "sqp"]
         if ca is not None:
             hows = ("exact",) if quick else ("exact", "limited-memory", "callback")
             for how in hows:
                 n = repeats if how != "callback" else 1
 
-                def peer(how=how):
+                def peer(how=how, problem=problem, inputs=inputs):
                     return ipopt(problem, inputs, how, np.zeros(problem.basis.s), "λ = 0",
                                  max_iter=3000 if how != "callback" else 300)
                 rows.append(best(peer, n))

@@ -39,7 +39,7 @@ def _x_cost(system):
     """ℓ = x² + t u₀² + sin(c_last) (a user cost touching t, c and u)."""
     ix = system.robot.coordinate_index("x")
 
-    def l(t, c, q, u):  # noqa: E741
+    def ell(t, c, q, u):
         return c[ix] ** 2 + t * u[0] ** 2 + np.sin(c[-1])
 
     def l_c(t, c, q, u):
@@ -53,7 +53,7 @@ def _x_cost(system):
         g[0] = 2 * t * u[0]
         return g
 
-    return fn.PythonCost("x", l, l_c, l_u)
+    return fn.PythonCost("x", ell, l_c, l_u)
 
 
 def test_energy_partials_against_central_differences(rollout):
@@ -74,7 +74,7 @@ def test_energy_partials_against_central_differences(rollout):
     q = np.array([robot.q_from_coordinates(ci) for ci in c])
     l0, l_c, l_u = energy.terms(system, t, c, q, u)
     # ℓ = uᵀ F u with F from the system's public F(q)
-    np.testing.assert_allclose(l0, [ui @ system.F(qi) @ ui for ui, qi in zip(u, q)],
+    np.testing.assert_allclose(l0, [ui @ system.F(qi) @ ui for ui, qi in zip(u, q, strict=True)],
                                rtol=1e-12)
     h = 1e-6
     for k in range(system.nv):
@@ -141,9 +141,8 @@ def test_node_sensitivities_are_the_derivatives_of_the_nodes(rollout):
 def test_energy_converges_to_an_independent_integral():
     """E on a fine grid equals ∫ uᵀ Gᵀ M G u dt of an independent accurate motion
     (DOP853, G of tests/independent.py, M by CRBA on the Pinocchio model directly)."""
-    from scipy.integrate import solve_ivp
-
     import independent
+    from scipy.integrate import solve_ivp
 
     for name in MODELS:
         system = dcji_pin.load(name)

@@ -125,7 +125,7 @@ def test_keep_holds_a_penalty_near_zero():
     u_free = problem.basis.u(lam_free, np.linspace(0, 2, 801))[:, 2]
     w_max = math.pi / 2 + 0.5 * (np.abs(u_free).max() - math.pi / 2)  # binds, feasible
 
-    def l(t, c, q, u):  # noqa: E741
+    def ell(t, c, q, u):
         x = max(abs(u[2]) - w_max, 0.0)
         return x ** 2
 
@@ -133,7 +133,7 @@ def test_keep_holds_a_penalty_near_zero():
         x = max(abs(u[2]) - w_max, 0.0)
         return [0.0, 0.0, 2 * x * np.sign(u[2])]
 
-    penalty = PythonCost("omega_bound", l, None, l_u)
+    penalty = PythonCost("omega_bound", ell, None, l_u)
     ctx, E = context(problem, options, result)
     lam, _, report = minimize(ctx, result.lam, E, Energy(), keep=[penalty],
                               options=OptimizeOptions(mu=1e4))
