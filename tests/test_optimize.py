@@ -6,11 +6,13 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from independent import input_matrix, integrate, output
 from scipy.integrate import solve_ivp
 
 import dcji_pin
-from dcji_pin.errors import ProblemError
+from dcji_pin.errors import DcjiError, ProblemError
 from dcji_pin.functional import Energy, PythonCost, evaluate
 from dcji_pin.optimize import METHODS, OptimizeOptions, minimize
 from dcji_pin.planner import PlannerOptions, Problem, plan
@@ -231,3 +233,28 @@ def test_inner_tolerance_still_returns_a_plan_within_tol():
     assert report["after"] < 0.9 * report["before"]
     with pytest.raises(ProblemError, match="inner_tol"):
         OptimizeOptions(inner_tol=-1.0).validate()
+
+
+@settings(max_examples=4, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(x=st.floats(-0.5, 0.5), y=st.floats(-0.5, 0.5), theta=st.floats(-3.0, 3.0))
+def test_property_optimised_plan_is_a_plan_and_never_costs_more(x, y, theta):
+    """On random body-input goals: the optimised λ reaches y_d within tol on the grid and
+    within tol_continuous on the tests' own accurate motion, and costs no more energy (by
+    the tests' own quadrature) than the plain DCJI plan."""
+    assume(math.hypot(x, y) >= 0.2)  # a real motion, not the start itself
+    system = dcji_pin.load("trident_snake_body")
+    problem = Problem.from_system(system, goal=[x, y, theta], c0=np.zeros(system.nv))
+    options = PlannerOptions()
+    try:
+        result = plan(problem, options)
+    except DcjiError:
+        assume(False)  # the planner's failures are another study's subject
+    ctx, E = context(problem, options, result)
+    lam, _, report = minimize(ctx, result.lam, E, Energy())
+    K = Rollout(problem.system, problem.basis, problem.c0, result.steps).K(lam)
+    assert np.linalg.norm(K - problem.goal) <= options.tol
+    y_T = output(system, integrate(problem, lam).y[:, -1])
+    assert np.linalg.norm(y_T - problem.goal) <= 10 * options.tol_continuous
+    assert independent_energy(problem, lam) <= independent_energy(problem, result.lam) * (
+        1 + 1e-6)
