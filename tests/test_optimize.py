@@ -251,7 +251,7 @@ def test_property_optimised_plan_is_a_plan_and_never_costs_more(x, y, theta):
     except DcjiError:
         assume(False)  # the planner's failures are another study's subject
     ctx, E = context(problem, options, result)
-    lam, _, report = minimize(ctx, result.lam, E, Energy())
+    lam, _, _ = minimize(ctx, result.lam, E, Energy())
     K = Rollout(problem.system, problem.basis, problem.c0, result.steps).K(lam)
     assert np.linalg.norm(K - problem.goal) <= options.tol
     y_T = output(system, integrate(problem, lam).y[:, -1])
