@@ -66,7 +66,9 @@ def _peak(problem: Problem) -> np.ndarray:
 
 
 def scenarios() -> dict[str, Problem]:
-    """The scenarios of ``tests/test_state_constraints.py`` (and one more input bound)."""
+    """The scenarios of ``tests/test_state_constraints.py``, the joint-input trident snake
+    within its limits (a known failure: only toward a singular configuration) and a joint
+    limit with an obstacle."""
     dd, ts = load("diff_drive"), load("trident_snake_body")
     frames = ([ClearanceFrame(f"wheel_{i}", 0.02) for i in (1, 2, 3)]
               + [ClearanceFrame(f"motor_{i}", 0.012) for i in (1, 2, 3)]
@@ -84,6 +86,8 @@ def scenarios() -> dict[str, Problem]:
             Problem.from_system(ts, joint_limits=True),
         "diff drive, |u_i| <= 0.8 x the plain peak":
             Problem.from_system(dd, u_max=0.8 * _peak(Problem.from_system(dd))),
+        "trident snake, joint inputs (paper goal), within its joint limits":
+            Problem.from_system(load("trident_snake_joint"), joint_limits=True),
         "trident snake (paper goal), joint limits and a circle":
             Problem.from_system(ts, joint_limits=True, obstacles=[Circle((0.3, 0.25), 0.08)],
                                 clearance_frames=[("base", 0.06)]),
