@@ -176,9 +176,12 @@ def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limi
         else:
             raise ProblemError("clearance_frames", f, "expected a ClearanceFrame, a "
                                "{frame, radius} table or a (frame, radius) pair")
-    if not out_frames:
-        out_frames = [ClearanceFrame()]
     robot = system.robot
+    if not out_frames and robot.has_planar_base:
+        out_frames = [ClearanceFrame()]
+    if out_obstacles and not out_frames:
+        raise ProblemError("clearance_frames", [], "the robot has no planar base: name the "
+                           "frames that keep clear of the obstacles")
     for f in out_frames:
         if f.frame == BASE_FRAME:
             if not robot.has_planar_base and not robot.model.existFrame(BASE_FRAME):
