@@ -30,8 +30,9 @@ what went wrong without parsing a message.
         ├── IterationLimit         no convergence within the limit (iterations, error)
         ├── Stalled                ‖e‖ has not dropped over a window (iteration, error, best)
         ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
-        └── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
-                                   (constraint, worst, t)
+        ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
+        │                          (constraint, worst, t)
+        └── RolloutBudget          the plan used up its rollouts (rollouts, budget, error)
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ __all__ = [
     "ProblemError",
     "ResultError",
     "RobotDataMissing",
+    "RolloutBudget",
     "SingularInputError",
     "SingularJacobian",
     "SingularMatrixError",
@@ -502,3 +504,21 @@ class ConstraintViolation(PlanningError):
         self.reason = reason
         at = f" at t = {self.t:.4g} s" if self.t == self.t else ""
         super().__init__(f"{constraint}: {reason} (worst slack {self.worst:.4g}{at})", result)
+
+
+class RolloutBudget(PlanningError):
+    """The plan used up its budget of rollouts (``PlannerOptions.max_rollouts``) over every
+    path and grid it tried: a deterministic bound on the work of one plan.
+
+    Attributes:
+        rollouts: rollouts run when it stopped.
+        budget: the budget.
+        error: ‖e‖ of the last iterate (nan when none was made).
+    """
+
+    def __init__(self, rollouts: int, budget: int, error: float, result: object = None):
+        self.rollouts = rollouts
+        self.budget = budget
+        self.error = float(error)
+        super().__init__(f"rollout budget used up: {rollouts} rollouts (max_rollouts = "
+                         f"{budget}) with ‖e‖ = {self.error:.3e}", result)

@@ -65,6 +65,11 @@ class PlannerOptions:
             to a replan when its steps fail (:mod:`dcji_pin.certify`).
         replan_error: ``refine = "auto"``: the continuous error, relative to ‖e0‖, above
             which the grid counts as far off and the plan is made again on a finer one.
+        replan_error_mp: the same for the Moore–Penrose inverse. Its flow limit moves with
+            the grid by about the Newton correction itself (for an affine K it is the
+            orthogonal projection of λ0 onto the solution set, which a grid change shifts by
+            exactly J⁺ Δy), while the DC limit moves 10²–10³ times further in the null space
+            (R(λ) bends the flow), so Moore–Penrose may correct by Newton from further off.
         continuous_rtol: the relative tolerance of the independent integrator (its absolute
             tolerance is continuous_rtol / 10).
         stall_window: Euler and Newton iterations: :class:`~dcji_pin.errors.Stalled` when
@@ -73,8 +78,18 @@ class PlannerOptions:
             singular, start from λ0 + rest_perturbation · ξ, ξ ~ N(0, I_s) seeded by
             ``seed`` (:meth:`~dcji_pin.schemes.base.Continuation.start`); 0 turns it off.
         restarts: how many bent paths the planner tries when the scheme fails on the
-            straight one (a waypoint in the output space, :func:`dcji_pin.planner.plan`).
-        seed: the seed of the start-at-rest rule and of the waypoints (reproducible).
+            straight one: bent paths through a waypoint in the output space (corners of
+            the box from K(λ0) to y_d, seeded random points) and other starts, in the order
+            of :func:`dcji_pin.planner.alternatives`.
+        restart_perturbation: δ of a restart from another start, λ0 + δ ξ (seeded by
+            ``seed``, :func:`dcji_pin.planner.moving_start`), one of the alternatives.
+        seed: the seed of the start-at-rest rule, of the waypoints and of the other starts
+            (reproducible).
+        max_rollouts: the plan's budget of rollouts, over every path, grid and replan:
+            beyond it the plan stops with :class:`~dcji_pin.errors.RolloutBudget`
+            (deterministic, unlike a time limit).
+        attempt_rollouts: the share of ``max_rollouts`` one bent path may use (a bent path
+            that needs more fails with RolloutBudget and the next one is tried).
         optimize: None, or a running cost of :data:`OBJECTIVES` ("energy": E = ∫ uᵀ F(q) u dt)
             to lower among the λ with K(λ) = y_d after the plan (:func:`dcji_pin.optimize.minimize`).
     """
@@ -101,11 +116,15 @@ class PlannerOptions:
     steps_max: int = 6400
     refine: str = "auto"
     replan_error: float = 1e-5
+    replan_error_mp: float = 1e-4
     continuous_rtol: float = 1e-11
     stall_window: int = 50
     rest_perturbation: float = 0.1
-    restarts: int = 4
+    restarts: int = 8
+    restart_perturbation: float = 0.3
     seed: int = 0
+    max_rollouts: int = 1500
+    attempt_rollouts: int = 300
     optimize: str | None = None
 
     def validate(self) -> PlannerOptions:
@@ -121,18 +140,19 @@ class PlannerOptions:
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
                      "ds0", "ds_min", "ds_max", "corrector_tol", "tol_continuous",
-                     "continuous_rtol", "replan_error"):
+                     "continuous_rtol", "replan_error", "replan_error_mp"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
-        for name, low in (("stall_window", 1), ("restarts", 0), ("seed", 0)):
+        for name, low in (("stall_window", 1), ("restarts", 0), ("seed", 0),
+                          ("max_rollouts", 1), ("attempt_rollouts", 1)):
             x = getattr(self, name)
             if isinstance(x, bool) or not (isinstance(x, (int, np.integer)) and x >= low):
                 raise ProblemError(name, x, f"must be an integer >= {low}")
-        if not (isinstance(self.rest_perturbation, (int, float))
-                and math.isfinite(self.rest_perturbation) and self.rest_perturbation >= 0):
-            raise ProblemError("rest_perturbation", self.rest_perturbation,
-                               "must be a finite number >= 0")
+        for name in ("rest_perturbation", "restart_perturbation"):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
+                raise ProblemError(name, x, "must be a finite number >= 0")
         if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
                 and self.damping >= 0):
             raise ProblemError("damping", self.damping, "must be a finite number >= 0")

@@ -22,6 +22,7 @@ controls miss the goal on the continuous system at ``steps_max``).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -34,6 +35,7 @@ from .errors import (
     IntegrationError,
     IterationLimit,
     PlanningError,
+    RolloutBudget,
     SingularInputError,
     SingularJacobian,
     Stalled,
@@ -49,7 +51,8 @@ from .stages import check_constraints, run_stages
 from .trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
-           "PlannerOptions", "PlanningError", "Problem", "plan", "waypoint", "with_options"]
+           "PlannerOptions", "PlanningError", "Problem", "alternatives", "corner",
+           "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
 
 
 def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[str, float]:
@@ -71,11 +74,12 @@ def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[
 
 RECOVERABLE = (Diverged, SingularJacobian, IterationLimit, Stalled, IntegrationError,
                SingularInputError, ConstraintRankError)
-"""The failures after which the planner tries bent paths (``options.restarts``)."""
+"""The failures after which the planner tries bent paths (``options.restarts``); a bent
+path's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_rollouts``) too."""
 
 
 def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
-    """The k-th waypoint (k = 1, 2, …) of a bent output path from y0 to y_d, (r,).
+    """The k-th random waypoint (k = 1, 2, …) of a bent output path from y0 to y_d, (r,).
 
     y_m = y0 + ½ (y_d − y0) + ‖y_d − y0‖ ξ_k, ξ_k ~ U(−1, 1)^r from
     ``numpy.random.default_rng([seed, k])``: the midpoint, moved by up to the whole distance
@@ -87,8 +91,67 @@ def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
     return y0 + 0.5 * (goal - y0) + float(np.linalg.norm(goal - y0)) * xi
 
 
+def corner(y0: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray:
+    """The k-th corner waypoint (k = 1, …, 2^r − 2) of a staircase path from y0 to y_d, (r,).
+
+    A corner of the box spanned by y0 and y_d: y_m = y0 + D_k (y_d − y0), D_k = diag(d),
+    d ∈ {0, 1}^r the k-th of the subsets of output components that move first, in the
+    order of :func:`corner_subsets` (for a base pose (x, y, θ): first (y, θ) then x, ...).
+    The path moves those components to their goal values and then the others.
+    """
+    d = np.zeros(goal.size, dtype=bool)
+    d[list(corner_subsets(goal.size)[k - 1])] = True
+    return np.where(d, goal, y0).astype(float)
+
+
+def corner_subsets(r: int) -> list[tuple[int, ...]]:
+    """The proper, non-empty subsets of the r output components, in the order tried: the
+    largest first and, among equal sizes, the later components first (r = 3: (1, 2), (0, 2),
+    (0, 1), (2,), (1,), (0,))."""
+    out = [c for n in range(r - 1, 0, -1)
+           for c in reversed(list(itertools.combinations(range(r), n)))]
+    return out
+
+
+def moving_start(lam0: np.ndarray, delta: float, seed: int, k: int) -> np.ndarray:
+    """The k-th other start (k = 1, 2, …) of a restart, (s,): λ0 + δ ξ_k, ξ_k ~ N(0, I_s)
+    from ``numpy.random.default_rng([seed, 100 + k])`` (a stream apart from the start-at-rest
+    rule's), δ = ``restart_perturbation``: the robot starts with another motion."""
+    xi = np.random.default_rng([seed, 100 + k]).standard_normal(lam0.size)
+    return lam0 + delta * xi
+
+
+def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, delta: float,
+                 count: int) -> list[dict]:
+    """The first ``count`` alternatives to the straight path, in the order tried.
+
+    Each is a dict with ``label`` and either ``waypoint`` (a bent path through y_m) or
+    ``lam0`` (the straight path from another start, :func:`moving_start`). The order: a
+    corner (:func:`corner`), a moving start, the next corner, the next start, … until the
+    2^r − 2 corners are used; then random waypoints (:func:`waypoint`) and starts in turn.
+    """
+    corners = [(f"corner {c}", corner(y0, goal, k))
+               for k, c in enumerate(corner_subsets(goal.size), 1)]
+    out: list[dict] = []
+    k = 0
+    while len(out) < count:
+        k += 1
+        if k <= len(corners):
+            label, y_m = corners[k - 1]
+        else:
+            label, y_m = f"waypoint {k - len(corners)}", waypoint(y0, goal, seed,
+                                                                   k - len(corners))
+        out.append({"label": label, "waypoint": y_m})
+        out.append({"label": f"start {k}", "lam0": moving_start(lam0, delta, seed, k)})
+    return out[:count]
+
+
 def _run(ctx: Continuation, scheme):
-    """Plan and certify on the straight output path; after a failure, on bent paths.
+    """Plan and certify on the straight output path; after a failure, the alternatives
+    (:func:`alternatives`): bent paths and other starts.
+
+    Each alternative may use at most ``attempt_rollouts`` rollouts, and the whole plan
+    ``max_rollouts`` (:class:`~dcji_pin.errors.RolloutBudget`).
 
     Returns (λ, its rollout, iterations, :class:`~dcji_pin.certify.Certificate`, strategy).
     """
@@ -100,37 +163,66 @@ def _run(ctx: Continuation, scheme):
         if options.restarts == 0:
             raise
         first = exc
-    attempts = [{"path": "straight", "failure": type(first).__name__, "message": str(first)}]
-
+    attempts = [{"path": "straight", "failure": type(first).__name__, "message": str(first),
+                 "rollouts": ctx.rollouts}]
     at_waypoint: dict[str, np.ndarray] = {}
 
-    def legs(y_m: np.ndarray):
-        """The scheme from λ0 to the waypoint, then from there to y_d (on ctx's grid)."""
+    def legs(alt: dict):
+        """The scheme from λ0 to the waypoint, then from there to y_d; or from the other
+        start to y_d (on ctx's grid)."""
         try:
-            ctx.goal, ctx.lam0 = y_m, problem.lam0
+            if "lam0" in alt:
+                ctx.lam0 = alt["lam0"]
+                out = scheme(ctx)
+                at_waypoint["start"] = ctx.lam0_used
+                return out
+            ctx.goal, ctx.lam0 = alt["waypoint"], problem.lam0
             lam_m, _, _ = scheme(ctx)
-            at_waypoint["lam"] = lam_m
+            at_waypoint["lam"], at_waypoint["start"] = lam_m, ctx.lam0_used
             ctx.goal, ctx.lam0 = problem.goal, lam_m
             return scheme(ctx)
         finally:
             ctx.goal, ctx.lam0 = problem.goal, problem.lam0
+            ctx.lam0_used = at_waypoint.get("start", ctx.lam0_used)
 
-    for k in range(1, options.restarts + 1):
-        y_m = waypoint(ctx.y0, problem.goal, options.seed, k)
-        ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
-                          f"bent path {k} through the waypoint "
-                          f"{np.array2string(y_m, precision=4)}")
-        ctx.inverse = make_inverse(options.inverse, options.damping)
-        ctx.use_grid(options.steps)
-        try:
-            lam, E, iterations = legs(y_m)
-            out = certify(ctx, lam, E, iterations, lambda _ctx, y_m=y_m: legs(y_m))
-            return (*out, {"path": "waypoint", "waypoint": y_m.tolist(),
-                           "lam_waypoint": at_waypoint["lam"].tolist(), "attempts": attempts})
-        except RECOVERABLE as exc:
-            attempts.append({"path": f"waypoint {k}", "waypoint": y_m.tolist(),
-                             "failure": type(exc).__name__, "message": str(exc)})
-    first.args = (f"{first}; {options.restarts} bent paths through waypoints failed too",)
+    label, before = "straight", 0
+    try:
+        for alt in alternatives(ctx.y0, problem.goal, problem.lam0, options.seed,
+                                options.restart_perturbation, options.restarts):
+            label = alt["label"]
+            what = (f"bent path through the {label} "
+                    f"{np.array2string(alt['waypoint'], precision=4)}" if "waypoint" in alt
+                    else f"restart from another start, lam0 + {options.restart_perturbation:g}"
+                         f" xi_{label.split()[1]} ({label})")
+            ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
+                              + what)
+            ctx.inverse = make_inverse(options.inverse, options.damping)
+            ctx.use_grid(options.steps)
+            before = ctx.rollouts
+            ctx.budget = min(options.max_rollouts, before + options.attempt_rollouts)
+            try:
+                lam, E, iterations = legs(alt)
+                out = certify(ctx, lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
+                if "waypoint" in alt:
+                    how = {"path": "waypoint", "waypoint": alt["waypoint"].tolist(),
+                           "lam_waypoint": at_waypoint["lam"].tolist()}
+                else:
+                    how = {"path": "restart"}
+                return (*out, {**how, "alternative": label, "attempts": attempts})
+            except (*RECOVERABLE, RolloutBudget) as exc:
+                if isinstance(exc, RolloutBudget) and exc.budget >= options.max_rollouts:
+                    raise
+                attempts.append({"path": label, "failure": type(exc).__name__,
+                                 "message": str(exc), "rollouts": ctx.rollouts - before})
+            finally:
+                ctx.budget = options.max_rollouts
+    except RolloutBudget as exc:
+        attempts.append({"path": label, "failure": "RolloutBudget", "message": str(exc),
+                         "rollouts": ctx.rollouts - before})
+        first = exc
+    else:
+        first.args = (f"{first}; {len(attempts) - 1} alternatives (bent paths, other starts) "
+                      f"failed too",)
     if isinstance(getattr(first, "result", None), dict):
         first.result.update(attempts=attempts, history=list(ctx.history),
                             events=list(ctx.events))

@@ -12,7 +12,17 @@ from independent import end_point_error
 
 import dcji_pin
 from dcji_pin.errors import Diverged, SingularJacobian, Stalled
-from dcji_pin.planner import PlannerOptions, Problem, plan, waypoint
+from dcji_pin.planner import (
+    PlannerOptions,
+    Problem,
+    alternatives,
+    corner,
+    corner_subsets,
+    moving_start,
+    plan,
+    waypoint,
+    with_options,
+)
 
 JOINT_GOAL = [0.14613, -0.15716, 0.07168]
 """A joint-input trident snake goal on which the straight homotopy path fails (Diverged)."""
@@ -39,7 +49,7 @@ def test_start_at_rest_picks_a_regular_lam0(diff_drive):
 def test_start_at_rest_without_the_rule_names_the_fix(diff_drive):
     problem = Problem.from_system(diff_drive, lam0="zero", goal=[0.0, 0.3, 0.0])
     with pytest.raises(SingularJacobian) as info:
-        plan(problem, PlannerOptions(rest_perturbation=0.0))
+        plan(problem, PlannerOptions(rest_perturbation=0.0, restarts=0))
     message = str(info.value)
     assert info.value.iteration == 0
     assert "lam0" in message and "on_singular='damp'" in message
@@ -64,18 +74,26 @@ def test_a_huge_euler_step_is_diverged_not_a_rank_error():
     assert "step" in str(info.value)
 
 
-def test_a_bent_path_succeeds_where_the_straight_one_fails():
+START_GOAL = [0.03706, -0.52936, -0.49885]
+"""A joint-input goal that the straight homotopy path fails with Moore–Penrose (Diverged),
+and the first corners and starts too; the third moving start reaches it."""
+
+
+def test_another_start_succeeds_where_the_straight_path_fails():
     system = dcji_pin.load("trident_snake_joint")
-    problem = Problem.from_system(system, goal=JOINT_GOAL)
+    problem = Problem.from_system(system, goal=START_GOAL)
+    options = PlannerOptions(inverse="mp")
     with pytest.raises(Diverged):
-        plan(problem, PlannerOptions(restarts=0))
-    res = plan(problem)
-    assert res.strategy["path"] == "waypoint"
+        plan(problem, with_options(options, restarts=0))
+    res = plan(problem, options)
+    assert res.strategy["path"] == "restart" and res.strategy["alternative"] == "start 3"
     assert res.strategy["attempts"][0]["failure"] == "Diverged"
     y0 = system.output(system.q0())
-    k = len(res.strategy["attempts"])
-    np.testing.assert_allclose(res.strategy["waypoint"], waypoint(y0, problem.goal, 0, k))
-    assert end_point_error(res) <= 1e-6
+    k = len(res.strategy["attempts"])  # the straight path and the alternatives that failed
+    alt = alternatives(y0, problem.goal, problem.lam0, 0, 0.3, k)[k - 1]
+    assert alt["label"] == "start 3"
+    np.testing.assert_array_equal(res.strategy["lam0"], alt["lam0"])  # λ0 + 0.3 ξ_3
+    assert end_point_error(res) <= 1e-6  # our own integration of the returned controls
 
 
 def test_the_waypoint_rule():
@@ -87,6 +105,45 @@ def test_the_waypoint_rule():
     assert not np.allclose(waypoint(y0, yd, 7, 1), waypoint(y0, yd, 7, 2))
 
 
+def test_the_corner_rule():
+    """The corners of the box spanned by y0 and y_d: 2^r − 2 distinct vertices, neither end."""
+    y0, yd = np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.4, -1.0])
+    subsets = corner_subsets(3)
+    assert subsets == [(1, 2), (0, 2), (0, 1), (2,), (1,), (0,)]
+    corners = [corner(y0, yd, k) for k in range(1, 7)]
+    for c, sub in zip(corners, subsets, strict=True):
+        moved = [i for i in range(3) if c[i] == yd[i]]
+        assert moved == list(sub) and all(c[i] == y0[i] for i in range(3) if i not in sub)
+    assert len({tuple(c) for c in corners}) == 6
+    lam0 = np.zeros(15)
+    alts = alternatives(y0, yd, lam0, 0, 0.3, 15)
+    assert [a["label"] for a in alts] == [
+        "corner (1, 2)", "start 1", "corner (0, 2)", "start 2", "corner (0, 1)", "start 3",
+        "corner (2,)", "start 4", "corner (1,)", "start 5", "corner (0,)", "start 6",
+        "waypoint 1", "start 7", "waypoint 2"]
+    np.testing.assert_array_equal(alts[2]["waypoint"], corners[1])
+    np.testing.assert_array_equal(alts[14]["waypoint"], waypoint(y0, yd, 0, 2))
+    xi = np.random.default_rng([0, 103]).standard_normal(15)
+    np.testing.assert_array_equal(alts[5]["lam0"], 0.3 * xi)  # the documented rule
+    np.testing.assert_array_equal(moving_start(lam0, 0.3, 0, 3), alts[5]["lam0"])
+
+
+CORNER_GOAL = [0.231, 0.48616, -1.62806]
+"""A joint-input goal the straight homotopy path fails with Moore–Penrose (Diverged), and
+the random waypoints 1–4 too; the corner path (y, θ first, then x) reaches it."""
+
+
+def test_a_corner_path_succeeds_where_the_straight_one_fails():
+    problem = Problem.from_system(dcji_pin.load("trident_snake_joint"), goal=CORNER_GOAL)
+    options = PlannerOptions(inverse="mp")
+    with pytest.raises(Diverged):
+        plan(problem, with_options(options, restarts=0))
+    res = plan(problem, options)
+    assert res.strategy["path"] == "waypoint"
+    assert res.strategy["alternative"] == "corner (1, 2)"
+    assert end_point_error(res) <= 1e-6  # our own integration of the returned controls
+
+
 def test_the_stiff_tiago_flow_reaches_its_goal_with_the_dc_inverse():
     """TIAGo with the DCJI: R(λ) has cond ≈ 4e5 (arm_7 weighs almost nothing and does not
     move the tool), so the homotopy takes small steps; it still lands certified."""
@@ -94,3 +151,18 @@ def test_the_stiff_tiago_flow_reaches_its_goal_with_the_dc_inverse():
     res = plan(problem, PlannerOptions(inverse="dc"))
     assert res.success and end_point_error(res) <= 1e-6
     assert res.rollouts > 60  # the stiffness is still there (see the robustness docs)
+
+
+def test_a_rollout_budget_stops_a_plan_deterministically():
+    """max_rollouts bounds the work of one plan over every path and grid: RolloutBudget,
+    with the history so far, at exactly the budget."""
+    from dcji_pin.errors import RolloutBudget
+
+    system = dcji_pin.load("trident_snake_joint")
+    problem = Problem.from_system(system, goal=JOINT_GOAL)
+    with pytest.raises(RolloutBudget) as info:
+        plan(problem, PlannerOptions(max_rollouts=60))
+    err = info.value
+    assert err.rollouts == 60 and err.budget == 60
+    assert err.result["history"] and np.isfinite(err.error)
+    assert err.result["history"][-1].rollouts <= 60

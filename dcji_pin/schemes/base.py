@@ -9,7 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import Diverged, IterationLimit, SingularJacobian, SingularMatrixError, Stalled
+from ..errors import (
+    Diverged,
+    IterationLimit,
+    RolloutBudget,
+    SingularJacobian,
+    SingularMatrixError,
+    Stalled,
+)
 from ..inverses import Damped, JacobianInverse, make_inverse
 from ..options import PlannerOptions
 from ..problem import Problem
@@ -66,6 +73,7 @@ class Continuation:
         goal: the output the schemes drive K to, (r,): the problem's y_d, or a waypoint of
             the planner's bent path (:func:`dcji_pin.planner.plan`).
         lam0: where :meth:`start` begins, (s,): the problem's λ0, or a previous leg's λ.
+        budget: :meth:`evaluate` raises RolloutBudget once :attr:`rollouts` reaches it.
     """
 
     def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
@@ -84,6 +92,7 @@ class Continuation:
         self.lam0_used = problem.lam0  # after the start-at-rest rule, if it applied
         self.y0 = np.full(problem.system.r, np.nan)  # K(λ0), once start() ran
         self._best = (math.inf, 0)  # (‖e‖, iteration) of the last drop by 1 %
+        self.budget = options.max_rollouts  # the rollouts this attempt may reach
 
     @property
     def rollouts(self) -> int:
@@ -97,6 +106,13 @@ class Continuation:
         self.rollout = Rollout(p.system, p.basis, p.c0, steps)
 
     def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
+        """The rollout at λ (K, J and, for the DC inverses, R); Diverged on non-finite values,
+        RolloutBudget when the rollouts have reached :attr:`budget` (the plan's
+        ``max_rollouts``, or a bent path's share of it: :func:`dcji_pin.planner.plan`)."""
+        if self.rollouts >= self.budget:
+            raise RolloutBudget(self.rollouts, self.budget,
+                                self.history[-1].error if self.history else float("nan"),
+                                self.partial())
         if not np.all(np.isfinite(lam)):
             raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
         # the damped fallback keeps the metric of the inverse it replaces
