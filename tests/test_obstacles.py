@@ -117,3 +117,24 @@ def test_bad_obstacles_are_typed_errors(bad):
     with pytest.raises(ProblemError) as info:
         obstacle_from_dict(bad)
     assert info.value.field == "obstacle"
+
+
+def test_random_convex_polygons_against_brute_force():
+    """Random convex hulls: |d| is the distance to the densely sampled boundary, the sign
+    says inside (by the hull's own facet equations)."""
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        pts = rng.normal(size=(12, 2))
+        hull = ConvexHull(pts)
+        poly = Polygon(tuple(map(tuple, pts[hull.vertices])))  # scipy: counter-clockwise
+        V = pts[hull.vertices]
+        s = np.linspace(0.0, 1.0, 2001)[:, None]
+        boundary = np.vstack([V[i] + s * (V[(i + 1) % len(V)] - V[i]) for i in range(len(V))])
+        p = rng.uniform(-3, 3, (100, 2))
+        dist = np.min(np.linalg.norm(p[:, None] - boundary[None], axis=2), axis=1)
+        inside = np.all(p @ hull.equations[:, :2].T + hull.equations[:, 2] <= 0, axis=1)
+        d = poly.signed_distance(p)
+        np.testing.assert_array_equal(d < 0, inside)
+        np.testing.assert_allclose(np.abs(d), dist, atol=2e-3)  # the samples' spacing
