@@ -407,3 +407,45 @@ def test_model_file_errors_name_the_key(tmp_path, lines, tail, key):
         dcji_pin.load(path)
     assert info.value.key == key
     assert str(path) in str(info.value)
+
+
+# ---------------------------------------------------------------- through plan()
+def test_plan_keeps_the_constraints_and_the_end_point(diff_drive):
+    """plan() itself: the constraint stage, the certification, the report, all checked on the
+    tests' own integration of the returned controls."""
+    problem = _parking(diff_drive)
+    result = plan(problem)
+    assert result.success
+    assert _end_error(problem, result.lam) < result.options.tol_continuous
+    own = _min_clearance(problem, result.lam)
+    assert own >= 0.0
+    reported = min(e["slack"] for e in result.constraints)
+    assert reported == pytest.approx(own, abs=2e-4)
+    assert result.stages["constraints"]["iterations"] >= 1
+
+
+def test_plan_fails_explicitly_when_only_a_singularity_would_do():
+    problem = Problem.from_system(dcji_pin.load("trident_snake_joint"), joint_limits=True)
+    with pytest.raises(ConstraintViolation) as info:
+        plan(problem)
+    assert info.value.constraint.startswith("joint_2 lower limit")
+    assert info.value.worst < 0.0
+
+
+def test_cli_plan_writes_the_constraints(tmp_path, capsys):
+    import json
+
+    from dcji_pin.cli import main
+
+    out = tmp_path / "r"
+    assert main(["plan", "diff_drive", "--goal", "1", "0.4", "0", "--obstacle", "circle",
+                 "0.65", "0.4", "0.15", "--obstacle", "circle", "1.35", "0.4", "0.15",
+                 "--clearance-frame", "base", "0.1", "--quiet", "--no-plots",
+                 "--out", str(out)]) == 0
+    summary = capsys.readouterr().out
+    data = json.loads((out / "results.json").read_text())
+    worst = min(data["constraints"], key=lambda e: e["slack"])
+    assert worst["satisfied"] and worst["kind"] == "clearance"
+    assert f"min clearance {worst['slack']:.4g} m" in summary and ": ok" in summary
+    problem = _parking(dcji_pin.load("diff_drive"))
+    assert _min_clearance(problem, np.asarray(data["lam"])) >= 0.0
