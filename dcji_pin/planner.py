@@ -159,8 +159,11 @@ def _run(ctx: Continuation, scheme):
     try:
         lam, E, iterations = scheme(ctx)
         return (*certify(ctx, lam, E, iterations, scheme), {"path": "straight"})
-    except RECOVERABLE as exc:
-        if options.restarts == 0:
+    except (*RECOVERABLE, RolloutBudget) as exc:
+        if options.restarts == 0 or isinstance(exc, RolloutBudget):
+            if isinstance(exc, RolloutBudget) and isinstance(exc.result, dict):
+                exc.result["attempts"] = [{"path": "straight", "failure": "RolloutBudget",
+                                           "message": str(exc), "rollouts": ctx.rollouts}]
             raise
         first = exc
     attempts = [{"path": "straight", "failure": type(first).__name__, "message": str(first),

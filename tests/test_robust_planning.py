@@ -166,3 +166,16 @@ def test_a_rollout_budget_stops_a_plan_deterministically():
     assert err.rollouts == 60 and err.budget == 60
     assert err.result["history"] and np.isfinite(err.error)
     assert err.result["history"][-1].rollouts <= 60
+    assert [a["path"] for a in err.result["attempts"]] == ["straight"]
+    err = _budget_error(problem, 200)  # the straight path (65 rollouts), then alternatives
+    attempts = err.result["attempts"]
+    assert attempts[0]["failure"] == "Diverged" and attempts[-1]["failure"] == "RolloutBudget"
+    assert err.rollouts == 200 and sum(a["rollouts"] for a in attempts[1:]) <= 200
+
+
+def _budget_error(problem, budget):
+    from dcji_pin.errors import RolloutBudget
+
+    with pytest.raises(RolloutBudget) as info:
+        plan(problem, PlannerOptions(max_rollouts=budget))
+    return info.value
