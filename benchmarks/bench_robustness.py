@@ -9,7 +9,10 @@ targets (≥ 29 of 30 certified successes per model and inverse; TIAGo with the 
   ``trident_snake_body`` and ``trident_snake_joint`` |x|, |y| ≤ 0.6 m, |θ| ≤ π;
   ``diff_drive`` the base pose in the same box (with the model file's λ0: moving forward);
   ``tiago`` the tool position within ±0.3 m per axis of its start;
-* every failure by its type, and the list of failures;
+* which path produced each plan: the straight output segment or an alternative after it
+  failed (a corner path, a moving start, a random waypoint: :func:`dcji_pin.planner.alternatives`),
+  with its rollouts; every failure by its type, and the list of failures (each bounded by the
+  rollout budgets ``max_rollouts`` and ``attempt_rollouts``);
 * TIAGo's default problem with DC and MP: rollouts, seconds.
 
     python -m benchmarks.bench_robustness [--quick] [--markdown out.md] [--json out.json]
@@ -25,16 +28,19 @@ if __package__ in (None, ""):  # run as a file: python benchmarks/bench_robustne
 
 import time
 
+from benchmarks import _runner
 from benchmarks._runner import (
     GOAL_SEED,
+    GoalRun,
     Study,
     Table,
     e,
-    goal_runs,
     main_for,
     num,
     paper_runs,
     progress,
+    random_goals,
+    run_goal,
     system,
     verdict,
 )
@@ -53,35 +59,78 @@ TARGET_TIAGO_DC_ROLLOUTS = 60
 TARGET_PAPER_ROLLOUTS = 40
 
 
+def _plans(name: str, inverse: str, n: int) -> list[tuple[GoalRun, dict]]:
+    """The first ``n`` random goals of ``name`` planned with ``inverse`` (default options):
+    (the :class:`GoalRun`, the plan's ``strategy`` or {} on failure), computed once per process
+    and shared with the other studies (:func:`benchmarks._runner.goal_runs`)."""
+    key = (name, inverse, n)
+    if key not in _PLANS:
+        options = PlannerOptions(inverse=inverse)
+        out = []
+        for i, goal in enumerate(random_goals(name, n)):
+            run, res = run_goal(name, inverse, i, goal, options)
+            out.append((run, dict(res.strategy) if res is not None else {}))
+        _PLANS[key] = out
+        _runner._GOAL_RUNS.setdefault((name, inverse, n, repr(options)), [r for r, _ in out])
+    return _PLANS[key]
+
+
+_PLANS: dict[tuple, list] = {}
+
+
+def _how(strategy: dict) -> str:
+    """"straight", or the alternative that produced the plan ("corner (1, 2)", "start 3")."""
+    return strategy.get("alternative", strategy.get("path", "")) if strategy else ""
+
+
 def success_section(study: Study, n: int) -> list:
-    """Successes and failures by type, per model and inverse."""
-    summaries, failures = [], []
+    """Successes and failures by type, per model and inverse; which path produced each plan."""
+    summaries, failures, bent = [], [], []
     for name in MODELS:
         for inverse in ("dc", "mp"):
             progress(f"robustness: {n} goals, {name} {inverse}")
-            runs = goal_runs(name, inverse, n)
+            plans = _plans(name, inverse, n)
+            runs = [r for r, _ in plans]
             s = goal_summary(runs)
             target = n - (30 - TARGET_SUCCESS) * n // 30
-            s.update(region=REGIONS[name], target=target, met=s["successes"] >= target)
+            hows = [_how(st) for r, st in plans if r.success]
+            s.update(region=REGIONS[name], target=target, met=s["successes"] >= target,
+                     straight=hows.count("straight"), bent=len(hows) - hows.count("straight"),
+                     max_failure_seconds=max((r.seconds for r in runs if not r.success),
+                                             default=float("nan")))
             summaries.append(s)
             failures += [r for r in runs if not r.success]
+            bent += [(r, _how(st)) for r, st in plans if r.success and _how(st) != "straight"]
     met = all(s["met"] for s in summaries)
     study.add("### Success on random goals",
               f"{n} seeded random goals per model (seed {GOAL_SEED}; one generator per model, "
               f"the same goals for DC and MP), default options, each model file's default "
               f"problem otherwise (q0, T, basis, λ0). A success is a certified one (continuous "
-              f"error ≤ 1e-6). Seconds and rollouts are medians over the successes.",
-              Table(["model", "goal region", "inverse", "successes", "failures",
-                     "median s", "median rollouts", "target"],
+              f"error ≤ 1e-6). 'straight / bent': the successes planned on the straight output "
+              f"segment and on a bent path (after the straight one failed). Seconds and rollouts "
+              f"are medians over the successes (max: the largest); 'failure s' is the longest "
+              f"failure.",
+              Table(["model", "goal region", "inverse", "successes", "straight / bent",
+                     "failures", "median s", "median rollouts", "max rollouts", "failure s",
+                     "target"],
                     [[s["model"], s["region"], s["inverse"].upper(),
-                      f"{s['successes']}/{s['total']}", failures_text(s["failures"]),
-                      num(s["median_seconds"]), num(s["median_rollouts"], "g"),
+                      f"{s['successes']}/{s['total']}", f"{s['straight']} / {s['bent']}",
+                      failures_text(s["failures"]), num(s["median_seconds"]),
+                      num(s["median_rollouts"], "g"), s["max_rollouts"],
+                      num(s["max_failure_seconds"]),
                       f"≥ {s['target']}: {verdict(s['met'])}"] for s in summaries]),
               study.target(f"≥ {TARGET_SUCCESS} of 30 random goals for every model and "
                            f"inverse", met,
                            f"{sum(s['successes'] for s in summaries)} of "
                            f"{sum(s['total'] for s in summaries)} goals in all; fewest "
                            f"{min(s['successes'] for s in summaries)}/{n}"))
+    if bent:
+        study.add("The plans made on a bent path (the straight one failed first):",
+                  Table(["model", "inverse", "goal", "y_d", "path", "rollouts", "seconds",
+                         "final steps"],
+                        [[r.model, r.inverse.upper(), r.index,
+                          "(" + ", ".join(f"{x:.3f}" for x in r.goal) + ")", how, r.rollouts,
+                          num(r.seconds), r.steps] for r, how in bent]))
     if failures:
         study.add("The failures (goal in output units; the error's message, shortened):",
                   Table(["model", "inverse", "goal", "y_d", "type", "seconds", "message"],
@@ -90,6 +139,7 @@ def success_section(study: Study, n: int) -> list:
                           num(r.seconds), r.message.replace("|", "/").replace("\n", " ")]
                          for r in failures]))
     study.records["success"] = {"n": n, "summaries": summaries, "failures": failures,
+                                "bent": [{"run": r, "path": how} for r, how in bent],
                                 "target": TARGET_SUCCESS, "met": met}
     return summaries
 
