@@ -32,6 +32,7 @@ nav:
       - Model files and robots: api/model.md
       - The control system: api/system.md
       - Planning: api/planning.md
+      - Constraints and objectives: api/constraints.md
       - Results, plots, viewer: api/results.md
       - Sweeps: api/sweep.md
       - Errors: api/errors.md
