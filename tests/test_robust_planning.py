@@ -179,3 +179,21 @@ def _budget_error(problem, budget):
     with pytest.raises(RolloutBudget) as info:
         plan(problem, PlannerOptions(max_rollouts=budget))
     return info.value
+
+
+def test_moore_penrose_certifies_the_paper_joint_cell_by_newton_near_its_flow_limit():
+    """The paper's joint-input MP cell misses by 1.8e-4 on 100 steps (5e-5 of ‖e0‖): Newton
+    on the refined grid (replan_error_mp = 1e-4) instead of a replan, and the plan stays
+    within 2e-5 in length of the flow limit replanned on the same grid."""
+    system = dcji_pin.load("trident_snake_joint")
+    problem = Problem.from_system(system, goal=[0.5, 0.5, np.pi], T=2.0, harmonics=2,
+                                  family="trig", normalized=False, c0=np.zeros(system.nv),
+                                  lam0="zero")
+    res = plan(problem, PlannerOptions(inverse="mp"))
+    assert [g.steps for g in res.certificate.grids][0] == 100 and res.steps > 100
+    assert any("newton on" in e for e in res.events)
+    assert not any("replan on" in e for e in res.events)
+    assert end_point_error(res) <= 1e-6
+    flow_limit = plan(problem, PlannerOptions(inverse="mp", steps=res.steps, refine="replan"))
+    assert flow_limit.steps == res.steps
+    assert abs(res.metrics["length"] / flow_limit.metrics["length"] - 1) < 2e-5
