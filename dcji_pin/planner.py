@@ -8,10 +8,13 @@ e(θ) = e0 e^{−γθ}; the plan is its limit θ → ∞. :func:`plan` runs one 
 whose trajectory and metrics are those of the accurate motion.
 
 When the scheme fails on the straight output segment from K(λ0) to y_d (or its plan does
-not certify), the planner tries up to ``options.restarts`` bent paths: a seeded waypoint
-y_m in the output space (:func:`waypoint`), planned to from λ0 and then on to y_d from
-there; ``PlanResult.strategy`` says which path produced the plan. If every path fails, the
-first failure is raised, with the attempts in ``error.result["attempts"]``.
+not certify), the planner tries up to ``options.restarts`` alternatives
+(:func:`alternatives`): bent paths through a waypoint y_m in the output space (a corner of
+the box from K(λ0) to y_d, or a seeded random point), planned to from λ0 and then on to y_d
+from there, and the straight path from other, seeded starts; ``PlanResult.strategy`` says
+which produced the plan. If every one fails, the first failure is raised, with the attempts
+in ``error.result["attempts"]``; ``max_rollouts`` bounds the work of the whole plan
+(:class:`~dcji_pin.errors.RolloutBudget`).
 
 It stops with a specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the
 mobility matrix below ``singular_rtol`` · σ_max), :class:`~dcji_pin.errors.Diverged`
@@ -74,8 +77,8 @@ def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[
 
 RECOVERABLE = (Diverged, SingularJacobian, IterationLimit, Stalled, IntegrationError,
                SingularInputError, ConstraintRankError)
-"""The failures after which the planner tries bent paths (``options.restarts``); a bent
-path's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_rollouts``) too."""
+"""The failures after which the planner tries the alternatives (``options.restarts``); an
+alternative's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_rollouts``) too."""
 
 
 def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
