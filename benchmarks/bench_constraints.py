@@ -38,19 +38,21 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks._runner import Study, Table, e, machine, machine_line, num, progress
+from benchmarks._runner import Study, Table, e, machine, machine_line, median, num, progress
 from dcji_pin.continuous import integrate
 from dcji_pin.errors import ConstraintViolation, PlanningError
 from dcji_pin.obstacles import Circle, ClearanceFrame, Polygon
 from dcji_pin.planner import plan
 from dcji_pin.problem import Problem
 from dcji_pin.schemes.base import Continuation
-from dcji_pin.state_constraints import EnforceOptions, enforce, report
+from dcji_pin.state_constraints import EnforceOptions, check_feasible, enforce, report
 from dcji_pin.system import load
 
 METHODS = (("imbalanced", EnforceOptions()),
            ("imbalanced, each", EnforceOptions(rows="each")),
            ("nullspace", EnforceOptions(method="nullspace")))
+RANDOM_SEED = 13
+"""The seed of the random obstacles."""
 BEGIN, END = "<!-- bench_constraints:begin -->", "<!-- bench_constraints:end -->"
 
 
@@ -141,7 +143,72 @@ def run(quick: bool = False) -> Study:
     study.add(Table(["scenario", "method", "success", "steps", "rollouts", "seconds",
                      "plain worst slack", "worst slack", "continuous ‖e‖"], rows))
     study.records["runs"] = recs
+    random_section(study, 3 if quick else 10)
     return study
+
+
+def random_obstacles(name: str, n: int, seed: int = RANDOM_SEED):
+    """n seeded problems: the model's default problem with one circle across its plain path.
+
+    The circle (radius 0.04–0.1 m) is centred at a random point of the plain plan's base path
+    (t uniform in [0.2 T, 0.8 T]), moved sideways by up to half its radius; the base keeps
+    clear with radius 0.02 m. Problems whose start or goal is not clear are redrawn.
+    """
+    system = load(name)
+    base = Problem.from_system(system)
+    result = plan(base)
+    rng = np.random.default_rng(seed)  # the first n of a longer run are the same
+    out = []
+    while len(out) < n:
+        t = rng.uniform(0.2, 0.8) * base.basis.T
+        c = np.asarray(result.certificate.motion.dense(t)).reshape(-1)
+        ix = [system.robot.coordinate_index(k) for k in ("x", "y")]
+        radius = rng.uniform(0.04, 0.1)
+        center = c[ix] + rng.uniform(-0.5, 0.5, 2) * radius
+        problem = replace(base, obstacles=(Circle(tuple(center), radius),),
+                          clearance_frames=(ClearanceFrame("base", 0.02),))
+        try:
+            check_feasible(problem)
+        except ConstraintViolation:
+            continue
+        out.append(problem)
+    return result, out
+
+
+def random_section(study: Study, n: int) -> None:
+    """Seeded circles across the plain path: successes and rollouts of each method."""
+    rows, recs = [], []
+    for name in ("diff_drive", "trident_snake_body"):
+        progress(f"constraints: {n} random obstacles, {name}")
+        result, problems = random_obstacles(name, n)
+        for label, opt in METHODS:
+            ok, rollouts, seconds = 0, [], []
+            for problem in problems:
+                ctx = Continuation(problem, result.options, None)
+                ctx.use_grid(result.steps)
+                t0 = time.perf_counter()
+                try:
+                    lam, _, rec = enforce(ctx, result.lam, None, opt)
+                except (ConstraintViolation, PlanningError):
+                    continue
+                seconds.append(time.perf_counter() - t0)
+                slack, err, _ = _worst(problem, lam)
+                if slack >= 0 and err <= result.options.tol_continuous:
+                    ok += 1
+                    rollouts.append(rec["rollouts"])
+            rows.append([name, label, f"{ok}/{n}", num(median(rollouts), ".0f"),
+                         str(max(rollouts)) if rollouts else "—", num(median(seconds))])
+            recs.append({"model": name, "method": label, "successes": ok, "n": n,
+                         "rollouts": rollouts, "seconds": seconds})
+    study.add(f"### One random circle across the plain path\n\n{n} seeded problems per model "
+              f"(`random_obstacles`, seed {RANDOM_SEED}): the default problem and one circle "
+              f"of radius 0.04–0.1 m centred near a random point of the plain plan's base path; "
+              f"the base keeps 0.02 m + the 0.02 m margin clear. A success keeps clear on the "
+              f"accurate motion and ends within tol_continuous of y_d; 'rollouts' are the "
+              f"stage's, median and max over the successes.",
+              Table(["model", "method", "successes", "median rollouts", "max rollouts",
+                     "median seconds"], rows))
+    study.records["random"] = recs
 
 
 def _write_docs(path: Path, study: Study, command: str, m: dict) -> None:
