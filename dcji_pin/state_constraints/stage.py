@@ -98,7 +98,7 @@ class EnforceOptions:
     damping: float = 1e-2
     max_iterations: int = 100
     backtracks: int = 12
-    error_cap: float = 1e-2
+    error_cap: float = 0.1
     sigma_factor: float = 0.1
 
     def validate(self) -> EnforceOptions:
