@@ -12,7 +12,7 @@ targets (≥ 29 of 30 certified successes per model and inverse; TIAGo with the 
 * which path produced each plan: the straight output segment or an alternative after it
   failed (a corner path, a moving start, a random waypoint: :func:`dcji_pin.planner.alternatives`),
   with its rollouts; every failure by its type, and the list of failures (each bounded by the
-  rollout budgets ``max_rollouts`` and ``attempt_rollouts``);
+  budgets ``max_rollouts`` and ``attempt_work``);
 * TIAGo's default problem with DC and MP: rollouts, seconds.
 
     python -m benchmarks.bench_robustness [--quick] [--markdown out.md] [--json out.json]

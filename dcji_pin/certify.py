@@ -17,8 +17,9 @@ refined and λ corrected on it:
    correction falls back to the replan;
 2. the finer grid: N' = max(2N, ⌈N (e_c / e_target)^{1/4}⌉), at most 16 N and
    ``steps_max``, rounded up to an even number (RK4's global error is O(h⁴)); e_target is
-   tol_continuous / 4 (room for a Newton correction's own change of λ), for a replan too:
-   the replanned flow limit then usually certifies without a Newton correction after it;
+   tol_continuous / 4 for Newton (room for the correction's own change of λ) and
+   ``replan_error`` · ‖e0‖ / 4 for a replan (the replanned flow limit then needs at most a
+   Newton correction of that size);
 3. the continuous error is measured again. One certification replans at most once; later
    refinements are Newton corrections.
 
@@ -147,12 +148,13 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                                    f"the controls miss the goal on the continuous system at the "
                                    f"finest grid allowed (steps_max = {opt.steps_max})",
                                    ctx.partial())
-        far = e_c > (opt.replan_error_mp if opt.inverse == "mp" else opt.replan_error) \
-            * ctx.e0_norm
+        replan_error = opt.replan_error_mp if opt.inverse == "mp" else opt.replan_error
+        far = e_c > replan_error * ctx.e0_norm
         how = opt.refine if opt.refine != "auto" else ("replan" if far else "newton")
         if how == "replan" and replanned and opt.refine == "auto":
             how = "newton"
-        refined = next_steps(steps, e_c, opt.tol_continuous, opt.steps_max)
+        target = replan_error * ctx.e0_norm if how == "replan" and far else opt.tol_continuous
+        refined = next_steps(steps, e_c, target, opt.steps_max)
         ctx.events.append(f"continuous error {e_c:.3e} > tol_continuous = "
                           f"{opt.tol_continuous:.1e} at {steps} RK4 steps: {how} on "
                           f"{refined} steps")

@@ -32,7 +32,8 @@ what went wrong without parsing a message.
         ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
         ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
         │                          (constraint, worst, t)
-        └── RolloutBudget          the plan used up its rollouts (rollouts, budget, error)
+        └── RolloutBudget          the plan used up its rollouts, or an alternative its work
+                                   (rollouts, budget, error, work)
 """
 
 from __future__ import annotations
@@ -508,17 +509,27 @@ class ConstraintViolation(PlanningError):
 
 class RolloutBudget(PlanningError):
     """The plan used up its budget of rollouts (``PlannerOptions.max_rollouts``) over every
-    path and grid it tried: a deterministic bound on the work of one plan.
+    path and grid it tried, or one alternative used up its share of work
+    (``attempt_work``): a deterministic bound on the work of a plan.
 
     Attributes:
         rollouts: rollouts run when it stopped.
-        budget: the budget.
+        budget: ``max_rollouts``.
         error: ‖e‖ of the last iterate (nan when none was made).
+        work, work_budget: for an alternative's share: the work reached and its budget, in
+            rollouts of the first grid's step count (nan for the plan's budget).
     """
 
-    def __init__(self, rollouts: int, budget: int, error: float, result: object = None):
+    def __init__(self, rollouts: int, budget: int, error: float, result: object = None,
+                 work: float = float("nan"), work_budget: float = float("nan")):
         self.rollouts = rollouts
         self.budget = budget
         self.error = float(error)
-        super().__init__(f"rollout budget used up: {rollouts} rollouts (max_rollouts = "
-                         f"{budget}) with ‖e‖ = {self.error:.3e}", result)
+        self.work = float(work)
+        self.work_budget = float(work_budget)
+        if self.work == self.work:
+            what = (f"an alternative's work budget used up: {self.work:.0f} rollouts' worth "
+                    f"(attempt_work = {self.work_budget:g}; {rollouts} rollouts in all)")
+        else:
+            what = f"rollout budget used up: {rollouts} rollouts (max_rollouts = {budget})"
+        super().__init__(f"{what} with ‖e‖ = {self.error:.3e}", result)

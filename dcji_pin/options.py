@@ -88,8 +88,10 @@ class PlannerOptions:
         max_rollouts: the plan's budget of rollouts, over every path, grid and replan:
             beyond it the plan stops with :class:`~dcji_pin.errors.RolloutBudget`
             (deterministic, unlike a time limit).
-        attempt_rollouts: the share of ``max_rollouts`` one bent path may use (a bent path
-            that needs more fails with RolloutBudget and the next one is tried).
+        attempt_work: the work one alternative to the straight path may use, in rollouts of
+            ``steps`` RK4 steps (a rollout on a grid of N steps counts N / steps, so the
+            budget bounds the time too); an alternative that needs more fails with
+            RolloutBudget and the next one is tried.
         optimize: None, or a running cost of :data:`OBJECTIVES` ("energy": E = ∫ uᵀ F(q) u dt)
             to lower among the λ with K(λ) = y_d after the plan (:func:`dcji_pin.optimize.minimize`).
     """
@@ -124,7 +126,7 @@ class PlannerOptions:
     restart_perturbation: float = 0.3
     seed: int = 0
     max_rollouts: int = 1500
-    attempt_rollouts: int = 300
+    attempt_work: float = 600.0
     optimize: str | None = None
 
     def validate(self) -> PlannerOptions:
@@ -140,12 +142,12 @@ class PlannerOptions:
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
                      "ds0", "ds_min", "ds_max", "corrector_tol", "tol_continuous",
-                     "continuous_rtol", "replan_error", "replan_error_mp"):
+                     "continuous_rtol", "replan_error", "replan_error_mp", "attempt_work"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
                 raise ProblemError(name, x, "must be a finite number > 0")
         for name, low in (("stall_window", 1), ("restarts", 0), ("seed", 0),
-                          ("max_rollouts", 1), ("attempt_rollouts", 1)):
+                          ("max_rollouts", 1)):
             x = getattr(self, name)
             if isinstance(x, bool) or not (isinstance(x, (int, np.integer)) and x >= low):
                 raise ProblemError(name, x, f"must be an integer >= {low}")

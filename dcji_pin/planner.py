@@ -78,7 +78,7 @@ def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[
 RECOVERABLE = (Diverged, SingularJacobian, IterationLimit, Stalled, IntegrationError,
                SingularInputError, ConstraintRankError)
 """The failures after which the planner tries the alternatives (``options.restarts``); an
-alternative's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_rollouts``) too."""
+alternative's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_work``) too."""
 
 
 def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
@@ -153,8 +153,9 @@ def _run(ctx: Continuation, scheme):
     """Plan and certify on the straight output path; after a failure, the alternatives
     (:func:`alternatives`): bent paths and other starts.
 
-    Each alternative may use at most ``attempt_rollouts`` rollouts, and the whole plan
-    ``max_rollouts`` (:class:`~dcji_pin.errors.RolloutBudget`).
+    Each alternative may use at most ``attempt_work`` (rollouts weighted by their grids'
+    step counts), and the whole plan ``max_rollouts`` rollouts
+    (:class:`~dcji_pin.errors.RolloutBudget`).
 
     Returns (λ, its rollout, iterations, :class:`~dcji_pin.certify.Certificate`, strategy).
     """
@@ -205,7 +206,7 @@ def _run(ctx: Continuation, scheme):
             ctx.inverse = make_inverse(options.inverse, options.damping)
             ctx.use_grid(options.steps)
             before = ctx.rollouts
-            ctx.budget = min(options.max_rollouts, before + options.attempt_rollouts)
+            ctx.budget = (ctx.work, options.attempt_work)
             try:
                 lam, E, iterations = legs(alt)
                 out = certify(ctx, lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
@@ -216,12 +217,12 @@ def _run(ctx: Continuation, scheme):
                     how = {"path": "restart"}
                 return (*out, {**how, "alternative": label, "attempts": attempts})
             except (*RECOVERABLE, RolloutBudget) as exc:
-                if isinstance(exc, RolloutBudget) and exc.budget >= options.max_rollouts:
+                if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's
                     raise
                 attempts.append({"path": label, "failure": type(exc).__name__,
                                  "message": str(exc), "rollouts": ctx.rollouts - before})
             finally:
-                ctx.budget = options.max_rollouts
+                ctx.budget = None
     except RolloutBudget as exc:
         attempts.append({"path": label, "failure": "RolloutBudget", "message": str(exc),
                          "rollouts": ctx.rollouts - before})

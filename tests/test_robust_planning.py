@@ -197,3 +197,14 @@ def test_moore_penrose_certifies_the_paper_joint_cell_by_newton_near_its_flow_li
     flow_limit = plan(problem, PlannerOptions(inverse="mp", steps=res.steps, refine="replan"))
     assert flow_limit.steps == res.steps
     assert abs(res.metrics["length"] / flow_limit.metrics["length"] - 1) < 2e-5
+
+
+def test_an_alternative_that_needs_more_than_its_work_fails_and_the_next_is_tried():
+    problem = Problem.from_system(dcji_pin.load("trident_snake_joint"), goal=CORNER_GOAL)
+    with pytest.raises(Diverged) as info:  # the straight path's failure, raised at the end
+        plan(problem, PlannerOptions(inverse="mp", attempt_work=20))
+    attempts = info.value.result["attempts"]
+    assert len(attempts) == 1 + 8 and attempts[0]["path"] == "straight"
+    for a in attempts[1:]:
+        assert a["failure"] == "RolloutBudget" and "attempt_work = 20" in a["message"]
+        assert a["rollouts"] <= 20  # all on the first grid: one rollout counts one

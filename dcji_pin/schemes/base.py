@@ -73,7 +73,9 @@ class Continuation:
         goal: the output the schemes drive K to, (r,): the problem's y_d, or a waypoint of
             the planner's bent path (:func:`dcji_pin.planner.plan`).
         lam0: where :meth:`start` begins, (s,): the problem's λ0, or a previous leg's λ.
-        budget: :meth:`evaluate` raises RolloutBudget once :attr:`rollouts` reaches it.
+        budget: None, or (the :attr:`work` at the start of an alternative, its share
+            ``attempt_work``): :meth:`evaluate` raises RolloutBudget once the alternative's
+            work reaches its share (set by the planner).
     """
 
     def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
@@ -81,6 +83,7 @@ class Continuation:
         self.options = options
         self.rollout = Rollout(problem.system, problem.basis, problem.c0, options.steps)
         self._rollouts_before = 0
+        self._work_before = 0.0
         self.inverse: JacobianInverse = make_inverse(options.inverse, options.damping)
         self.progress = progress
         self.history: list[IterationRecord] = []
@@ -92,27 +95,40 @@ class Continuation:
         self.lam0_used = problem.lam0  # after the start-at-rest rule, if it applied
         self.y0 = np.full(problem.system.r, np.nan)  # K(λ0), once start() ran
         self._best = (math.inf, 0)  # (‖e‖, iteration) of the last drop by 1 %
-        self.budget = options.max_rollouts  # the rollouts this attempt may reach
+        self.budget: tuple[float, float] | None = None  # (work at its start, its share)
 
     @property
     def rollouts(self) -> int:
         """Rollouts run so far, over every grid used."""
         return self._rollouts_before + self.rollout.count
 
+    @property
+    def work(self) -> float:
+        """Rollouts run so far, each weighted by its grid's step count relative to
+        ``options.steps`` (a rollout on 400 steps counts 4 when ``steps`` = 100): their cost."""
+        return self._work_before + self.rollout.count * self.rollout.steps / self.options.steps
+
     def use_grid(self, steps: int) -> None:
         """Continue on a rollout of ``steps`` RK4 steps."""
+        self._work_before = self.work
         self._rollouts_before += self.rollout.count
         p = self.problem
         self.rollout = Rollout(p.system, p.basis, p.c0, steps)
 
     def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
         """The rollout at λ (K, J and, for the DC inverses, R); Diverged on non-finite values,
-        RolloutBudget when the rollouts have reached :attr:`budget` (the plan's
-        ``max_rollouts``, or a bent path's share of it: :func:`dcji_pin.planner.plan`)."""
-        if self.rollouts >= self.budget:
-            raise RolloutBudget(self.rollouts, self.budget,
+        RolloutBudget when the rollouts have reached the plan's ``max_rollouts`` or the work
+        has reached :attr:`budget` (an alternative's ``attempt_work``,
+        :func:`dcji_pin.planner.plan`)."""
+        if self.rollouts >= self.options.max_rollouts:
+            raise RolloutBudget(self.rollouts, self.options.max_rollouts,
                                 self.history[-1].error if self.history else float("nan"),
                                 self.partial())
+        if self.budget is not None and self.work - self.budget[0] >= self.budget[1]:
+            raise RolloutBudget(self.rollouts, self.options.max_rollouts,
+                                self.history[-1].error if self.history else float("nan"),
+                                self.partial(), work=self.work - self.budget[0],
+                                work_budget=self.budget[1])
         if not np.all(np.isfinite(lam)):
             raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
         # the damped fallback keeps the metric of the inverse it replaces
