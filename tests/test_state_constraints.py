@@ -449,3 +449,14 @@ def test_cli_plan_writes_the_constraints(tmp_path, capsys):
     assert f"min clearance {worst['slack']:.4g} m" in summary and ": ok" in summary
     problem = _parking(dcji_pin.load("diff_drive"))
     assert _min_clearance(problem, np.asarray(data["lam"])) >= 0.0
+
+
+def test_plan_with_the_energy_objective_keeps_clear(diff_drive):
+    """--optimize energy on top of the constraints: the optimiser's soft ``keep`` penalties
+    (Penalty's default factor 2) hold the accurate motion clear."""
+    from dcji_pin.options import PlannerOptions
+
+    problem = _parking(diff_drive)
+    result = plan(problem, PlannerOptions(optimize="energy"))
+    assert _min_clearance(problem, result.lam) >= 0.0
+    assert _end_error(problem, result.lam) < result.options.tol_continuous

@@ -235,13 +235,17 @@ class Penalty(RunningCost):
 
     Attributes:
         constraint: the :class:`Constraint`.
-        factor: the multiple of its required slack σ the penalty asks for (the planner
-            drives a penalty with a larger margin than it checks, see
-            :func:`dcji_pin.state_constraints.enforce`).
+        factor: the multiple of its required slack σ the penalty asks for. The default,
+            2, is the constraint stage's (:func:`dcji_pin.state_constraints.enforce` drives
+            the penalties for twice the margin it checks); a penalty used as a soft term
+            (the optimiser's ``keep``, weighed against a cost) then settles inside the
+            doubled margin instead of at the constraint itself: the differential drive
+            parking between two circles with ``--optimize energy`` keeps 0.015 m of
+            clearance with 2 and violates it by 0.004 m with 1.
     """
 
     constraint: Constraint
-    factor: float = 1.0
+    factor: float = 2.0
 
     @property
     def name(self) -> str:  # RunningCost's name
