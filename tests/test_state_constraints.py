@@ -460,3 +460,10 @@ def test_plan_with_the_energy_objective_keeps_clear(diff_drive):
     result = plan(problem, PlannerOptions(optimize="energy"))
     assert _min_clearance(problem, result.lam) >= 0.0
     assert _end_error(problem, result.lam) < result.options.tol_continuous
+
+
+def test_unbounded_inputs_leave_the_plan_alone(diff_drive):
+    problem = Problem.from_system(diff_drive, u_max=float("inf"))
+    assert problem.has_state_constraints and build(problem) == []
+    result, lam, record = _constrained(problem)
+    assert record["iterations"] == 0 and np.array_equal(lam, result.lam)

@@ -231,6 +231,11 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
     constraints = build(problem)
     t0, rollouts0 = time.perf_counter(), ctx.rollouts
     metric = bool(ctx.inverse.uses_metric)
+    if not constraints:  # e.g. every input bound inf
+        if E is None:
+            E = ctx.rollout.evaluate(lam, jacobian=True, metric=metric)
+        return lam, E, {"method": opt.method, "iterations": 0, "rollouts": 0,
+                        "seconds": 0.0, "initial": {}, "final": {}}
     # the start's slack caps the required slack: no λ changes the state at t = 0
     c0, q0 = problem.c0[None, :], problem.system.robot.q_from_coordinates(problem.c0)[None, :]
     penalties = []
