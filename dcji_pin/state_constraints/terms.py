@@ -65,13 +65,31 @@ def frame_id(system: System, frame: str) -> int:
     return robot.frame_id(frame)
 
 
+_CACHE: dict = {}
+_CACHE_SIZE = 16
+
+
 def frame_points(system: System, q: np.ndarray, fid: int, offset=(0.0, 0.0, 0.0),
                  jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
     """World XY of a frame's point at every row of q (n, nq): p (n, 2) [m], ∂p/∂c (n, 2, nv).
 
     p = oMf · offset; its velocity is v_f + ω × (R offset), so ∂p/∂c = J_lin − [R o]ₓ J_ang
-    (the frame's LOCAL_WORLD_ALIGNED Jacobian), rows x and y.
+    (the frame's LOCAL_WORLD_ALIGNED Jacobian), rows x and y. The last few results are kept
+    by the bytes of q (one frame point serves every obstacle it keeps clear of).
     """
+    q = np.ascontiguousarray(q, dtype=float)
+    key = (id(system.robot.model), fid, tuple(offset), jacobian, q.shape, hash(q.tobytes()))
+    hit = _CACHE.get(key)
+    if hit is not None and np.array_equal(hit[0], q):
+        return hit[1], hit[2]
+    P, Jp = _frame_points(system, q, fid, offset, jacobian)
+    if len(_CACHE) >= _CACHE_SIZE:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = (q.copy(), P, Jp)
+    return P, Jp
+
+
+def _frame_points(system: System, q: np.ndarray, fid: int, offset, jacobian: bool):
     model, data = system.robot.model, system.robot.data
     o = np.asarray(offset, dtype=float)
     n = len(q)
