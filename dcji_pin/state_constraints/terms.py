@@ -78,14 +78,15 @@ def frame_points(system: System, q: np.ndarray, fid: int, offset=(0.0, 0.0, 0.0)
     by the bytes of q (one frame point serves every obstacle it keeps clear of).
     """
     q = np.ascontiguousarray(q, dtype=float)
-    key = (id(system.robot.model), fid, tuple(offset), jacobian, q.shape, hash(q.tobytes()))
-    hit = _CACHE.get(key)
-    if hit is not None and np.array_equal(hit[0], q):
-        return hit[1], hit[2]
+    model = system.robot.model
+    key = (id(model), fid, tuple(offset), jacobian, q.shape, hash(q.tobytes()))
+    hit = _CACHE.get(key)  # an entry holds its model: the id cannot be reused meanwhile
+    if hit is not None and hit[0] is model and np.array_equal(hit[1], q):
+        return hit[2], hit[3]
     P, Jp = _frame_points(system, q, fid, offset, jacobian)
     if len(_CACHE) >= _CACHE_SIZE:
         _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = (q.copy(), P, Jp)
+    _CACHE[key] = (model, q.copy(), P, Jp)
     return P, Jp
 
 
