@@ -84,7 +84,7 @@ def _how(strategy: dict) -> str:
 
 
 def success_section(study: Study, n: int) -> list:
-    """Successes and failures by type, per model and inverse; which path produced each plan."""
+    """Successes and failures by type, per model and inverse; what produced each plan."""
     summaries, failures, bent = [], [], []
     for name in MODELS:
         for inverse in ("dc", "mp"):
@@ -106,11 +106,12 @@ def success_section(study: Study, n: int) -> list:
               f"{n} seeded random goals per model (seed {GOAL_SEED}; one generator per model, "
               f"the same goals for DC and MP), default options, each model file's default "
               f"problem otherwise (q0, T, basis, λ0). A success is a certified one (continuous "
-              f"error ≤ 1e-6). 'straight / bent': the successes planned on the straight output "
-              f"segment and on a bent path (after the straight one failed). Seconds and rollouts "
+              f"error ≤ 1e-6). 'straight / other': the successes planned on the straight output "
+              f"segment and by an alternative after it failed (a corner path, a moving start, "
+              f"a random waypoint: dcji_pin.planner.alternatives). Seconds and rollouts "
               f"are medians over the successes (max: the largest); 'failure s' is the longest "
               f"failure.",
-              Table(["model", "goal region", "inverse", "successes", "straight / bent",
+              Table(["model", "goal region", "inverse", "successes", "straight / other",
                      "failures", "median s", "median rollouts", "max rollouts", "failure s",
                      "target"],
                     [[s["model"], s["region"], s["inverse"].upper(),
@@ -125,7 +126,7 @@ def success_section(study: Study, n: int) -> list:
                            f"{sum(s['total'] for s in summaries)} goals in all; fewest "
                            f"{min(s['successes'] for s in summaries)}/{n}"))
     if bent:
-        study.add("The plans made on a bent path (the straight one failed first):",
+        study.add("The plans made by an alternative (the straight path failed first):",
                   Table(["model", "inverse", "goal", "y_d", "path", "rollouts", "seconds",
                          "final steps"],
                         [[r.model, r.inverse.upper(), r.index,
@@ -139,7 +140,7 @@ def success_section(study: Study, n: int) -> list:
                           num(r.seconds), r.message.replace("|", "/").replace("\n", " ")]
                          for r in failures]))
     study.records["success"] = {"n": n, "summaries": summaries, "failures": failures,
-                                "bent": [{"run": r, "path": how} for r, how in bent],
+                                "alternatives": [{"run": r, "path": how} for r, how in bent],
                                 "target": TARGET_SUCCESS, "met": met}
     return summaries
 
