@@ -145,6 +145,40 @@ def success_section(study: Study, n: int) -> list:
     return summaries
 
 
+HOLDOUT_SEED = 7
+"""The seed of the held-out joint-input goals: the order of the alternatives was chosen on the
+failures of the main seed's goals, so their success is checked on goals not used for it."""
+
+
+def holdout_section(study: Study, n: int) -> None:
+    """``trident_snake_joint``, DC and MP, on ``n`` random goals of :data:`HOLDOUT_SEED`."""
+    rows = []
+    for inverse in ("dc", "mp"):
+        progress(f"robustness: {n} held-out goals, trident_snake_joint {inverse}")
+        options = PlannerOptions(inverse=inverse)
+        plans = []
+        for i, goal in enumerate(random_goals("trident_snake_joint", n, seed=HOLDOUT_SEED)):
+            run, res = run_goal("trident_snake_joint", inverse, i, goal, options)
+            plans.append((run, _how(dict(res.strategy)) if res is not None else ""))
+        ok = [(r, how) for r, how in plans if r.success]
+        fails: dict[str, int] = {}
+        for r, _ in plans:
+            if not r.success:
+                fails[r.failure] = fails.get(r.failure, 0) + 1
+        rows.append({"inverse": inverse, "total": n, "successes": len(ok),
+                     "straight": sum(how == "straight" for _, how in ok),
+                     "failures": fails, "runs": [r for r, _ in plans]})
+    study.add("### Held-out goals",
+              f"`trident_snake_joint`, {n} random goals of another seed ({HOLDOUT_SEED}), "
+              f"default options: the alternatives' order was chosen on the failures above, so "
+              f"this is their success on goals not used to choose it.",
+              Table(["inverse", "successes", "straight / other", "failures"],
+                    [[r["inverse"].upper(), f"{r['successes']}/{r['total']}",
+                      f"{r['straight']} / {r['successes'] - r['straight']}",
+                      failures_text(r["failures"])] for r in rows]))
+    study.records["holdout"] = {"seed": HOLDOUT_SEED, "rows": rows}
+
+
 def tiago_section(study: Study, steps: int | None) -> None:
     """TIAGo's default problem with the DC and the MP inverse."""
     rows = []
@@ -199,6 +233,7 @@ def run(quick: bool) -> Study:
     """The study (quick: one goal per model and inverse, TIAGo at 24 RK4 steps)."""
     study = Study("robustness", "Robustness: success on random goals")
     success_section(study, 1 if quick else 30)
+    holdout_section(study, 1 if quick else 30)
     tiago_section(study, 24 if quick else None)
     paper_rollouts_section(study, 1 if quick else 3)
     return study
