@@ -209,6 +209,37 @@ def random_section(study: Study, n: int) -> None:
               Table(["model", "method", "successes", "median rollouts", "max rollouts",
                      "median seconds"], rows))
     study.records["random"] = recs
+    rows, recs = [], []
+    for name in ("diff_drive", "trident_snake_body", "trident_snake_joint", "car"):
+        progress(f"constraints: {n} random obstacles through plan(), {name}")
+        _, problems = random_obstacles(name, n)
+        ok, rollouts, seconds, failures = 0, [], [], {}
+        for problem in problems:
+            t0 = time.perf_counter()
+            try:
+                result = plan(problem)
+            except PlanningError as exc:
+                failures[type(exc).__name__] = failures.get(type(exc).__name__, 0) + 1
+                continue
+            seconds.append(time.perf_counter() - t0)
+            slack, err, _ = _worst(problem, result.lam)
+            if slack >= 0 and err <= result.options.tol_continuous:
+                ok += 1
+                rollouts.append(result.rollouts)
+        rows.append([name, f"{ok}/{n}", num(median(rollouts), ".0f"),
+                     str(max(rollouts)) if rollouts else "—", num(median(seconds)),
+                     ", ".join(f"{k} {v}" for k, v in failures.items()) or "—"])
+        recs.append({"model": name, "successes": ok, "n": n, "rollouts": rollouts,
+                     "seconds": seconds, "failures": failures})
+    study.add("### The same through `plan()`\n\nThe whole planner on the same kind of "
+              "problems, for four models: the plain plan, the constraint stage, the "
+              "certification (refining the RK4 grid as needed) and the check on the accurate "
+              "motion. A success keeps clear on the accurate motion and ends within "
+              "tol_continuous; 'rollouts' and 'seconds' are the whole plan's; a failure is "
+              "the planner's typed error.",
+              Table(["model", "successes", "median rollouts", "max rollouts",
+                     "median seconds", "failures"], rows))
+    study.records["plan"] = recs
 
 
 def _write_docs(path: Path, study: Study, command: str, m: dict) -> None:
