@@ -60,9 +60,11 @@ class PlanResult:
             motion: small near the system's singular set), ``speed_max`` and ``speed_max_t``
             (the largest ‖G(q)u‖ along the final motion).
         strategy: how the plan was found: ``path`` "straight" (the scheme on the straight
-            output segment) or "waypoint" (a bent path, after the straight one failed:
-            ``waypoint``, ``lam_waypoint``, and the failed ``attempts``), and ``lam0`` (the
-            λ0 the scheme started from, after the start-at-rest rule).
+            output segment), "waypoint" (a bent path through a corner of the output box or
+            a random waypoint: ``waypoint``, ``lam_waypoint``) or "restart" (the straight
+            path from a seeded moving start), with ``alternative`` naming it and the failed
+            ``attempts`` before it; and ``lam0`` (the λ0 the scheme started from, after the
+            start-at-rest rule).
         limit_violations: every URDF joint limit the motion crosses (on the final grid's
             nodes; :func:`dcji_pin.limits.limit_violations`), empty when none.
         constraints: the problem's state constraints checked on the accurate motion (its

@@ -51,6 +51,7 @@ from .plan_result import FORMAT, FORMAT_VERSION, PlanResult
 from .problem import Problem
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
 from .stages import check_constraints, run_stages
+from .state_constraints import check_feasible
 from .trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
@@ -255,6 +256,8 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
             met, up front or on the accurate motion (:mod:`dcji_pin.stages`).
     """
     options = (options or PlannerOptions()).validate()
+    if problem.has_state_constraints:
+        check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
     lam, E, iterations, cert, strategy = _run(ctx, scheme)

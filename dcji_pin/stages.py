@@ -7,7 +7,8 @@ is moved along K(λ) = y_d:
 
 1. :func:`dcji_pin.state_constraints.enforce` drives every constraint's penalty to zero;
 2. :func:`dcji_pin.optimize.minimize` lowers the objective (energy), holding the penalties
-   at zero (``keep``);
+   near zero (``keep``, soft terms), and ``enforce`` runs once more when there are
+   constraints, so the optimised plan meets them as the stage asks;
 3. :func:`dcji_pin.certify.certify` certifies the end point on the continuous system again
    (a finer grid runs the scheme and both stages again when Newton cannot correct it);
 4. :func:`dcji_pin.state_constraints.report` checks every constraint on the accurate motion
@@ -44,6 +45,8 @@ def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict):
         keep = [Penalty(con) for con in build(problem)]
         lam, E, records["objective"] = minimize(ctx, lam, E, OBJECTIVE_COSTS[options.optimize](),
                                                 keep=keep)
+        if problem.has_state_constraints:   # the optimiser holds them only as soft penalties
+            lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
     return lam, E
 
 
@@ -51,7 +54,8 @@ def run_stages(ctx: Continuation, scheme, lam: np.ndarray, E: Endogenous, iterat
                cert: Certificate) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
     """The stages on the certified plan λ (see the module); returns (λ, its rollout,
     iterations, the new :class:`~dcji_pin.certify.Certificate`, the stages' records:
-    ``"constraints"`` and ``"objective"``, each present when its stage ran). Without
+    ``"constraints"``, ``"objective"`` and ``"constraints_after_objective"``, each present
+    when its stage ran). Without
     constraints or objective, the plan comes back unchanged with no records.
 
     Raises:

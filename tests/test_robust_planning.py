@@ -94,6 +94,10 @@ def test_another_start_succeeds_where_the_straight_path_fails():
     assert alt["label"] == "start 3"
     np.testing.assert_array_equal(res.strategy["lam0"], alt["lam0"])  # λ0 + 0.3 ξ_3
     assert end_point_error(res) <= 1e-6  # our own integration of the returned controls
+    from dcji_pin.cli.plan import format_summary
+
+    assert ("strategy     the straight path from a moving start (start 3) (the straight path "
+            "failed: Diverged)") in format_summary(res, "trident_snake_joint")
 
 
 def test_the_waypoint_rule():

@@ -121,3 +121,12 @@ def test_the_xy_figure_of_a_constrained_plan_draws_its_obstacles(parked, tmp_pat
     assert seen["margin"] == parked.problem.margin
     least = min(c["min_clearance"] for c in parked.constraints)
     assert seen["clearance"].value == pytest.approx(least)
+
+
+def test_optimize_energy_among_obstacles_keeps_clear_on_the_real_motion(diff_drive):
+    problem = _parking(diff_drive)
+    best = plan(problem, PlannerOptions(optimize="energy"))
+    assert set(best.stages) == {"constraints", "objective", "constraints_after_objective"}
+    assert best.stages["objective"]["after"] < best.stages["objective"]["before"]
+    assert _own_clearance(problem, best.lam) >= -1e-9
+    assert end_point_error(best) < 1e-6

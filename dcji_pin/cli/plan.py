@@ -95,7 +95,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="on a singular mobility matrix: raise (fail) or damp (switch to the "
                         "damped inverse) (default: raise)")
     p.add_argument("--restarts", metavar="N",
-                   help="bent paths (waypoints) to try when the straight path fails "
+                   help="alternatives to try when the straight path fails: bent paths "
+                        "through corners of the output box, moving starts, random waypoints "
                         f"(default: {PlannerOptions.restarts})")
     p.add_argument("--rest-perturbation", metavar="X",
                    help="the start-at-rest rule: perturb a singular λ0 by X·N(0, I); 0: off "
@@ -284,10 +285,14 @@ def format_summary(result, model_name: str) -> str:
         lines.append(f"event        {event}")
     for line in format_violations(result.limit_violations):
         lines.append(f"limits       {line}")
-    if result.strategy.get("path") == "waypoint":
-        lines.append(f"strategy     a bent path through the waypoint "
-                     f"{', '.join(f'{v:.4g}' for v in result.strategy['waypoint'])} (the straight "
-                     f"path failed: {result.strategy['attempts'][0]['failure']})")
+    path = result.strategy.get("path")
+    if path in ("waypoint", "restart"):
+        what = (f"a bent path through the {result.strategy['alternative']} "
+                f"{', '.join(f'{v:.4g}' for v in result.strategy['waypoint'])}"
+                if path == "waypoint" else
+                f"the straight path from a moving start ({result.strategy['alternative']})")
+        lines.append(f"strategy     {what} (the straight path failed: "
+                     f"{result.strategy['attempts'][0]['failure']})")
     lines.extend(_constraint_lines(result))
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
