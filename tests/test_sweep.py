@@ -170,20 +170,26 @@ def test_summary_numbers_from_the_table(swept, tmp_path):
     assert (tmp_path / "images" / "sweep_hist_trident_snake_body.png").exists()
 
 
-def test_resume_refuses_rows_of_other_code(cluster, tmp_path, monkeypatch):
-    """A folder started by other code (another fingerprint of the sources) is not resumed."""
-    import dcji_pin.sweep.store as store
-
+def _interrupted(cluster, tmp_path, after: int):
+    """(the BIG sweep, its folder) after a run stopped by Ctrl-C once ``after`` rows arrived."""
     sweep = _sweep(tmp_path, BIG)
     out = tmp_path / "out"
 
     def interrupt(progress, row):
-        if progress.done == 2:
+        if progress.done == after:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         run_sweep(sweep, out, scheduler=cluster.scheduler_address, progress=False,
                   on_result=interrupt)
+    return sweep, out
+
+
+def test_resume_refuses_rows_of_other_code(cluster, tmp_path, monkeypatch):
+    """A folder started by other code (another fingerprint of the sources) is not resumed."""
+    import dcji_pin.sweep.store as store
+
+    sweep, out = _interrupted(cluster, tmp_path, after=2)
     code = read_manifest(out)["code"]
     assert code == store.code_fingerprint() and len(code) == 16
     monkeypatch.setattr(store, "code_fingerprint", lambda: "0123456789abcdef")
@@ -198,16 +204,7 @@ def test_resume_refuses_rows_of_other_code(cluster, tmp_path, monkeypatch):
 
 
 def test_resume_runs_only_the_missing_tasks(cluster, tmp_path):
-    sweep = _sweep(tmp_path, BIG)
-    out = tmp_path / "out"
-
-    def interrupt(progress, row):
-        if progress.done == 5:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        run_sweep(sweep, out, scheduler=cluster.scheduler_address, progress=False,
-                  on_result=interrupt)
+    sweep, out = _interrupted(cluster, tmp_path, after=5)
     manifest = read_manifest(out)
     assert manifest["status"] == "interrupted" and manifest["done"] == 5
     first = load(out)
