@@ -69,7 +69,7 @@ def test_quick_start_commands_are_the_ones_ci_runs():
     assert blocks == ["pip install . && dcji-pin paper --out paper-results", "bash .ci/run"]
     ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
     # what the README says the second command does
-    for step in ("apt-get install -y", "chromium", "python3 -m venv", '".[test,docs]"',
+    for step in ("apt-get install -y", "chromium", "python3 -m venv", '".[test,docs,bench]"',
                  "pytest -q", "mkdocs build --strict", "python -m build",
                  "dcji-pin paper --out"):
         assert step in ci, step
