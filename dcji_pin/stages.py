@@ -23,12 +23,12 @@ from collections.abc import Callable
 import numpy as np
 
 from .certify import Certificate, certify
-from .errors import ConstraintViolation
 from .functional import Energy, RunningCost
 from .optimize import minimize
 from .rollout import Endogenous
 from .schemes import Continuation
 from .state_constraints import Penalty, build, enforce, report
+from .state_constraints.report import require
 
 __all__ = ["OBJECTIVE_COSTS", "check_constraints", "run_stages"]
 
@@ -86,10 +86,5 @@ def check_constraints(ctx: Continuation, trajectory, cert: Certificate) -> list[
     if not ctx.problem.has_state_constraints:
         return []
     entries = report(ctx.problem, trajectory, cert.motion)
-    violated = [e for e in entries if not e["satisfied"]]
-    if violated:
-        worst = min(violated, key=lambda e: e["slack"])
-        raise ConstraintViolation(worst["name"], worst["slack"], worst["t"],
-                                  "violated on the accurate (continuous) motion of the plan",
-                                  ctx.partial())
+    require(entries, ctx.partial())
     return entries
