@@ -22,6 +22,9 @@ Costs here:
   derivatives (M by CRBA), or by central differences of the system's own ``inertia(q)``
   when it has one (the paper's printed M).
 * :class:`PythonCost`: a user's ℓ, ∂ℓ/∂c, ∂ℓ/∂u, one node at a time.
+* :class:`SavedCost`: a user's cost read back from results.json, where it is recorded by its
+  name and class only (:func:`objective_to_json`): it names the cost, and evaluating it
+  raises.
 """
 
 from __future__ import annotations
@@ -38,7 +41,8 @@ from .rollout import Endogenous, Rollout
 from .system import System
 from .tape import StageTape
 
-__all__ = ["CostValues", "Energy", "PythonCost", "RunningCost", "evaluate", "values_of"]
+__all__ = ["CostValues", "Energy", "PythonCost", "RunningCost", "SavedCost", "evaluate",
+           "objective_from_json", "objective_to_json", "values_of"]
 
 
 class RunningCost(ABC):
@@ -223,3 +227,65 @@ class PythonCost(RunningCost):
                 and np.all(np.isfinite(l_u))):
             raise ProblemError(self.name, None, "the cost or its derivatives are not finite")
         return ell, l_c, l_u
+
+
+class SavedCost(RunningCost):
+    """A user's running cost known by its record only (results.json keeps a cost's name and
+    class, not its code): it says which cost a saved plan lowered; it cannot be evaluated.
+
+    Attributes:
+        name: the cost's name.
+        kind: its class's qualified name (``module.Class``).
+    """
+
+    def __init__(self, name: str, kind: str):
+        self.name, self.kind = str(name), str(kind)
+
+    def __repr__(self) -> str:
+        return f"SavedCost(name={self.name!r}, kind={self.kind!r})"
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, SavedCost) and (self.name, self.kind) == (other.name,
+                                                                            other.kind)
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.kind))
+
+    @property
+    def reason(self) -> str:
+        """Why it cannot be evaluated."""
+        return (f"the running cost {self.name!r} ({self.kind}) was read back from a saved "
+                f"result, which records a user's cost by name only; give the RunningCost "
+                f"object itself to plan again")
+
+    def terms(self, system, t, c, q, u):
+        """Raises ProblemError: a saved cost has no ℓ."""
+        raise ProblemError("optimize", self.name, self.reason)
+
+
+def objective_to_json(optimize: str | RunningCost | None) -> str | dict | None:
+    """``PlannerOptions.optimize`` as results.json records it: None or a built-in name as
+    it is; a :class:`RunningCost` object as ``{"name": ..., "class": "module.Class"}``."""
+    if optimize is None or isinstance(optimize, str):
+        return optimize
+    if isinstance(optimize, SavedCost):
+        return {"name": optimize.name, "class": optimize.kind}
+    kind = type(optimize)
+    return {"name": optimize.name, "class": f"{kind.__module__}.{kind.__qualname__}"}
+
+
+def objective_from_json(value) -> str | RunningCost | None:
+    """The inverse of :func:`objective_to_json`: None or a name as it is; a cost record of
+    :class:`Energy` as ``Energy()``, any other as a :class:`SavedCost`.
+
+    Raises:
+        ProblemError: ``value`` is none of these.
+    """
+    if value is None or isinstance(value, str):
+        return value
+    if (isinstance(value, dict) and isinstance(value.get("name"), str)
+            and isinstance(value.get("class"), str)):
+        if value["class"] == f"{Energy.__module__}.{Energy.__qualname__}":
+            return Energy()
+        return SavedCost(value["name"], value["class"])
+    raise ProblemError("optimize", value, 'must be null, a name, or {"name": ..., "class": ...}')

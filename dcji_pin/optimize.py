@@ -4,26 +4,36 @@ The objective is φ(λ) = C(λ) + μ Σ_i C_i(λ): the cost (:mod:`dcji_pin.func
 energy E = λᵀ R(λ) λ) plus the ``keep`` penalty costs (zero where their constraints hold,
 :mod:`dcji_pin.functional`), weighted by μ so that the optimisation does not trade a
 violation for a cheaper motion. Every rollout gives K, J, R, φ and ∇φ at once
-(:func:`dcji_pin.functional.evaluate`); after every step Newton steps λ ← λ − J# e of the
-planner's inverse bring the error back to ‖e‖ ≤ tol, so every accepted point is a plan.
+(:func:`dcji_pin.functional.evaluate`). The returned λ is always a plan on the grid,
+‖K(λ) − y_d‖ ≤ tol: the last point is brought there by Newton steps λ ← λ − J# e of the
+planner's inverse.
 
-Methods (``method``), each stepping from a point on K = y_d:
+Methods (``method``). Both SQPs solve the KKT system ``[H Jᵀ; J 0] (δ, ν) = (−∇φ, −e)``
+with H the damped (Powell) BFGS approximation of the Hessian of the Lagrangian
+φ + νᵀ(K − y_d), started at H₀ = 2 R(λ₀) and updated with the change of ∇φ + Jᵀν along each
+accepted step:
 
-* ``"sqp"`` (default): the SQP step of the KKT system ``[H Jᵀ; J 0] (δ, ν) = (−∇φ, −e)``,
-  with a backtracking line search on φ at the corrected point (α = 1, ½, ¼, ...), and H the
-  damped (Powell) BFGS approximation of the Hessian of the Lagrangian φ + νᵀ(K − y_d),
-  started at H₀ = 2 R(λ₀) and updated with the change of ∇φ + Jᵀν along each accepted step.
-* ``"gauss-newton"``: the same step with H = 2 R(λ) at every iterate (the Hessian of
+* ``"sqp"`` (default): the iterates may leave K = y_d (the step's own −e row brings them
+  back, quadratically near the optimum). A step is accepted by an Armijo line search on the
+  merit function m(λ) = φ(λ) + ρ ‖K(λ) − y_d‖ (ρ ≥ 2 ‖ν‖, never lowered); a rejected
+  trial λ_t = λ + αδ gets one second-order correction λ_t + δ̂, δ̂ from
+  ``[H Jᵀ; J 0] (δ̂, ·) = (0, −e(λ_t))`` (the same KKT matrix: a step raises ‖e‖ by
+  O(α² ‖δ‖²), the Maratos effect near the optimum), tried before α is halved. Where
+  the BFGS model is good (the body-input trident snake) about one rollout an iteration.
+* ``"sqp-feasible"``: every trial point λ + αδ is first corrected onto ‖e‖ ≤ tol by Newton
+  steps (so every accepted point is a plan), and accepted when φ is lower there: two or
+  three rollouts an iteration.
+* ``"gauss-newton"``: as ``sqp-feasible`` with H = 2 R(λ) at every iterate (the Hessian of
   λᵀRλ at fixed R: it leaves out how R moves with λ).
 * ``"flow"``: explicit Euler steps of the null-space flow of the issue,
   λ' = −J# e − (I − J# J) W⁻¹ ∇φ with the DC metric W = R and J# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹, of a
-  fixed step γ = ``flow_step`` (halved when φ does not drop). With W = R it is the SQP step
-  scaled: the Gauss–Newton step is the flow's Euler step of γ = ½.
+  fixed step γ = ``flow_step`` (halved when φ does not drop), each corrected onto tol. With
+  W = R it is the Gauss–Newton step scaled: that step is the flow's Euler step of γ = ½.
 
 All stop when the model's predicted decrease ½ δᵀ H δ of a full step is below
-``ftol`` · φ (a first-order point on K = y_d in the metric R), or after ``max_iterations``
-steps, or when no step length lowers φ. The comparison that chose the default is
-``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
+``ftol`` · φ (``"sqp"``: and ‖e‖ ≤ ``stop_error``), a first-order point on K = y_d; or
+after ``max_iterations`` steps; or when no step length lowers φ (the merit). The comparison
+that chose the default is ``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
 """
 
 from __future__ import annotations
@@ -41,8 +51,12 @@ from .rollout import Endogenous
 
 __all__ = ["METHODS", "OptimizeOptions", "minimize"]
 
-METHODS = ("sqp", "gauss-newton", "flow")
+METHODS = ("sqp", "sqp-feasible", "gauss-newton", "flow")
 """The methods of :func:`minimize` (the module docstring)."""
+
+ARMIJO = 1e-4
+"""``"sqp"``: the sufficient decrease m(λ + αδ) ≤ m(λ) + ARMIJO · α · Dm of the line search
+(Dm < 0: the merit's directional derivative along δ)."""
 
 
 @dataclass(frozen=True)
@@ -50,24 +64,28 @@ class OptimizeOptions:
     """Options of :func:`minimize`.
 
     Attributes:
-        method: "sqp" or "flow" (the module docstring).
+        method: one of :data:`METHODS` (the module docstring).
         mu: weight of the ``keep`` penalty costs in φ [cost units per penalty unit].
         max_iterations: most accepted steps.
         ftol: stop when the predicted decrease ½ δᵀ H δ ≤ ftol · φ.
+        stop_error: ``"sqp"``: stop only at ‖e‖ ≤ stop_error too [output units]; the last
+            point is then corrected to tol by Newton steps.
         flow_step: ``flow``: the Euler step γ.
         max_halvings: how often a step is halved before the optimisation stops.
-        inner_tol: the corrections between steps stop at ‖e‖ ≤ max(tol, inner_tol); the
-            last point is corrected to tol (0: every accepted point is within tol).
+        inner_tol: the feasible methods: the corrections between steps stop at
+            ‖e‖ ≤ max(tol, inner_tol); the last point is corrected to tol (0: every accepted
+            point is within tol).
         max_step: a step is shortened to ‖Δλ‖ ≤ max_step · max(‖λ‖, 1) before its line
             search (H₀ = 2R knows nothing of the penalties' curvature, and little of how R
             moves with λ: the first steps would be far too long).
-        max_newton: most Newton corrections after one step.
+        max_newton: most Newton corrections after one step (and at the end).
     """
 
     method: str = "sqp"
     mu: float = 1e3
     max_iterations: int = 200
     ftol: float = 1e-6
+    stop_error: float = 1e-6
     flow_step: float = 0.25
     max_halvings: int = 12
     max_step: float = 0.5
@@ -82,6 +100,9 @@ class OptimizeOptions:
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
                 raise ProblemError(name, x, "must be a finite number >= 0")
+        if not (isinstance(self.stop_error, (int, float)) and math.isfinite(self.stop_error)
+                and self.stop_error > 0):
+            raise ProblemError("stop_error", self.stop_error, "must be a finite number > 0")
         for name in ("max_iterations", "max_halvings", "max_newton"):
             x = getattr(self, name)
             if isinstance(x, bool) or not (isinstance(x, int) and x >= 1):
@@ -108,25 +129,30 @@ class _Point:
                 and bool(np.all(np.isfinite(self.grad))) and bool(np.all(np.isfinite(self.E.J))))
 
 
+def _kkt(H: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """The KKT matrix [H Jᵀ; J 0] ((s + r), (s + r))."""
+    r = J.shape[0]
+    return np.block([[H, J.T], [J, np.zeros((r, r))]])
+
+
 def _direction(method: str, p: _Point, H: np.ndarray | None):
     """(δ (s,), ν (r,) or None, the predicted decrease ½ δᵀ H δ of the full step).
 
     H: the SQP's Hessian (s, s); None: 2 R(λ) (Gauss–Newton and the flow's metric).
     """
     J, R, g, e = p.E.J, p.E.R, p.grad, p.e
-    s, r = R.shape[0], J.shape[0]
+    s = R.shape[0]
     if H is None:
         H = 2.0 * R
     if method != "flow":
-        kkt = np.block([[H, J.T], [J, np.zeros((r, r))]])
-        sol = np.linalg.solve(kkt, np.r_[-g, -e])
+        sol = np.linalg.solve(_kkt(H, J), np.r_[-g, -e])
         delta, nu = sol[:s], sol[s:]
         return delta, nu, 0.5 * float(delta @ H @ delta)
-    else:  # flow: −J# e − (I − J# J) R⁻¹ g, J# = R⁻¹Jᵀ(J R⁻¹ Jᵀ)⁻¹
-        RiJt = np.linalg.solve(R, J.T)
-        Jsharp = RiJt @ np.linalg.inv(J @ RiJt)
-        Rig = np.linalg.solve(R, g)
-        delta = -Jsharp @ e - (Rig - Jsharp @ (J @ Rig))
+    # flow: −J# e − (I − J# J) R⁻¹ g, J# = R⁻¹Jᵀ(J R⁻¹ Jᵀ)⁻¹
+    RiJt = np.linalg.solve(R, J.T)
+    Jsharp = RiJt @ np.linalg.inv(J @ RiJt)
+    Rig = np.linalg.solve(R, g)
+    delta = -Jsharp @ e - (Rig - Jsharp @ (J @ Rig))
     half = 0.5 * delta  # the Gauss–Newton SQP step
     return delta, None, 0.5 * float(half @ H @ half)
 
@@ -144,81 +170,129 @@ def _bfgs(H: np.ndarray, step: np.ndarray, y: np.ndarray) -> np.ndarray:
     return 0.5 * (H + H.T)
 
 
-def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
-             keep: Sequence[RunningCost] = (), options: OptimizeOptions | None = None):
-    """Lower ``cost`` (+ μ Σ ``keep``) among the λ with K(λ) = y_d, from a plan λ.
+class _Search:
+    """What every method shares: rollouts at λ (a :class:`_Point`), Newton corrections onto
+    K = y_d with the planner's inverse, the records in ctx's history."""
 
-    Args:
-        ctx: the planner's :class:`~dcji_pin.schemes.base.Continuation` (its rollout and grid,
-            its inverse for the Newton corrections, ``options.tol``, ``goal``).
-        lam: the plan λ (s,) on ctx's grid.
-        E: its rollout (only its K is read: the optimisation evaluates λ again).
-        cost: the running cost to lower.
-        keep: penalty costs to hold at zero (added as μ · Σ C_i).
-        options: :class:`OptimizeOptions` (default: SQP).
+    def __init__(self, ctx, costs: Sequence[RunningCost], opts: OptimizeOptions):
+        self.ctx, self.costs, self.opts = ctx, list(costs), opts
+        self.tol, self.goal = ctx.options.tol, ctx.goal
+        self.iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
 
-    Returns:
-        (λ, its rollout (K, J, R, trajectory, Ξ), report): ‖K(λ) − y_d‖ ≤ tol on ctx's grid;
-        the report {"objective", "before", "after", "iterations", "rollouts", "seconds",
-        "method", "objective_phi_before", "objective_phi_after", "stopped", "keep"}.
-        When no step lowers φ the given λ comes back (corrected onto tol if it was not).
+    def point(self, lam: np.ndarray) -> _Point:
+        cv = evaluate(self.ctx.rollout, lam, self.costs, gradient=True, metric=True)
+        return _Point(lam, cv, self.opts.mu, self.goal)
 
-    Raises:
-        ProblemError: bad options; IterationLimit-like failures of the first correction raise
-            :class:`~dcji_pin.errors.Diverged` from ctx.
-    """
-    opts = (options or OptimizeOptions()).validate()
-    t0 = time.perf_counter()
-    rollouts0 = ctx.rollouts
-    costs = [cost, *keep]
-    tol, goal = ctx.options.tol, ctx.goal
-    iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
+    def trial(self, lam: np.ndarray) -> _Point | None:
+        """The point at a trial λ; None when its rollout fails (a singular configuration)
+        or is not finite."""
+        try:
+            p = self.point(lam)
+        except DcjiError:
+            return None
+        return p if p.finite else None
 
-    def point(x: np.ndarray) -> _Point:
-        return _Point(x, evaluate(ctx.rollout, x, costs, gradient=True, metric=True),
-                      opts.mu, goal)
-
-    def correct(p: _Point, phi_max: float = math.inf, tol: float = tol) -> _Point | None:
+    def correct(self, p: _Point | None, phi_max: float = math.inf,
+                tol: float | None = None) -> _Point | None:
         """Newton steps of the planner's inverse until ‖e‖ ≤ tol; None when they fail: a
         non-finite point, φ above ``phi_max``, or ‖e‖ not halved by a step (out of
         Newton's quadratic range: a shorter step is cheaper than more corrections)."""
-        for _ in range(opts.max_newton):
-            if not p.finite or p.phi > phi_max:
+        tol = self.tol if tol is None else tol
+        for _ in range(self.opts.max_newton):
+            if p is None or not p.finite or p.phi > phi_max:
                 return None
             if p.err <= tol:
                 return p
             try:
-                res = ctx.sharp(p.E, iteration)
+                res = self.ctx.sharp(p.E, self.iteration)
             except DcjiError:
                 return None
-            q = point(p.lam - res.Jsharp @ p.e)
-            if not (q.err < 0.5 * p.err or q.err <= tol):
+            q = self.trial(p.lam - res.Jsharp @ p.e)
+            if q is None or not (q.err < 0.5 * p.err or q.err <= tol):
                 return None
             p = q
-        return p if p.finite and p.err <= tol else None
+        return p if p is not None and p.finite and p.err <= tol else None
 
-    start = correct(point(np.asarray(lam, dtype=float).copy()))
-    if start is None:
-        raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
-                           "Newton steps did not bring it there")
-    p = exact = start
-    inner = max(tol, opts.inner_tol)
-    before, phi_before = p.cost, p.phi
-    step = opts.flow_step if opts.method == "flow" else 1.0
-    H = None
-    if opts.method == "sqp":
-        H = 2.0 * p.E.R
+    def record(self, k: int, p: _Point, alpha: float) -> None:
+        self.ctx.record(self.iteration + k, p.err, p.lam, alpha, speed_max=p.E.speed_max)
+
+
+def _max_alpha(opts: OptimizeOptions, p: _Point, delta: np.ndarray, step: float) -> float:
+    """The first step length: ``step``, shortened to ‖αδ‖ ≤ max_step · max(‖λ‖, 1)."""
+    return min(step, opts.max_step * max(float(np.linalg.norm(p.lam)), 1.0)
+               / max(float(np.linalg.norm(delta)), 1e-300))
+
+
+def _merit_sqp(search: _Search, p: _Point):
+    """``"sqp"``: BFGS SQP on the merit m = φ + ρ‖e‖ (the module docstring).
+
+    Returns (the last point, the last point within tol, iterations, why it stopped)."""
+    opts, tol = search.opts, search.tol
+    s = p.lam.size
+    H = 2.0 * p.E.R
+    rho = 0.0
+    exact = p if p.err <= tol else None
     iterations, stopped = 0, "max_iterations"
     while iterations < opts.max_iterations:
-        delta, nu, predicted = _direction(opts.method, p, H)
+        kkt = _kkt(H, p.E.J)
+        sol = np.linalg.solve(kkt, np.r_[-p.grad, -p.e])
+        delta, nu = sol[:s], sol[s:]
+        predicted = 0.5 * float(delta @ H @ delta)
+        if (predicted <= opts.ftol * max(abs(p.phi), 1e-300)
+                and p.err <= max(opts.stop_error, tol)):
+            stopped = "converged"
+            break
+        rho = max(rho, 2.0 * float(np.linalg.norm(nu)))
+        slope = float(p.grad @ delta) - rho * p.err  # Dm along δ (< 0)
+        merit0 = p.phi + rho * p.err
+        alpha = _max_alpha(opts, p, delta, 1.0)
+        accepted = None
+        for _ in range(opts.max_halvings):
+            bound = merit0 + ARMIJO * alpha * min(slope, 0.0)
+            trial = search.trial(p.lam + alpha * delta)
+            if trial is not None and trial.phi + rho * trial.err <= bound:
+                accepted = trial
+                break
+            if trial is not None:  # its second-order correction
+                hat = np.linalg.solve(kkt, np.r_[np.zeros(s), -trial.e])[:s]
+                soc = search.trial(trial.lam + hat)
+                if soc is not None and soc.phi + rho * soc.err <= bound:
+                    accepted = soc
+                    break
+            alpha *= 0.5
+        if accepted is None:
+            stopped = "no decrease"
+            break
+        y = accepted.grad - p.grad + (accepted.E.J - p.E.J).T @ nu  # ∇ₗL(λ₊, ν) − ∇ₗL(λ, ν)
+        H = _bfgs(H, accepted.lam - p.lam, y)
+        p = accepted
+        if p.err <= tol and (exact is None or p.phi < exact.phi):
+            exact = p
+        iterations += 1
+        search.record(iterations, p, alpha)
+    return p, exact, iterations, stopped
+
+
+def _feasible(search: _Search, p: _Point, method: str):
+    """``"sqp-feasible"``, ``"gauss-newton"``, ``"flow"``: every trial corrected onto K = y_d
+    (to ``inner_tol``), accepted when φ is lower there (the module docstring).
+
+    Returns (the last point, the last point within tol, iterations, why it stopped)."""
+    opts, tol = search.opts, search.tol
+    exact = p
+    inner = max(tol, opts.inner_tol)
+    step = opts.flow_step if method == "flow" else 1.0
+    H = 2.0 * p.E.R if method == "sqp-feasible" else None
+    iterations, stopped = 0, "max_iterations"
+    while iterations < opts.max_iterations:
+        delta, nu, predicted = _direction(method, p, H)
         if predicted <= opts.ftol * max(abs(p.phi), 1e-300):
             stopped = "converged"
             break
-        alpha = min(step, opts.max_step * max(float(np.linalg.norm(p.lam)), 1.0)
-                    / max(float(np.linalg.norm(delta)), 1e-300))
+        alpha = _max_alpha(opts, p, delta, step)
         accepted = None
         for _ in range(opts.max_halvings):
-            trial = correct(point(p.lam + alpha * delta), 2.0 * abs(p.phi), inner)
+            trial = search.correct(search.trial(p.lam + alpha * delta), 2.0 * abs(p.phi), inner)
             if trial is not None and trial.phi < p.phi:
                 accepted = trial
                 break
@@ -226,7 +300,7 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         if accepted is None:
             stopped = "no decrease"
             break
-        if opts.method == "flow":
+        if method == "flow":
             step = alpha  # the flow keeps its (halved) step
         else:
             step = min(1.0, 2.0 * alpha)  # the next line search starts near this one
@@ -237,11 +311,64 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         if p.err <= tol:
             exact = p
         iterations += 1
-        ctx.record(iteration + iterations, p.err, p.lam, alpha, speed_max=p.E.speed_max)
-    if p.err > tol:  # onto tol; if that fails, the last accepted point within tol
-        p = correct(p) or exact
-    report = {"objective": cost.name, "before": before, "after": p.cost,
-              "objective_phi_before": phi_before, "objective_phi_after": p.phi,
+        search.record(iterations, p, alpha)
+    return p, exact, iterations, stopped
+
+
+def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
+             keep: Sequence[RunningCost] = (), options: OptimizeOptions | None = None):
+    """Lower ``cost`` (+ μ Σ ``keep``) among the λ with K(λ) = y_d, from a plan λ.
+
+    Args:
+        ctx: the planner's :class:`~dcji_pin.schemes.base.Continuation` (its rollout and grid,
+            its inverse for the Newton corrections, ``options.tol``, ``goal``).
+        lam: the start λ (s,) on ctx's grid: a plan, or a point near K = y_d that Newton
+            steps of ctx's inverse bring there (``"sqp"`` also starts from further off).
+        E: its rollout (only its K is read: the optimisation evaluates λ again).
+        cost: the running cost to lower.
+        keep: penalty costs to hold at zero (added as μ · Σ C_i).
+        options: :class:`OptimizeOptions` (default: SQP).
+
+    Returns:
+        (λ, its rollout (K, J, R, trajectory, Ξ), report): ‖K(λ) − y_d‖ ≤ tol on ctx's grid;
+        the report {"objective", "before", "after", "iterations", "rollouts", "seconds",
+        "method", "objective_phi_before", "objective_phi_after", "stopped", "keep", "error",
+        "steps"} ("before": the cost at the start, or at its Newton correction when the
+        start was off K = y_d). When no step lowers φ the start comes back (corrected onto
+        tol if it was not).
+
+    Raises:
+        ProblemError: bad options, or the start is not on K = y_d and no Newton correction
+            brings it (or, for ``"sqp"``, the optimisation) there.
+    """
+    opts = (options or OptimizeOptions()).validate()
+    t0 = time.perf_counter()
+    rollouts0 = ctx.rollouts
+    search = _Search(ctx, [cost, *keep], opts)
+    tol = search.tol
+    first = search.trial(np.asarray(lam, dtype=float).copy())
+    if first is None:
+        raise ProblemError("lam", None, "the optimisation's start gives no finite rollout")
+    if opts.method == "sqp":
+        start = first if first.err <= tol else search.correct(first)
+        p, exact, iterations, stopped = _merit_sqp(search, first)
+        exact = exact if exact is not None else start
+    else:
+        start = search.correct(first)
+        if start is None:
+            raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
+                               "Newton steps did not bring it there")
+        p, exact, iterations, stopped = _feasible(search, start, opts.method)
+    if p.err > tol:  # onto tol; if that fails, the best point within tol
+        p = search.correct(p) or exact
+        if p is None:
+            raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
+                               "neither Newton steps nor the optimisation brought it there")
+    if start is not None and p.phi > start.phi:  # the corrected end costs more: keep the plan
+        p, stopped = start, "no decrease"
+    before = start if start is not None else first
+    report = {"objective": cost.name, "before": before.cost, "after": p.cost,
+              "objective_phi_before": before.phi, "objective_phi_after": p.phi,
               "iterations": iterations, "rollouts": ctx.rollouts - rollouts0,
               "seconds": time.perf_counter() - t0, "method": opts.method, "stopped": stopped,
               "keep": {c.name: float(v) for c, v in zip(keep, p.cv.values[1:], strict=True)},

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .errors import ProblemError
+from .functional import RunningCost
 from .inverses import make_inverse
 from .rollout import DEFAULT_STEPS
 
@@ -92,8 +93,11 @@ class PlannerOptions:
             ``steps`` RK4 steps (a rollout on a grid of N steps counts N / steps, so the
             budget bounds the time too); an alternative that needs more fails with
             RolloutBudget and the next one is tried.
-        optimize: None, or a running cost of :data:`OBJECTIVES` ("energy": E = ∫ uᵀ F(q) u dt)
-            to lower among the λ with K(λ) = y_d after the plan (:func:`dcji_pin.optimize.minimize`).
+        optimize: None; a running cost to lower among the λ with K(λ) = y_d after the plan
+            (:func:`dcji_pin.optimize.minimize`): the name of one of :data:`OBJECTIVES`
+            ("energy": E = ∫ uᵀ F(q) u dt), or a :class:`~dcji_pin.functional.RunningCost`
+            object (a :class:`~dcji_pin.functional.PythonCost` of your own, say; results.json
+            records it by name, :func:`~dcji_pin.functional.objective_to_json`).
     """
 
     inverse: str = "dc"
@@ -127,7 +131,7 @@ class PlannerOptions:
     seed: int = 0
     max_rollouts: int = 1500
     attempt_work: float = 600.0
-    optimize: str | None = None
+    optimize: str | RunningCost | None = None
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -135,9 +139,11 @@ class PlannerOptions:
             raise ProblemError("scheme", self.scheme, f"must be one of {', '.join(SCHEMES)}")
         if self.refine not in REFINE:
             raise ProblemError("refine", self.refine, f"must be one of {', '.join(REFINE)}")
-        if self.optimize is not None and self.optimize not in OBJECTIVES:
+        if not (self.optimize is None or isinstance(self.optimize, RunningCost)
+                or (isinstance(self.optimize, str) and self.optimize in OBJECTIVES)):
             raise ProblemError("optimize", self.optimize,
-                               f"must be None or one of {', '.join(OBJECTIVES)}")
+                               f"must be None, one of {', '.join(OBJECTIVES)} or a "
+                               f"dcji_pin.functional.RunningCost")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",

@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +16,7 @@ import numpy as np
 from .certify import Certificate, GridCheck
 from .errors import ResultError
 from .fields import FieldReader
+from .functional import objective_from_json, objective_to_json
 from .limits import LimitViolation
 from .options import PlannerOptions
 from .problem import Problem, model_reference
@@ -149,7 +150,8 @@ class PlanResult:
             "inputs": list(system.input_labels),
             "T": problem.basis.T,
             "basis": problem.basis.describe(),
-            "options": asdict(self.options),
+            "options": {**asdict(replace(self.options, optimize=None)),   # a cost by name
+                        "optimize": objective_to_json(self.options.optimize)},
             "events": list(self.events),
             "certification": self.certificate.to_dict(),
             "conditioning": dict(self.conditioning),
@@ -241,7 +243,10 @@ class PlanResult:
                 raise rd.fail(name, f"is {saved!r}, but certification.{name} is {value!r}")
         options = rd.typed(data, "", "options", dict, required=True)
         known = {f.name for f in fields(PlannerOptions)}
-        options = PlannerOptions(**{k: v for k, v in options.items() if k in known}).validate()
+        options = {k: v for k, v in options.items() if k in known}
+        if "optimize" in options:   # a user's cost comes back as a SavedCost, by name
+            options["optimize"] = objective_from_json(options["optimize"])
+        options = PlannerOptions(**options).validate()
         conditioning = rd.typed(data, "", "conditioning", dict, {})
         violations = [LimitViolation(**v) for v in rd.typed(data, "", "limit_violations", list, [])]
 

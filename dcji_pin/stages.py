@@ -6,7 +6,8 @@ the options name an objective (``PlannerOptions.optimize``), the plan λ* of the
 is moved along K(λ) = y_d:
 
 1. :func:`dcji_pin.state_constraints.enforce` drives every constraint's penalty to zero;
-2. :func:`dcji_pin.optimize.minimize` lowers the objective (energy), holding the penalties
+2. :func:`dcji_pin.optimize.minimize` lowers the objective (:func:`objective`: the energy,
+   or a user's :class:`~dcji_pin.functional.RunningCost`), holding the penalties
    near zero (``keep``, soft terms), and ``enforce`` runs once more when there are
    constraints, so the optimised plan meets them as the stage asks;
 3. :func:`dcji_pin.certify.certify` certifies the end point on the continuous system again
@@ -23,17 +24,30 @@ from collections.abc import Callable
 import numpy as np
 
 from .certify import Certificate, certify
-from .functional import Energy, RunningCost
+from .errors import ProblemError
+from .functional import Energy, RunningCost, SavedCost
 from .optimize import minimize
 from .rollout import Endogenous
 from .schemes import Continuation
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
 
-__all__ = ["OBJECTIVE_COSTS", "check_constraints", "run_stages"]
+__all__ = ["OBJECTIVE_COSTS", "check_constraints", "objective", "run_stages"]
 
 OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy}
 """The running cost of each ``PlannerOptions.optimize`` name."""
+
+
+def objective(optimize: str | RunningCost) -> RunningCost:
+    """The running cost ``PlannerOptions.optimize`` names (:data:`OBJECTIVE_COSTS`) or is.
+
+    Raises:
+        ProblemError: a :class:`~dcji_pin.functional.SavedCost` (a user's cost read back from
+            results.json by name only), which cannot be evaluated.
+    """
+    if isinstance(optimize, SavedCost):
+        raise ProblemError("optimize", optimize.name, optimize.reason)
+    return OBJECTIVE_COSTS[optimize]() if isinstance(optimize, str) else optimize
 
 
 def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict):
@@ -43,7 +57,7 @@ def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict):
         lam, E, records["constraints"] = enforce(ctx, lam, E)
     if options.optimize is not None:
         keep = [Penalty(con) for con in build(problem)]
-        lam, E, records["objective"] = minimize(ctx, lam, E, OBJECTIVE_COSTS[options.optimize](),
+        lam, E, records["objective"] = minimize(ctx, lam, E, objective(options.optimize),
                                                 keep=keep)
         if problem.has_state_constraints:   # the optimiser holds them only as soft penalties
             lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)

@@ -172,9 +172,34 @@ def test_options_are_checked():
         OptimizeOptions(mu=-1.0).validate()
     with pytest.raises(ProblemError, match="max_iterations"):
         OptimizeOptions(max_iterations=0).validate()
+    with pytest.raises(ProblemError, match="stop_error"):
+        OptimizeOptions(stop_error=0.0).validate()
     with pytest.raises(ProblemError, match="optimize"):
         PlannerOptions(optimize="time").validate()
+    with pytest.raises(ProblemError, match="RunningCost"):
+        PlannerOptions(optimize=len).validate()
     assert PlannerOptions(optimize="energy").validate().optimize == "energy"
+    cost = PythonCost("c", l=lambda t, c, q, u: 0.0)
+    assert PlannerOptions(optimize=cost).validate().optimize is cost
+
+
+def test_sqp_from_off_the_goal_returns_a_plan_of_lower_energy():
+    """The merit SQP may start off K = y_d (here ‖e‖ ~ 1e-2): it returns λ within tol on a
+    fresh rollout, at the optimum of the start on the goal."""
+    problem = paper_problem("trident_snake_body")
+    options = PlannerOptions()
+    result = plan(problem, options)
+    ctx, _ = context(problem, options, result)
+    off = result.lam + 0.02 * np.random.default_rng(3).standard_normal(result.lam.size)
+    rollout = Rollout(problem.system, problem.basis, problem.c0, result.steps)
+    assert np.linalg.norm(rollout.K(off) - problem.goal) > 1e-3
+    lam, _, report = minimize(ctx, off, ctx.evaluate(off, 0), Energy())
+    assert report["stopped"] == "converged"
+    assert np.linalg.norm(rollout.K(lam) - problem.goal) <= options.tol
+    _, _, reference = minimize(*context(problem, options, result)[:1], result.lam,
+                               ctx.evaluate(result.lam, 0), Energy())
+    assert report["after"] == pytest.approx(reference["after"], rel=1e-5)
+    assert independent_energy(problem, lam) < independent_energy(problem, result.lam)
 
 
 def test_the_docs_example_runs(tmp_path):

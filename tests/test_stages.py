@@ -15,7 +15,8 @@ import pytest
 from independent import end_point_error, integrate
 
 import dcji_pin
-from dcji_pin.errors import ConstraintViolation
+from dcji_pin.errors import ConstraintViolation, ProblemError
+from dcji_pin.functional import Energy, PythonCost, SavedCost
 from dcji_pin.obstacles import Circle
 from dcji_pin.planner import PlannerOptions, Problem, plan
 from dcji_pin.results import RESULTS_FILE, load_result, save_plan
@@ -130,3 +131,53 @@ def test_optimize_energy_among_obstacles_keeps_clear_on_the_real_motion(diff_dri
     assert best.stages["objective"]["after"] < best.stages["objective"]["before"]
     assert _own_clearance(problem, best.lam) >= -1e-9
     assert end_point_error(best) < 1e-6
+
+
+WEIGHTS = np.array([1.0, 10.0])
+"""The weights of the inputs in the user's cost ∫ uᵀ diag(WEIGHTS) u dt (the DCJI plan does
+not know them)."""
+
+
+def _own_effort(problem, lam) -> float:
+    """∫ uᵀ diag(WEIGHTS) u dt of u(t) = P(t) λ by composite Simpson on 2001 nodes (no
+    rollout)."""
+    t = np.linspace(0.0, problem.basis.T, 2001)
+    f = np.array([float(u @ (WEIGHTS * u)) for u in (problem.basis.u(lam, ti) for ti in t)])
+    w = np.full(t.size, 2.0)
+    w[1:-1:2], w[0], w[-1] = 4.0, 1.0, 1.0
+    return float((t[1] - t[0]) / 3.0 * w @ f)
+
+
+def _effort() -> PythonCost:
+    return PythonCost("effort", l=lambda t, c, q, u: float(u @ (WEIGHTS * u)),
+                      l_u=lambda t, c, q, u: 2 * WEIGHTS * u)
+
+
+def test_a_users_cost_through_plan_lowers_it_and_keeps_the_end_point(diff_drive):
+    problem = Problem.from_system(diff_drive, goal=(0.4, 0.2, 0.3))
+    plain = plan(problem)
+    best = plan(problem, PlannerOptions(optimize=_effort()))
+    record = best.stages["objective"]
+    assert record["objective"] == "effort" and record["after"] < record["before"]
+    own_plain, own_best = _own_effort(problem, plain.lam), _own_effort(problem, best.lam)
+    assert own_best < 0.95 * own_plain                          # by the test's own quadrature
+    assert record["after"] == pytest.approx(own_best, rel=1e-4)
+    assert best.success and end_point_error(best) < 1e-6       # the test's own integration
+
+
+def test_a_users_cost_is_saved_by_name_and_comes_back_as_such(diff_drive, tmp_path):
+    problem = Problem.from_system(diff_drive, goal=(0.4, 0.2, 0.3))
+    best = plan(problem, PlannerOptions(optimize=_effort()))
+    folder = save_plan(best, tmp_path / "r", plots=False)
+    data = json.loads((folder / RESULTS_FILE).read_text())
+    assert data["options"]["optimize"] == {"name": "effort",
+                                           "class": "dcji_pin.functional.PythonCost"}
+    loaded = load_result(folder)
+    assert loaded.options.optimize == SavedCost("effort", "dcji_pin.functional.PythonCost")
+    assert loaded.to_dict()["options"] == data["options"]
+    assert loaded.lam.tobytes() == best.lam.tobytes()
+    with pytest.raises(ProblemError, match="effort.*by name only"):
+        plan(problem, loaded.options)                           # a saved cost has no code
+    energy = plan(problem, PlannerOptions(optimize=Energy()))
+    folder = save_plan(energy, tmp_path / "e", plots=False)
+    assert isinstance(load_result(folder).options.optimize, Energy)   # rebuilt: built in
