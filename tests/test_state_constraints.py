@@ -424,12 +424,101 @@ def test_plan_keeps_the_constraints_and_the_end_point(diff_drive):
     assert result.stages["constraints"]["iterations"] >= 1
 
 
-def test_plan_fails_explicitly_when_only_a_singularity_would_do():
-    problem = Problem.from_system(dcji_pin.load("trident_snake_joint"), joint_limits=True)
+def _urdf_limits(system) -> dict[str, tuple[float, float]]:
+    """{joint: (lower, upper)} read from the URDF's <limit> tags (not the planner's parse)."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(system.spec.robot.urdf).getroot()
+    return {j.get("name"): (float(j.find("limit").get("lower")),
+                            float(j.find("limit").get("upper")))
+            for j in root.iter("joint") if j.get("type") in ("revolute", "prismatic")}
+
+
+@pytest.fixture(scope="module")
+def joint_inputs():
+    return dcji_pin.load("trident_snake_joint")
+
+
+def _joint_extremes(problem, lam) -> dict[str, tuple[float, float]]:
+    _, C, _ = _motion(problem, lam)
+    robot = problem.system.robot
+    return {name: (float(C[:, robot.coordinate_index(name)].min()),
+                   float(C[:, robot.coordinate_index(name)].max()))
+            for name in _urdf_limits(problem.system)}
+
+
+def test_joint_inputs_keep_their_limits_on_the_paper_goal(joint_inputs):
+    """The paper's Table 2 model and goal (0.5, 0.5, π) within the URDF's joint limits: the
+    plain plan folds link 2 to φ2 ≈ −4.8 rad, beyond −π; the planned motion keeps every joint
+    inside on the tests' own integration (eq. 44 by DOP853), with the end point certified."""
+    problem = Problem.from_system(joint_inputs, joint_limits=True)
+    limits = _urdf_limits(joint_inputs)
+    plain = _joint_extremes(problem, plan(_plain(problem)).lam)
+    assert plain["joint_2"][0] < limits["joint_2"][0] - 1.0  # the shortcut the limits forbid
+    result = plan(problem)
+    assert result.success
+    assert result.stages["constraints"]["singular_keep"] > 0  # the second pass did it
+    for name, (lo, hi) in _joint_extremes(problem, result.lam).items():
+        assert lo >= limits[name][0] and hi <= limits[name][1], name
+    assert _end_error(problem, result.lam) < result.options.tol_continuous
+
+
+def test_without_the_singularity_penalty_the_stage_stops_at_the_guard(joint_inputs):
+    """singular_keep = 0: the stage drives the motion toward a singular configuration until
+    the σ guard (sigma_factor) stops it, and says so."""
+    problem = Problem.from_system(joint_inputs, joint_limits=True)
     with pytest.raises(ConstraintViolation) as info:
-        plan(problem)
+        _constrained(problem, singular_keep=0.0)
     assert info.value.constraint.startswith("joint_2 lower limit")
-    assert info.value.worst < 0.0
+    assert info.value.worst < 0.0 and "σ_min of [A; S]" in info.value.reason
+
+
+def test_sigma_min_vanishes_where_eq_44_is_singular(joint_inputs):
+    """σ_min(N(q)) is zero where the paper's a(φ) of eq. (44) is (φ1 = φ2 = φ3 = π: the
+    wheels fold onto the body's centre), positive at the start."""
+    from dcji_pin.reference import trident_snake as ts
+    from dcji_pin.state_constraints.singular import sigma_min
+
+    robot = joint_inputs.robot
+    folded = np.array([0.2, -0.1, 0.3, np.pi, np.pi, np.pi])
+    assert ts.a_phi(folded) == pytest.approx(0.0, abs=1e-9)
+    assert sigma_min(joint_inputs, ts.model_q_from_paper(robot, folded)) < 1e-9
+    assert sigma_min(joint_inputs, ts.model_q_from_paper(robot, np.zeros(6))) > 0.1
+
+
+def test_sigma_gradient_against_central_differences(joint_inputs):
+    from dcji_pin.state_constraints.singular import sigma_gradient, sigma_min
+
+    robot, h = joint_inputs.robot, 1e-6
+    for c in np.random.default_rng(5).uniform(-2.5, 2.5, (4, joint_inputs.nv)):
+        s, grad = sigma_gradient(joint_inputs, c)
+        fd = np.array([(sigma_min(joint_inputs, robot.q_from_coordinates(c + h * e))
+                        - sigma_min(joint_inputs, robot.q_from_coordinates(c - h * e)))
+                       / (2 * h) for e in np.eye(joint_inputs.nv)])
+        assert s == pytest.approx(sigma_min(joint_inputs, robot.q_from_coordinates(c)))
+        np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
+
+
+def test_singularity_penalty_gradient_against_differences(joint_inputs):
+    """∇z(λ) of the singularity penalty through the RK4 sensitivities, against central
+    differences, at the plain plan of the paper's goal (σ_min small on part of the motion)."""
+    from dcji_pin.state_constraints.singular import SingularityPenalty, sigma_min
+
+    problem = Problem.from_system(joint_inputs)
+    lam = plan(problem).lam
+    rollout = Rollout(joint_inputs, problem.basis, problem.c0, steps=40)
+    traj = rollout.evaluate(lam, jacobian=False, metric=False, trajectory=True).trajectory
+    sig = [sigma_min(joint_inputs, joint_inputs.robot.q_from_coordinates(c)) for c in traj.c]
+    pen = [SingularityPenalty(1.5 * min(sig))]  # active where σ < 3 σ_min
+    cv = fn.evaluate(rollout, lam, pen)
+    assert cv.values[0] > 0
+    h = 1e-6
+    for k in range(rollout.s):
+        d = np.zeros(rollout.s)
+        d[k] = h
+        fd = (fn.evaluate(rollout, lam + d, pen, gradient=False).values
+              - fn.evaluate(rollout, lam - d, pen, gradient=False).values) / (2 * h)
+        np.testing.assert_allclose(cv.gradient[:, k], fd, rtol=1e-4, atol=1e-9)
 
 
 def test_cli_plan_writes_the_constraints(tmp_path, capsys):

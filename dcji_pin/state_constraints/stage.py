@@ -41,9 +41,17 @@ accepted step up to ``overshoot`` and halving on each rejected trial. A trial is
 when C drops (or every check passes), ‖e‖ stays below
 max(``error_cap`` · max(‖e0‖, 1e-3), ‖e‖) and the smallest σ_min of N(q) = [A; S] over the
 rollout's stages above ``sigma_factor`` times the plain plan's (a motion pushed toward a
-singular configuration, where the RK4 map and the continuous motion part ways: the trident
-snake with joint inputs, asked to keep its joint limits on the paper's goal, goes there);
-each trial is one rollout (K, J, R, the nodes' Ξ and the costs).
+singular configuration, where the RK4 map and the continuous motion part ways); each trial
+is one rollout (K, J, R, the nodes' Ξ and the costs). When no trial passes and ‖e‖ ≥ tol,
+the task part alone (a Newton step toward K = y_d) is taken if it halves ‖e‖: the next
+constraint step starts from nearer the manifold K = y_d.
+
+**Away from singular configurations.** When the σ guard is what stopped the stage (it
+rejected a trial of the step that failed), the stage runs again from the plain plan with
+one more penalty, :class:`~.singular.SingularityPenalty`: σ_min(N(q(t))) kept above
+``singular_keep`` times the plain plan's, so that the steps slide along the singular set
+instead of into it. The trident snake with joint inputs, asked to keep its joint limits on
+the paper's goal, needs it: the first pass drives σ_min from 0.015 to the guard.
 
 **Margins.** The penalties ask for s ≥ ``factor`` · σ (capped by the start's slack, which no
 λ changes), the stopping test for s ≥ σ at the nodes: since a violation of the doubled
@@ -62,6 +70,7 @@ import numpy as np
 from ..errors import ConstraintViolation, ProblemError
 from ..functional import values_of
 from .report import check_feasible, worst
+from .singular import SingularityPenalty
 from .terms import Penalty, build
 
 __all__ = ["METHODS", "EnforceOptions", "enforce"]
@@ -89,6 +98,10 @@ class EnforceOptions:
             rollout's stages below sigma_factor times the plain plan's (a motion driven
             toward a singular configuration of the system, where the RK4 map and the
             continuous motion part ways).
+        singular_keep: one more penalty keeps σ_min of N(q) at the nodes above
+            singular_keep times the plain plan's (asking for ``factor`` times that):
+            :class:`~.singular.SingularityPenalty`, so that a step slides along the
+            singular set rather than stopping at the guard above; 0: none.
     """
 
     method: str = "imbalanced"
@@ -100,6 +113,7 @@ class EnforceOptions:
     backtracks: int = 12
     error_cap: float = 0.1
     sigma_factor: float = 0.1
+    singular_keep: float = 0.25
 
     def validate(self) -> EnforceOptions:
         """Check the fields; ProblemError naming the field."""
@@ -113,8 +127,10 @@ class EnforceOptions:
                 raise ProblemError(name, x, "must be a finite number > 0")
         if self.factor < 1:
             raise ProblemError("factor", self.factor, "must be >= 1")
-        if not (math.isfinite(self.damping) and self.damping >= 0):
-            raise ProblemError("damping", self.damping, "must be a finite number >= 0")
+        for name in ("damping", "singular_keep"):
+            x = getattr(self, name)
+            if not (math.isfinite(x) and x >= 0):
+                raise ProblemError(name, x, "must be a finite number >= 0")
         for name in ("max_iterations", "backtracks"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
                 raise ProblemError(name, getattr(self, name), "must be an integer >= 1")
@@ -135,8 +151,7 @@ class _State:
             return
         # σ_min of N(q) = [A; S] over the stages (the tape is the next rollout's after this)
         self.sigma = float(np.linalg.svd(rollout.tape.rows, compute_uv=False)[:, -1].min())
-        cv = values_of(rollout, E, penalties)
-        self.z, self.Z = cv.values, cv.gradient
+        self.costs(rollout, penalties)
         self.e = E.K - ctx.problem.goal
         self.err = float(np.linalg.norm(self.e))
         traj = E.trajectory
@@ -144,6 +159,11 @@ class _State:
         self.worst = worst(ctx.problem, constraints, traj.t, traj.c, q, traj.u)
         self.held = all(s >= con.required for (s, _), con in zip(self.worst, constraints,
                                                                   strict=True))
+
+    def costs(self, rollout, penalties) -> None:
+        """z_i (k,) and ∇z_i (k, s) of the penalties on this rollout."""
+        cv = values_of(rollout, self.E, penalties)
+        self.z, self.Z = cv.values, cv.gradient
 
     def merit(self) -> float:
         return float(np.sum(self.z)) if self.finite else math.inf
@@ -209,6 +229,11 @@ def _nullspace_parts(st: _State, W: np.ndarray):
 def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
     """Drive every constraint penalty of ``ctx.problem`` to zero with K(λ) = y_d kept.
 
+    The stage runs with the constraints' penalties; when it stops because its σ guard
+    rejected the steps (the motion driven toward a singular configuration), it runs again
+    from ``lam`` with one more penalty that keeps the motion away from the singular set
+    (``singular_keep``, :class:`~.singular.SingularityPenalty`).
+
     Args:
         ctx: the planner's :class:`~dcji_pin.schemes.base.Continuation` (its rollout's grid
             is the one the plain plan ended on).
@@ -219,7 +244,9 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
     Returns:
         (λ, its rollout :class:`~dcji_pin.rollout.Endogenous` with K, J (and R with the DC
         inverse), the stage's record: ``method``, ``iterations``, ``rollouts``,
-        ``seconds``, ``initial`` and ``final`` worst slack per constraint on the nodes).
+        ``seconds``, ``initial`` and ``final`` worst slack per constraint on the nodes,
+        ``singular_keep``: the σ_min that the singularity penalty kept, or 0 when the stage
+        did without it).
 
     Raises:
         ConstraintViolation: infeasible up front (:func:`check_feasible`), or the stage
@@ -235,7 +262,7 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
         if E is None:
             E = ctx.rollout.evaluate(lam, jacobian=True, metric=metric)
         return lam, E, {"method": opt.method, "iterations": 0, "rollouts": 0,
-                        "seconds": 0.0, "initial": {}, "final": {}}
+                        "seconds": 0.0, "initial": {}, "final": {}, "singular_keep": 0.0}
     # the start's slack caps the required slack: no λ changes the state at t = 0
     c0, q0 = problem.c0[None, :], problem.system.robot.q_from_coordinates(problem.c0)[None, :]
     penalties = []
@@ -246,9 +273,61 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
                                  np.zeros((1, problem.system.m)), derivatives=False)[0][0])
             factor = max(1.0, min(opt.factor, s0 / con.required))
         penalties.append(Penalty(con, factor))
-    st = _State(ctx, np.asarray(lam, dtype=float), penalties, constraints, metric)
+    lam = np.asarray(lam, dtype=float)
+    try:
+        lam, st, accepted, initial, keep = _run(ctx, lam, penalties, constraints, opt,
+                                                metric, singular=False)
+    except _GuardStop as stop:
+        if opt.singular_keep <= 0:
+            raise stop.error from None
+        ctx.events.append(f"{stop.error.reason} (worst slack {stop.error.worst:.4g}); again "
+                          f"from the plain plan, keeping σ_min of [A; S] above "
+                          f"{opt.singular_keep:g} × the plain plan's")
+        try:
+            lam, st, accepted, initial, keep = _run(ctx, lam, penalties, constraints, opt,
+                                                    metric, singular=True)
+        except ConstraintViolation as again:
+            raise ConstraintViolation(again.constraint, again.worst, again.t,
+                                      f"{again.reason}; the first pass without the "
+                                      f"singularity penalty: {stop.error.reason} (worst slack "
+                                      f"{stop.error.worst:.4g})", again.result) from None
+    final = [s for s, _ in st.worst]
+    ctx.events.append(f"constraint stage ({opt.method}): {accepted} steps, "
+                      f"{ctx.rollouts - rollouts0} rollouts; smallest slack "
+                      f"{min(initial):.4g} -> {min(final):.4g}")
+    record = {"method": opt.method, "iterations": accepted,
+              "rollouts": ctx.rollouts - rollouts0, "seconds": time.perf_counter() - t0,
+              "initial": {con.name: s for con, s in zip(constraints, initial, strict=True)},
+              "final": {con.name: s for con, s in zip(constraints, final, strict=True)},
+              "singular_keep": keep}
+    return st.lam, st.E, record
+
+
+class _GuardStop(Exception):
+    """A pass of the stage stopped by its σ guard; ``error``: the ConstraintViolation."""
+
+    def __init__(self, error: ConstraintViolation):
+        super().__init__(str(error))
+        self.error = error
+
+
+def _run(ctx, lam, penalties, constraints, opt: EnforceOptions, metric: bool,
+         singular: bool):
+    """One pass of the stage from λ; returns (λ, its state, accepted steps, the initial worst
+    slacks, the singularity penalty's σ_req or 0).
+
+    Raises:
+        _GuardStop: the σ guard stopped it (without the singularity penalty).
+        ConstraintViolation: any other failure.
+    """
+    st = _State(ctx, lam, penalties, constraints, metric)
     initial = [s for s, _ in st.worst]
     sigma_floor = opt.sigma_factor * st.sigma
+    keep = 0.0
+    if singular and math.isfinite(st.sigma) and st.sigma > 0:
+        keep = opt.singular_keep * st.sigma
+        penalties = [*penalties, SingularityPenalty(keep, opt.factor)]
+        st.costs(ctx.rollout, penalties)
     tol = ctx.options.tol
     e_cap = opt.error_cap * max(ctx.e0_norm if math.isfinite(ctx.e0_norm) else 1.0, 1e-3)
     iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
@@ -264,13 +343,14 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
             task, dz = _nullspace_parts(st, W)
         if st.held or not np.any(st.z > 0):
             dz = np.zeros_like(dz)  # the constraints hold: only the end point to correct
-        w, t_scale = min(opt.overshoot, 2.0 * omega), 1.0
+        w, t_scale, guarded = min(opt.overshoot, 2.0 * omega), 1.0, False
         for _ in range(opt.backtracks + 1):
             dlam = t_scale * task + w * dz
             trial = _State(ctx, ctx.step(st.lam, dlam, iteration), penalties, constraints,
                            metric)
-            ok = trial.finite and trial.err <= max(e_cap, st.err) and not (
-                trial.sigma < sigma_floor) and (
+            singular_trial = trial.finite and trial.sigma < sigma_floor
+            guarded = guarded or singular_trial
+            ok = trial.finite and trial.err <= max(e_cap, st.err) and not singular_trial and (
                 trial.held or trial.merit() < st.merit() or st.held)
             if ok:
                 break
@@ -278,25 +358,35 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
             if st.held or not np.any(dz):
                 t_scale *= 0.5
         else:
-            _fail(ctx, st, constraints, f"the constraint stage ({opt.method}) found no "
-                                        f"step that lowers the penalties (with ‖e‖ below "
-                                        f"{max(e_cap, st.err):.1e} and σ_min of [A; S] above "
-                                        f"{sigma_floor:.3g}, {opt.sigma_factor:g} × the plain "
-                                        f"plan's)")
+            trial = _restore(ctx, st, task, iteration, penalties, constraints, metric,
+                             sigma_floor) if np.any(dz) and st.err >= tol else None
+            if trial is None:
+                reason = (f"the constraint stage ({opt.method}) found no step that lowers the "
+                          f"penalties (with ‖e‖ below {max(e_cap, st.err):.1e} and σ_min of "
+                          f"[A; S] above {sigma_floor:.3g}, {opt.sigma_factor:g} × the plain "
+                          f"plan's)")
+                if guarded and not singular:
+                    try:
+                        _fail(ctx, st, constraints, reason)
+                    except ConstraintViolation as exc:
+                        raise _GuardStop(exc) from None
+                _fail(ctx, st, constraints, reason)
+            w = 0.5  # the next constraint step starts again from ω = 1
         omega = w if np.any(dz) else omega
         st = trial
         accepted += 1
         ctx.record(iteration, st.err, st.lam, w, speed_max=st.E.speed_max)
         iteration += 1
-    final = [s for s, _ in st.worst]
-    ctx.events.append(f"constraint stage ({opt.method}): {accepted} steps, "
-                      f"{ctx.rollouts - rollouts0} rollouts; smallest slack "
-                      f"{min(initial):.4g} -> {min(final):.4g}")
-    record = {"method": opt.method, "iterations": accepted,
-              "rollouts": ctx.rollouts - rollouts0, "seconds": time.perf_counter() - t0,
-              "initial": {con.name: s for con, s in zip(constraints, initial, strict=True)},
-              "final": {con.name: s for con, s in zip(constraints, final, strict=True)}}
-    return st.lam, st.E, record
+    return st.lam, st, accepted, initial, keep
+
+
+def _restore(ctx, st: _State, task, iteration, penalties, constraints, metric, sigma_floor):
+    """The task part alone (a Newton step toward K = y_d), when no trial lowered the
+    penalties: accepted when it halves ‖e‖ within the σ guard, else None."""
+    trial = _State(ctx, ctx.step(st.lam, task, iteration), penalties, constraints, metric)
+    if trial.finite and trial.err <= 0.5 * st.err and not trial.sigma < sigma_floor:
+        return trial
+    return None
 
 
 def _fail(ctx, st: _State, constraints, reason: str):
