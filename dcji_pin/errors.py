@@ -11,6 +11,7 @@ what went wrong without parsing a message.
     │   ├── URDFError              missing or malformed URDF (path, reason)
     │   ├── ModelFileError         bad TOML model file (path, key, reason)
     │   ├── FrameNotFound          unknown frame (name, valid frames)
+    │   │   └── OptionFrameNotFound  ... named by a CLI option (option, words, occurrence)
     │   ├── JointNotFound          unknown joint (name, valid joints)
     │   ├── RobotDataMissing       example-robot-data file not found (package, path)
     │   ├── UnsupportedJoint       a joint dcji-pin cannot plan with (joint, kind, hint)
@@ -57,6 +58,7 @@ __all__ = [
     "ModelError",
     "ModelFileError",
     "NonholonomicSystemError",
+    "OptionFrameNotFound",
     "PlanningError",
     "ProblemError",
     "ResultError",
@@ -220,6 +222,27 @@ class DerivativeMismatch(ModelError):
             f"{what} disagrees with central differences at q = {_fmt_q(q)}: "
             f"max |error| = {self.error:.3e} > {self.tol:.1e}"
         )
+
+
+class OptionFrameNotFound(FrameNotFound):
+    """A frame named by a command-line option is not in the model.
+
+    Attributes:
+        name, frames: as :class:`FrameNotFound` (the name asked for, the valid names).
+        option: the option, e.g. "--clearance-frame".
+        words: the option's arguments as given, e.g. ("wheel_9", "0.02").
+        occurrence: which use of a repeatable option it is (1, 2, ...).
+    """
+
+    def __init__(self, name: str, frames: Sequence[str], option: str,
+                 words: Sequence[str] = (), occurrence: int = 1):
+        super().__init__(name, frames)
+        self.option = option
+        self.words = tuple(words)
+        self.occurrence = int(occurrence)
+        given = " ".join((option, *self.words))
+        self.args = (f"option {given} (use {self.occurrence}): frame '{name}' not found; "
+                     f"valid frames: {', '.join(self.frames)}",)
 
 
 class NonholonomicSystemError(DcjiError):

@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from .basis import Basis, make_basis
-from .errors import ProblemError
+from .errors import FrameNotFound, ProblemError
 from .limits import joint_limits as urdf_joint_limits
 from .obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 from .spec import BasisSpec, bundled_models
 from .system import System
 
-__all__ = ["DEFAULT_MARGIN", "Problem", "model_reference"]
+__all__ = ["DEFAULT_MARGIN", "Problem", "clearance_frame_names", "model_reference"]
 
 DEFAULT_MARGIN = 0.02
 """The constraints' default margin: 0.02 m of clearance, 0.02 rad (or m) from a joint limit,
@@ -159,6 +159,7 @@ def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limi
     out_obstacles = []
     for o in obstacles:
         out_obstacles.append(o if isinstance(o, (Circle, Polygon)) else obstacle_from_dict(o))
+    from_file = frames is None and spec is not None and bool(spec.clearance_frames)
     if frames is None:
         frames = (spec.clearance_frames if spec is not None else ()) or ()
     out_frames = []
@@ -182,13 +183,16 @@ def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limi
     if out_obstacles and not out_frames:
         raise ProblemError("clearance_frames", [], "the robot has no planar base: name the "
                            "frames that keep clear of the obstacles")
-    for f in out_frames:
-        if f.frame == BASE_FRAME:
-            if not robot.has_planar_base and not robot.model.existFrame(BASE_FRAME):
-                raise ProblemError("clearance_frames", f.frame, "the robot has no planar base: "
-                                   "name a frame")
-        else:
-            robot.frame_id(f.frame)  # FrameNotFound lists the valid frames
+    valid = clearance_frame_names(robot)
+    for i, f in enumerate(out_frames):
+        if f.frame == BASE_FRAME and BASE_FRAME not in valid:
+            raise ProblemError("clearance_frames", f.frame, "the robot has no planar base: "
+                               "name a frame")
+        if f.frame not in valid:
+            if from_file:
+                raise FrameNotFound(f.frame, valid, str(system.spec.path),
+                                    f"problem.clearance_frames[{i}].frame")
+            raise FrameNotFound(f.frame, valid)
     if margin is None:
         margin = spec.margin if spec is not None and spec.margin is not None else DEFAULT_MARGIN
     margin_a = _floats("margin", margin)
@@ -215,6 +219,15 @@ def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limi
     return (tuple(out_obstacles), tuple(out_frames), float(margin_a), bool(joint_limits),
             u_max)
 
+
+
+def clearance_frame_names(robot) -> list[str]:
+    """The names a :class:`~dcji_pin.obstacles.ClearanceFrame` may take on ``robot``:
+    ``"base"`` (with a planar base) and the model's frames."""
+    names = list(robot.frame_names)
+    if robot.has_planar_base and BASE_FRAME not in names:
+        names.insert(0, BASE_FRAME)
+    return names
 
 
 def _floats(field: str, value) -> np.ndarray:

@@ -448,8 +448,12 @@ def _read_state_constraints(rd: _Reader, t: dict):
     obstacles = []
     for i, o in enumerate(rd.typed(t, "problem", "obstacles", list, [])):
         key = f"problem.obstacles[{i}]"
-        if not isinstance(o, dict) or o.get("type") not in OBSTACLE_TYPES:
-            raise rd.fail(f"{key}.type", f"must be one of {', '.join(OBSTACLE_TYPES)}")
+        if not isinstance(o, dict):
+            raise rd.fail(key, f"expected a table with a type ({', '.join(OBSTACLE_TYPES)}), "
+                               f"got {type(o).__name__} {o!r}")
+        if o.get("type") not in OBSTACLE_TYPES:
+            got = f"got {o['type']!r}" if "type" in o else "but it is missing"
+            raise rd.fail(f"{key}.type", f"must be one of {', '.join(OBSTACLE_TYPES)}, {got}")
         rd.table(o, key, {"type", *OBSTACLE_TYPES[o["type"]]}, {"type", *OBSTACLE_TYPES[o["type"]]})
         numbers = dict(o)
         if o["type"] == "circle":
@@ -465,19 +469,22 @@ def _read_state_constraints(rd: _Reader, t: dict):
             numbers["vertices"] = verts
         try:
             obstacles.append(obstacle_from_dict(numbers))
-        except ProblemError as exc:
-            raise rd.fail(key, exc.reason) from None
+        except ProblemError as exc:  # the circle's radius or the polygon's vertices
+            field = "radius" if o["type"] == "circle" else "vertices"
+            raise rd.fail(f"{key}.{field}", f"{exc.reason}, got {exc.value!r}") from None
     frames = []
     for i, f in enumerate(rd.typed(t, "problem", "clearance_frames", list, [])):
         key = f"problem.clearance_frames[{i}]"
         rd.table(f, key, {"frame", "radius", "offset"}, {"frame"})
         offset = rd.vector(f, key, "offset", 3, required=False)
-        try:
-            frames.append(ClearanceFrame(rd.typed(f, key, "frame", str),
-                                         rd.number(f, key, "radius", 0.0),
-                                         (0.0, 0.0, 0.0) if offset is None else tuple(offset)))
-        except ProblemError as exc:
-            raise rd.fail(key, exc.reason) from None
+        frame = rd.typed(f, key, "frame", str)
+        if not frame:
+            raise rd.fail(f"{key}.frame", "expected a frame name, got ''")
+        radius = rd.number(f, key, "radius", 0.0)
+        if radius < 0:
+            raise rd.fail(f"{key}.radius", f"must be >= 0 [m], got {radius}")
+        frames.append(ClearanceFrame(frame, radius,
+                                     (0.0, 0.0, 0.0) if offset is None else tuple(offset)))
     margin = rd.number(t, "problem", "margin")
     if margin is not None and margin < 0:
         raise rd.fail("problem.margin", f"must be >= 0, got {margin}")

@@ -386,27 +386,77 @@ def test_model_file_keys(tmp_path):
     assert [c.kind for c in build(problem)] == ["clearance"] * 4 + ["input_bound"]
 
 
-@pytest.mark.parametrize(("lines", "tail", "key"), [
-    ("margin = -1", "", "problem.margin"),
-    ("u_max = [1, -2]", "", "problem.u_max[1]"),
-    ('clearance_frames = [{ frame = "base", radius = -0.1 }]', "", "problem.clearance_frames[0]"),
-    ('clearance_frames = [{ frame = "base", size = 1 }]', "", "problem.clearance_frames[0]"),
+@pytest.mark.parametrize(("lines", "tail", "key", "shown"), [
+    ("margin = -1", "", "problem.margin", "-1"),
+    ("u_max = [1, -2]", "", "problem.u_max[1]", "-2"),
+    ('clearance_frames = [{ frame = "base", radius = -0.1 }]', "",
+     "problem.clearance_frames[0].radius", "-0.1"),
+    ('clearance_frames = [{ frame = "base", size = 1 }]', "", "problem.clearance_frames[0]",
+     "size"),
     ("", '[[problem.obstacles]]\ntype = "circle"\ncenter = [0, 0]\nradius = 0\n',
-     "problem.obstacles[0]"),
-    ("", '[[problem.obstacles]]\ntype = "square"\n', "problem.obstacles[0].type"),
+     "problem.obstacles[0].radius", "got 0"),
+    ("", '[[problem.obstacles]]\ntype = "circle"\ncentre = [0, 0]\nradius = 0.1\n',
+     "problem.obstacles[0]", "centre"),
+    ("", '[[problem.obstacles]]\ntype = "square"\n', "problem.obstacles[0].type", "'square'"),
+    ("", '[[problem.obstacles]]\ncenter = [0, 0]\nradius = 0.1\n', "problem.obstacles[0].type",
+     "missing"),
     ("", '[[problem.obstacles]]\ntype = "polygon"\nvertices = [[0, 0], [1, 0], [2, 0]]\n',
-     "problem.obstacles[0]"),
+     "problem.obstacles[0].vertices", "[2.0, 0.0]"),
     ("", '[[problem.obstacles]]\ntype = "polygon"\nvertices = [[0, 0], [1, "a"], [2, 1]]\n',
-     "problem.obstacles[0].vertices[1]"),
+     "problem.obstacles[0].vertices[1]", "numbers"),
 ])
-def test_model_file_errors_name_the_key(tmp_path, lines, tail, key):
+def test_model_file_errors_name_the_key(tmp_path, lines, tail, key, shown):
     from dcji_pin.errors import ModelFileError
 
     path = _model_file(tmp_path, lines, tail)
     with pytest.raises(ModelFileError) as info:
         dcji_pin.load(path)
     assert info.value.key == key
-    assert str(path) in str(info.value)
+    assert str(path) in str(info.value) and f"[{key}]" in str(info.value)
+    assert shown in info.value.reason
+
+
+_CIRCLE = '[[problem.obstacles]]\ntype = "circle"\ncenter = [0.5, 0.5]\nradius = 0.1\n'
+
+
+def test_misspelt_clearance_frame_in_a_model_file_names_the_file_and_the_key(tmp_path):
+    path = _model_file(tmp_path, 'clearance_frames = [{ frame = "base", radius = 0.1 }, '
+                                 '{ frame = "left_whel", radius = 0.05 }]', _CIRCLE)
+    system = dcji_pin.load(path)
+    with pytest.raises(FrameNotFound) as info:
+        Problem.from_system(system)
+    err = info.value
+    assert (err.path, err.key, err.name) == (str(path), "problem.clearance_frames[1].frame",
+                                             "left_whel")
+    model = system.robot.model
+    assert set(err.frames) == {"base"} | {f.name for f in model.frames}
+    message = str(err)
+    assert str(path) in message and "[problem.clearance_frames[1].frame]" in message
+    assert "'left_whel'" in message and "left_wheel" in message
+    # the Python API names no model file for frames it was given
+    with pytest.raises(FrameNotFound) as info:
+        Problem.from_system(system, clearance_frames=[("left_whel", 0.05)])
+    assert info.value.path is None and "model file" not in str(info.value)
+    assert "base" in info.value.frames
+
+
+def test_misspelt_clearance_frame_on_the_command_line_names_the_option(tmp_path, capsys):
+    from dcji_pin.cli import main
+    from dcji_pin.cli.plan import problem_from_args
+    from dcji_pin.errors import OptionFrameNotFound
+
+    argv = ["diff_drive", "--obstacle", "circle", "0.5", "0.5", "0.1",
+            "--clearance-frame", "base", "0.1", "--clearance-frame", "left_whel", "0.05"]
+    with pytest.raises(OptionFrameNotFound) as info:
+        problem_from_args(build_args(argv))
+    err = info.value
+    assert (err.option, err.words, err.occurrence, err.name) == (
+        "--clearance-frame", ("left_whel", "0.05"), 2, "left_whel")
+    assert "left_wheel" in err.frames and "base" in err.frames
+    assert main(["plan", *argv, "--out", str(tmp_path / "r"), "--quiet", "--no-plots"]) == 2
+    stderr = capsys.readouterr().err
+    assert "--clearance-frame left_whel 0.05" in stderr and "'left_whel' not found" in stderr
+    assert "left_wheel" in stderr and "model file" not in stderr
 
 
 # ---------------------------------------------------------------- through plan()

@@ -22,7 +22,13 @@ import re
 import sys
 from pathlib import Path
 
-from ..errors import NonholonomicSystemError, PlanningError, ProblemError
+from ..errors import (
+    FrameNotFound,
+    NonholonomicSystemError,
+    OptionFrameNotFound,
+    PlanningError,
+    ProblemError,
+)
 from ..limits import format_violations
 from ..obstacles import Circle, Polygon
 from ..options import OBJECTIVES, REFINE, SCHEMES
@@ -204,6 +210,7 @@ def problem_from_args(args: argparse.Namespace):
     Raises:
         ModelError and subclasses: the model cannot be loaded.
         ProblemError: a value is out of range (named by its field).
+        OptionFrameNotFound: a ``--clearance-frame`` frame the robot does not have.
     """
     system = load(args.model)
     goal = None
@@ -228,8 +235,15 @@ def problem_from_args(args: argparse.Namespace):
         constraints["joint_limits"] = True
     if getattr(args, "u_max", None):
         constraints["u_max"] = [_number(u, f"u_max[{i}]") for i, u in enumerate(args.u_max)]
-    problem = Problem.from_system(system, goal=goal, T=T, harmonics=harmonics, family=family,
-                                  normalized=normalized, **constraints)
+    try:
+        problem = Problem.from_system(system, goal=goal, T=T, harmonics=harmonics,
+                                      family=family, normalized=normalized, **constraints)
+    except FrameNotFound as exc:  # a frame of --clearance-frame (the only frames given here)
+        if "clearance_frames" not in constraints:
+            raise
+        i = next(i for i, (f, _) in enumerate(args.clearance_frame) if f == exc.name)
+        raise OptionFrameNotFound(exc.name, exc.frames, "--clearance-frame",
+                                  args.clearance_frame[i], i + 1) from None
     return system, problem
 
 
