@@ -5,27 +5,24 @@ or joint (eq. 44) inputs, physical M (CRBA), raw trig basis with 2 harmonics (s 
 q0 = 0, y_d = (0.5, 0.5, π), T = 2 s, 100 RK4 steps; minimise E = ∫ uᵀ F(q) u dt (Simpson on
 the RK4 nodes) subject to K(λ) = y_d.
 
-* ours: ``plan`` (DCJI, homotopy, certified), then :func:`dcji_pin.optimize.minimize` with
-  :class:`~dcji_pin.functional.Energy`, each method of :data:`dcji_pin.optimize.METHODS`; the
-  time is the plan's plus the optimisation's plus one accurate integration of the result
-  (the end point on the continuous system, :func:`dcji_pin.continuous.integrate`);
-* IPOPT (CasADi), from λ = 0, two ways:
-  - "symbolic": the trident snake transcribed by hand in CasADi (the closed forms G43, G44 and
-    M_corrected of :mod:`dcji_pin.reference.trident_snake`, the same basis values, the same
-    RK4 steps and Simpson weights: single shooting in λ), exact Hessian by automatic
-    differentiation, or L-BFGS. This is IPOPT at its best: compiled expression graphs and
-    second derivatives, what the issue calls a transcription written by hand per robot;
-  - "callback": IPOPT given *our* K, J, E and ∇E (one rollout of :mod:`dcji_pin.functional`
-    per point, cached) through ``casadi.Callback``, L-BFGS: the same information and the same
-    cost per evaluation as our method, for any model file.
-  The transcription is checked against our rollout at a seeded λ (K and E to ~1e-15), so both
-  solve the same discrete problem. IPOPT runs with tol = constr_viol_tol = 1e-10.
+* ours, as a user runs it: ``plan(problem, PlannerOptions(optimize="energy"))`` (``dcji-pin
+  plan --optimize energy``): the DCJI plan (homotopy, certified), :func:`dcji_pin.optimize.
+  minimize` with :class:`~dcji_pin.functional.Energy`, the certification of the optimised
+  controls on the continuous system — the whole call timed;
+* ours, each method of :data:`dcji_pin.optimize.METHODS`: ``plan``, then ``minimize`` with
+  that method, then one accurate integration of the result
+  (:func:`dcji_pin.continuous.integrate`), timed together;
+* IPOPT (CasADi, :mod:`benchmarks.ipopt_peer`), from λ = 0: on the hand transcription with
+  the exact Hessian or L-BFGS, and on our K, J, E, ∇E (callbacks) with L-BFGS;
+  IPOPT runs with tol = constr_viol_tol = 1e-10;
 * IPOPT warm-started at the DCJI plan (symbolic, exact Hessian): the reference optimum when
   IPOPT from λ = 0 does not converge.
 
-Times: the least of 3 runs (1 for the slow rows and with ``--quick``); IPOPT's is its solve
-alone, its set-up (building the expression graph and ``nlpsol``) in a column of its own, so
-that the comparison is the one least favourable to us.
+Every λ is graded the same way: its E and grid error by our rollout, its continuous error by
+our accurate integration. Times: the user's call and IPOPT's symbolic forms are timed side
+by side, in turn, the least of 3 rounds (1 with ``--quick``); the other rows once. IPOPT's
+time is its solve alone, its set-up (building the expression graph and ``nlpsol``) in a
+column of its own, so that the comparison is the one least favourable to us.
 
     python -m benchmarks.bench_energy [--quick] [--page docs/optimization.md] [--json out.json]
 
@@ -45,13 +42,16 @@ if __package__ in (None, ""):  # run as a file: python benchmarks/bench_energy.p
 import argparse
 import json
 import math
+import os
 import re
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks import ipopt_peer as peer
 from benchmarks._runner import Study, Table, e, machine, machine_line, paper_problem, records
 from benchmarks._runner import timed as timed_study
 from dcji_pin.continuous import integrate
@@ -59,178 +59,15 @@ from dcji_pin.errors import DcjiError
 from dcji_pin.functional import Energy, evaluate
 from dcji_pin.optimize import METHODS, OptimizeOptions, minimize
 from dcji_pin.planner import PlannerOptions, plan
-from dcji_pin.reference.trident_snake import PARAMS
-from dcji_pin.rollout import Rollout, _simpson_weights
+from dcji_pin.rollout import Rollout
 from dcji_pin.schemes.base import Continuation
 
-try:
-    import casadi as ca
-except ImportError:  # the optional peer: pip install "dcji-pin[bench]"
-    ca = None
-
-STEPS = 100
-IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": 0, "ipopt.tol": 1e-10,
-                 "ipopt.constr_viol_tol": 1e-10, "ipopt.sb": "yes"}
+STEPS = peer.STEPS
 BEGIN, END = "<!-- bench_energy:begin -->", "<!-- bench_energy:end -->"
+USER = "plan(optimize=\"energy\")"
+"""The label of the user's call (the first row of each table)."""
 
 
-# ----------------------------------------------------------------------------- CasADi model
-def _G43(q):
-    th, phi, p = q[2], q[3:6], PARAMS
-    G = ca.SX.zeros(6, 3)
-    G[0, 0], G[0, 1], G[1, 0], G[1, 1], G[2, 2] = (ca.cos(th), -ca.sin(th), ca.sin(th),
-                                                   ca.cos(th), 1)
-    for i in range(3):
-        G[3 + i, 0] = ca.sin(phi[i] + p.alpha[i]) / p.l
-        G[3 + i, 1] = -ca.cos(phi[i] + p.alpha[i]) / p.l
-        G[3 + i, 2] = -(p.l + p.r * ca.cos(phi[i])) / p.l
-    return G
-
-
-def _G44(q):
-    th, phi, p = q[2], q[3:6], PARAMS
-    al, l = p.alpha, p.l  # noqa: E741
-    L = [l + p.r * ca.cos(phi[i]) for i in range(3)]
-    third = 2 * math.pi / 3
-    a = (L[0] * ca.sin(phi[2] - phi[1] + third) + L[1] * ca.sin(phi[0] - phi[2] + third)
-         + L[2] * ca.sin(phi[1] - phi[0] + third)) / l ** 3
-    G = ca.SX.zeros(6, 3)
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        f = (L[k] * ca.cos(phi[j] + al[j] + th) - L[j] * ca.cos(phi[k] + al[k] + th)) / l ** 2
-        g = (L[k] * ca.sin(phi[j] + al[j] + th) - L[j] * ca.sin(phi[k] + al[k] + th)) / l ** 2
-        h = -ca.sin(phi[j] - phi[k] + al[j] - al[k]) / l ** 2
-        G[0, i], G[1, i], G[2, i], G[3 + i, i] = -f / a, -g / a, -h / a, 1
-    return G
-
-
-def _M(q):
-    """M_corrected (the physical M, equal to CRBA on the URDF) in CasADi."""
-    th, phi, p = q[2], q[3:6], PARAMS
-    beta = [th + p.alpha[i] for i in range(3)]
-    gam = [beta[i] + phi[i] for i in range(3)]
-    r, l, mw, ml, mm = p.r, p.l, p.mw, p.ml, p.mm  # noqa: E741
-    k, mu = l * (mw + ml / 2), mw + ml + mm
-    cos_phi = sum(ca.cos(phi[i]) for i in range(3))
-    M = ca.SX.zeros(6, 6)
-    M[0, 0] = M[1, 1] = p.mc
-    M[0, 2] = -k * sum(ca.sin(g) for g in gam) - r * mu * sum(ca.sin(b) for b in beta)
-    M[1, 2] = k * sum(ca.cos(g) for g in gam) + r * mu * sum(ca.cos(b) for b in beta)
-    for i in range(3):
-        M[0, 3 + i], M[1, 3 + i] = -k * ca.sin(gam[i]), k * ca.cos(gam[i])
-        M[2, 3 + i] = (p.I0w + mw * l * (l + r * ca.cos(phi[i]))
-                       + ml * l * (2 * l + 3 * r * ca.cos(phi[i])) / 6)
-        M[3 + i, 3 + i] = p.I0w + mw * l ** 2 + ml * l ** 2 / 3
-    M[2, 2] = (p.I0 + 3 * p.I0w + 3 * mw * (r ** 2 + l ** 2) + 2 * mw * r * l * cos_phi
-               + ml * (l ** 2 + 3 * r ** 2 + r * l * cos_phi) + 3 * mm * r ** 2)
-    return ca.triu(M) + ca.triu(M, False).T
-
-
-def transcription(inputs: str, problem, steps: int = STEPS):
-    """(λ (MX), E(λ), K(λ) − y_d, Function λ ↦ (K, E)) of the paper's problem in CasADi:
-    the same RK4 steps, basis values and Simpson weights as :class:`~dcji_pin.rollout.Rollout`
-    (the model's coordinates are the paper's here: x, y, θ, φ1, φ2, φ3)."""
-    G_of = _G43 if inputs == "body" else _G44
-    basis = problem.basis
-    q, u = ca.SX.sym("q", 6), ca.SX.sym("u", 3)
-    f = ca.Function("f", [q, u], [G_of(q) @ u])
-    h = basis.T / steps
-    u1, um, u2 = ca.SX.sym("u1", 3), ca.SX.sym("um", 3), ca.SX.sym("u2", 3)
-    k1 = f(q, u1)
-    k2 = f(q + h / 2 * k1, um)
-    k3 = f(q + h / 2 * k2, um)
-    k4 = f(q + h * k3, u2)
-    step = ca.Function("step", [q, u1, um, u2], [q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-    v = G_of(q) @ u
-    ell = ca.Function("ell", [q, u], [ca.dot(v, _M(q) @ v)])
-    t = np.linspace(0.0, basis.T, steps + 1)
-    w = _simpson_weights(steps, h)
-    lam = ca.MX.sym("lam", basis.s)
-    Lam = ca.reshape(lam, basis.k, basis.m)  # column i: λ_i (k,), λ laid out input by input
-    Un = ca.DM(basis.functions(t)) @ Lam  # (N+1, m)
-    Um = ca.DM(basis.functions(t[:-1] + h / 2)) @ Lam
-    qn, E = ca.MX.zeros(6), 0
-    for n in range(steps):
-        E = E + w[n] * ell(qn, Un[n, :].T)
-        qn = step(qn, Un[n, :].T, Um[n, :].T, Un[n + 1, :].T)
-    E = E + w[steps] * ell(qn, Un[steps, :].T)
-    return lam, E, qn[0:3] - ca.DM(problem.goal), ca.Function("KE", [lam], [qn[0:3], E])
-
-
-class _Ours:
-    """K − y_d, J, E, ∇E of one of our rollouts, cached at the last λ (the callback peer)."""
-
-    def __init__(self, rollout, goal):
-        self.rollout, self.goal, self.key, self.rollouts = rollout, np.asarray(goal), None, 0
-        self.energy = Energy()
-
-    def at(self, x):
-        x = np.asarray(x, dtype=float).ravel()
-        if self.key is None or not np.array_equal(self.key, x):
-            cv = evaluate(self.rollout, x, [self.energy])
-            self.key, self.rollouts = x.copy(), self.rollouts + 1
-            self.value = (cv.values[0], cv.endogenous.K - self.goal, cv.gradient[0],
-                          cv.endogenous.J)
-        return self.value
-
-
-def _callbacks(ours: _Ours, s: int, r: int):
-    """casadi.Callback λ ↦ (E, K − y_d) with its Jacobian callback ((1, s), (r, s))."""
-    sizes_out = [ca.Sparsity.dense(1, 1), ca.Sparsity.dense(r, 1)]
-
-    class Jac(ca.Callback):
-        def __init__(self, name, opts):
-            ca.Callback.__init__(self)
-            self.construct(name, opts)
-
-        def get_n_in(self):
-            return 3
-
-        def get_n_out(self):
-            return 2
-
-        def get_sparsity_in(self, i):
-            return [ca.Sparsity.dense(s, 1), *sizes_out][i]
-
-        def get_sparsity_out(self, i):
-            return ca.Sparsity.dense(1, s) if i == 0 else ca.Sparsity.dense(r, s)
-
-        def eval(self, arg):
-            _, _, grad, J = ours.at(arg[0])
-            return [grad.reshape(1, -1), J]
-
-    class FG(ca.Callback):
-        def __init__(self):
-            ca.Callback.__init__(self)
-            self.construct("fg", {"enable_fd": False})
-
-        def get_n_in(self):
-            return 1
-
-        def get_n_out(self):
-            return 2
-
-        def get_sparsity_in(self, i):
-            return ca.Sparsity.dense(s, 1)
-
-        def get_sparsity_out(self, i):
-            return sizes_out[i]
-
-        def eval(self, arg):
-            E, g, _, _ = ours.at(arg[0])
-            return [E, g]
-
-        def has_jacobian(self):
-            return True
-
-        def get_jacobian(self, name, inames, onames, opts):
-            self._jac = Jac(name, opts)  # kept alive with its parent
-            return self._jac
-
-    return FG()
-
-
-# ----------------------------------------------------------------------------- runs
 def _check(problem, lam, steps: int = STEPS):
     """(E, grid ‖e‖, continuous ‖e‖) of λ by our rollout and our accurate integration."""
     if not np.all(np.isfinite(lam)) or np.abs(lam).max() > 1e3:
@@ -246,8 +83,31 @@ def _check(problem, lam, steps: int = STEPS):
         return math.nan, math.nan, math.nan
 
 
-def ours(problem, method: str, max_iterations: int = 200, inner_tol: float = 0.0) -> dict:
-    """plan → minimize → one accurate integration, timed together."""
+COARSE = {"ds0": 0.2, "ds_max": 0.2, "corrector_tol": 0.1}
+"""A coarser homotopy than the planner's default (30 steps of ds = 1/30, corrector_tol 1e-2):
+the optimisation leaves the flow's limit anyway, so the plan before it need only be a plan."""
+
+
+def user(problem, **changes) -> dict:
+    """``plan(problem, PlannerOptions(optimize="energy", **changes))``, timed; graded by
+    :func:`_check`."""
+    t0 = time.perf_counter()
+    result = plan(problem, PlannerOptions(optimize="energy", **changes))
+    seconds = time.perf_counter() - t0
+    record = result.stages["objective"]
+    energy, grid, cont = _check(problem, result.lam, result.steps)
+    label = USER if not changes else USER[:-1] + ", " + ", ".join(
+        f"{k} {v:g}" for k, v in changes.items()) + ")"
+    return {"solver": label, "start": "λ = 0 (plan)", "E": energy, "E_plan": record["before"],
+            "grid_error": grid, "continuous_error": cont,
+            "certified_error": result.continuous_error, "seconds": seconds,
+            "seconds_optimize": record["seconds"], "seconds_setup": 0.0,
+            "rollouts": result.rollouts, "iterations": record["iterations"],
+            "status": record["stopped"], "lam": result.lam.tolist()}
+
+
+def ours(problem, method: str, max_iterations: int = 200) -> dict:
+    """plan → minimize (``method``) → one accurate integration, timed together."""
     options = PlannerOptions()
     t0 = time.perf_counter()
     result = plan(problem, options)
@@ -257,13 +117,11 @@ def ours(problem, method: str, max_iterations: int = 200, inner_tol: float = 0.0
     E = ctx.evaluate(result.lam, 0)
     lam, _, report = minimize(ctx, result.lam, E, Energy(),
                               options=OptimizeOptions(method=method,
-                                                      max_iterations=max_iterations,
-                                                      inner_tol=inner_tol))
+                                                      max_iterations=max_iterations))
     motion = integrate(problem.system, problem.basis, problem.c0, lam)
     seconds = time.perf_counter() - t0
     energy, grid, _ = _check(problem, lam, result.steps)
-    label = method + (f", inner_tol {inner_tol:g}" if inner_tol else "")
-    return {"solver": f"plan + minimize ({label})", "start": "λ = 0 (plan)", "E": energy,
+    return {"solver": f"plan + minimize ({method})", "start": "λ = 0 (plan)", "E": energy,
             "E_plan": report["before"], "grid_error": grid,
             "continuous_error": float(np.linalg.norm(motion.y_T - problem.goal)),
             "seconds": seconds, "seconds_plan": t_plan, "seconds_setup": 0.0,
@@ -273,53 +131,26 @@ def ours(problem, method: str, max_iterations: int = 200, inner_tol: float = 0.0
 
 
 def ipopt(problem, inputs: str, how: str, x0, start: str, max_iter: int = 3000) -> dict:
-    """IPOPT on the symbolic transcription ("exact" | "limited-memory") or our callbacks."""
-    t0 = time.perf_counter()
-    extra = {"ipopt.max_iter": max_iter}
-    counter = None
-    if how == "callback":
-        counter = _Ours(Rollout(problem.system, problem.basis, problem.c0, STEPS), problem.goal)
-        fg = _callbacks(counter, problem.basis.s, problem.system.r)
-        lam = ca.MX.sym("lam", problem.basis.s)
-        E, g = fg(lam)
-        extra["ipopt.hessian_approximation"] = "limited-memory"
-    else:
-        lam, E, g, _ = transcription(inputs, problem)
-        extra["ipopt.hessian_approximation"] = how
-    solver = ca.nlpsol("ipopt", "ipopt", {"x": lam, "f": E, "g": g}, {**IPOPT_OPTIONS, **extra})
-    t_setup = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    try:
-        sol = solver(x0=x0, lbg=0, ubg=0)
-        x = np.array(sol["x"]).ravel()
-        status = solver.stats()["return_status"]
-        iters = solver.stats()["iter_count"]
-    except RuntimeError as exc:  # a callback raised: our rollout met a singular configuration
-        x, status, iters = np.full(problem.basis.s, np.nan), f"error: {str(exc)[-80:]}", -1
-    seconds = time.perf_counter() - t1
-    energy, grid, cont = _check(problem, x)
-    label = {"exact": "IPOPT symbolic, exact Hessian", "limited-memory":
-             "IPOPT symbolic, L-BFGS", "callback": "IPOPT on our K, J, E, ∇E, L-BFGS"}[how]
-    return {"solver": label, "start": start, "E": energy, "grid_error": grid,
-            "continuous_error": cont, "seconds": seconds, "seconds_setup": t_setup,
-            "rollouts": counter.rollouts if counter else None, "iterations": iters,
-            "status": status, "lam": x.tolist()}
+    """:func:`benchmarks.ipopt_peer.solve`, graded by :func:`_check`."""
+    out = peer.solve(problem, inputs, how, x0, max_iter)
+    energy, grid, cont = _check(problem, out["lam"])
+    return {"solver": peer.HOWS[how], "start": start, "E": energy, "grid_error": grid,
+            "continuous_error": cont, "seconds": out["seconds"],
+            "seconds_setup": out["seconds_setup"], "rollouts": out["rollouts"],
+            "iterations": out["iterations"], "status": out["status"],
+            "lam": out["lam"].tolist()}
 
 
-def fairness(inputs: str, problem) -> float:
-    """max(|ΔK|, |ΔE|/E) of the transcription against our rollout at a seeded λ."""
-    x = 0.3 * np.random.default_rng(2017).standard_normal(problem.basis.s)
-    K, E = transcription(inputs, problem)[3](x)
-    cv = evaluate(Rollout(problem.system, problem.basis, problem.c0, STEPS), x, [Energy()],
-                  gradient=False)
-    return max(float(np.abs(np.array(K).ravel() - cv.endogenous.K).max()),
-               abs(float(E) / cv.values[0] - 1.0))
-
-
-def best(fn, repeats: int) -> dict:
-    """The row of ``fn()`` with the least seconds over ``repeats`` calls."""
-    rows = [fn() for _ in range(repeats)]
-    return min(rows, key=lambda r: r["seconds"])
+def side_by_side(fns: list[Callable[[], dict]], repeats: int) -> list[dict]:
+    """Each function's row of least seconds, the functions called in turn ``repeats`` times
+    (side by side: a load that comes and goes meets all of them)."""
+    rows: list[dict | None] = [None] * len(fns)
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            row = fn()
+            if rows[i] is None or row["seconds"] < rows[i]["seconds"]:
+                rows[i] = row
+    return rows
 
 
 def _converged(row: dict, tol: float = 1e-8) -> bool:
@@ -327,32 +158,33 @@ def _converged(row: dict, tol: float = 1e-8) -> bool:
 
 
 def run(quick: bool = False) -> Study:
-    """The study (``quick``: the body inputs, the default method and IPOPT's best only)."""
+    """The study (``quick``: the body inputs, the user's call, the default method and IPOPT's
+    exact Hessian only)."""
     study = Study("energy", "Minimum energy: null-space SQP against IPOPT")
     cells = ("body",) if quick else ("body", "joint")
     repeats = 1 if quick else 3
     all_rows: dict[str, list[dict]] = {}
     for inputs in cells:
         problem = paper_problem(inputs)
-        rows = [best(lambda problem=problem: ours(problem, "sqp"), repeats)]
+        fns: list[Callable[[], dict]] = [lambda problem=problem: user(problem)]
         if not quick:
-            rows.append(best(lambda problem=problem: ours(problem, "sqp", inner_tol=1e-6),
-                             repeats))
-            rows += [ours(problem, m) for m in METHODS if m != "sqp"]
-        if ca is not None:
-            hows = ("exact",) if quick else ("exact", "limited-memory", "callback")
-            for how in hows:
-                n = repeats if how != "callback" else 1
-
-                def peer(how=how, problem=problem, inputs=inputs):
-                    return ipopt(problem, inputs, how, np.zeros(problem.basis.s), "λ = 0",
-                                 max_iter=3000 if how != "callback" else 300)
-                rows.append(best(peer, n))
-            plan_lam = np.array(rows[0]["lam"]) if quick else None
-            if not quick:  # warm start at the DCJI plan: the reference optimum
-                plan_lam = plan(problem, PlannerOptions()).lam
+            fns.append(lambda problem=problem: user(problem, **COARSE))
+        hows = (("exact",) if quick else ("exact", "limited-memory")) if peer.ca else ()
+        for how in hows:
+            fns.append(lambda how=how, problem=problem, inputs=inputs: ipopt(
+                problem, inputs, how, np.zeros(problem.basis.s), "λ = 0"))
+        timed = side_by_side(fns, repeats)
+        n_user = 1 if quick else 2
+        rows = timed[:n_user]
+        rows += [ours(problem, m) for m in (("sqp",) if quick else METHODS)]
+        rows += timed[n_user:]
+        if peer.ca is not None:
+            if not quick:
+                rows.append(ipopt(problem, inputs, "callback", np.zeros(problem.basis.s),
+                                  "λ = 0", max_iter=300))
+                plan_lam = plan(problem, PlannerOptions()).lam  # the reference optimum
                 rows.append(ipopt(problem, inputs, "exact", plan_lam, "the DCJI plan"))
-            study.records[f"{inputs}_fairness"] = fairness(inputs, problem)
+            study.records[f"{inputs}_fairness"] = peer.fairness(inputs, problem)
         all_rows[inputs] = rows
     study.records["rows"] = all_rows
     _report(study, all_rows)
@@ -360,7 +192,7 @@ def run(quick: bool = False) -> Study:
 
 
 def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
-    if ca is None:
+    if peer.ca is None:
         study.add("casadi is not installed (`pip install \"dcji-pin[bench]\"`): IPOPT not run.")
     for inputs, rows in all_rows.items():
         ipopt_ok = [r for r in rows if r["solver"].startswith("IPOPT") and _converged(r)]
@@ -377,10 +209,17 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
                 f"{r['seconds']:.3f}", f"{r['seconds_setup']:.3f}" if r["seconds_setup"]
                 else "", r["status"]])
         study.add(table)
-        if rows[0].get("E_plan") is not None:
-            study.add(f"Plain DCJI plan: E = {rows[0]['E_plan']:.5f}; ours (sqp) spends "
-                      f"{rows[0]['seconds_plan']:.2f} s of its time in the plan.")
         top = rows[0]
+        coarse = [r for r in rows[1:] if r["solver"].startswith(USER[:-1])]
+        if coarse:
+            c = coarse[0]
+            study.add(f"With the coarser homotopy before the optimisation ({c['solver']}): "
+                      f"E = {c['E']:.5f}, {c['rollouts']} rollouts, {c['seconds']:.3f} s "
+                      f"(the default: {top['rollouts']} rollouts, {top['seconds']:.3f} s).")
+        study.add(f"Plain DCJI plan: E = {top['E_plan']:.5f}; of the {top['seconds']:.3f} s of "
+                  f"`{USER}`, {top['seconds_optimize']:.3f} s are the optimisation (the rest: "
+                  f"the plan, its certification before and after); its own certificate: "
+                  f"continuous error {e(top['certified_error'])}.")
         if math.isfinite(E_ref):
             study.add(study.target(f"{inputs}: E within 1 % of IPOPT's optimum",
                                    top["E"] <= 1.01 * E_ref,
@@ -391,11 +230,18 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
         zero = [r for r in rows if r["solver"].startswith("IPOPT") and r["start"] == "λ = 0"]
         for r in zero:
             ok = _converged(r) and math.isfinite(E_ref) and r["E"] <= 1.01 * E_ref
-            faster = top["seconds"] < r["seconds"] or not ok
-            why = (f"{top['seconds']:.3f} s vs {r['seconds']:.3f} s (its solve alone)" if ok else
-                   f"IPOPT did not reach the optimum from λ = 0 ({r['status']})")
-            study.add(study.target(f"{inputs}: less time than {r['solver']} from λ = 0",
-                                   faster, why))
+            if not ok:
+                study.add(study.target(f"{inputs}: less time than {r['solver']} from λ = 0",
+                                       True, f"IPOPT did not reach the optimum from λ = 0 "
+                                             f"({r['status']})"))
+                continue
+            total = r["seconds"] + r["seconds_setup"]
+            study.add(study.target(
+                f"{inputs}: less time than {r['solver']} from λ = 0, set-up + solve",
+                top["seconds"] < total, f"{top['seconds']:.3f} s vs {total:.3f} s"))
+            study.add(study.target(
+                f"{inputs}: less time than {r['solver']} from λ = 0, its solve alone",
+                top["seconds"] < r["seconds"], f"{top['seconds']:.3f} s vs {r['seconds']:.3f} s"))
         key = f"{inputs}_fairness"
         if key in study.records:
             study.add(f"The transcription against our rollout at a seeded λ: max |ΔK|, "
@@ -425,7 +271,6 @@ def main(argv=None) -> int:
                         *(sys.argv[1:] if argv is None else argv)])
     m = machine()
     study = timed_study(run, args.quick)
-    import os
     m["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else []
     print(study.text())
     if args.page:

@@ -237,13 +237,18 @@ def test_bench_energy_quick(tmp_path):
     assert proc.returncode == 0, proc.stderr
     data = json.loads((tmp_path / "b.json").read_text())["studies"]["energy"]
     assert data["body_fairness"] < 1e-12
-    ours, ipopt = data["rows"]["body"][0], data["rows"]["body"][1]
-    assert ours["grid_error"] <= 1e-9 and ours["continuous_error"] <= 1e-6
-    assert ours["E"] < ours["E_plan"]
-    if ipopt["grid_error"] is not None and ipopt["grid_error"] <= 1e-8:
-        assert ours["E"] <= 1.01 * ipopt["E"]
+    rows = {r["solver"]: r for r in data["rows"]["body"]}
+    ipopt = rows["IPOPT symbolic, exact Hessian"]
+    for label in ('plan(optimize="energy")', "plan + minimize (sqp)"):
+        ours = rows[label]
+        assert ours["grid_error"] <= 1e-9 and ours["continuous_error"] <= 1e-6
+        assert ours["E"] < ours["E_plan"]
+        if ipopt["grid_error"] is not None and ipopt["grid_error"] <= 1e-8:
+            assert ours["E"] <= 1.01 * ipopt["E"]
+    assert rows['plan(optimize="energy")']["certified_error"] <= 1e-6
     text = page.read_text()
-    assert "old" not in text and "| plan + minimize (sqp) |" in text
+    assert "old" not in text and '| plan(optimize="energy") |' in text
+    assert "| plan + minimize (sqp) |" in text
 
 
 def test_inner_tolerance_still_returns_a_plan_within_tol():
