@@ -53,6 +53,11 @@ class PlannerOptions:
         pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
             step). Off by default; it helps on stiff flows, where k taken at the predicted
             point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).
+        stiff_condition: ``homotopy``: with an inverse that uses R (DC, damped), when the
+            condition number of R(λ0) exceeds it, the homotopy takes linearly implicit steps
+            with ∂f/∂λ on R's stiff subspace (:mod:`dcji_pin.schemes.stiff`) instead of the
+            explicit Adams steps. The shipped models have cond R(λ0) ≤ 600 except TIAGo
+            (3.8e5); inf turns it off.
         tol_continuous: the certified end point: the returned controls, integrated on the
             continuous system by an independent accurate integrator
             (:func:`dcji_pin.continuous.integrate`), land within tol_continuous of y_d
@@ -118,6 +123,7 @@ class PlannerOptions:
     corrector_tol: float = 1e-2
     order: int = 3
     pece: bool = False
+    stiff_condition: float = 1e4
     tol_continuous: float = 1e-6
     steps_max: int = 6400
     refine: str = "auto"
@@ -175,6 +181,10 @@ class PlannerOptions:
                                f"must be an integer >= steps = {self.steps}")
         if not (isinstance(self.order, (int, np.integer)) and 1 <= self.order <= 6):
             raise ProblemError("order", self.order, "must be an integer from 1 to 6")
+        if not (isinstance(self.stiff_condition, (int, float)) and not isinstance(
+                self.stiff_condition, bool) and self.stiff_condition >= 1):
+            raise ProblemError("stiff_condition", self.stiff_condition,
+                               "must be a number >= 1 (inf turns the stiff steps off)")
         if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
             raise ProblemError("max_iterations", self.max_iterations, "must be an integer >= 1")
         make_inverse(self.inverse, self.damping)

@@ -1,4 +1,6 @@
-"""A planner that succeeds: start at rest, stalls, divergence, bent paths, the stiff flow.
+"""A planner that succeeds: start at rest, stalls, divergence, bent paths.
+
+The stiff TIAGo flow is in ``test_schemes_stiff.py``.
 
 Successes are checked by the tests' own integration of the returned controls
 (:mod:`independent`), not by the planner's numbers.
@@ -146,15 +148,6 @@ def test_a_corner_path_succeeds_where_the_straight_one_fails():
     assert res.strategy["path"] == "waypoint"
     assert res.strategy["alternative"] == "corner (1, 2)"
     assert end_point_error(res) <= 1e-6  # our own integration of the returned controls
-
-
-def test_the_stiff_tiago_flow_reaches_its_goal_with_the_dc_inverse():
-    """TIAGo with the DCJI: R(λ) has cond ≈ 4e5 (arm_7 weighs almost nothing and does not
-    move the tool), so the homotopy takes small steps; it still lands certified."""
-    problem = Problem.from_system(dcji_pin.load("tiago"))
-    res = plan(problem, PlannerOptions(inverse="dc"))
-    assert res.success and end_point_error(res) <= 1e-6
-    assert res.rollouts > 60  # the stiffness is still there (see the robustness docs)
 
 
 def test_a_rollout_budget_stops_a_plan_deterministically():

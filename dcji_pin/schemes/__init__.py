@@ -5,7 +5,9 @@ on a :class:`~dcji_pin.schemes.base.Continuation` (the rollout, the inverse, the
 the checks):
 
 ``homotopy`` (default)
-    :mod:`dcji_pin.schemes.homotopy`: the flow in s = 1 − e^{−γθ}, predictor–corrector.
+    :mod:`dcji_pin.schemes.homotopy`: the flow in s = 1 − e^{−γθ}, predictor–corrector;
+    on a stiff flow (cond R(λ0) > ``stiff_condition``) the linearly implicit steps of
+    :mod:`dcji_pin.schemes.stiff`.
 ``flow``
     :mod:`dcji_pin.schemes.flow`: an adaptive integration of the flow in θ, then Newton.
 ``euler``

@@ -7,6 +7,10 @@ segment for the first step, then one rollout a step (Adams–Bashforth–Moulton
 with a linearised Newton projection, Δs ≤ 1/30, halved when the residual is too large),
 then Newton steps at s = 1. It reaches the flow's limit (path length to ~1e-5) in 35–39
 rollouts on the paper's four problems.
+
+A stiff flow — an inverse that uses R with cond R(λ0) > ``stiff_condition`` (TIAGo with the
+DCJI: 3.8e5) — is followed by the linearly implicit steps of :mod:`dcji_pin.schemes.stiff`
+instead.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import math
 import numpy as np
 
 from ..errors import Diverged, IterationLimit
+from . import stiff
 from .base import Continuation
 
 __all__ = ["run"]
@@ -49,6 +54,8 @@ def run(run: Continuation):
     goal = run.goal
     if run.e0_norm < opt.tol:
         return lam, E, 0
+    if run.inverse.uses_metric and np.linalg.cond(E.R) > opt.stiff_condition:
+        return stiff.run(run, (lam, E, e0))
     res = run.sharp(E, 0)
     k1 = -(res.Jsharp @ e0)
     it = 0
