@@ -5,6 +5,8 @@ then the constraint stage (:func:`dcji_pin.state_constraints.enforce`) runs from
 on its grid with each method:
 
 * ``imbalanced``: one extra output z = Σ z_i (the default);
+* ``imbalanced, one pass``: the same without the second pass that keeps the motion away from
+  singular configurations (``singular_keep = 0``);
 * ``imbalanced, each``: one extra output per constraint;
 * ``nullspace``: −J#e − α (I − J#J) W⁻¹ ∇C.
 
@@ -49,6 +51,7 @@ from dcji_pin.state_constraints import EnforceOptions, check_feasible, enforce, 
 from dcji_pin.system import load
 
 METHODS = (("imbalanced", EnforceOptions()),
+           ("imbalanced, one pass", EnforceOptions(singular_keep=0.0)),
            ("imbalanced, each", EnforceOptions(rows="each")),
            ("nullspace", EnforceOptions(method="nullspace")))
 RANDOM_SEED = 13
@@ -69,8 +72,9 @@ def _peak(problem: Problem) -> np.ndarray:
 
 def scenarios() -> dict[str, Problem]:
     """The scenarios of ``tests/test_state_constraints.py``, the joint-input trident snake
-    within its limits (a known failure: only toward a singular configuration) and a joint
-    limit with an obstacle."""
+    within its limits (the first pass runs into the σ guard, toward a singular
+    configuration; the second pass, with the singularity penalty, meets the limits) and a
+    joint limit with an obstacle."""
     dd, ts = load("diff_drive"), load("trident_snake_body")
     frames = ([ClearanceFrame(f"wheel_{i}", 0.02) for i in (1, 2, 3)]
               + [ClearanceFrame(f"motor_{i}", 0.012) for i in (1, 2, 3)]
