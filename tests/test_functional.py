@@ -186,3 +186,23 @@ def test_python_cost_quadrature_and_errors():
         fn.evaluate(r, lam, [bad])
     with pytest.raises(ProblemError):
         fn.values_of(r, r.evaluate(lam), [cost])
+
+
+def test_a_cost_is_recorded_by_name_and_read_back():
+    """objective_to_json / objective_from_json: names pass through, Energy comes back as
+    Energy, a user's cost as a SavedCost that names it and refuses to be evaluated."""
+    Energy, PythonCost, SavedCost = fn.Energy, fn.PythonCost, fn.SavedCost
+    objective_to_json, objective_from_json = fn.objective_to_json, fn.objective_from_json
+    assert objective_to_json(None) is None and objective_to_json("energy") == "energy"
+    assert objective_from_json("energy") == "energy" and objective_from_json(None) is None
+    assert isinstance(objective_from_json(objective_to_json(Energy())), Energy)
+    user = PythonCost("effort", l=lambda t, c, q, u: float(u @ u))
+    record = objective_to_json(user)
+    assert record == {"name": "effort", "class": "dcji_pin.functional.PythonCost"}
+    saved = objective_from_json(record)
+    assert saved == SavedCost("effort", "dcji_pin.functional.PythonCost")
+    assert objective_to_json(saved) == record                  # the round trip is stable
+    with pytest.raises(ProblemError, match="by name only"):
+        saved.terms(None, np.zeros(2), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 2)))
+    with pytest.raises(ProblemError, match="optimize"):
+        objective_from_json({"name": 3})

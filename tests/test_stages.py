@@ -176,7 +176,7 @@ def test_a_users_cost_is_saved_by_name_and_comes_back_as_such(diff_drive, tmp_pa
     assert loaded.options.optimize == SavedCost("effort", "dcji_pin.functional.PythonCost")
     assert loaded.to_dict()["options"] == data["options"]
     assert loaded.lam.tobytes() == best.lam.tobytes()
-    with pytest.raises(ProblemError, match="effort.*by name only"):
+    with pytest.raises(ProblemError, match=r"effort.*by name only"):
         plan(problem, loaded.options)                           # a saved cost has no code
     energy = plan(problem, PlannerOptions(optimize=Energy()))
     folder = save_plan(energy, tmp_path / "e", plots=False)
