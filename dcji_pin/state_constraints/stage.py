@@ -48,10 +48,11 @@ constraint step starts from nearer the manifold K = y_d.
 
 **Away from singular configurations.** When the σ guard is what stopped the stage (it
 rejected a trial of the step that failed), the stage runs again from the plain plan with
-one more penalty, :class:`~.singular.SingularityPenalty`: σ_min(N(q(t))) kept above
-``singular_keep`` times the plain plan's, so that the steps slide along the singular set
-instead of into it. The trident snake with joint inputs, asked to keep its joint limits on
-the paper's goal, needs it: the first pass drives σ_min from 0.015 to the guard.
+one more penalty (:class:`~dcji_pin.state_constraints.singular.SingularityPenalty`):
+σ_min(N(q(t))) kept above ``singular_keep`` times the plain plan's, so that the steps slide
+along the singular set instead of into it. The trident snake with joint inputs, asked to
+keep its joint limits on the paper's goal, needs it: the first pass drives σ_min from 0.015
+to the guard.
 
 **Margins.** The penalties ask for s ≥ ``factor`` · σ (capped by the start's slack, which no
 λ changes), the stopping test for s ≥ σ at the nodes: since a violation of the doubled
@@ -99,9 +100,10 @@ class EnforceOptions:
             toward a singular configuration of the system, where the RK4 map and the
             continuous motion part ways).
         singular_keep: one more penalty keeps σ_min of N(q) at the nodes above
-            singular_keep times the plain plan's (asking for ``factor`` times that):
-            :class:`~.singular.SingularityPenalty`, so that a step slides along the
-            singular set rather than stopping at the guard above; 0: none.
+            singular_keep times the plain plan's (asking for ``factor`` times that) in a
+            second pass, when the guard above stopped the first
+            (:class:`~dcji_pin.state_constraints.singular.SingularityPenalty`); 0: no
+            second pass.
     """
 
     method: str = "imbalanced"
@@ -232,7 +234,8 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
     The stage runs with the constraints' penalties; when it stops because its σ guard
     rejected the steps (the motion driven toward a singular configuration), it runs again
     from ``lam`` with one more penalty that keeps the motion away from the singular set
-    (``singular_keep``, :class:`~.singular.SingularityPenalty`).
+    (``singular_keep``,
+    :class:`~dcji_pin.state_constraints.singular.SingularityPenalty`).
 
     Args:
         ctx: the planner's :class:`~dcji_pin.schemes.base.Continuation` (its rollout's grid
