@@ -15,10 +15,18 @@ Sections:
     worker processes (into a fresh folder each). Throughput = tasks / wall time of the sweep
     (the cluster's start, timed apart, is not in it). Target: ≥ 1.8 x the serial loop with 2
     workers on a 2-core machine.
+``worker environment``
+    The 1-worker sweep again on a LocalCluster with Dask's default worker configuration
+    (``MALLOC_TRIM_THRESHOLD_`` = 64 KiB, the statistical profiler on; what
+    :data:`dcji_pin.sweep.run.LOCAL_CONFIG` changes): the median plan time inside the worker
+    and the worker process's CPU seconds per task (all its threads; less sensitive than wall
+    time to other work on the machine), each way, against the serial loop.
 ``overhead``
     What the Dask path costs per task beyond planning, on 1 worker: (sweep wall time - serial
-    loop wall time) / tasks, against the median plan time (target ≤ 5 %), and the worker-side
-    part of it (task seconds - plan seconds: the row, the energy's rollout).
+    loop wall time) / tasks, against the median plan time (target ≤ 5 %); the worker-side
+    part of it (task seconds - plan seconds: the row, the energy's rollout); and what is left
+    beyond building the same rows, which the serial loop times apart (the work a serial loop
+    producing the sweep's table would do too).
 ``memory``
     Peak Python memory of the client process (``tracemalloc``: client, scheduler and
     nannies of the LocalCluster live there) against the number of tasks, with a task that
@@ -31,6 +39,7 @@ The machine may be shared: the load average at the start and at the end is recor
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import platform
 import statistics
@@ -42,9 +51,9 @@ from pathlib import Path
 
 import dcji_pin
 from dcji_pin.sweep import parse_sweep, run_sweep
-from dcji_pin.sweep.run import connect
+from dcji_pin.sweep.run import BLAS_ENV, connect
 from dcji_pin.sweep.summary import write_block
-from dcji_pin.sweep.tasks import run_task
+from dcji_pin.sweep.tasks import row_of, run_task
 
 BOX = {"low": [-0.6, -0.6, "-pi"], "high": [0.6, 0.6, "pi"]}
 _TEMPLATE: dict = {}
@@ -57,12 +66,17 @@ def make_sweep(tasks: int, seed: int = 11):
                                                **BOX}}, "bench.toml")
 
 
-def serial(sweep) -> tuple[float, list[float]]:
-    """Wall time of a plain loop of dcji_pin.plan calls, and each plan's seconds."""
+def serial(sweep) -> tuple[float, list[float], float, float]:
+    """Wall time of a plain loop of dcji_pin.plan calls, each plan's seconds, the loop's CPU
+    seconds, and the seconds that building the sweep's rows of those plans takes
+    (:func:`~dcji_pin.sweep.tasks.row_of`: the energy's rollout; timed apart, not in the
+    loop's wall time)."""
     systems = {m: dcji_pin.load(m) for m in {t.params["model"] for t in sweep.tasks}}
     first = sweep.tasks[0].params  # warm-up, untimed
     dcji_pin.plan(dcji_pin.Problem.from_system(systems[first["model"]], goal=first["goal"]))
     times = []
+    row_seconds = 0.0
+    cpu0 = _cpu_seconds()
     t0 = time.perf_counter()
     for task in sweep.tasks:
         p = task.params
@@ -72,14 +86,37 @@ def serial(sweep) -> tuple[float, list[float]]:
             result = dcji_pin.plan(problem, dcji_pin.PlannerOptions(inverse=p["inverse"]))
             times.append(result.seconds)
         except dcji_pin.DcjiError:
-            pass
-    return time.perf_counter() - t0, times
+            continue
+        t1 = time.perf_counter()
+        row_of({"index": task.index, "id": task.id, "params": p}, problem, result)
+        row_seconds += time.perf_counter() - t1
+    wall = time.perf_counter() - t0 - row_seconds
+    return wall, times, _cpu_seconds() - cpu0, row_seconds
 
 
-def dask_run(sweep, workers: int) -> dict:
-    """One sweep on a fresh LocalCluster of ``workers`` processes into a temporary folder."""
+def _cpu_seconds() -> float:
+    """User + system CPU seconds of this process so far."""
+    t = os.times()
+    return t.user + t.system
+
+
+def dask_default_cluster(workers: int):
+    """A LocalCluster as :func:`~dcji_pin.sweep.run.connect` makes it, but with Dask's default
+    worker configuration (not :data:`~dcji_pin.sweep.run.LOCAL_CONFIG`)."""
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None,
+                           env=dict(BLAS_ENV),
+                           preload=["dcji_pin.sweep.worker_init"], silence_logs=logging.ERROR)
+    return Client(cluster, set_as_default=False), cluster
+
+
+def dask_run(sweep, workers: int, dask_default: bool = False) -> dict:
+    """One sweep on a fresh LocalCluster of ``workers`` processes into a temporary folder
+    (with Dask's default worker configuration if ``dask_default``)."""
     t0 = time.perf_counter()
-    client, cluster = connect(None, workers)
+    client, cluster = dask_default_cluster(workers) if dask_default else connect(None, workers)
     start = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         seconds, task_seconds = [], []
@@ -88,16 +125,20 @@ def dask_run(sweep, workers: int) -> dict:
             seconds.append(row["seconds"])
             task_seconds.append(row["task_seconds"])
 
+        cpu0 = sum(client.run(_cpu_seconds).values())
         t1 = time.perf_counter()
         try:
             report = run_sweep(sweep, Path(tmp) / "out", client=client, progress=False,
                                on_result=collect)
         finally:
             wall = time.perf_counter() - t1
+            cpu = sum(client.run(_cpu_seconds).values()) - cpu0
             client.close()
             cluster.close()
-    return {"workers": workers, "start": start, "wall": wall, "ran": report.ran,
-            "failed": report.failed, "seconds": seconds, "task_seconds": task_seconds}
+    return {"workers": workers, "dask_default": dask_default, "start": start, "wall": wall,
+            "cpu": cpu,
+            "ran": report.ran, "failed": report.failed, "seconds": seconds,
+            "task_seconds": task_seconds}
 
 
 def fake_task(task: dict) -> dict:
@@ -158,8 +199,9 @@ def main(argv=None) -> int:
     sweep = make_sweep(args.tasks)
     n = len(sweep.tasks)
     print(f"{n} tasks; {os.cpu_count()} cores; load average {load0[0]:.2f}", file=sys.stderr)
-    t_serial, plan_times = serial(sweep)
+    t_serial, plan_times, cpu_serial, t_rows = serial(sweep)
     runs = [dask_run(sweep, w) for w in (1, 2)]
+    dask_defaults = dask_run(sweep, 1, dask_default=True)
     median_plan = statistics.median(plan_times)
     rows = [("serial loop of plan()", 1, "-", t_serial, n / t_serial, 1.0)]
     for r in runs:
@@ -167,8 +209,13 @@ def main(argv=None) -> int:
                      r["wall"], r["ran"] / r["wall"], t_serial / r["wall"]))
     one = runs[0]
     overhead = (one["wall"] - t_serial) / n
+    beyond_rows = (one["wall"] - t_serial - t_rows) / n
     worker_side = statistics.median(t - s for t, s in zip(one["task_seconds"], one["seconds"],
                                                           strict=True))
+    env_rows = [("serial loop of plan()", median_plan, cpu_serial / n, t_serial),
+                *[(name, statistics.median(r["seconds"]), r["cpu"] / n, r["wall"])
+                  for name, r in (("LocalCluster, dcji-pin's worker configuration", one),
+                                  ("LocalCluster, Dask's default configuration", dask_defaults))]]
     # memory: a real row as the template, then N fake tasks on 2 workers
     real = run_task({"index": 0, "id": "x", "params": sweep.tasks[0].params})
     _TEMPLATE.update(real)
@@ -183,11 +230,19 @@ def main(argv=None) -> int:
         "| path | workers | cluster start [s] | wall [s] | tasks/s | speed-up vs serial |",
         "|---|---:|---:|---:|---:|---:|",
         *[f"| {a} | {b} | {c} | {d:.1f} | {e:.2f} | {f:.2f} |" for a, b, c, d, e, f in rows],
+        "", "Plan time inside a worker (1 worker, the same tasks; CPU: the worker process, all "
+            "threads, or the serial loop's process):", "",
+        "| path | median plan [s] | vs serial loop | CPU per task [s] | vs serial loop | "
+        "wall [s] |", "|---|---:|---:|---:|---:|---:|",
+        *[f"| {a} | {m:.4f} | {m / median_plan:.2f} | {c:.4f} | {c / env_rows[0][2]:.2f} | "
+          f"{w:.1f} |" for a, m, c, w in env_rows],
         "", "Overhead of the Dask path per task (1 worker):", "",
         "| median plan [s] | (sweep - serial) / tasks [s] | share of the median plan | "
-        "worker-side row + energy [s] |", "|---:|---:|---:|---:|",
+        "worker-side row + energy [s] | the row in the serial loop [s] | beyond the row [s] | "
+        "share of the median plan |", "|---:|---:|---:|---:|---:|---:|---:|",
         f"| {median_plan:.4f} | {overhead:.4f} | {100 * overhead / median_plan:.1f} % | "
-        f"{worker_side:.4f} |",
+        f"{worker_side:.4f} | {t_rows / n:.4f} | {beyond_rows:.4f} | "
+        f"{100 * beyond_rows / median_plan:.1f} % |",
         "", "Peak Python memory of the client (tracemalloc; the cluster of 2 workers in "
             "another process, reached by its address) against the tasks (a task that returns "
             "a real plan's row without planning):", "",

@@ -250,3 +250,28 @@ def test_killed_worker_still_gives_a_complete_table(tmp_path):
     df = load(tmp_path / "out")
     assert sorted(df["task_id"]) == sorted(t.id for t in sweep.tasks)
     assert df["success"].all()
+
+
+def _worker_settings():
+    import dask
+
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OMP_NUM_THREADS"),
+            dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_local_cluster_workers_run_with_the_local_config():
+    """connect()'s workers: one BLAS thread, glibc's malloc trim default, no profiler, while
+    Dask's defaults (what the config changes) stay as they are outside the cluster."""
+    import dask
+
+    from dcji_pin.sweep.run import connect
+
+    client, cluster = connect(None, 1)
+    try:
+        settings = list(client.run(_worker_settings).values())
+    finally:
+        client.close()
+        cluster.close()
+    assert settings == [(None, "1", False)]
+    assert dask.config.get("distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_") == 65536
+    assert dask.config.get("distributed.worker.profile.enabled") is True

@@ -31,11 +31,18 @@ from .spec import Sweep
 from .store import Store
 from .tasks import run_task
 
-__all__ = ["BLAS_ENV", "Progress", "SweepReport", "connect", "run_sweep"]
+__all__ = ["BLAS_ENV", "LOCAL_CONFIG", "Progress", "SweepReport", "connect", "run_sweep"]
 
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
             "VECLIB_MAXIMUM_THREADS": "1", "NUMEXPR_NUM_THREADS": "1"}
 """Set in every local worker process before it starts: one BLAS thread per worker."""
+LOCAL_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                "distributed.worker.profile.enabled": False}
+"""Dask config of the local cluster's workers, set where their nannies are made: glibc's
+default malloc trim threshold (Dask's 64 KiB returns freed heap to the system after a plan's
+many small NumPy arrays) and no statistical profiler (it samples the task's stack every
+10 ms for a dashboard the local cluster does not serve). Each costs a few per cent of a
+plan's CPU time (``benchmarks/bench_sweep.py``, section ``worker environment``)."""
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://[^\s/]+$")
 IN_FLIGHT_PER_THREAD = 4
 """Tasks kept submitted per worker thread (enough to keep workers busy, few in memory)."""
@@ -150,11 +157,13 @@ class ProgressBar:
 def connect(scheduler: str | None = None, workers: int | None = None):
     """A Dask client: to the scheduler at ``scheduler`` (or ``DASK_SCHEDULER_ADDRESS``), or
     else to a new LocalCluster of ``workers`` (default: one per core) single-threaded worker
-    processes with one BLAS thread each. Returns (client, cluster or None).
+    processes with one BLAS thread each (and :data:`LOCAL_CONFIG`). Returns (client, cluster
+    or None).
 
     Raises:
         SweepError: the address is malformed or no scheduler answers there.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
@@ -170,9 +179,11 @@ def connect(scheduler: str | None = None, workers: int | None = None):
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise SweepError(str(n), "workers", "must be >= 1")
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, env=dict(BLAS_ENV),
-                           preload=["dcji_pin.sweep.worker_init"], silence_logs=logging.ERROR)
+    with dask.config.set(LOCAL_CONFIG):  # read by each Nanny as it is made, here
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, env=dict(BLAS_ENV),
+                               preload=["dcji_pin.sweep.worker_init"],
+                               silence_logs=logging.ERROR)
     return Client(cluster, set_as_default=False), cluster
 
 
