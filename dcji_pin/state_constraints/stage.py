@@ -47,7 +47,7 @@ the task part alone (a Newton step toward K = y_d) is taken if it halves ‖e‖
 constraint step starts from nearer the manifold K = y_d.
 
 **Away from singular configurations.** When the σ guard is what stopped the stage (it
-rejected a trial of the step that failed), the stage runs again from the plain plan with
+rejected a trial of the step that failed), the stage runs again from its start λ with
 one more penalty (:class:`~dcji_pin.state_constraints.singular.SingularityPenalty`):
 σ_min(N(q(t))) kept above ``singular_keep`` times the plain plan's, so that the steps slide
 along the singular set instead of into it. The trident snake with joint inputs, asked to
@@ -283,9 +283,9 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
     except _GuardStop as stop:
         if opt.singular_keep <= 0:
             raise stop.error from None
-        ctx.events.append(f"{stop.error.reason} (worst slack {stop.error.worst:.4g}); again "
-                          f"from the plain plan, keeping σ_min of [A; S] above "
-                          f"{opt.singular_keep:g} × the plain plan's")
+        ctx.events.append(f"{stop.error.reason} (worst slack {stop.error.worst:.4g}); the "
+                          f"stage again from its start, keeping σ_min of [A; S] above "
+                          f"{opt.singular_keep:g} × the start's")
         try:
             lam, st, accepted, initial, keep = _run(ctx, lam, penalties, constraints, opt,
                                                     metric, singular=True)
