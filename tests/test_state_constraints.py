@@ -523,6 +523,14 @@ def test_without_the_singularity_penalty_the_stage_stops_at_the_guard(joint_inpu
     assert info.value.worst < 0.0 and "σ_min of [A; S]" in info.value.reason
 
 
+def test_enforce_options_name_the_bad_field():
+    for field, value in (("singular_keep", -0.1), ("singular_keep", float("nan")),
+                         ("damping", -1.0), ("sigma_factor", 0.0), ("rows", "all")):
+        with pytest.raises(ProblemError) as info:
+            EnforceOptions(**{field: value}).validate()
+        assert info.value.field == field
+
+
 def test_sigma_min_vanishes_where_eq_44_is_singular(joint_inputs):
     """σ_min(N(q)) is zero where the paper's a(φ) of eq. (44) is (φ1 = φ2 = φ3 = π: the
     wheels fold onto the body's centre), positive at the start."""
