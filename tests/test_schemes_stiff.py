@@ -7,6 +7,8 @@ distance to the flow's limit against the adaptive DOP853 integration of the flow
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from independent import end_point_error
@@ -70,24 +72,26 @@ def test_tiago_stiff_subspace_is_the_wrist(tiago):
 
 
 def test_tiago_dc_plan_in_60_rollouts_certified(stiff_plan):
-    """The default TIAGo DC plan: the stiff scheme, ≤ 60 rollouts, and the returned
-    controls reach the goal on the tests' own integration."""
+    """The default TIAGo DC plan: the stiff scheme (its block computed when a step failed),
+    ≤ 60 rollouts (47 measured), and the returned controls reach the goal on the tests'
+    own integration."""
     res = stiff_plan
     assert res.success and res.rollouts <= 60
-    assert any("linearly implicit homotopy" in ev for ev in res.events)
+    (event,) = [ev for ev in res.events if "linearly implicit homotopy" in ev]
+    assert int(re.search(r"computed (\d+) times", event).group(1)) >= 1  # on demand
     assert res.strategy["path"] == "straight"
     assert end_point_error(res) <= 1e-6
 
 
 def test_tiago_dc_plan_is_near_the_flow_limit(tiago, stiff_plan):
     """The flow's limit by DOP853 (flow_rtol = 1e-5: within 2.4e-7 in λ of flow_rtol =
-    1e-10): the stiff plan lies within 0.2 of it in λ (the explicit homotopy's plan lies
-    0.48 away) and its base path length within 5e-4 relative (2.5e-4 measured; the
-    explicit homotopy: 1.4e-4)."""
+    1e-10): the stiff plan lies within 0.1 of it in λ (0.032 measured; the explicit
+    homotopy's plan lies 0.48 away) and its base path length within 5e-4 relative (2.7e-4
+    measured; the explicit homotopy: 1.4e-4)."""
     flow = plan(tiago, PlannerOptions(inverse="dc", scheme="flow", flow_rtol=1e-5,
                                       max_rollouts=5000, max_iterations=5000))
     assert end_point_error(flow) <= 1e-6
-    assert np.linalg.norm(stiff_plan.lam - flow.lam) < 0.2
+    assert np.linalg.norm(stiff_plan.lam - flow.lam) < 0.1
     assert stiff_plan.metrics["length"] == pytest.approx(flow.metrics["length"], rel=5e-4)
 
 

@@ -4,10 +4,10 @@ The homotopy follows dλ/ds = f(λ) = −J#(λ) e0 (:mod:`dcji_pin.schemes.homot
 DC inverse, directions of λ in which the metric R(λ) is small — the basis functions of an
 input that weighs almost nothing, TIAGo's wrist — are moved freely by J# = R⁻¹ Jᵀ D⁻¹, and
 ∂f/∂λ has eigenvalues of −300 and +40 whose eigenvectors lie in the span of those
-directions: explicit steps must then be as short as Δs ≈ 1/300. This scheme treats that
-block implicitly. A step from s_n to s_n + h at λ_n (one rollout, at λ_n) is a linearised
-Newton correction of the homotopy constraint K(λ) = y(s) = y_d + (1 − s) e0 plus a
-linearly implicit (Rosenbrock–Euler) step of the flow:
+directions: the explicit Adams steps shrink to Δs ≈ 0.003 (262 rollouts). This scheme
+treats that block implicitly. A step from s_n to s_n + h (one rollout, at the new point,
+where the next step starts) is a linearised Newton correction of the homotopy constraint
+K(λ) = y(s) = y_d + (1 − s) e0 plus a linearly implicit (Rosenbrock–Euler) step of the flow:
 
     λ_{n+1} = λ_n − J#(λ_n) (K(λ_n) − y(s_n)) + h k,   (I − h W) k = f(λ_n),
 
@@ -15,18 +15,24 @@ with W = B Vᵀ ≈ ∂f/∂λ (s, s) of rank q: V (s, q) the orthonormal eigenv
 eigenvalues below :data:`STIFF_EIGENVALUE` · λ_max(R) (the stiff subspace; nine on TIAGo:
 the wrist's arm_5, arm_6, arm_7), B = ∂f/∂λ V (s, q) by forward differences (q rollouts).
 (I − h W)⁻¹ is applied by the Woodbury formula in q dimensions:
-k = f + h B (I_q − h Vᵀ B)⁻¹ Vᵀ f.
+k = f + h B (I_q − h Vᵀ B)⁻¹ Vᵀ f. B starts at 0 — explicit Euler steps, which stay stable
+for h |μ| < 2 at an eigenvalue μ of ∂f/∂λ (Adams of order 3: < 0.55) — and is computed when a
+step fails as described below.
 
 Step control: the error estimate of a step is the difference between the Euler step and
 the trapezoidal one, filtered by the implicit matrix as for stiff problems,
 est = ‖(I − h W)⁻¹ (h / 2) (f(λ_{n+1}) − f(λ_n))‖; a step is accepted when
 est ≤ :data:`STEP_TOL` · ‖λ_{n+1} − λ_n‖ and the new point's residual
 ‖K(λ_{n+1}) − y(s_{n+1})‖ ≤ ``corrector_tol`` · ‖e0‖. A rejected step is shrunk
-(h ← h · clip(0.9 (tol / est)^{1/2}, 0.2, 0.5)); B is computed again at λ_n — only then — when
-a step fails with a block computed at an earlier point and either its estimate exceeds the
-tolerance :data:`REFRESH_RATIO` times or a shrunk step failed there already. After an accepted
-step h grows by at most 1.5 (not after a rejection), up to ``ds_max``; the first step is
-``ds0``; below ``ds_min`` the scheme fails (Diverged). At s = 1, Newton steps to ``tol``.
+(h ← h · clip(0.9 (tol / est)^{1/2}, 0.2, 0.5)); B is computed (again) at λ_n — only then —
+when a step fails with a block computed at an earlier point (or none yet) and either its
+estimate exceeds the tolerance :data:`REFRESH_RATIO` times or a shrunk step failed there
+already. After an accepted step h is scaled by clip(0.9 (tol / est)^{1/2}, 0.5, 1.5) (kept
+as it is after a rejection), up to ``ds_max``; the first step is ``ds0``; below ``ds_min``
+the scheme fails (Diverged). At s = 1, Newton steps to ``tol``. The steps are first order:
+on TIAGo the plan lies 0.03 in λ from the flow's limit (the explicit homotopy's 0.48); on the
+paper's problems it would be 1e-3 off in path length, where Adams is 1e-5
+(``docs/robustness.md``).
 
 The planner uses this scheme in place of the explicit homotopy when the inverse uses R and
 cond R(λ0) > ``stiff_condition`` (:func:`dcji_pin.schemes.homotopy.run`).
@@ -96,11 +102,12 @@ def run(run: Continuation, started=None):
         return V, B
 
     f, res = flow(E)
-    V, B = block(lam, E, f)
-    fresh = True  # B was computed at the current λ
+    V = stiff_subspace(E.R)
+    B = np.zeros_like(V)  # W = 0 until a step fails: explicit Euler steps
+    fresh = False  # B was computed at the current λ
     s_now, h = 0.0, min(opt.ds0, opt.ds_max, 1.0)
     shrunk = False  # a step from the current λ failed and was shrunk
-    refreshes = 1
+    refreshes = 0
     while s_now < 1.0 - 1e-15:
         if it >= opt.max_iterations:
             raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(E))),
