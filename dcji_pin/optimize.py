@@ -15,7 +15,7 @@ accepted step:
 
 * ``"sqp"`` (default): the iterates may leave K = y_d (the step's own −e row brings them
   back, quadratically near the optimum). A step is accepted by an Armijo line search on the
-  merit function m(λ) = φ(λ) + ρ ‖K(λ) − y_d‖ (ρ ≥ 2 ‖ν‖, never lowered); a rejected
+  merit function m(λ) = φ(λ) + ρ ‖K(λ) − y_d‖ (ρ ≥ 1.1 ‖ν‖, never lowered); a rejected
   trial λ_t = λ + αδ gets one second-order correction λ_t + δ̂, δ̂ from
   ``[H Jᵀ; J 0] (δ̂, ·) = (0, −e(λ_t))`` (the same KKT matrix: a step raises ‖e‖ by
   O(α² ‖δ‖²), the Maratos effect near the optimum), tried before α is halved. Where
@@ -54,6 +54,11 @@ __all__ = ["METHODS", "OptimizeOptions", "minimize"]
 METHODS = ("sqp", "sqp-feasible", "gauss-newton", "flow")
 """The methods of :func:`minimize` (the module docstring)."""
 
+RHO_FACTOR = 1.1
+"""``"sqp"``: the merit's weight ρ is raised to RHO_FACTOR · ‖ν‖ when it is below (δ is a
+descent direction of m for any ρ > ‖ν‖; a weight closer to ‖ν‖ lets the iterates stray
+further from K = y_d: on the paper's problem, 81 rollouts instead of 136 with a factor 2 for
+the joint inputs, 17 instead of 15 for the body inputs)."""
 ARMIJO = 1e-4
 """``"sqp"``: the sufficient decrease m(λ + αδ) ≤ m(λ) + ARMIJO · α · Dm of the line search
 (Dm < 0: the merit's directional derivative along δ)."""
@@ -242,7 +247,7 @@ def _merit_sqp(search: _Search, p: _Point):
                 and p.err <= max(opts.stop_error, tol)):
             stopped = "converged"
             break
-        rho = max(rho, 2.0 * float(np.linalg.norm(nu)))
+        rho = max(rho, RHO_FACTOR * float(np.linalg.norm(nu)))
         slope = float(p.grad @ delta) - rho * p.err  # Dm along δ (< 0)
         merit0 = p.phi + rho * p.err
         alpha = _max_alpha(opts, p, delta, 1.0)
