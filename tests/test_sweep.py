@@ -259,11 +259,15 @@ def _worker_settings():
             dask.config.get("distributed.worker.profile.enabled"))
 
 
-def test_local_cluster_workers_run_with_the_local_config():
+def test_local_cluster_workers_run_with_the_local_config(monkeypatch):
     """connect()'s workers: one BLAS thread, glibc's malloc trim default, no profiler, while
     Dask's defaults (what the config changes) stay as they are outside the cluster."""
     import dask
 
+    # A LocalCluster made earlier in this process with Dask's defaults (the module's
+    # fixture) leaves MALLOC_TRIM_THRESHOLD_ in os.environ, and workers inherit the client's
+    # environment: the variable is the user's to set, and here it is not set.
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
     from dcji_pin.sweep.run import connect
 
     client, cluster = connect(None, 1)

@@ -42,7 +42,9 @@ LOCAL_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": No
 default malloc trim threshold (Dask's 64 KiB returns freed heap to the system after a plan's
 many small NumPy arrays) and no statistical profiler (it samples the task's stack every
 10 ms for a dashboard the local cluster does not serve). Each costs a few per cent of a
-plan's CPU time (``benchmarks/bench_sweep.py``, section ``worker environment``)."""
+plan's CPU time (``benchmarks/bench_sweep.py``, section ``worker environment``). A
+``MALLOC_TRIM_THRESHOLD_`` in the client's own environment still reaches the workers (Dask's
+nannies also leave their pre-spawn variables there)."""
 _ADDRESS = re.compile(r"^(tcp|tls|inproc|ws|wss|ucx)://[^\s/]+$")
 IN_FLIGHT_PER_THREAD = 4
 """Tasks kept submitted per worker thread (enough to keep workers busy, few in memory)."""
