@@ -61,6 +61,7 @@ from dcji_pin.optimize import METHODS, OptimizeOptions, minimize
 from dcji_pin.planner import PlannerOptions, plan
 from dcji_pin.rollout import Rollout
 from dcji_pin.schemes.base import Continuation
+from dcji_pin.stages import optimize_from_start
 
 STEPS = peer.STEPS
 BEGIN, END = "<!-- bench_energy:begin -->", "<!-- bench_energy:end -->"
@@ -104,6 +105,33 @@ def user(problem, **changes) -> dict:
             "seconds_optimize": record["seconds"], "seconds_setup": 0.0,
             "rollouts": result.rollouts, "iterations": record["iterations"],
             "status": record["stopped"], "lam": result.lam.tolist()}
+
+
+DIRECT = "optimize_from_start (no plain plan)"
+"""The label of :func:`dcji_pin.stages.optimize_from_start`'s row."""
+
+
+def direct(problem) -> dict:
+    """:func:`dcji_pin.stages.optimize_from_start`: the merit SQP from λ0, certified on the
+    continuous system, timed; graded by :func:`_check`."""
+    t0 = time.perf_counter()
+    ctx = Continuation(problem, PlannerOptions(optimize="energy"), None)
+    try:
+        lam, _, _, cert, record = optimize_from_start(ctx)
+    except DcjiError as exc:
+        return {"solver": DIRECT, "start": "λ = 0", "E": math.nan, "E_plan": None,
+                "grid_error": math.nan, "continuous_error": math.nan,
+                "seconds": time.perf_counter() - t0, "seconds_setup": 0.0,
+                "rollouts": ctx.rollouts, "iterations": -1, "status": type(exc).__name__,
+                "lam": [math.nan] * problem.basis.s}
+    seconds = time.perf_counter() - t0
+    energy, grid, cont = _check(problem, lam, cert.steps)
+    return {"solver": DIRECT, "start": "λ = 0", "E": energy, "E_plan": None,
+            "grid_error": grid, "continuous_error": cont,
+            "certified_error": cert.continuous_error, "seconds": seconds,
+            "seconds_setup": 0.0, "rollouts": ctx.rollouts,
+            "iterations": record["objective"]["iterations"],
+            "status": record["objective"]["stopped"], "lam": lam.tolist()}
 
 
 def ours(problem, method: str, max_iterations: int = 200) -> dict:
@@ -166,7 +194,8 @@ def run(quick: bool = False) -> Study:
     all_rows: dict[str, list[dict]] = {}
     for inputs in cells:
         problem = paper_problem(inputs)
-        fns: list[Callable[[], dict]] = [lambda problem=problem: user(problem)]
+        fns: list[Callable[[], dict]] = [lambda problem=problem: user(problem),
+                                         lambda problem=problem: direct(problem)]
         if not quick:
             fns.append(lambda problem=problem: user(problem, **COARSE))
         hows = (("exact",) if quick else ("exact", "limited-memory")) if peer.ca else ()
@@ -174,7 +203,7 @@ def run(quick: bool = False) -> Study:
             fns.append(lambda how=how, problem=problem, inputs=inputs: ipopt(
                 problem, inputs, how, np.zeros(problem.basis.s), "λ = 0"))
         timed = side_by_side(fns, repeats)
-        n_user = 1 if quick else 2
+        n_user = 2 if quick else 3
         rows = timed[:n_user]
         rows += [ours(problem, m) for m in (("sqp",) if quick else METHODS)]
         rows += timed[n_user:]
@@ -211,6 +240,7 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
         study.add(table)
         top = rows[0]
         coarse = [r for r in rows[1:] if r["solver"].startswith(USER[:-1])]
+        fast = next(r for r in rows if r["solver"] == DIRECT)
         if coarse:
             c = coarse[0]
             study.add(f"With the coarser homotopy before the optimisation ({c['solver']}): "
@@ -227,6 +257,11 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
         study.add(study.target(f"{inputs}: end point exact (grid ≤ 1e-9, continuous ≤ 1e-6)",
                                top["grid_error"] <= 1e-9 and top["continuous_error"] <= 1e-6,
                                f"{e(top['grid_error'])}, {e(top['continuous_error'])}"))
+        ok_fast = (_converged(fast) and math.isfinite(E_ref) and fast["E"] <= 1.01 * E_ref
+                   and fast["grid_error"] <= 1e-9 and fast["continuous_error"] <= 1e-6)
+        study.add(study.target(f"{inputs}: {DIRECT}: E within 1 % and the end point exact",
+                               ok_fast, f"{fast['E']:.5f}, {e(fast['grid_error'])}, "
+                                        f"{e(fast['continuous_error'])}, {fast['status']}"))
         zero = [r for r in rows if r["solver"].startswith("IPOPT") and r["start"] == "λ = 0"]
         for r in zero:
             ok = _converged(r) and math.isfinite(E_ref) and r["E"] <= 1.01 * E_ref
@@ -236,12 +271,15 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
                                              f"({r['status']})"))
                 continue
             total = r["seconds"] + r["seconds_setup"]
-            study.add(study.target(
-                f"{inputs}: less time than {r['solver']} from λ = 0, set-up + solve",
-                top["seconds"] < total, f"{top['seconds']:.3f} s vs {total:.3f} s"))
-            study.add(study.target(
-                f"{inputs}: less time than {r['solver']} from λ = 0, its solve alone",
-                top["seconds"] < r["seconds"], f"{top['seconds']:.3f} s vs {r['seconds']:.3f} s"))
+            for who in (top, fast) if ok_fast else (top,):
+                study.add(study.target(
+                    f"{inputs}: {who['solver']} in less time than {r['solver']} from λ = 0, "
+                    f"set-up + solve", who["seconds"] < total,
+                    f"{who['seconds']:.3f} s vs {total:.3f} s"))
+                study.add(study.target(
+                    f"{inputs}: {who['solver']} in less time than {r['solver']} from λ = 0, "
+                    f"its solve alone", who["seconds"] < r["seconds"],
+                    f"{who['seconds']:.3f} s vs {r['seconds']:.3f} s"))
         key = f"{inputs}_fairness"
         if key in study.records:
             study.add(f"The transcription against our rollout at a seeded λ: max |ΔK|, "

@@ -338,9 +338,9 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         (λ, its rollout (K, J, R, trajectory, Ξ), report): ‖K(λ) − y_d‖ ≤ tol on ctx's grid;
         the report {"objective", "before", "after", "iterations", "rollouts", "seconds",
         "method", "objective_phi_before", "objective_phi_after", "stopped", "keep", "error",
-        "steps"} ("before": the cost at the start, or at its Newton correction when the
-        start was off K = y_d). When no step lowers φ the start comes back (corrected onto
-        tol if it was not).
+        "steps", "start_error"} ("before": the cost at the start, for the feasible methods at
+        its Newton correction when the start was off K = y_d; "start_error": its ‖e‖). When
+        no step lowers φ the start comes back (corrected onto tol if it was not).
 
     Raises:
         ProblemError: bad options, or the start is not on K = y_d and no Newton correction
@@ -354,18 +354,17 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
     first = search.trial(np.asarray(lam, dtype=float).copy())
     if first is None:
         raise ProblemError("lam", None, "the optimisation's start gives no finite rollout")
-    if opts.method == "sqp":
-        start = first if first.err <= tol else search.correct(first)
+    if opts.method == "sqp":  # from where it is (a start off K = y_d is not corrected first)
+        start = first if first.err <= tol else None
         p, exact, iterations, stopped = _merit_sqp(search, first)
-        exact = exact if exact is not None else start
     else:
         start = search.correct(first)
         if start is None:
             raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
                                "Newton steps did not bring it there")
         p, exact, iterations, stopped = _feasible(search, start, opts.method)
-    if p.err > tol:  # onto tol; if that fails, the best point within tol
-        p = search.correct(p) or exact
+    if p.err > tol:  # onto tol; if that fails, the best point within tol, or the start's
+        p = search.correct(p) or exact or search.correct(first)
         if p is None:
             raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
                                "neither Newton steps nor the optimisation brought it there")
@@ -373,6 +372,7 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         p, stopped = start, "no decrease"
     before = start if start is not None else first
     report = {"objective": cost.name, "before": before.cost, "after": p.cost,
+              "start_error": first.err,
               "objective_phi_before": before.phi, "objective_phi_after": p.phi,
               "iterations": iterations, "rollouts": ctx.rollouts - rollouts0,
               "seconds": time.perf_counter() - t0, "method": opts.method, "stopped": stopped,

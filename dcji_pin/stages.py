@@ -15,6 +15,14 @@ is moved along K(λ) = y_d:
 4. :func:`dcji_pin.state_constraints.report` checks every constraint on the accurate motion
    (its samples on the final grid's nodes and between them): a violation is a
    :class:`~dcji_pin.errors.ConstraintViolation`, never a success.
+
+:func:`optimize_from_start` does without the plain plan: the merit SQP of
+:func:`dcji_pin.optimize.minimize` runs from λ0 itself (its −e row drives K to y_d while the
+objective drops), then stages 1 (after it), 3 and 4 as above. On the paper's problem it
+needs 23 (body inputs) and 110 (joint inputs) rollouts where the plain plan and the
+optimisation after it need 52 and 120 (``benchmarks/bench_energy.py``). A start where the SQP
+does not reach K = y_d is a :class:`~dcji_pin.errors.Diverged`, after which the planner's
+own path (scheme, stages) remains.
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .certify import Certificate, certify
-from .errors import ProblemError
+from .errors import Diverged, ProblemError
 from .functional import Energy, RunningCost, SavedCost
 from .optimize import minimize
 from .rollout import Endogenous
@@ -32,7 +40,8 @@ from .schemes import Continuation
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
 
-__all__ = ["OBJECTIVE_COSTS", "check_constraints", "objective", "run_stages"]
+__all__ = ["OBJECTIVE_COSTS", "check_constraints", "objective", "optimize_from_start",
+           "run_stages"]
 
 OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy}
 """The running cost of each ``PlannerOptions.optimize`` name."""
@@ -102,3 +111,58 @@ def check_constraints(ctx: Continuation, trajectory, cert: Certificate) -> list[
     entries = report(ctx.problem, trajectory, cert.motion)
     require(entries, ctx.partial())
     return entries
+
+
+def _from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int, dict]:
+    """The SQP from ctx's λ0 (start-at-rest rule included) on ctx's grid, then the
+    constraint stage; Diverged when it does not reach K = y_d."""
+    problem, options = ctx.problem, ctx.options
+    lam0, E0, _ = ctx.start()
+    keep = [Penalty(con) for con in build(problem)]
+    records: dict = {}
+    try:
+        lam, E, records["objective"] = minimize(ctx, lam0, E0, objective(options.optimize),
+                                                keep=keep)
+    except ProblemError as exc:
+        if exc.field != "lam":  # pragma: no cover - bad options are raised before
+            raise
+        raise Diverged(ctx.history[-1].iteration if ctx.history else 0, float("nan"),
+                       f"the SQP from lam0 did not reach K = y_d ({exc})",
+                       ctx.partial()) from None
+    if problem.has_state_constraints:
+        lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
+    iterations = ctx.history[-1].iteration if ctx.history else 0
+    return lam, E, iterations, records
+
+
+def optimize_from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int, Certificate,
+                                                    dict]:
+    """The optimised plan without the plain plan: ``options.optimize`` lowered by the merit
+    SQP from λ0, certified on the continuous system (see the module).
+
+    Args:
+        ctx: a fresh :class:`~dcji_pin.schemes.base.Continuation` of a problem whose
+            options name an objective.
+
+    Returns:
+        (λ, its rollout, iterations, the :class:`~dcji_pin.certify.Certificate`, the
+        records: ``"objective"``, and ``"constraints_after_objective"`` with state
+        constraints), as :func:`run_stages` returns them.
+
+    Raises:
+        ProblemError: ``options.optimize`` is None, or a
+            :class:`~dcji_pin.functional.SavedCost`.
+        Diverged: the SQP from λ0 does not reach K = y_d (on a refined grid too).
+        ConstraintViolation, IntegrationError: as :func:`run_stages`.
+    """
+    if ctx.options.optimize is None:
+        raise ProblemError("optimize", None, "optimize_from_start needs an objective")
+    lam, E, iterations, records = _from_start(ctx)
+
+    def replan(c: Continuation):
+        lam_r, E_r, it, rec = _from_start(c)
+        records.update(rec)
+        return lam_r, E_r, it
+
+    lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
+    return lam, E, iterations, cert, records

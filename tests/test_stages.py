@@ -12,14 +12,16 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from independent import end_point_error, integrate
+from independent import end_point_error, integrate, output
 
 import dcji_pin
-from dcji_pin.errors import ConstraintViolation, ProblemError
+from dcji_pin.errors import ConstraintViolation, Diverged, ProblemError
 from dcji_pin.functional import Energy, PythonCost, SavedCost
 from dcji_pin.obstacles import Circle
 from dcji_pin.planner import PlannerOptions, Problem, plan
 from dcji_pin.results import RESULTS_FILE, load_result, save_plan
+from dcji_pin.schemes.base import Continuation
+from dcji_pin.stages import optimize_from_start
 
 
 @pytest.fixture(scope="module")
@@ -181,3 +183,38 @@ def test_a_users_cost_is_saved_by_name_and_comes_back_as_such(diff_drive, tmp_pa
     energy = plan(problem, PlannerOptions(optimize=Energy()))
     folder = save_plan(energy, tmp_path / "e", plots=False)
     assert isinstance(load_result(folder).options.optimize, Energy)   # rebuilt: built in
+
+
+def _paper(name: str) -> Problem:
+    system = dcji_pin.load(name)
+    return Problem.from_system(system, goal=(0.5, 0.5, np.pi), T=2.0, harmonics=2,
+                               family="trig", normalized=False, c0=np.zeros(system.nv),
+                               lam0="zero")
+
+
+@pytest.mark.parametrize("name", ["trident_snake_body", "trident_snake_joint"])
+def test_optimize_from_start_finds_the_optimum_without_the_plain_plan(name):
+    """The merit SQP from λ0 = 0 lands on the optimum that plan(optimize="energy") finds, by
+    the test's own energy quadrature and end-point integration."""
+    problem = _paper(name)
+    options = PlannerOptions(optimize="energy")
+    ctx = Continuation(problem, options, None)
+    lam, E, _, cert, records = optimize_from_start(ctx)
+    via_plan = plan(problem, options)
+    assert _own_energy(problem, lam) == pytest.approx(_own_energy(problem, via_plan.lam),
+                                                      rel=1e-4)
+    assert records["objective"]["after"] < 0.9 * via_plan.stages["objective"]["before"]
+    assert records["objective"]["start_error"] > 0.5               # λ0 = 0 is not a plan
+    assert cert.continuous_error <= options.tol_continuous
+    assert np.linalg.norm(E.K - problem.goal) <= options.tol
+    y_T = output(problem.system, integrate(problem, lam).y[:, -1])
+    assert np.linalg.norm(y_T - problem.goal) < 1e-6              # the test's own motion
+
+
+def test_optimize_from_start_fails_typed():
+    with pytest.raises(ProblemError, match="objective"):
+        optimize_from_start(Continuation(_paper("trident_snake_body"), PlannerOptions(), None))
+    system = dcji_pin.load("trident_snake_joint")       # a start the SQP cannot bring home
+    problem = Problem.from_system(system, goal=(0.2, 0.3, -1.0), c0=np.zeros(system.nv))
+    with pytest.raises(Diverged, match="SQP from lam0"):
+        optimize_from_start(Continuation(problem, PlannerOptions(optimize="energy"), None))
