@@ -78,7 +78,7 @@ def test_tiago_dc_plan_in_60_rollouts_certified(stiff_plan):
     res = stiff_plan
     assert res.success and res.rollouts <= 60
     (event,) = [ev for ev in res.events if "linearly implicit homotopy" in ev]
-    assert int(re.search(r"computed (\d+) times", event).group(1)) >= 1  # on demand
+    assert int(re.search(r"computed (\d+) times?", event).group(1)) >= 1  # on demand
     assert res.strategy["path"] == "straight"
     assert end_point_error(res) <= 1e-6
 

@@ -150,5 +150,5 @@ def run(run: Continuation, started=None):
         fresh = shrunk = False
     run.events.append(f"stiff flow (cond R(lam0) > stiff_condition = {opt.stiff_condition:g}): "
                       f"linearly implicit homotopy, {V.shape[1]}-dimensional stiff block "
-                      f"computed {refreshes} times")
+                      f"computed {refreshes} time{'' if refreshes == 1 else 's'}")
     return run.newton(lam, E, it, opt.max_iterations)
