@@ -13,7 +13,8 @@ targets (≥ 29 of 30 certified successes per model and inverse; TIAGo with the 
   failed (a corner path, a moving start, a random waypoint: :func:`dcji_pin.planner.alternatives`),
   with its rollouts; every failure by its type, and the list of failures (each bounded by the
   budgets ``max_rollouts`` and ``attempt_work``);
-* TIAGo's default problem with DC and MP: rollouts, seconds.
+* TIAGo's default problem with DC and MP: rollouts, seconds, and whether the homotopy took
+  the stiff steps (:mod:`dcji_pin.schemes.stiff`, cond R(λ0) > ``stiff_condition``).
 
     python -m benchmarks.bench_robustness [--quick] [--markdown out.md] [--json out.json]
 """
@@ -194,12 +195,15 @@ def tiago_section(study: Study, steps: int | None) -> None:
             rows.append({"inverse": inverse, "success": False, "failure": type(exc).__name__,
                          "rollouts": 0, "seconds": time.perf_counter() - t0,
                          "steps": 0, "continuous_error": float("nan"),
-                         "mobility_sigma_min": float("nan")})
+                         "mobility_sigma_min": float("nan"), "scheme": ""})
             continue
+        stiff = [ev for ev in res.events if "linearly implicit homotopy" in ev]
         rows.append({"inverse": inverse, "success": res.success, "failure": "",
                      "rollouts": res.rollouts, "seconds": time.perf_counter() - t0,
                      "steps": res.steps, "continuous_error": res.continuous_error,
-                     "mobility_sigma_min": res.conditioning["mobility_sigma_min"]})
+                     "mobility_sigma_min": res.conditioning["mobility_sigma_min"],
+                     "scheme": ("stiff steps: " + stiff[0].split(": ", 1)[1]) if stiff
+                     else "explicit homotopy"})
     dc = rows[0]
     met = dc["success"] and dc["rollouts"] <= TARGET_TIAGO_DC_ROLLOUTS
     study.add("### TIAGo, the model file's problem",
@@ -208,10 +212,10 @@ def tiago_section(study: Study, steps: int | None) -> None:
               f"{problem.basis.T:g} s, s = {problem.basis.s}"
               + ("" if steps is None else f", {steps} RK4 steps") + "):",
               Table(["inverse", "success", "rollouts", "seconds", "final steps",
-                     "‖e‖ continuous", "min σ_min of the mobility matrix"],
+                     "‖e‖ continuous", "min σ_min of the mobility matrix", "scheme"],
                     [[r["inverse"].upper(), "yes" if r["success"] else r["failure"],
                       r["rollouts"], num(r["seconds"]), r["steps"], e(r["continuous_error"]),
-                      e(r["mobility_sigma_min"])] for r in rows]),
+                      e(r["mobility_sigma_min"]), r["scheme"]] for r in rows]),
               study.target(f"TIAGo DC ≤ {TARGET_TIAGO_DC_ROLLOUTS} rollouts", met,
                            f"{dc['rollouts']} rollouts"))
     study.records["tiago"] = {"rows": rows, "target_rollouts": TARGET_TIAGO_DC_ROLLOUTS,
