@@ -184,15 +184,16 @@ class _Search:
         self.tol, self.goal = ctx.options.tol, ctx.goal
         self.iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
 
-    def point(self, lam: np.ndarray) -> _Point:
-        cv = evaluate(self.ctx.rollout, lam, self.costs, gradient=True, metric=True)
+    def point(self, lam: np.ndarray, metric: bool = True) -> _Point:
+        """The rollout at λ with φ, ∇φ (and R(λ) with ``metric``)."""
+        cv = evaluate(self.ctx.rollout, lam, self.costs, gradient=True, metric=metric)
         return _Point(lam, cv, self.opts.mu, self.goal)
 
-    def trial(self, lam: np.ndarray) -> _Point | None:
+    def trial(self, lam: np.ndarray, metric: bool = True) -> _Point | None:
         """The point at a trial λ; None when its rollout fails (a singular configuration)
         or is not finite."""
         try:
-            p = self.point(lam)
+            p = self.point(lam, metric)
         except DcjiError:
             return None
         return p if p.finite else None
@@ -208,6 +209,10 @@ class _Search:
                 return None
             if p.err <= tol:
                 return p
+            if p.E.R is None:  # the planner's inverse may need the metric
+                p = self.trial(p.lam)
+                if p is None:
+                    return None
             try:
                 res = self.ctx.sharp(p.E, self.iteration)
             except DcjiError:
@@ -231,7 +236,10 @@ def _max_alpha(opts: OptimizeOptions, p: _Point, delta: np.ndarray, step: float)
 def _merit_sqp(search: _Search, p: _Point):
     """``"sqp"``: BFGS SQP on the merit m = φ + ρ‖e‖ (the module docstring).
 
-    Returns (the last point, the last point within tol, iterations, why it stopped)."""
+    The trial points are evaluated without R (only H₀ uses it); the last point is brought
+    onto tol by Newton steps with the KKT matrix's right inverse of J (min-norm in H).
+
+    Returns (the last point, the best point within tol, iterations, why it stopped)."""
     opts, tol = search.opts, search.tol
     s = p.lam.size
     H = 2.0 * p.E.R
@@ -254,13 +262,13 @@ def _merit_sqp(search: _Search, p: _Point):
         accepted = None
         for _ in range(opts.max_halvings):
             bound = merit0 + ARMIJO * alpha * min(slope, 0.0)
-            trial = search.trial(p.lam + alpha * delta)
+            trial = search.trial(p.lam + alpha * delta, metric=False)  # R: only H₀ uses it
             if trial is not None and trial.phi + rho * trial.err <= bound:
                 accepted = trial
                 break
             if trial is not None:  # its second-order correction
                 hat = np.linalg.solve(kkt, np.r_[np.zeros(s), -trial.e])[:s]
-                soc = search.trial(trial.lam + hat)
+                soc = search.trial(trial.lam + hat, metric=False)
                 if soc is not None and soc.phi + rho * soc.err <= bound:
                     accepted = soc
                     break
@@ -275,6 +283,14 @@ def _merit_sqp(search: _Search, p: _Point):
             exact = p
         iterations += 1
         search.record(iterations, p, alpha)
+    for _ in range(opts.max_newton):  # onto tol: Newton steps with the right inverse of the KKT
+        if p.err <= tol:
+            break
+        hat = np.linalg.solve(_kkt(H, p.E.J), np.r_[np.zeros(s), -p.e])[:s]
+        q = search.trial(p.lam + hat)
+        if q is None or not (q.err < 0.5 * p.err or q.err <= tol):
+            break
+        p = q
     return p, exact, iterations, stopped
 
 
@@ -335,7 +351,8 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         options: :class:`OptimizeOptions` (default: SQP).
 
     Returns:
-        (λ, its rollout (K, J, R, trajectory, Ξ), report): ‖K(λ) − y_d‖ ≤ tol on ctx's grid;
+        (λ, its rollout (K, J, trajectory, Ξ; R, except for an SQP iterate that met tol
+        without a Newton correction), report): ‖K(λ) − y_d‖ ≤ tol on ctx's grid;
         the report {"objective", "before", "after", "iterations", "rollouts", "seconds",
         "method", "objective_phi_before", "objective_phi_after", "stopped", "keep", "error",
         "steps", "start_error"} ("before": the cost at the start, for the feasible methods at
@@ -370,6 +387,7 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
                                "neither Newton steps nor the optimisation brought it there")
     if start is not None and p.phi > start.phi:  # the corrected end costs more: keep the plan
         p, stopped = start, "no decrease"
+
     before = start if start is not None else first
     report = {"objective": cost.name, "before": before.cost, "after": p.cost,
               "start_error": first.err,
