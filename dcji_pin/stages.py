@@ -19,7 +19,7 @@ is moved along K(λ) = y_d:
 :func:`optimize_from_start` does without the plain plan: the merit SQP of
 :func:`dcji_pin.optimize.minimize` runs from λ0 itself (its −e row drives K to y_d while the
 objective drops), then stages 1 (after it), 3 and 4 as above. On the paper's problem it
-needs 23 (body inputs) and 110 (joint inputs) rollouts where the plain plan and the
+needs 24 (body inputs) and 111 (joint inputs) rollouts where the plain plan and the
 optimisation after it need 52 and 120 (``benchmarks/bench_energy.py``). A start where the SQP
 does not reach K = y_d is a :class:`~dcji_pin.errors.Diverged`, after which the planner's
 own path (scheme, stages) remains.
