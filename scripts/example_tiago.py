@@ -4,8 +4,8 @@
 
 Plans the model file's default problem — the tool (arm_tool_link) from (0.651, −0.116, 0.983)
 to (1.05, 0.18, 0.88) m in T = 5 s, 9 inputs (two wheel speeds, seven arm joint speeds),
-one harmonic — with the Moore-Penrose inverse (the DC inverse converges too, but its
-homotopy takes many more steps on TIAGo: pass ``--inverse dc``), and writes into DIR
+one harmonic — with the Moore-Penrose inverse (``--inverse dc``: the DC inverse, whose
+stiff flow the homotopy follows with linearly implicit steps), and writes into DIR
 (default: a new temporary folder): ``plan/`` (a result folder: results.json, trajectory.csv,
 plots), ``coordinates.png``/``.svg`` (arm joints and θ against t) and ``view.html`` (the
 motion in meshcat, a self-contained page). Needs example-robot-data.
@@ -48,7 +48,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, help="output folder (default: a new temp folder)")
     parser.add_argument("--quick", action="store_true", help="40 RK4 steps instead of 100")
     parser.add_argument("--inverse", choices=("mp", "dc", "damped"), default="mp",
-                        help="Jacobian inverse (default: mp; dc takes many more steps here)")
+                        help="Jacobian inverse (default: mp)")
     parser.add_argument("--view", action="store_true", help="also start a live meshcat viewer")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="dcji-pin-tiago-"))

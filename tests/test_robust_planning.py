@@ -69,6 +69,23 @@ def test_a_stall_stops_early_with_its_history(diff_drive):
     assert len(errors) == 50 and min(errors) > 0.99 * errors[0]  # iterations 0..49
 
 
+def test_an_error_below_tol_or_on_a_new_grid_does_not_stall(diff_drive):
+    """The stall window counts drops of ‖e‖ on one grid: an ‖e‖ below tol never stalls, and
+    a finer grid's ‖e‖ (not comparable with the coarser grid's best) starts a new record."""
+    from dcji_pin.schemes.base import Continuation
+
+    options = PlannerOptions(stall_window=5)
+    run = Continuation(Problem.from_system(diff_drive), options, None)
+    run._best = (1e-13, 0)
+    run.check(40, 0.3 * options.tol)  # below tol: converged, not stalled
+    with pytest.raises(Stalled):
+        run.check(40, 3.0 * options.tol)
+    run.use_grid(2 * options.steps)
+    run.check(41, 3.0 * options.tol)  # the first ‖e‖ of the new grid
+    with pytest.raises(Stalled):
+        run.check(46, 3.0 * options.tol)
+
+
 def test_a_huge_euler_step_is_diverged_not_a_rank_error():
     problem = Problem.from_system(dcji_pin.load("trident_snake_body"))
     with pytest.raises(Diverged) as info:

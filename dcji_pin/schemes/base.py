@@ -112,6 +112,7 @@ class Continuation:
         """Continue on a rollout of ``steps`` RK4 steps."""
         self._work_before = self.work
         self._rollouts_before += self.rollout.count
+        self._best = (math.inf, 0)
         p = self.problem
         self.rollout = Rollout(p.system, p.basis, p.c0, steps)
 
@@ -189,13 +190,15 @@ class Continuation:
     def check(self, iteration: int, err: float, stall: bool = True) -> None:
         """Diverged on a non-finite or growing ‖e‖; with ``stall``, Stalled when ‖e‖ has not
         dropped by 1 % over ``stall_window`` iterations (the homotopy's corrector residual and
-        the flow's trial points are checked without it)."""
+        the flow's trial points are checked without it). An ‖e‖ below ``tol`` never stalls,
+        and the record of drops starts again on each grid (:meth:`use_grid`): ‖e‖ on a finer
+        grid is not comparable with the best of a coarser one."""
         if not math.isfinite(err):
             raise Diverged(iteration, err, "the error is not finite", self.partial())
         if err > self.options.divergence_factor * max(self.e0_norm, 1.0):
             raise Diverged(iteration, err, f"‖e‖ grew beyond {self.options.divergence_factor:g}"
                                            f" × max(‖e0‖, 1)", self.partial())
-        if not stall:
+        if not stall or err < self.options.tol:
             return
         best, at = self._best
         if err < 0.99 * best:
