@@ -61,7 +61,6 @@ from dcji_pin.optimize import METHODS, OptimizeOptions, minimize
 from dcji_pin.planner import PlannerOptions, plan
 from dcji_pin.rollout import Rollout
 from dcji_pin.schemes.base import Continuation
-from dcji_pin.stages import optimize_from_start
 
 STEPS = peer.STEPS
 BEGIN, END = "<!-- bench_energy:begin -->", "<!-- bench_energy:end -->"
@@ -98,8 +97,10 @@ def user(problem, **changes) -> dict:
     record = result.stages["objective"]
     energy, grid, cont = _check(problem, result.lam, result.steps)
     label = USER if not changes else USER[:-1] + ", " + ", ".join(
-        f"{k} {v:g}" for k, v in changes.items()) + ")"
-    return {"solver": label, "start": "λ = 0 (plan)", "E": energy, "E_plan": record["before"],
+        f"{k}={v!r}".replace("'", '"') if isinstance(v, str) else f"{k} {v:g}"
+        for k, v in changes.items()) + ")"
+    start = "λ = 0" if result.strategy.get("path") == "optimize_from_start" else "λ = 0 (plan)"
+    return {"solver": label, "start": start, "E": energy, "E_plan": record["before"],
             "grid_error": grid, "continuous_error": cont,
             "certified_error": result.continuous_error, "seconds": seconds,
             "seconds_optimize": record["seconds"], "seconds_setup": 0.0,
@@ -107,31 +108,10 @@ def user(problem, **changes) -> dict:
             "status": record["stopped"], "lam": result.lam.tolist()}
 
 
-DIRECT = "optimize_from_start (no plain plan)"
-"""The label of :func:`dcji_pin.stages.optimize_from_start`'s row."""
-
-
-def direct(problem) -> dict:
-    """:func:`dcji_pin.stages.optimize_from_start`: the merit SQP from λ0, certified on the
-    continuous system, timed; graded by :func:`_check`."""
-    t0 = time.perf_counter()
-    ctx = Continuation(problem, PlannerOptions(optimize="energy"), None)
-    try:
-        lam, _, _, cert, record = optimize_from_start(ctx)
-    except DcjiError as exc:
-        return {"solver": DIRECT, "start": "λ = 0", "E": math.nan, "E_plan": None,
-                "grid_error": math.nan, "continuous_error": math.nan,
-                "seconds": time.perf_counter() - t0, "seconds_setup": 0.0,
-                "rollouts": ctx.rollouts, "iterations": -1, "status": type(exc).__name__,
-                "lam": [math.nan] * problem.basis.s}
-    seconds = time.perf_counter() - t0
-    energy, grid, cont = _check(problem, lam, cert.steps)
-    return {"solver": DIRECT, "start": "λ = 0", "E": energy, "E_plan": None,
-            "grid_error": grid, "continuous_error": cont,
-            "certified_error": cert.continuous_error, "seconds": seconds,
-            "seconds_setup": 0.0, "rollouts": ctx.rollouts,
-            "iterations": record["objective"]["iterations"],
-            "status": record["objective"]["stopped"], "lam": lam.tolist()}
+LAM0 = {"optimize_start": "lam0"}
+"""The SQP from λ0 itself (:func:`dcji_pin.stages.optimize_from_start`), no plain plan."""
+DIRECT = USER[:-1] + ', optimize_start="lam0")'
+"""The label of the row of ``plan`` with :data:`LAM0`."""
 
 
 def ours(problem, method: str, max_iterations: int = 200) -> dict:
@@ -195,7 +175,7 @@ def run(quick: bool = False) -> Study:
     for inputs in cells:
         problem = paper_problem(inputs)
         fns: list[Callable[[], dict]] = [lambda problem=problem: user(problem),
-                                         lambda problem=problem: direct(problem)]
+                                         lambda problem=problem: user(problem, **LAM0)]
         if not quick:
             fns.append(lambda problem=problem: user(problem, **COARSE))
         hows = (("exact",) if quick else ("exact", "limited-memory")) if peer.ca else ()
@@ -239,7 +219,8 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
                 else "", r["status"]])
         study.add(table)
         top = rows[0]
-        coarse = [r for r in rows[1:] if r["solver"].startswith(USER[:-1])]
+        coarse = [r for r in rows[1:] if r["solver"].startswith(USER[:-1])
+                  and r["solver"] != DIRECT]
         fast = next(r for r in rows if r["solver"] == DIRECT)
         if coarse:
             c = coarse[0]

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DcjiError, ProblemError
+from .errors import DcjiError, ProblemError, RolloutBudget
 from .functional import CostValues, RunningCost, evaluate
 from .rollout import Endogenous
 
@@ -186,6 +186,7 @@ class _Search:
 
     def point(self, lam: np.ndarray, metric: bool = True) -> _Point:
         """The rollout at λ with φ, ∇φ (and R(λ) with ``metric``)."""
+        self.ctx.charge()
         cv = evaluate(self.ctx.rollout, lam, self.costs, gradient=True, metric=metric)
         return _Point(lam, cv, self.opts.mu, self.goal)
 
@@ -194,6 +195,8 @@ class _Search:
         or is not finite."""
         try:
             p = self.point(lam, metric)
+        except RolloutBudget:
+            raise
         except DcjiError:
             return None
         return p if p.finite else None

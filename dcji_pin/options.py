@@ -12,13 +12,16 @@ from .functional import RunningCost
 from .inverses import make_inverse
 from .rollout import DEFAULT_STEPS
 
-__all__ = ["OBJECTIVES", "REFINE", "SCHEMES", "PlannerOptions", "with_options"]
+__all__ = ["OBJECTIVES", "OPTIMIZE_STARTS", "REFINE", "SCHEMES", "PlannerOptions",
+           "with_options"]
 
 SCHEMES = ("homotopy", "flow", "euler")
 """The continuation schemes (:mod:`dcji_pin.schemes`)."""
 REFINE = ("auto", "newton", "replan")
 """How the certification finds λ on a refined grid (:mod:`dcji_pin.certify`)."""
 OBJECTIVES = ("energy",)
+OPTIMIZE_STARTS = ("plan", "lam0")
+"""Where ``PlannerOptions.optimize_start`` starts the optimisation."""
 """The running costs ``optimize`` may name (:mod:`dcji_pin.optimize`, :mod:`dcji_pin.functional`)."""
 
 
@@ -103,6 +106,13 @@ class PlannerOptions:
             ("energy": E = ∫ uᵀ F(q) u dt), or a :class:`~dcji_pin.functional.RunningCost`
             object (a :class:`~dcji_pin.functional.PythonCost` of your own, say; results.json
             records it by name, :func:`~dcji_pin.functional.objective_to_json`).
+        optimize_start: where the optimisation of ``optimize`` starts (:data:`OPTIMIZE_STARTS`):
+            "plan", from the certified plan of the inverse (the scheme, then
+            :func:`dcji_pin.stages.run_stages`: ``stages["objective"]`` has the plan's cost
+            before and the optimum's after); "lam0", from λ0 itself by the merit SQP
+            (:func:`dcji_pin.stages.optimize_from_start`: no plain plan, often a few times
+            fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
+            after a typed failure the "plan" way (an event says so).
     """
 
     inverse: str = "dc"
@@ -138,6 +148,7 @@ class PlannerOptions:
     max_rollouts: int = 1500
     attempt_work: float = 600.0
     optimize: str | RunningCost | None = None
+    optimize_start: str = "plan"
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -150,6 +161,9 @@ class PlannerOptions:
             raise ProblemError("optimize", self.optimize,
                                f"must be None, one of {', '.join(OBJECTIVES)} or a "
                                f"dcji_pin.functional.RunningCost")
+        if self.optimize_start not in OPTIMIZE_STARTS:
+            raise ProblemError("optimize_start", self.optimize_start,
+                               f"must be one of {', '.join(OPTIMIZE_STARTS)}")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",

@@ -64,8 +64,9 @@ class PlanResult:
             output segment), "waypoint" (a bent path through a corner of the output box or
             a random waypoint: ``waypoint``, ``lam_waypoint``) or "restart" (the straight
             path from a seeded moving start), with ``alternative`` naming it and the failed
-            ``attempts`` before it; and ``lam0`` (the λ0 the scheme started from, after the
-            start-at-rest rule).
+            ``attempts`` before it, or "optimize_from_start" (``optimize_start`` = "lam0":
+            the optimum reached from λ0 without a plain plan); and ``lam0`` (the λ0 the
+            scheme started from, after the start-at-rest rule).
         limit_violations: every URDF joint limit the motion crosses (on the final grid's
             nodes; :func:`dcji_pin.limits.limit_violations`), empty when none.
         constraints: the problem's state constraints checked on the accurate motion (its

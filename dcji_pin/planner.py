@@ -34,6 +34,7 @@ import numpy as np
 from .certify import certify
 from .errors import (
     ConstraintRankError,
+    ConstraintViolation,
     Diverged,
     IntegrationError,
     IterationLimit,
@@ -50,7 +51,7 @@ from .options import SCHEMES, PlannerOptions, with_options
 from .plan_result import FORMAT, FORMAT_VERSION, PlanResult
 from .problem import Problem
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
-from .stages import check_constraints, run_stages
+from .stages import check_constraints, optimize_from_start, run_stages
 from .state_constraints import check_feasible
 from .trajectory import Trajectory
 
@@ -237,6 +238,28 @@ def _run(ctx: Continuation, scheme):
     raise first
 
 
+def _optimized_from_start(ctx: Continuation):
+    """The optimised plan by :func:`~dcji_pin.stages.optimize_from_start` within
+    ``attempt_work``, or None after a typed failure (recorded in ``ctx.events``; ctx is reset
+    to the plan's grid and inverse for the planner's own path)."""
+    options = ctx.options
+    before = ctx.rollouts
+    ctx.budget = (ctx.work, options.attempt_work)
+    try:
+        return optimize_from_start(ctx)
+    except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
+        if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's own budget
+            raise
+        ctx.events.append(f"optimize_start 'lam0': {type(exc).__name__} after "
+                          f"{ctx.rollouts - before} rollouts ({exc}); optimising from the plan "
+                          f"instead")
+        ctx.inverse = make_inverse(options.inverse, options.damping)
+        ctx.use_grid(options.steps)
+        return None
+    finally:
+        ctx.budget = None
+
+
 def plan(problem: Problem, options: PlannerOptions | None = None,
          progress: ProgressFn | None = None) -> PlanResult:
     """Plan a motion: find λ with k(q(T)) = y_d on the continuous system, by continuation.
@@ -260,8 +283,15 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
-    lam, E, iterations, cert, strategy = _run(ctx, scheme)
-    lam, E, iterations, cert, stages = run_stages(ctx, scheme, lam, E, iterations, cert)
+    first = None
+    if options.optimize is not None and options.optimize_start == "lam0":
+        first = _optimized_from_start(ctx)
+    if first is not None:
+        lam, E, iterations, cert, stages = first
+        strategy = {"path": "optimize_from_start"}
+    else:
+        lam, E, iterations, cert, strategy = _run(ctx, scheme)
+        lam, E, iterations, cert, stages = run_stages(ctx, scheme, lam, E, iterations, cert)
     final_error = float(np.linalg.norm(E.K - problem.goal))
     if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout
         raise Diverged(iterations, final_error, "the final rollout is not finite", ctx.partial())

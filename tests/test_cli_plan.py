@@ -97,6 +97,21 @@ def test_quiet_no_plots(tmp_path):
     assert {p.name for p in folder.iterdir()} == {"results.json", "trajectory.csv"}
 
 
+def test_optimize_energy_from_lam0_prints_the_objective(tmp_path):
+    folder = tmp_path / "e"
+    code, out, _ = run("plan", "trident_snake_body", "--optimize", "energy",
+                       "--optimize-start", "lam0", "--out", str(folder), "--quiet",
+                       "--no-plots")
+    assert code == 0
+    line = next(x for x in out.splitlines() if x.startswith("objective"))
+    data = json.loads((folder / "results.json").read_text())
+    assert data["strategy"]["path"] == "optimize_from_start"
+    assert data["options"]["optimize_start"] == "lam0"
+    after = data["stages"]["objective"]["after"]
+    assert f"-> {after:.6g}" in line and "λ0" in line
+    assert after == pytest.approx(0.30093, abs=1e-5)               # IPOPT's optimum
+
+
 def test_options_override_the_model_file(tmp_path):
     """Goal with π expressions and negative values, T, basis family and size, raw functions,
     the inverse: all reach the results, and the plan reaches that goal."""
@@ -152,6 +167,8 @@ BAD = {
     "tol zero": (["trident_snake_body", "--tol", "0"], "tol"),
     "steps zero": (["trident_snake_body", "--steps", "0"], "steps"),
     "max iterations": (["trident_snake_body", "--max-iterations", "many"], "max_iterations"),
+    "optimize start": (["trident_snake_body", "--optimize", "energy", "--optimize-start",
+                        "zero"], "optimize_start"),
 }
 
 

@@ -218,3 +218,39 @@ def test_optimize_from_start_fails_typed():
     problem = Problem.from_system(system, goal=(0.2, 0.3, -1.0), c0=np.zeros(system.nv))
     with pytest.raises(Diverged, match="SQP from lam0"):
         optimize_from_start(Continuation(problem, PlannerOptions(optimize="energy"), None))
+
+
+def test_plan_optimize_start_lam0_reaches_the_same_optimum_with_fewer_rollouts():
+    problem = _paper("trident_snake_body")
+    via_plan = plan(problem, PlannerOptions(optimize="energy"))
+    fast = plan(problem, PlannerOptions(optimize="energy", optimize_start="lam0"))
+    assert fast.strategy["path"] == "optimize_from_start"
+    assert via_plan.strategy["path"] == "straight"
+    assert _own_energy(problem, fast.lam) == pytest.approx(_own_energy(problem, via_plan.lam),
+                                                           rel=1e-4)
+    assert fast.rollouts < via_plan.rollouts
+    assert fast.success and end_point_error(fast) < 1e-6          # the test's own motion
+
+
+def test_optimize_start_lam0_falls_back_to_the_plan_after_a_failure():
+    """An attempt_work too small for the SQP from λ0: RolloutBudget there, then the plan's
+    way, which reaches the same optimum (the straight path has no attempt budget)."""
+    problem = _paper("trident_snake_body")
+    result = plan(problem, PlannerOptions(optimize="energy", optimize_start="lam0",
+                                          attempt_work=5))
+    assert result.strategy["path"] == "straight"
+    assert any("optimize_start 'lam0': RolloutBudget" in e for e in result.events)
+    assert _own_energy(problem, result.lam) < 0.305                # IPOPT's optimum 0.30093
+    assert result.success and end_point_error(result) < 1e-6
+
+
+def test_max_rollouts_bounds_the_stages_after_the_plan_too():
+    from dcji_pin.errors import RolloutBudget
+
+    problem = _paper("trident_snake_body")
+    assert plan(problem).rollouts < 40                             # the plain plan fits
+    with pytest.raises(RolloutBudget) as info:
+        plan(problem, PlannerOptions(optimize="energy", max_rollouts=40))
+    assert info.value.rollouts == 40
+    with pytest.raises(ProblemError, match="optimize_start"):
+        plan(problem, PlannerOptions(optimize="energy", optimize_start="zero"))

@@ -31,7 +31,7 @@ from ..errors import (
 )
 from ..limits import format_violations
 from ..obstacles import Circle, Polygon
-from ..options import OBJECTIVES, REFINE, SCHEMES
+from ..options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
 from ..planner import IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
@@ -114,6 +114,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="after reaching the goal, lower this running cost among the plans "
                         "that reach it (energy: ∫ uᵀ F(q) u dt), the end point kept "
                         "(default: none)")
+    p.add_argument("--optimize-start", metavar="{" + ",".join(OPTIMIZE_STARTS) + "}",
+                   help="where --optimize starts: plan (the certified plan of the inverse; "
+                        "the summary shows its cost before the optimum's) or lam0 (the SQP "
+                        "from λ0 itself, without the plain plan: fewer rollouts; the plan "
+                        f"after a failure) (default: {PlannerOptions.optimize_start})")
     p.add_argument("--obstacle", action="append", nargs="+", metavar="ARG",
                    help="an obstacle in the XY plane [m] (repeatable): 'circle X Y R' or "
                         "'polygon x1 y1 x2 y2 x3 y3 ...' (convex); default: "
@@ -180,6 +185,9 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
     optimize = _choice(getattr(args, "optimize", None), "optimize", OBJECTIVES)
     if optimize is not None:
         changes["optimize"] = optimize
+    start = _choice(getattr(args, "optimize_start", None), "optimize_start", OPTIMIZE_STARTS)
+    if start is not None:
+        changes["optimize_start"] = start
     refine = _choice(args.refine, "refine", REFINE)
     if refine is not None:
         changes["refine"] = refine
@@ -307,6 +315,13 @@ def format_summary(result, model_name: str) -> str:
                 f"the straight path from a moving start ({result.strategy['alternative']})")
         lines.append(f"strategy     {what} (the straight path failed: "
                      f"{result.strategy['attempts'][0]['failure']})")
+    objective = (getattr(result, "stages", None) or {}).get("objective")
+    if objective:
+        start = ("λ0, the SQP without a plain plan" if path == "optimize_from_start"
+                 else "the plan")
+        lines.append(f"objective    {objective['objective']} {objective['before']:.6g} at "
+                     f"{start} -> {objective['after']:.6g} "
+                     f"({objective['rollouts']} rollouts)")
     lines.extend(_constraint_lines(result))
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "

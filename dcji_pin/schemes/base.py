@@ -116,11 +116,11 @@ class Continuation:
         p = self.problem
         self.rollout = Rollout(p.system, p.basis, p.c0, steps)
 
-    def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
-        """The rollout at λ (K, J and, for the DC inverses, R); Diverged on non-finite values,
-        RolloutBudget when the rollouts have reached the plan's ``max_rollouts`` or the work
-        has reached :attr:`budget` (an alternative's ``attempt_work``,
-        :func:`dcji_pin.planner.plan`)."""
+    def charge(self) -> None:
+        """Before a rollout: RolloutBudget when the rollouts have reached the plan's
+        ``max_rollouts`` or the work has reached :attr:`budget`. :meth:`evaluate` calls it;
+        so do the stages after the plan (:mod:`dcji_pin.optimize`,
+        :mod:`dcji_pin.state_constraints`), whose rollouts count too."""
         if self.rollouts >= self.options.max_rollouts:
             raise RolloutBudget(self.rollouts, self.options.max_rollouts,
                                 self.history[-1].error if self.history else float("nan"),
@@ -130,6 +130,13 @@ class Continuation:
                                 self.history[-1].error if self.history else float("nan"),
                                 self.partial(), work=self.work - self.budget[0],
                                 work_budget=self.budget[1])
+
+    def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
+        """The rollout at λ (K, J and, for the DC inverses, R); Diverged on non-finite values,
+        RolloutBudget when the rollouts have reached the plan's ``max_rollouts`` or the work
+        has reached :attr:`budget` (an alternative's ``attempt_work``,
+        :func:`dcji_pin.planner.plan`)."""
+        self.charge()
         if not np.all(np.isfinite(lam)):
             raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
         # the damped fallback keeps the metric of the inverse it replaces

@@ -143,6 +143,7 @@ class _State:
     """λ with its rollout, penalties, checks and error (one evaluation)."""
 
     def __init__(self, ctx, lam, penalties, constraints, metric: bool):
+        ctx.charge()
         rollout = ctx.rollout
         E = rollout.evaluate(lam, jacobian=True, metric=metric, trajectory=True,
                              sensitivities=True)
