@@ -21,6 +21,11 @@ Sections:
     :data:`dcji_pin.sweep.run.LOCAL_CONFIG` changes): the median plan time inside the worker
     and the worker process's CPU seconds per task (all its threads; less sensitive than wall
     time to other work on the machine), each way, against the serial loop.
+``ceiling``
+    What the machine itself allows: two plain serial loops of plan() in two processes side by
+    side (no Dask), each on every other task, started together; their speed-up over the one
+    serial loop bounds what any scheduler can reach with 2 workers here (cores shared with
+    other work, caches and memory shared between them).
 ``overhead``
     What the Dask path costs per task beyond planning, on 1 worker: (sweep wall time - serial
     loop wall time) / tasks, against the median plan time (target ≤ 5 %); the worker-side
@@ -92,6 +97,33 @@ def serial(sweep) -> tuple[float, list[float], float, float]:
         row_seconds += time.perf_counter() - t1
     wall = time.perf_counter() - t0 - row_seconds
     return wall, times, _cpu_seconds() - cpu0, row_seconds
+
+
+_HALF = """
+import sys, time, types
+sys.path.insert(0, {root!r})
+from benchmarks.bench_sweep import make_sweep, serial
+sweep = make_sweep({tasks})
+half = types.SimpleNamespace(tasks=sweep.tasks[{i}::{n}])
+serial(types.SimpleNamespace(tasks=half.tasks[:1]))  # imports and warm-up, untimed
+time.sleep(max(0.0, {start_at} - time.time()))
+print(serial(half)[0])
+"""
+
+
+def ceiling(tasks: int, processes: int = 2) -> float:
+    """Wall time of ``processes`` plain serial loops side by side, each on its share of the
+    sweep's tasks, started together after their imports (the slowest one's loop)."""
+    import subprocess
+
+    root = str(Path(__file__).resolve().parents[1])
+    start_at = time.time() + 20.0  # after every child's imports and warm-up
+    procs = [subprocess.Popen([sys.executable, "-c", _HALF.format(
+        root=root, tasks=tasks, i=i, n=processes, start_at=start_at)],
+        stdout=subprocess.PIPE, text=True, env={**os.environ, **BLAS_ENV})
+        for i in range(processes)]
+    walls = [float(p.communicate(timeout=3600)[0].strip().splitlines()[-1]) for p in procs]
+    return max(walls)
 
 
 def _cpu_seconds() -> float:
@@ -202,6 +234,7 @@ def main(argv=None) -> int:
     t_serial, plan_times, cpu_serial, t_rows = serial(sweep)
     runs = [dask_run(sweep, w) for w in (1, 2)]
     dask_defaults = dask_run(sweep, 1, dask_default=True)
+    t_ceiling = ceiling(args.tasks)
     median_plan = statistics.median(plan_times)
     rows = [("serial loop of plan()", 1, "-", t_serial, n / t_serial, 1.0)]
     for r in runs:
@@ -230,6 +263,8 @@ def main(argv=None) -> int:
         "| path | workers | cluster start [s] | wall [s] | tasks/s | speed-up vs serial |",
         "|---|---:|---:|---:|---:|---:|",
         *[f"| {a} | {b} | {c} | {d:.1f} | {e:.2f} | {f:.2f} |" for a, b, c, d, e, f in rows],
+        f"| ceiling: 2 plain serial loops side by side (no Dask) | 2 | - | {t_ceiling:.1f} | "
+        f"{n / t_ceiling:.2f} | {t_serial / t_ceiling:.2f} |",
         "", "Plan time inside a worker (1 worker, the same tasks; CPU: the worker process, all "
             "threads, or the serial loop's process):", "",
         "| path | median plan [s] | vs serial loop | CPU per task [s] | vs serial loop | "
