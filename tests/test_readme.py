@@ -107,3 +107,32 @@ def test_paper_table_is_what_dcji_pin_paper_computes(tmp_path):
         assert float(length) == round(case["length"], 6)
         assert float(area) == round(case["area"], 6)
         assert int(rollouts) == case["rollouts"]
+
+
+def _table_rows(text: str, header_start: str) -> list[list[str]]:
+    """The body rows of the first Markdown table in ``text`` whose header row starts with
+    ``header_start``, each as its stripped cells."""
+    lines = text.splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith(header_start))
+    rows = []
+    for line in lines[i + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip().strip("|").split(" | ")])
+    return rows
+
+
+def test_success_table_is_the_performance_pages():
+    """The README's success table is the one python -m benchmarks generated (the
+    performance page), for every model the benchmark plans; so is TIAGo's rollout count."""
+    page = (ROOT / "docs" / "performance.md").read_text(encoding="utf-8")
+    generated = {(r[0], r[2]): r[3] for r in _table_rows(page, "| model | goal region | inverse")}
+    ours = _table_rows(_section("Success on random goals"), "| model | goal region | DC | MP")
+    assert {r[0].strip("`") for r in ours} == {m for m, _ in generated}
+    for row in ours:
+        model = row[0].strip("`")
+        assert (row[2], row[3]) == (generated[model, "DC"], generated[model, "MP"]), model
+    tiago = next(line for line in page.splitlines()
+                 if line.startswith("| Robustness | TIAGo DC ≤ 60 rollouts"))
+    rollouts = tiago.rstrip(" |").rsplit("|", 1)[1].strip()        # "47 rollouts"
+    assert f"in {rollouts}" in _section("Success on random goals")

@@ -300,13 +300,18 @@ def test_penalty_integral_gradient_against_differences(trident):
     pens = [Penalty(con, 1.0) for con in build(problem)]
     cv = fn.evaluate(rollout, lam, pens)
     assert np.sum(cv.values > 0) >= 3
+    _gradient_matches_differences(rollout, lam, pens, cv, rtol=1e-5, atol=1e-10)
+
+
+def _gradient_matches_differences(rollout, lam, costs, cv, rtol: float, atol: float) -> None:
+    """cv.gradient (k, s) against central differences of the costs' values in each λ_j."""
     h = 1e-6
     for k in range(rollout.s):
         d = np.zeros(rollout.s)
         d[k] = h
-        fd = (fn.evaluate(rollout, lam + d, pens, gradient=False).values
-              - fn.evaluate(rollout, lam - d, pens, gradient=False).values) / (2 * h)
-        np.testing.assert_allclose(cv.gradient[:, k], fd, rtol=1e-5, atol=1e-10)
+        fd = (fn.evaluate(rollout, lam + d, costs, gradient=False).values
+              - fn.evaluate(rollout, lam - d, costs, gradient=False).values) / (2 * h)
+        np.testing.assert_allclose(cv.gradient[:, k], fd, rtol=rtol, atol=atol)
 
 
 # ---------------------------------------------------------------- problem data
@@ -570,13 +575,7 @@ def test_singularity_penalty_gradient_against_differences(joint_inputs):
     pen = [SingularityPenalty(1.5 * min(sig))]  # active where σ < 3 σ_min
     cv = fn.evaluate(rollout, lam, pen)
     assert cv.values[0] > 0
-    h = 1e-6
-    for k in range(rollout.s):
-        d = np.zeros(rollout.s)
-        d[k] = h
-        fd = (fn.evaluate(rollout, lam + d, pen, gradient=False).values
-              - fn.evaluate(rollout, lam - d, pen, gradient=False).values) / (2 * h)
-        np.testing.assert_allclose(cv.gradient[:, k], fd, rtol=1e-4, atol=1e-9)
+    _gradient_matches_differences(rollout, lam, pen, cv, rtol=1e-4, atol=1e-9)
 
 
 def test_cli_plan_writes_the_constraints(tmp_path, capsys):
