@@ -160,9 +160,9 @@ def test_certified_random_goals_and_the_replans(bench):
 def test_robustness_counts_regions_and_tiago(bench):
     *_, studies = bench
     rb = studies["robustness"]["success"]
+    shipped = {p.stem for p in (Path(__file__).resolve().parents[1] / "models").glob("*.toml")}
     assert {(s["model"], s["inverse"]) for s in rb["summaries"]} == {
-        (m, i) for m in ("trident_snake_body", "trident_snake_joint", "diff_drive", "tiago")
-        for i in ("dc", "mp")}
+        (m, i) for m in shipped for i in ("dc", "mp")}
     for s in rb["summaries"]:
         assert s["met"] == (s["successes"] >= s["target"])
         assert sum(s["failures"].values()) == s["total"] - s["successes"]
