@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from independent import end_point_error, integrate, output
+from scenarios import parking
 
 import dcji_pin
 from dcji_pin.errors import ConstraintViolation, Diverged, ProblemError
@@ -27,13 +28,6 @@ from dcji_pin.stages import optimize_from_start
 @pytest.fixture(scope="module")
 def diff_drive():
     return dcji_pin.load("diff_drive")
-
-
-def _parking(system) -> Problem:
-    """Parallel parking between two round obstacles 0.7 m apart (the robot a 0.1 m disc)."""
-    return Problem.from_system(system, goal=(1.0, 0.4, 0.0),
-                               obstacles=[Circle((0.65, 0.4), 0.15), Circle((1.35, 0.4), 0.15)],
-                               clearance_frames=[("base", 0.1)], margin=0.02)
 
 
 def _own_clearance(problem, lam) -> float:
@@ -59,11 +53,11 @@ def _own_energy(problem, lam) -> float:
 
 @pytest.fixture(scope="module")
 def parked(diff_drive):
-    return plan(_parking(diff_drive))
+    return plan(parking(diff_drive))
 
 
 def test_plan_keeps_clear_of_the_obstacles_that_the_plain_plan_hits(diff_drive, parked):
-    problem = _parking(diff_drive)
+    problem = parking(diff_drive)
     plain = plan(replace(problem, obstacles=()))
     assert _own_clearance(problem, plain.lam) < -0.05          # the plain plan drives through
     assert parked.success and "constraints" in parked.stages
@@ -127,7 +121,7 @@ def test_the_xy_figure_of_a_constrained_plan_draws_its_obstacles(parked, tmp_pat
 
 
 def test_optimize_energy_among_obstacles_keeps_clear_on_the_real_motion(diff_drive):
-    problem = _parking(diff_drive)
+    problem = parking(diff_drive)
     best = plan(problem, PlannerOptions(optimize="energy"))
     assert set(best.stages) == {"constraints", "objective", "constraints_after_objective"}
     assert best.stages["objective"]["after"] < best.stages["objective"]["before"]

@@ -15,6 +15,7 @@ import independent
 import numpy as np
 import pinocchio as pin
 import pytest
+from scenarios import parking
 
 import dcji_pin
 from dcji_pin import functional as fn
@@ -116,13 +117,6 @@ def trident():
     return dcji_pin.load("trident_snake_body")
 
 
-def _parking(system) -> Problem:
-    """Parallel parking between two round obstacles 0.7 m apart (the robot a 0.1 m disc)."""
-    return Problem.from_system(system, goal=(1.0, 0.4, 0.0),
-                               obstacles=[Circle((0.65, 0.4), 0.15), Circle((1.35, 0.4), 0.15)],
-                               clearance_frames=[("base", 0.1)], margin=0.02)
-
-
 GAP = 0.15  # half-width of the trident's gap [m]
 FRAMES = ([ClearanceFrame(f"wheel_{i}", 0.02) for i in (1, 2, 3)]
           + [ClearanceFrame(f"motor_{i}", 0.012) for i in (1, 2, 3)]
@@ -138,7 +132,7 @@ def _gap(system) -> Problem:
 
 @pytest.mark.parametrize("method", ["imbalanced", "nullspace"])
 def test_diff_drive_parks_between_two_obstacles(diff_drive, method):
-    problem = _parking(diff_drive)
+    problem = parking(diff_drive)
     result, lam, _ = _constrained(problem, method)
     assert _min_clearance(problem, result.lam) < -0.1  # the plain plan drives through one
     assert _min_clearance(problem, lam) >= 0.0  # the constrained one keeps clear
@@ -187,7 +181,7 @@ def test_input_bounds(diff_drive):
 
 
 def test_report_matches_the_independent_clearance(diff_drive):
-    problem = _parking(diff_drive)
+    problem = parking(diff_drive)
     result = plan(_plain(problem))
     entries = report(problem, result.trajectory, result.certificate.motion)
     assert [e["kind"] for e in entries] == ["clearance", "clearance"]
@@ -468,7 +462,7 @@ def test_misspelt_clearance_frame_on_the_command_line_names_the_option(tmp_path,
 def test_plan_keeps_the_constraints_and_the_end_point(diff_drive):
     """plan() itself: the constraint stage, the certification, the report, all checked on the
     tests' own integration of the returned controls."""
-    problem = _parking(diff_drive)
+    problem = parking(diff_drive)
     result = plan(problem)
     assert result.success
     assert _end_error(problem, result.lam) < result.options.tol_continuous
@@ -593,7 +587,7 @@ def test_cli_plan_writes_the_constraints(tmp_path, capsys):
     worst = min(data["constraints"], key=lambda e: e["slack"])
     assert worst["satisfied"] and worst["kind"] == "clearance"
     assert f"min clearance {worst['slack']:.4g} m" in summary and ": ok" in summary
-    problem = _parking(dcji_pin.load("diff_drive"))
+    problem = parking(dcji_pin.load("diff_drive"))
     assert _min_clearance(problem, np.asarray(data["lam"])) >= 0.0
 
 
@@ -602,7 +596,7 @@ def test_plan_with_the_energy_objective_keeps_clear(diff_drive):
     (Penalty's default factor 2) hold the accurate motion clear."""
     from dcji_pin.options import PlannerOptions
 
-    problem = _parking(diff_drive)
+    problem = parking(diff_drive)
     result = plan(problem, PlannerOptions(optimize="energy"))
     assert _min_clearance(problem, result.lam) >= 0.0
     assert _end_error(problem, result.lam) < result.options.tol_continuous
