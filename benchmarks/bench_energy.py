@@ -6,9 +6,12 @@ q0 = 0, y_d = (0.5, 0.5, π), T = 2 s, 100 RK4 steps; minimise E = ∫ uᵀ F(q)
 the RK4 nodes) subject to K(λ) = y_d.
 
 * ours, as a user runs it: ``plan(problem, PlannerOptions(optimize="energy"))`` (``dcji-pin
-  plan --optimize energy``): the DCJI plan (homotopy, certified), :func:`dcji_pin.optimize.
-  minimize` with :class:`~dcji_pin.functional.Energy`, the certification of the optimised
-  controls on the continuous system — the whole call timed;
+  plan --optimize energy``): the DCJI plan and :func:`dcji_pin.optimize.minimize` with
+  :class:`~dcji_pin.functional.Energy` on the coarse grid of 26 steps, ``minimize`` again on
+  100 steps, the certification of the optimised controls on the continuous system
+  (:func:`dcji_pin.stages.optimize_on_grids`) — the whole call timed; the same from λ0
+  (``optimize_start="lam0"``) and on one grid (``coarse_steps=0``: the plan and the whole
+  optimisation on 100 steps);
 * ours, each method of :data:`dcji_pin.optimize.METHODS`: ``plan``, then ``minimize`` with
   that method, then one accurate integration of the result
   (:func:`dcji_pin.continuous.integrate`), timed together;
@@ -83,9 +86,9 @@ def _check(problem, lam, steps: int = STEPS):
         return math.nan, math.nan, math.nan
 
 
-COARSE = {"ds0": 0.2, "ds_max": 0.2, "corrector_tol": 0.1}
-"""A coarser homotopy than the planner's default (30 steps of ds = 1/30, corrector_tol 1e-2):
-the optimisation leaves the flow's limit anyway, so the plan before it need only be a plan."""
+ONE_GRID = {"coarse_steps": 0}
+"""Everything on the plan's grid of 100 steps: no coarse grid first
+(:func:`dcji_pin.stages.optimize_on_grids` is the default)."""
 
 
 def user(problem, **changes) -> dict:
@@ -177,7 +180,7 @@ def run(quick: bool = False) -> Study:
         fns: list[Callable[[], dict]] = [lambda problem=problem: user(problem),
                                          lambda problem=problem: user(problem, **LAM0)]
         if not quick:
-            fns.append(lambda problem=problem: user(problem, **COARSE))
+            fns.append(lambda problem=problem: user(problem, **ONE_GRID))
         hows = (("exact",) if quick else ("exact", "limited-memory")) if peer.ca else ()
         for how in hows:
             fns.append(lambda how=how, problem=problem, inputs=inputs: ipopt(
@@ -219,18 +222,21 @@ def _report(study: Study, all_rows: dict[str, list[dict]]) -> None:
                 else "", r["status"]])
         study.add(table)
         top = rows[0]
-        coarse = [r for r in rows[1:] if r["solver"].startswith(USER[:-1])
-                  and r["solver"] != DIRECT]
+        one = [r for r in rows[1:] if r["solver"].startswith(USER[:-1])
+               and r["solver"] != DIRECT]
         fast = next(r for r in rows if r["solver"] == DIRECT)
-        if coarse:
-            c = coarse[0]
-            study.add(f"With the coarser homotopy before the optimisation ({c['solver']}): "
-                      f"E = {c['E']:.5f}, {c['rollouts']} rollouts, {c['seconds']:.3f} s "
-                      f"(the default: {top['rollouts']} rollouts, {top['seconds']:.3f} s).")
-        study.add(f"Plain DCJI plan: E = {top['E_plan']:.5f}; of the {top['seconds']:.3f} s of "
-                  f"`{USER}`, {top['seconds_optimize']:.3f} s are the optimisation (the rest: "
-                  f"the plan, its certification before and after); its own certificate: "
-                  f"continuous error {e(top['certified_error'])}.")
+        if one:
+            c = one[0]
+            study.add(f"On one grid ({c['solver']}: the plan and the whole optimisation on "
+                      f"{STEPS} steps): E = {c['E']:.5f}, {c['rollouts']} rollouts, "
+                      f"{c['seconds']:.3f} s; the default, from the coarse grid: "
+                      f"{top['rollouts']} rollouts, {top['seconds']:.3f} s "
+                      f"({top['seconds'] / c['seconds']:.2f} of the time). Plain DCJI plan on "
+                      f"{STEPS} steps: E = {c['E_plan']:.5f}.")
+        study.add(f"Of the {top['seconds']:.3f} s of `{USER}`, {top['seconds_optimize']:.3f} s "
+                  f"are the optimisation on both grids (the rest: the plan on the coarse grid "
+                  f"(E = {top['E_plan']:.5f} there), the certification, the report); its own "
+                  f"certificate: continuous error {e(top['certified_error'])}.")
         if math.isfinite(E_ref):
             study.add(study.target(f"{inputs}: E within 1 % of IPOPT's optimum",
                                    top["E"] <= 1.01 * E_ref,

@@ -96,8 +96,14 @@ class TrigBasis(Basis):
         else:
             self._scale = np.ones(self.k)
         self._n = np.repeat(np.arange(1, self.harmonics + 1), 2)
+        self._omegas = [float(w) for w in (self._n * self.omega)[0::2]]  # nω, n = 1..h
 
     def functions(self, t):
+        if isinstance(t, float):  # one time (the continuous integration's every call)
+            out = [1.0]
+            for w in self._omegas:  # the phases t · nω, as the vectorised path rounds them
+                out += (math.sin(t * w), math.cos(t * w))
+            return np.array(out) * self._scale
         t_arr = np.asarray(t, dtype=float)
         ph = np.multiply.outer(t_arr, self._n * self.omega)  # (..., 2h)
         out = np.empty((*t_arr.shape, self.k))

@@ -13,7 +13,8 @@ abelian, :mod:`dcji_pin.model`), and the right-hand side is v = G(q) u, one LU o
 (:class:`~dcji_pin.tape.StageTape`'s velocity kernel; the stage is not kept). Only the
 integration differs from a rollout's: adaptive steps under an error control instead of a
 fixed RK4 grid. The trajectory it samples (:meth:`ContinuousMotion.sample`) checks the
-condition of N(q) at every sample (:meth:`System.G <dcji_pin.system.System.G>`).
+condition of N(q) at every sample (:meth:`StageTape.finish <dcji_pin.tape.StageTape.finish>`,
+the test of :meth:`System.G <dcji_pin.system.System.G>`).
 """
 
 from __future__ import annotations
@@ -77,7 +78,11 @@ class ContinuousMotion:
             c[-1] = self.c_T
         u = basis.functions(t) @ self.lam.reshape(system.m, basis.k).T  # (n, m)
         q_of = _q_of(system)
-        cdot = np.array([system.G(q_of(ci)) @ ui for ci, ui in zip(c, u)])
+        tape = StageTape(system, len(t))  # v = G(q)u at every sample, then N's condition
+        for ci, ui in zip(c, u, strict=True):
+            tape.velocity(q_of(ci), ui)
+        tape.finish(derivatives=False)  # raises at a singular sample, as System.G
+        cdot = tape.v.copy()
         return Trajectory(t, c, u, tuple(system.robot.coordinate_names),
                           tuple(system.input_labels), cdot)
 

@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ProblemError
-from .rollout import Endogenous, Rollout
+from .rollout import Endogenous, NodeStages, Rollout
 from .system import System
 from .tape import StageTape
 
@@ -70,6 +70,13 @@ class RunningCost(ABC):
             (ℓ (N+1,), ∂ℓ/∂c (N+1, nv), ∂ℓ/∂u (N+1, m)).
         """
 
+    def node_terms(self, system: System, t: np.ndarray, c: np.ndarray, u: np.ndarray,
+                   nodes: NodeStages) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`terms` on a rollout's nodes, given what the rollout already formed there
+        (``nodes``: q, v, G, ∂(G u)/∂q, M). By default :meth:`terms` with ``nodes.q``; a cost
+        that needs more of them (:class:`Energy`) overrides it to save their evaluation."""
+        return self.terms(system, t, c, nodes.q, u)
+
 
 @dataclass
 class CostValues:
@@ -97,15 +104,20 @@ def values_of(rollout: Rollout, E: Endogenous, costs: Sequence[RunningCost]) -> 
                            "trajectory (evaluate(..., trajectory=True))")
     system, basis = rollout.system, rollout.basis
     t, c, u = traj.t, traj.c, traj.u
-    robot = system.robot
-    q = np.array([robot.q_from_coordinates(cn) for cn in c])  # (N+1, nq)
+    nodes = E.nodes
+    if nodes is None:
+        robot = system.robot
+        q = np.array([robot.q_from_coordinates(cn) for cn in c])  # (N+1, nq)
     w = rollout._w  # (N+1,) the metric's quadrature weights
     f = rollout._f_node  # (N+1, k) basis functions at the nodes
     n_cost, s = len(costs), basis.s
     values = np.empty(n_cost)
     grad = np.empty((n_cost, s)) if E.Xi is not None else None
     for i, cost in enumerate(costs):
-        ell, l_c, l_u = cost.terms(system, t, c, q, u)
+        if nodes is None:
+            ell, l_c, l_u = cost.terms(system, t, c, q, u)
+        else:
+            ell, l_c, l_u = cost.node_terms(system, t, c, u, nodes)
         values[i] = float(w @ ell)
         if grad is not None:
             wc = w[:, None] * l_c  # (N+1, nv)
@@ -160,7 +172,7 @@ class Energy(RunningCost):
         return self._rnea[key][1:]
 
     def terms(self, system, t, c, q, u):
-        n, nv = len(t), system.nv
+        n = len(t)
         key = (id(system), n)
         if key not in self._tapes:
             self._tapes[key] = (system, StageTape(system, n))  # keeps system alive with its id
@@ -169,8 +181,18 @@ class Energy(RunningCost):
         for qn, un in zip(q, u, strict=True):
             tape.velocity(qn, un)
         _, G, D = tape.finish(derivatives=True)  # (n, nv, m), ∂(G u)/∂q (n, nv, nv)
-        V = tape.v.copy()  # (n, nv)
-        M = system.M_batch(q)  # (n, nv, nv)
+        return self._terms(system, c, NodeStages(np.asarray(q), tape.v.copy(), G, D, None))
+
+    def node_terms(self, system, t, c, u, nodes):
+        if nodes.dGu is None:  # a rollout without J: its stages lack ∂(G u)/∂q
+            return self.terms(system, t, c, nodes.q, u)
+        return self._terms(system, c, nodes)
+
+    def _terms(self, system, c, nodes: NodeStages):
+        """ℓ, ∂ℓ/∂c, ∂ℓ/∂u from the nodes' q, v = G u, G, ∂(G u)/∂q (and M when given)."""
+        q, V, G, D = nodes.q, nodes.v, nodes.G, nodes.dGu
+        n, nv = len(q), system.nv
+        M = nodes.M if nodes.M is not None else system.M_batch(q)  # (n, nv, nv)
         Mv = np.einsum("nij,nj->ni", M, V)
         ell = np.einsum("ni,ni->n", V, Mv)
         l_u = 2.0 * np.einsum("nia,ni->na", G, Mv)

@@ -49,7 +49,7 @@ from .errors import DcjiError, ProblemError, RolloutBudget
 from .functional import CostValues, RunningCost, evaluate
 from .rollout import Endogenous
 
-__all__ = ["METHODS", "OptimizeOptions", "minimize"]
+__all__ = ["METHODS", "Curvature", "OptimizeOptions", "minimize"]
 
 METHODS = ("sqp", "sqp-feasible", "gauss-newton", "flow")
 """The methods of :func:`minimize` (the module docstring)."""
@@ -113,6 +113,25 @@ class OptimizeOptions:
             if isinstance(x, bool) or not (isinstance(x, int) and x >= 1):
                 raise ProblemError(name, x, "must be an integer >= 1")
         return self
+
+
+@dataclass
+class Curvature:
+    """The SQPs' BFGS model H (s, s) of the Lagrangian's Hessian, carried from one
+    :func:`minimize` to the next: from a coarse grid's optimisation to the fine grid's
+    (:mod:`dcji_pin.stages`), where it starts the SQP instead of 2 R(λ₀).
+
+    Attributes:
+        H: the model; None until an SQP has run (then H₀ = 2 R(λ₀)).
+    """
+
+    H: np.ndarray | None = None
+
+    def start(self, R: np.ndarray) -> np.ndarray:
+        """H₀: the carried model when it has R's shape, else 2 R."""
+        if self.H is not None and self.H.shape == R.shape:
+            return self.H.copy()
+        return 2.0 * R
 
 
 class _Point:
@@ -236,7 +255,7 @@ def _max_alpha(opts: OptimizeOptions, p: _Point, delta: np.ndarray, step: float)
                / max(float(np.linalg.norm(delta)), 1e-300))
 
 
-def _merit_sqp(search: _Search, p: _Point):
+def _merit_sqp(search: _Search, p: _Point, curvature: Curvature):
     """``"sqp"``: BFGS SQP on the merit m = φ + ρ‖e‖ (the module docstring).
 
     The trial points are evaluated without R (only H₀ uses it); the last point is brought
@@ -245,7 +264,7 @@ def _merit_sqp(search: _Search, p: _Point):
     Returns (the last point, the best point within tol, iterations, why it stopped)."""
     opts, tol = search.opts, search.tol
     s = p.lam.size
-    H = 2.0 * p.E.R
+    H = curvature.start(p.E.R)
     rho = 0.0
     exact = p if p.err <= tol else None
     iterations, stopped = 0, "max_iterations"
@@ -294,10 +313,11 @@ def _merit_sqp(search: _Search, p: _Point):
         if q is None or not (q.err < 0.5 * p.err or q.err <= tol):
             break
         p = q
+    curvature.H = H
     return p, exact, iterations, stopped
 
 
-def _feasible(search: _Search, p: _Point, method: str):
+def _feasible(search: _Search, p: _Point, method: str, curvature: Curvature):
     """``"sqp-feasible"``, ``"gauss-newton"``, ``"flow"``: every trial corrected onto K = y_d
     (to ``inner_tol``), accepted when φ is lower there (the module docstring).
 
@@ -306,7 +326,7 @@ def _feasible(search: _Search, p: _Point, method: str):
     exact = p
     inner = max(tol, opts.inner_tol)
     step = opts.flow_step if method == "flow" else 1.0
-    H = 2.0 * p.E.R if method == "sqp-feasible" else None
+    H = curvature.start(p.E.R) if method == "sqp-feasible" else None
     iterations, stopped = 0, "max_iterations"
     while iterations < opts.max_iterations:
         delta, nu, predicted = _direction(method, p, H)
@@ -336,11 +356,14 @@ def _feasible(search: _Search, p: _Point, method: str):
             exact = p
         iterations += 1
         search.record(iterations, p, alpha)
+    if H is not None:
+        curvature.H = H
     return p, exact, iterations, stopped
 
 
 def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
-             keep: Sequence[RunningCost] = (), options: OptimizeOptions | None = None):
+             keep: Sequence[RunningCost] = (), options: OptimizeOptions | None = None,
+             curvature: Curvature | None = None):
     """Lower ``cost`` (+ μ Σ ``keep``) among the λ with K(λ) = y_d, from a plan λ.
 
     Args:
@@ -352,6 +375,8 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
         cost: the running cost to lower.
         keep: penalty costs to hold at zero (added as μ · Σ C_i).
         options: :class:`OptimizeOptions` (default: SQP).
+        curvature: the SQPs' start model H₀ (:class:`Curvature`: 2 R(λ₀) unless it holds
+            one of this problem's size); the SQPs leave their last H in it.
 
     Returns:
         (λ, its rollout (K, J, trajectory, Ξ; R, except for an SQP iterate that met tol
@@ -370,19 +395,20 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
     t0 = time.perf_counter()
     rollouts0 = ctx.rollouts
     search = _Search(ctx, [cost, *keep], opts)
+    curvature = Curvature() if curvature is None else curvature
     tol = search.tol
     first = search.trial(np.asarray(lam, dtype=float).copy())
     if first is None:
         raise ProblemError("lam", None, "the optimisation's start gives no finite rollout")
     if opts.method == "sqp":  # from where it is (a start off K = y_d is not corrected first)
         start = first if first.err <= tol else None
-        p, exact, iterations, stopped = _merit_sqp(search, first)
+        p, exact, iterations, stopped = _merit_sqp(search, first, curvature)
     else:
         start = search.correct(first)
         if start is None:
             raise ProblemError("lam", None, "the optimisation's start is not on K = y_d and "
                                "Newton steps did not bring it there")
-        p, exact, iterations, stopped = _feasible(search, start, opts.method)
+        p, exact, iterations, stopped = _feasible(search, start, opts.method, curvature)
     if p.err > tol:  # onto tol; if that fails, the best point within tol, or the start's
         p = search.correct(p) or exact or search.correct(first)
         if p is None:

@@ -20,9 +20,9 @@ SCHEMES = ("homotopy", "flow", "euler")
 REFINE = ("auto", "newton", "replan")
 """How the certification finds λ on a refined grid (:mod:`dcji_pin.certify`)."""
 OBJECTIVES = ("energy",)
+"""The running costs ``optimize`` may name (:mod:`dcji_pin.functional`)."""
 OPTIMIZE_STARTS = ("plan", "lam0")
 """Where ``PlannerOptions.optimize_start`` starts the optimisation."""
-"""The running costs ``optimize`` may name (:mod:`dcji_pin.optimize`, :mod:`dcji_pin.functional`)."""
 
 
 @dataclass(frozen=True)
@@ -107,12 +107,19 @@ class PlannerOptions:
             object (a :class:`~dcji_pin.functional.PythonCost` of your own, say; results.json
             records it by name, :func:`~dcji_pin.functional.objective_to_json`).
         optimize_start: where the optimisation of ``optimize`` starts (:data:`OPTIMIZE_STARTS`):
-            "plan", from the certified plan of the inverse (the scheme, then
-            :func:`dcji_pin.stages.run_stages`: ``stages["objective"]`` has the plan's cost
-            before and the optimum's after); "lam0", from λ0 itself by the merit SQP
+            "plan", from the plan of the inverse (the scheme, then the stages of
+            :mod:`dcji_pin.stages`: ``stages["objective"]`` has the plan's cost before and
+            the optimum's after; on the coarse grid first, ``coarse_steps``); "lam0", from
+            λ0 itself by the merit SQP
             (:func:`dcji_pin.stages.optimize_from_start`: no plain plan, often a few times
             fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
             after a typed failure the "plan" way (an event says so).
+        coarse_steps: with ``optimize``: the RK4 steps of the coarse grid on which the
+            optimisation starts (:func:`dcji_pin.stages.optimize_on_grids`: the plan, or
+            the SQP from λ0, and most of the optimisation there; the rest on ``steps``).
+            None (default): ⌈steps / 4⌉, at least twice the basis functions per input,
+            even (:func:`dcji_pin.stages.coarse_steps`); 0: everything on ``steps``. After a
+            typed failure on the coarse grid the one-grid way runs (an event says so).
     """
 
     inverse: str = "dc"
@@ -149,6 +156,7 @@ class PlannerOptions:
     attempt_work: float = 600.0
     optimize: str | RunningCost | None = None
     optimize_start: str = "plan"
+    coarse_steps: int | None = None
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -164,6 +172,11 @@ class PlannerOptions:
         if self.optimize_start not in OPTIMIZE_STARTS:
             raise ProblemError("optimize_start", self.optimize_start,
                                f"must be one of {', '.join(OPTIMIZE_STARTS)}")
+        n = self.coarse_steps
+        if n is not None and (isinstance(n, bool)
+                              or not (isinstance(n, (int, np.integer)) and n >= 0)):
+            raise ProblemError("coarse_steps", self.coarse_steps,
+                               "must be None (the default grid) or an integer >= 0 (0: none)")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",

@@ -51,7 +51,13 @@ from .options import SCHEMES, PlannerOptions, with_options
 from .plan_result import FORMAT, FORMAT_VERSION, PlanResult
 from .problem import Problem
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
-from .stages import check_constraints, optimize_from_start, run_stages
+from .stages import (
+    check_constraints,
+    coarse_steps,
+    optimize_from_start,
+    optimize_on_grids,
+    run_stages,
+)
 from .state_constraints import check_feasible
 from .trajectory import Trajectory
 
@@ -238,21 +244,20 @@ def _run(ctx: Continuation, scheme):
     raise first
 
 
-def _optimized_from_start(ctx: Continuation):
-    """The optimised plan by :func:`~dcji_pin.stages.optimize_from_start` within
-    ``attempt_work``, or None after a typed failure (recorded in ``ctx.events``; ctx is reset
-    to the plan's grid and inverse for the planner's own path)."""
+def _attempt(ctx: Continuation, run, what: str, instead: str):
+    """``run()`` (an optimised plan, as :func:`~dcji_pin.stages.run_stages` returns it) within
+    ``attempt_work``, or None after a typed failure (recorded in ``ctx.events`` as ``what``
+    failed, ``instead`` next; ctx is reset to the plan's grid and inverse)."""
     options = ctx.options
     before = ctx.rollouts
     ctx.budget = (ctx.work, options.attempt_work)
     try:
-        return optimize_from_start(ctx)
+        return run()
     except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
         if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's own budget
             raise
-        ctx.events.append(f"optimize_start 'lam0': {type(exc).__name__} after "
-                          f"{ctx.rollouts - before} rollouts ({exc}); optimising from the plan "
-                          f"instead")
+        ctx.events.append(f"{what}: {type(exc).__name__} after {ctx.rollouts - before} "
+                          f"rollouts ({exc}); {instead}")
         ctx.inverse = make_inverse(options.inverse, options.damping)
         ctx.use_grid(options.steps)
         return None
@@ -283,12 +288,21 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
-    first = None
-    if options.optimize is not None and options.optimize_start == "lam0":
-        first = _optimized_from_start(ctx)
+    first, strategy = None, {}
+    coarse = coarse_steps(options, problem.basis) if options.optimize is not None else 0
+    from_start = options.optimize is not None and options.optimize_start == "lam0"
+    if coarse:
+        first = _attempt(ctx, lambda: optimize_on_grids(ctx, scheme, coarse),
+                         f"the optimisation from the coarse grid of {coarse} steps",
+                         f"all of it on {options.steps} steps instead")
+        strategy = {"path": "optimize_from_start" if from_start else "straight",
+                    "coarse_steps": coarse}
+    if first is None and from_start:
+        first = _attempt(ctx, lambda: optimize_from_start(ctx), "optimize_start 'lam0'",
+                         "optimising from the plan instead")
+        strategy = {"path": "optimize_from_start"}
     if first is not None:
         lam, E, iterations, cert, stages = first
-        strategy = {"path": "optimize_from_start"}
     else:
         lam, E, iterations, cert, strategy = _run(ctx, scheme)
         lam, E, iterations, cert, stages = run_stages(ctx, scheme, lam, E, iterations, cert)

@@ -39,7 +39,7 @@ from .system import System
 from .tape import StageTape
 from .trajectory import Trajectory
 
-__all__ = ["DEFAULT_STEPS", "Endogenous", "Rollout"]
+__all__ = ["DEFAULT_STEPS", "Endogenous", "NodeStages", "Rollout"]
 
 DEFAULT_STEPS = 100
 """RK4 steps of a rollout unless asked otherwise (the planner's and ``dcji-pin paper``'s default).
@@ -49,6 +49,27 @@ steps the length and area of three of the four paper cells' flow limits (measure
 motion) are within 5e-6 relative of 400 steps; the joint-MP cell's are within 2e-4, and its end
 point misses by ~2e-4 on the continuous system, so the certification refines its grid.
 """
+
+
+@dataclass(frozen=True)
+class NodeStages:
+    """The rollout's stages at its N + 1 step nodes (the first stage of every RK4 step, then
+    the end point): what the running costs of :mod:`dcji_pin.functional` would otherwise
+    evaluate again.
+
+    Attributes:
+        q: configurations q(c_n), (N+1, nq).
+        v: velocities G(q_n) u_n, (N+1, nv).
+        G: input matrices G(q_n), (N+1, nv, m).
+        dGu: ∂(G(q) u_n)/∂q at q_n, (N+1, nv, nv), or None (a rollout without J).
+        M: inertia M(q_n), (N+1, nv, nv), or None (a rollout without R).
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    G: np.ndarray
+    dGu: np.ndarray | None
+    M: np.ndarray | None
 
 
 @dataclass
@@ -66,6 +87,7 @@ class Endogenous:
         Xi: Ξ_n = ∂c_n/∂λ at every step node, (N+1, nv, s), Ξ_0 = 0, or None when not asked
             for (``evaluate(sensitivities=True)``; the running costs of
             :mod:`dcji_pin.functional` use it).
+        nodes: the stages at the step nodes (:class:`NodeStages`), with the trajectory.
     """
 
     lam: np.ndarray
@@ -76,6 +98,7 @@ class Endogenous:
     c_T: np.ndarray
     speed_max: float = float("nan")
     Xi: np.ndarray | None = None
+    nodes: NodeStages | None = None
 
     @property
     def mobility(self) -> np.ndarray:
@@ -290,22 +313,26 @@ class Rollout:
                     Xi_nodes = np.full((N + 1, nv, s), np.nan)
         R = None
         traj = None
+        at_nodes = None
         if (trajectory or metric) and finite:
             nodes = np.r_[0:4 * N:4, 4 * N]  # stage 1 of every step, then the final node
+            G_nodes = G_all[nodes]  # (N+1, nv, m)
+            M = sysm.M_batch(tape.q[nodes]) if metric else None  # (N+1, nv, nv)
             if trajectory:
                 C_hist[N] = c
+                v_nodes = tape.v[nodes]
                 traj = Trajectory(self.t.copy(), C_hist, U_node.copy(),
                                   tuple(robot.coordinate_names), tuple(sysm.input_labels),
-                                  tape.v[nodes])
+                                  v_nodes)
+                at_nodes = NodeStages(tape.q[nodes], v_nodes, G_nodes,
+                                      D_all[nodes] if D_all is not None else None, M)
             if metric:
-                G_nodes = G_all[nodes]  # (N+1, nv, m)
-                M = sysm.M_batch(tape.q[nodes])  # (N+1, nv, nv)
                 F = np.swapaxes(G_nodes, 1, 2) @ (M @ G_nodes)  # (N+1, m, m)
                 R = F.reshape(N + 1, m * m).T @ self._wff  # (m·m, k·k): Σ_n w_n F_n ⊗ f_n f_nᵀ
                 R = R.reshape(m, m, k, k).transpose(0, 2, 1, 3).reshape(s, s)
                 R = 0.5 * (R + R.T)
         speed = float(np.sqrt((tape.v ** 2).sum(axis=1)).max()) if finite else float("nan")
-        return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed, Xi_nodes)
+        return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed, Xi_nodes, at_nodes)
 
     def _xi(self, G: np.ndarray, D: np.ndarray, s: int, nodes: bool = False):
         """Ξ_N = ∂c_N/∂λ (nv, s) from the stages' G (N, 4, nv, m) and ∂(G u)/∂q (N, 4, nv, nv).

@@ -18,11 +18,15 @@ is moved along K(λ) = y_d:
 
 :func:`optimize_from_start` does without the plain plan: the merit SQP of
 :func:`dcji_pin.optimize.minimize` runs from λ0 itself (its −e row drives K to y_d while the
-objective drops), then stages 1 (after it), 3 and 4 as above. On the paper's problem it
-needs 24 (body inputs) and 111 (joint inputs) rollouts where the plain plan and the
-optimisation after it need 52 and 120 (``benchmarks/bench_energy.py``). A start where the SQP
-does not reach K = y_d is a :class:`~dcji_pin.errors.Diverged`, after which the planner's
-own path (scheme, stages) remains.
+objective drops), then stages 1 (after it), 3 and 4 as above. A start where the SQP does not
+reach K = y_d is a :class:`~dcji_pin.errors.Diverged`, after which the planner's own path
+(scheme, stages) remains.
+
+:func:`optimize_on_grids` (the planner's default with an objective) runs the plan, or the SQP
+from λ0, and stages 1 and 2 on a coarse grid (:func:`coarse_steps`), then stages 1 and 2
+again on the plan's grid from the coarse optimum (the SQP keeps its BFGS model,
+:class:`~dcji_pin.optimize.Curvature`), then 3 and 4. The measured comparison of the ways is
+``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
 """
 
 from __future__ import annotations
@@ -34,14 +38,14 @@ import numpy as np
 from .certify import Certificate, certify
 from .errors import Diverged, ProblemError
 from .functional import Energy, RunningCost, SavedCost
-from .optimize import minimize
+from .optimize import Curvature, minimize
 from .rollout import Endogenous
 from .schemes import Continuation
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
 
-__all__ = ["OBJECTIVE_COSTS", "check_constraints", "objective", "optimize_from_start",
-           "run_stages"]
+__all__ = ["OBJECTIVE_COSTS", "check_constraints", "coarse_steps", "objective",
+           "optimize_from_start", "optimize_on_grids", "run_stages"]
 
 OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy}
 """The running cost of each ``PlannerOptions.optimize`` name."""
@@ -59,15 +63,16 @@ def objective(optimize: str | RunningCost) -> RunningCost:
     return OBJECTIVE_COSTS[optimize]() if isinstance(optimize, str) else optimize
 
 
-def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict):
+def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict,
+             curvature: Curvature | None = None):
     """Stages 1 and 2 on ctx's grid; their records go into ``records``."""
     problem, options = ctx.problem, ctx.options
     if problem.has_state_constraints:
         lam, E, records["constraints"] = enforce(ctx, lam, E)
     if options.optimize is not None:
         keep = [Penalty(con) for con in build(problem)]
-        lam, E, records["objective"] = minimize(ctx, lam, E, objective(options.optimize),
-                                                keep=keep)
+        lam, E, records["objective"] = _minimize(ctx, lam, E, objective(options.optimize),
+                                                 keep, curvature)
         if problem.has_state_constraints:   # the optimiser holds them only as soft penalties
             lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
     return lam, E
@@ -113,22 +118,29 @@ def check_constraints(ctx: Continuation, trajectory, cert: Certificate) -> list[
     return entries
 
 
-def _from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int, dict]:
+def _minimize(ctx: Continuation, lam: np.ndarray, E: Endogenous, cost: RunningCost,
+              keep: list, curvature: Curvature | None, what: str = "the optimisation"):
+    """:func:`~dcji_pin.optimize.minimize`; Diverged when it does not reach K = y_d."""
+    try:
+        return minimize(ctx, lam, E, cost, keep=keep, curvature=curvature)
+    except ProblemError as exc:
+        if exc.field != "lam":  # pragma: no cover - bad options are raised before
+            raise
+        raise Diverged(ctx.history[-1].iteration if ctx.history else 0, float("nan"),
+                       f"{what} did not reach K = y_d ({exc})",
+                       ctx.partial()) from None
+
+
+def _from_start(ctx: Continuation, curvature: Curvature | None = None
+                ) -> tuple[np.ndarray, Endogenous, int, dict]:
     """The SQP from ctx's λ0 (start-at-rest rule included) on ctx's grid, then the
     constraint stage; Diverged when it does not reach K = y_d."""
     problem, options = ctx.problem, ctx.options
     lam0, E0, _ = ctx.start()
     keep = [Penalty(con) for con in build(problem)]
     records: dict = {}
-    try:
-        lam, E, records["objective"] = minimize(ctx, lam0, E0, objective(options.optimize),
-                                                keep=keep)
-    except ProblemError as exc:
-        if exc.field != "lam":  # pragma: no cover - bad options are raised before
-            raise
-        raise Diverged(ctx.history[-1].iteration if ctx.history else 0, float("nan"),
-                       f"the SQP from lam0 did not reach K = y_d ({exc})",
-                       ctx.partial()) from None
+    lam, E, records["objective"] = _minimize(ctx, lam0, E0, objective(options.optimize),
+                                             keep, curvature, "the SQP from lam0")
     if problem.has_state_constraints:
         lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
     iterations = ctx.history[-1].iteration if ctx.history else 0
@@ -164,5 +176,91 @@ def optimize_from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int,
         records.update(rec)
         return lam_r, E_r, it
 
+    lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
+    return lam, E, iterations, cert, records
+
+
+def coarse_steps(options, basis) -> int:
+    """The coarse grid of an optimisation (``PlannerOptions.coarse_steps``), or 0 for none.
+
+    ``None`` (the default) gives ⌈steps / 4⌉, at least 2k (k basis functions per input, so
+    that the metric R(λ) is resolved), rounded up to an even count (Simpson's rule); a grid
+    not coarser than ``steps`` means none.
+
+    Raises:
+        ProblemError: a given ``coarse_steps`` below k (R(λ) would be singular there).
+    """
+    n = options.coarse_steps
+    if n is None:
+        n = max(-(-options.steps // 4), 2 * basis.k)
+        n += n % 2
+    elif 0 < n < basis.k:
+        raise ProblemError("coarse_steps", n, f"a grid of fewer steps than the basis's "
+                                              f"{basis.k} functions per input makes the "
+                                              f"metric R(λ) singular; use 0 or >= {basis.k}")
+    return int(n) if 0 < n < options.steps else 0
+
+
+def _joined(coarse: dict, fine: dict) -> dict:
+    """The objective record of an optimisation on two grids: the fine grid's, with the
+    start ("before") of the coarse one and the sums of both."""
+    out = dict(fine)
+    for key in ("before", "objective_phi_before", "start_error"):
+        out[key] = coarse[key]
+    for key in ("iterations", "rollouts", "seconds"):
+        out[key] = coarse[key] + fine[key]
+    out["before_steps"] = coarse["steps"]
+    out["grids"] = [{k: rec[k] for k in ("steps", "iterations", "rollouts", "after", "error",
+                                         "stopped")} for rec in (coarse, fine)]
+    return out
+
+
+def optimize_on_grids(ctx: Continuation, scheme, coarse: int
+                      ) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
+    """The optimised plan by grid sequencing: its start and most of the optimisation on a
+    coarse grid, the rest on the plan's grid, then the certification.
+
+    On ``coarse`` RK4 steps: the plain plan (``scheme``, not certified: it is not returned)
+    and stages 1 and 2 after it, or with ``optimize_start = "lam0"`` the SQP from λ0. A
+    rollout there costs about coarse / steps of one on the plan's grid, and the optimum of
+    the coarse discretisation lies within its discretisation error (O(h⁴)) of the fine
+    one's. Then on ``options.steps``: stages 1 and 2 again from the coarse optimum, the SQP
+    starting with the coarse run's BFGS model (:class:`~dcji_pin.optimize.Curvature`), so
+    that a few iterations finish it; then :func:`~dcji_pin.certify.certify` as always (a
+    refined grid runs the scheme and both stages again when Newton cannot correct it).
+
+    Returns:
+        as :func:`run_stages`; ``records["objective"]`` has the coarse start's cost as
+        "before" (``before_steps``: its grid), the sums of both grids' iterations, rollouts
+        and seconds, and each grid's own in ``grids``; ``records["coarse"]`` the coarse
+        grid's records.
+
+    Raises:
+        Diverged and the scheme's errors on either grid (the planner then goes its
+        one-grid way); ConstraintViolation, IntegrationError: as :func:`run_stages`.
+    """
+    options = ctx.options
+    if options.optimize is None:
+        raise ProblemError("optimize", None, "optimize_on_grids needs an objective")
+    curvature = Curvature()
+    coarse_records: dict = {}
+    ctx.use_grid(coarse)
+    if options.optimize_start == "lam0":
+        lam, E, iterations, coarse_records = _from_start(ctx, curvature)
+    else:
+        lam, E, iterations = scheme(ctx)
+        lam, E = _improve(ctx, lam, E, coarse_records, curvature)
+    ctx.use_grid(options.steps)
+    records: dict = {}
+    lam, E = _improve(ctx, lam, E, records, curvature)
+    records["objective"] = _joined(coarse_records["objective"], records["objective"])
+    records["coarse"] = coarse_records
+
+    def replan(c: Continuation):
+        lam_r, E_r, it = scheme(c)
+        lam_r, E_r = _improve(c, lam_r, E_r, records)
+        return lam_r, E_r, max(it, c.history[-1].iteration if c.history else it)
+
+    iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
     lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
     return lam, E, iterations, cert, records

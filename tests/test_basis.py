@@ -60,3 +60,18 @@ def test_bad_horizon(bad):
 def test_negative_harmonics():
     with pytest.raises(ProblemError):
         TrigBasis(2.0, 3, -1)
+
+
+@pytest.mark.parametrize("harmonics", [0, 1, 3])
+def test_trig_functions_of_one_time_equal_those_of_many(harmonics):
+    """The one-time path (a float: every call of the continuous integration) gives the
+    values of the vectorised one, and the same shape (k,)."""
+    b = TrigBasis(1.7, 2, harmonics, normalized=False)
+    t = np.linspace(0.0, 1.7, 57)
+    many = b.functions(t)
+    for ti, row in zip(t, many, strict=True):
+        one = b.functions(float(ti))
+        assert one.shape == (b.k,)
+        np.testing.assert_allclose(one, row, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(b.functions(np.float64(0.3)), b.functions(np.array([0.3]))[0],
+                               rtol=0, atol=1e-15)

@@ -104,6 +104,31 @@ def test_the_planners_integrator_agrees_with_the_closed_form_one(systems):
     np.testing.assert_allclose(mine.y_T, output(s, sol.y[:, -1]), atol=1e-8)
 
 
+def test_the_accurate_motions_samples_have_the_closed_form_velocity(systems):
+    """ContinuousMotion.sample: ċ at every sample is G(c) u with the closed-form G of
+    tests/independent.py, and a sample at a singular configuration raises."""
+    from independent import input_matrix
+
+    from dcji_pin.errors import SingularInputError
+
+    s = systems["trident_snake_joint"]
+    problem = Problem.from_system(s)
+    lam = np.random.default_rng(3).normal(0.0, 0.3, problem.basis.s)
+    motion = planner_integrate(s, problem.basis, problem.c0, lam)
+    t = np.linspace(0.0, problem.basis.T, 41)
+    traj = motion.sample(s, problem.basis, t)
+    G = input_matrix(s)
+    expected = np.array([G(c) @ u for c, u in zip(traj.c, traj.u, strict=True)])
+    np.testing.assert_allclose(traj.cdot, expected, rtol=0, atol=1e-10)
+    parallel = s.c0()                    # links parallel: eq. 44 is singular there
+    for name, value in (("joint_1", 2 * np.pi / 3), ("joint_2", 0.0), ("joint_3", -2 * np.pi / 3)):
+        parallel[s.robot.coordinate_index(name)] = value
+    frozen = type(motion)(motion.lam, motion.c_T, motion.y_T, motion.evaluations,
+                          motion.rtol, motion.atol, lambda tt: np.tile(parallel, (len(tt), 1)).T)
+    with pytest.raises(SingularInputError):
+        frozen.sample(s, problem.basis, t)
+
+
 def test_a_grid_limit_below_the_needed_grid_is_an_integration_error(systems):
     problem = Problem.from_system(systems["trident_snake_joint"], goal=[0.502, -0.374, 2.778])
     with pytest.raises(IntegrationError) as info:

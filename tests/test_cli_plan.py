@@ -112,6 +112,28 @@ def test_optimize_energy_from_lam0_prints_the_objective(tmp_path):
     assert after == pytest.approx(0.30093, abs=1e-5)               # IPOPT's optimum
 
 
+def test_optimize_energy_names_the_coarse_grid_or_none(tmp_path):
+    """The default optimisation starts on the coarse grid (the summary says how many of its
+    rollouts ran there); --coarse-steps 0 runs it all on --steps; results.json says which."""
+    outs = {}
+    for label, extra in (("coarse", []), ("one", ["--coarse-steps", "0"])):
+        folder = tmp_path / label
+        code, out, _ = run("plan", "trident_snake_body", "--optimize", "energy", *extra,
+                           "--out", str(folder), "--quiet", "--no-plots")
+        assert code == 0
+        outs[label] = (next(x for x in out.splitlines() if x.startswith("objective")),
+                       json.loads((folder / "results.json").read_text()))
+    line, data = outs["coarse"]
+    record = data["stages"]["objective"]
+    assert data["options"]["coarse_steps"] is None and data["strategy"]["coarse_steps"] == 26
+    assert f"{record['grids'][0]['rollouts']} of them on the coarse grid of 26 steps" in line
+    line, data = outs["one"]
+    assert data["options"]["coarse_steps"] == 0 and "coarse_steps" not in data["strategy"]
+    assert "coarse grid" not in line
+    assert outs["one"][1]["stages"]["objective"]["after"] == pytest.approx(
+        outs["coarse"][1]["stages"]["objective"]["after"], rel=1e-6)
+
+
 def test_options_override_the_model_file(tmp_path):
     """Goal with π expressions and negative values, T, basis family and size, raw functions,
     the inverse: all reach the results, and the plan reaches that goal."""
@@ -169,6 +191,10 @@ BAD = {
     "max iterations": (["trident_snake_body", "--max-iterations", "many"], "max_iterations"),
     "optimize start": (["trident_snake_body", "--optimize", "energy", "--optimize-start",
                         "zero"], "optimize_start"),
+    "coarse steps": (["trident_snake_body", "--optimize", "energy", "--coarse-steps", "-2"],
+                     "coarse_steps"),
+    "coarse steps too few": (["trident_snake_body", "--optimize", "energy", "--coarse-steps",
+                              "3"], "coarse_steps"),
 }
 
 

@@ -206,3 +206,31 @@ def test_a_cost_is_recorded_by_name_and_read_back():
         saved.terms(None, np.zeros(2), np.zeros((2, 3)), np.zeros((2, 3)), np.zeros((2, 2)))
     with pytest.raises(ProblemError, match="optimize"):
         objective_from_json({"name": 3})
+
+
+def test_energy_from_the_rollouts_nodes_equals_its_own_evaluation(rollout):
+    """The energy's terms from the stages the rollout already formed at its nodes
+    (Endogenous.nodes: q, v, G, ∂(G u)/∂q, M) equal those it forms itself from (t, c, q, u),
+    with and without the metric's M; so do a user's cost's (the default node_terms)."""
+    system = rollout.system
+    lam = _lam(rollout)
+    energy = fn.Energy()
+    for metric in (True, False):
+        E = rollout.evaluate(lam, metric=metric, trajectory=True, sensitivities=True)
+        assert E.nodes is not None and (E.nodes.M is not None) == metric
+        traj = E.trajectory
+        q = np.array([system.robot.q_from_coordinates(c) for c in traj.c])
+        np.testing.assert_array_equal(E.nodes.q, q)
+        own = energy.terms(system, traj.t, traj.c, q, traj.u)
+        from_nodes = energy.node_terms(system, traj.t, traj.c, traj.u, E.nodes)
+        for a, b in zip(own, from_nodes, strict=True):
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.abs(a).max())
+    cost = _x_cost(system)
+    for a, b in zip(cost.terms(system, traj.t, traj.c, q, traj.u),
+                    cost.node_terms(system, traj.t, traj.c, traj.u, E.nodes), strict=True):
+        np.testing.assert_array_equal(a, b)
+    K_only = rollout.evaluate(lam, jacobian=False, metric=False, trajectory=True)
+    assert K_only.nodes.dGu is None             # no J: the energy forms ∂(G u)/∂q itself
+    for a, b in zip(own, energy.node_terms(system, traj.t, traj.c, traj.u, K_only.nodes),
+                    strict=True):
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.abs(a).max())

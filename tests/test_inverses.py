@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dcji_pin.errors import ProblemError
+from dcji_pin.errors import ProblemError, SingularMatrixError
 from dcji_pin.inverses import Damped, DynamicallyConsistent, MoorePenrose, make_inverse
 
 
@@ -49,7 +49,12 @@ def test_singular_jacobian_reported_by_both_mobility_matrices():
     J, R = random_case(1)
     J[2] = J[0] + J[1]  # rank 2 by construction
     for inv in (MoorePenrose(), DynamicallyConsistent()):
-        res = inv.inverse(J, R)
+        # rounding decides whether LU still factors the singular mobility matrix (it does
+        # on some CPUs' BLAS, not on others): either way σ_min says it is singular
+        try:
+            res = inv.inverse(J, R)
+        except SingularMatrixError as exc:
+            res = exc
         assert res.sigma_min <= 1e-10 * res.sigma_max
 
 

@@ -288,3 +288,33 @@ def test_property_optimised_plan_is_a_plan_and_never_costs_more(x, y, theta):
     assert np.linalg.norm(y_T - problem.goal) <= 10 * options.tol_continuous
     assert independent_energy(problem, lam) <= independent_energy(problem, result.lam) * (
         1 + 1e-6)
+
+
+def test_a_carried_curvature_finishes_on_the_fine_grid_what_the_coarse_one_began():
+    """The joint-input optimum of 26 RK4 steps, polished on 100: the SQP that starts with the
+    coarse run's BFGS model (Curvature) needs one or two iterations, one that starts at 2R
+    several; both land on the same optimum and on K = y_d (the test's own rollout)."""
+    from dcji_pin.optimize import Curvature
+
+    problem = paper_problem("trident_snake_joint")
+    coarse = plan(problem, PlannerOptions(steps=26))
+    ctx = Continuation(problem, PlannerOptions(), None)
+    ctx.use_grid(26)
+    carried = Curvature()
+    lam_c, _, first = minimize(ctx, coarse.lam, ctx.evaluate(coarse.lam, 0), Energy(),
+                               curvature=carried)
+    assert carried.H.shape == (15, 15) and first["stopped"] == "converged"
+    H_coarse = carried.H.copy()
+    ctx.use_grid(100)
+    runs = {}
+    for label, curvature in (("carried", carried), ("fresh", None)):
+        lam, _, report = minimize(ctx, lam_c, ctx.evaluate(lam_c, 0), Energy(),
+                                  curvature=curvature)
+        K = Rollout(problem.system, problem.basis, problem.c0, 100).K(lam)
+        assert np.linalg.norm(K - problem.goal) <= 1e-9
+        runs[label] = (report, independent_energy(problem, lam))
+    assert runs["carried"][0]["iterations"] <= 2 < runs["fresh"][0]["iterations"]
+    assert runs["carried"][1] == pytest.approx(runs["fresh"][1], rel=1e-6)
+    assert not np.array_equal(carried.H, H_coarse)            # the SQP left its last model
+    R = np.eye(4)
+    np.testing.assert_array_equal(Curvature(H_coarse).start(R), 2 * R)   # another size: 2R

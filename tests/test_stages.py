@@ -123,7 +123,10 @@ def test_the_xy_figure_of_a_constrained_plan_draws_its_obstacles(parked, tmp_pat
 def test_optimize_energy_among_obstacles_keeps_clear_on_the_real_motion(diff_drive):
     problem = parking(diff_drive)
     best = plan(problem, PlannerOptions(optimize="energy"))
-    assert set(best.stages) == {"constraints", "objective", "constraints_after_objective"}
+    stages = {"constraints", "objective", "constraints_after_objective"}
+    assert set(best.stages) == stages | {"coarse"}    # both grids kept the constraints
+    assert set(best.stages["coarse"]) == stages
+    assert best.stages["coarse"]["objective"]["steps"] == best.strategy["coarse_steps"] < 100
     assert best.stages["objective"]["after"] < best.stages["objective"]["before"]
     assert _own_clearance(problem, best.lam) >= -1e-9
     assert end_point_error(best) < 1e-6
@@ -248,3 +251,55 @@ def test_max_rollouts_bounds_the_stages_after_the_plan_too():
     assert info.value.rollouts == 40
     with pytest.raises(ProblemError, match="optimize_start"):
         plan(problem, PlannerOptions(optimize="energy", optimize_start="zero"))
+
+
+@pytest.mark.parametrize("name", ["trident_snake_body", "trident_snake_joint"])
+def test_the_optimisation_from_a_coarse_grid_reaches_the_one_grid_optimum(name):
+    """plan(optimize="energy") plans and optimises on the coarse grid of 26 steps first,
+    then finishes on 100: the same optimum as everything on 100 steps (coarse_steps=0), by
+    the test's own energy quadrature and integration, with most of the optimisation's
+    rollouts on the coarse grid."""
+    problem = _paper(name)
+    seq = plan(problem, PlannerOptions(optimize="energy"))
+    one = plan(problem, PlannerOptions(optimize="energy", coarse_steps=0))
+    assert seq.strategy["coarse_steps"] == 26 and "coarse_steps" not in one.strategy
+    assert "coarse" not in one.stages
+    assert _own_energy(problem, seq.lam) == pytest.approx(_own_energy(problem, one.lam),
+                                                          rel=1e-5)
+    record = seq.stages["objective"]
+    coarse, fine = record["grids"]
+    assert (coarse["steps"], fine["steps"]) == (26, 100) == (record["before_steps"],
+                                                             record["steps"])
+    assert record["before"] == seq.stages["coarse"]["objective"]["before"]
+    assert record["rollouts"] == coarse["rollouts"] + fine["rollouts"]
+    assert fine["rollouts"] <= 6 < coarse["rollouts"]       # the fine grid only finishes it
+    assert seq.steps == 100 and seq.success and end_point_error(seq) < 1e-6
+    assert seq.final_error <= 1e-9
+
+
+def test_the_coarse_grid_rule_and_its_checks():
+    from dcji_pin.stages import coarse_steps
+
+    basis = _paper("trident_snake_body").basis                   # k = 5 functions per input
+    assert coarse_steps(PlannerOptions(), basis) == 26           # ⌈100 / 4⌉, even
+    assert coarse_steps(PlannerOptions(steps=30), basis) == 10   # at least 2k
+    assert coarse_steps(PlannerOptions(steps=200), basis) == 50
+    assert coarse_steps(PlannerOptions(coarse_steps=40), basis) == 40
+    assert coarse_steps(PlannerOptions(coarse_steps=0), basis) == 0
+    assert coarse_steps(PlannerOptions(coarse_steps=100), basis) == 0   # not coarser
+    for bad in (-1, True, 2.5, "26"):
+        with pytest.raises(ProblemError, match="coarse_steps"):
+            PlannerOptions(coarse_steps=bad).validate()
+    with pytest.raises(ProblemError, match="coarse_steps"):       # R(λ) would be singular
+        coarse_steps(PlannerOptions(coarse_steps=4), basis)
+
+
+def test_a_failure_on_the_coarse_grid_falls_back_to_one_grid():
+    """An attempt_work too small for the coarse grid's plan: RolloutBudget there, an event
+    says so, and everything runs on 100 steps (the straight path has no attempt budget)."""
+    problem = _paper("trident_snake_body")
+    result = plan(problem, PlannerOptions(optimize="energy", attempt_work=2))
+    assert any("coarse grid of 26 steps: RolloutBudget" in e for e in result.events)
+    assert "coarse_steps" not in result.strategy and "coarse" not in result.stages
+    assert _own_energy(problem, result.lam) < 0.305                # IPOPT's optimum 0.30093
+    assert result.success and end_point_error(result) < 1e-6

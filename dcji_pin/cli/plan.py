@@ -119,6 +119,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "the summary shows its cost before the optimum's) or lam0 (the SQP "
                         "from λ0 itself, without the plain plan: fewer rollouts; the plan "
                         f"after a failure) (default: {PlannerOptions.optimize_start})")
+    p.add_argument("--coarse-steps", metavar="N",
+                   help="with --optimize: the RK4 steps of the coarse grid where the plan and "
+                        "most of the optimisation run before it ends on --steps; 0: all on "
+                        "--steps (default: ⌈steps/4⌉, at least twice the basis functions per "
+                        "input, even)")
     p.add_argument("--obstacle", action="append", nargs="+", metavar="ARG",
                    help="an obstacle in the XY plane [m] (repeatable): 'circle X Y R' or "
                         "'polygon x1 y1 x2 y2 x3 y3 ...' (convex); default: "
@@ -198,8 +203,8 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
                 raise ProblemError(name, x, "must be a finite number > 0")
             changes[name] = x
     for name, low in (("steps", 1), ("max_iterations", 1), ("steps_max", 1), ("restarts", 0),
-                      ("seed", 0)):
-        n = _integer(getattr(args, name), name, low)
+                      ("seed", 0), ("coarse_steps", 0)):
+        n = _integer(getattr(args, name, None), name, low)
         if n is not None:
             changes[name] = n
     rest = _number(args.rest_perturbation, "rest_perturbation")
@@ -319,9 +324,11 @@ def format_summary(result, model_name: str) -> str:
     if objective:
         start = ("λ0, the SQP without a plain plan" if path == "optimize_from_start"
                  else "the plan")
+        grids = (f", {objective['grids'][0]['rollouts']} of them on the coarse grid of "
+                 f"{objective['before_steps']} steps" if "grids" in objective else "")
         lines.append(f"objective    {objective['objective']} {objective['before']:.6g} at "
                      f"{start} -> {objective['after']:.6g} "
-                     f"({objective['rollouts']} rollouts)")
+                     f"({objective['rollouts']} rollouts{grids})")
     lines.extend(_constraint_lines(result))
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
