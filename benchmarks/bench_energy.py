@@ -55,13 +55,23 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import ipopt_peer as peer
-from benchmarks._runner import Study, Table, e, machine, machine_line, paper_problem, records
+from benchmarks._runner import (
+    Study,
+    Table,
+    e,
+    machine,
+    machine_line,
+    paper_problem,
+    random_goals,
+    records,
+    system,
+)
 from benchmarks._runner import timed as timed_study
 from dcji_pin.continuous import integrate
 from dcji_pin.errors import DcjiError
 from dcji_pin.functional import Energy, evaluate
 from dcji_pin.optimize import METHODS, OptimizeOptions, minimize
-from dcji_pin.planner import PlannerOptions, plan
+from dcji_pin.planner import PlannerOptions, Problem, plan
 from dcji_pin.rollout import Rollout
 from dcji_pin.schemes.base import Continuation
 
@@ -168,6 +178,66 @@ def _converged(row: dict, tol: float = 1e-8) -> bool:
     return math.isfinite(row["E"]) and row["grid_error"] <= tol
 
 
+GOALS = 8
+"""Seeded random goals per trident snake (:func:`benchmarks._runner.random_goals`) on which
+the coarse grid is compared with one grid."""
+SAME = 1e-4
+"""Two optima count as the same when their energies differ by at most this, relative."""
+
+
+def goals(study: Study, n: int = GOALS) -> None:
+    """``plan(optimize="energy")`` against ``coarse_steps=0`` on ``n`` random goals of each
+    trident snake (model-file basis, from rest), each pair run side by side; each λ graded by
+    :func:`_check` (its E on 100 steps, its continuous error)."""
+    table = Table(["model", "goals", "both planned", "same optimum", "lower E: coarse / one "
+                   "grid", "median time, coarse / one grid", "median rollouts (coarse, one "
+                   "grid)", "worst continuous ‖e‖"], [])
+    ratios_all = []
+    for name in ("trident_snake_body", "trident_snake_joint"):
+        sysm = system(name)
+        pairs = []
+        for goal in random_goals(name, n):
+            problem = Problem.from_system(sysm, goal=goal, c0=np.zeros(sysm.nv))
+            runs = []
+            for changes in ({}, ONE_GRID):
+                t0 = time.perf_counter()
+                try:
+                    result = plan(problem, PlannerOptions(optimize="energy", **changes))
+                except DcjiError:
+                    runs.append(None)
+                    continue
+                seconds = time.perf_counter() - t0
+                energy, _, cont = _check(problem, result.lam, result.steps)
+                runs.append({"seconds": seconds, "rollouts": result.rollouts, "E": energy,
+                             "continuous": cont})
+            pairs.append(runs)
+        both = [(a, b) for a, b in pairs if a is not None and b is not None]
+        same = sum(abs(a["E"] - b["E"]) <= SAME * b["E"] for a, b in both)
+        lower_c = sum(a["E"] < (1 - SAME) * b["E"] for a, b in both)
+        lower_1 = sum(b["E"] < (1 - SAME) * a["E"] for a, b in both)
+        ratios = [a["seconds"] / b["seconds"] for a, b in both]
+        ratios_all += ratios
+        table.rows.append([
+            name, str(n), str(len(both)), str(same), f"{lower_c} / {lower_1}",
+            f"{np.median(ratios):.2f}" if ratios else "—",
+            f"{np.median([a['rollouts'] for a, _ in both]):.0f}, "
+            f"{np.median([b['rollouts'] for _, b in both]):.0f}" if both else "—",
+            e(max((x["continuous"] for pair in both for x in pair), default=math.nan))])
+        study.records[f"goals_{name}"] = pairs
+    study.add("### Random goals: from the coarse grid or on one grid")
+    study.add(f"`plan(optimize=\"energy\")` (the coarse grid first, the default) and "
+              f"`coarse_steps=0` (the plan and the whole optimisation on the plan's grid) on "
+              f"{n} seeded random goals of each trident snake (the model file's basis, from "
+              f"rest), the two calls of a goal run one after the other. \"Same optimum\": "
+              f"energies within {SAME:g} relative; \"lower E\": how often one of the two "
+              f"ended lower than the other (another local optimum).")
+    study.add(table)
+    if ratios_all:
+        study.add(study.target("random goals: median time from the coarse grid below that on "
+                               "one grid", float(np.median(ratios_all)) < 1.0,
+                               f"{np.median(ratios_all):.2f} of it"))
+
+
 def run(quick: bool = False) -> Study:
     """The study (``quick``: the body inputs, the user's call, the default method and IPOPT's
     exact Hessian only)."""
@@ -200,6 +270,8 @@ def run(quick: bool = False) -> Study:
         all_rows[inputs] = rows
     study.records["rows"] = all_rows
     _report(study, all_rows)
+    if not quick:
+        goals(study)
     return study
 
 

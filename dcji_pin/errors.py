@@ -552,7 +552,7 @@ class RolloutBudget(PlanningError):
         self.work_budget = float(work_budget)
         if self.work == self.work:
             what = (f"an alternative's work budget used up: {self.work:.0f} rollouts' worth "
-                    f"(attempt_work = {self.work_budget:g}; {rollouts} rollouts in all)")
+                    f"(of {self.work_budget:g} allowed; {rollouts} rollouts in all)")
         else:
             what = f"rollout budget used up: {rollouts} rollouts (max_rollouts = {budget})"
         super().__init__(f"{what} with ‖e‖ = {self.error:.3e}", result)

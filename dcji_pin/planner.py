@@ -157,20 +157,33 @@ def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, 
     return out[:count]
 
 
-def _run(ctx: Continuation, scheme):
+def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = True):
     """Plan and certify on the straight output path; after a failure, the alternatives
     (:func:`alternatives`): bent paths and other starts.
 
     Each alternative may use at most ``attempt_work`` (rollouts weighted by their grids'
-    step counts), and the whole plan ``max_rollouts`` rollouts
-    (:class:`~dcji_pin.errors.RolloutBudget`).
+    step counts; on a grid of ``steps`` < ``options.steps``, that many rollouts of it), and
+    the whole plan ``max_rollouts`` rollouts (:class:`~dcji_pin.errors.RolloutBudget`).
+    ``steps``: the grid (default ``options.steps``); without ``certified`` the plan is the
+    scheme's on that grid, not certified (the start of :func:`~dcji_pin.stages.
+    optimize_on_grids`), and its certificate None.
 
     Returns (λ, its rollout, iterations, :class:`~dcji_pin.certify.Certificate`, strategy).
     """
     problem, options = ctx.problem, ctx.options
+    grid = options.steps if steps is None else steps
+    work = options.attempt_work * min(grid / options.steps, 1.0)
+
+    def certified_plan(lam, E, iterations, replan):
+        if not certified:
+            return lam, E, iterations, None
+        return certify(ctx, lam, E, iterations, replan)
+
+    if ctx.rollout.steps != grid:
+        ctx.use_grid(grid)
     try:
         lam, E, iterations = scheme(ctx)
-        return (*certify(ctx, lam, E, iterations, scheme), {"path": "straight"})
+        return (*certified_plan(lam, E, iterations, scheme), {"path": "straight"})
     except (*RECOVERABLE, RolloutBudget) as exc:
         if options.restarts == 0 or isinstance(exc, RolloutBudget):
             if isinstance(exc, RolloutBudget) and isinstance(exc.result, dict):
@@ -212,12 +225,12 @@ def _run(ctx: Continuation, scheme):
             ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
                               + what)
             ctx.inverse = make_inverse(options.inverse, options.damping)
-            ctx.use_grid(options.steps)
+            ctx.use_grid(grid)
             before = ctx.rollouts
-            ctx.budget = (ctx.work, options.attempt_work)
+            ctx.budget = (ctx.work, work)
             try:
                 lam, E, iterations = legs(alt)
-                out = certify(ctx, lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
+                out = certified_plan(lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
                 if "waypoint" in alt:
                     how = {"path": "waypoint", "waypoint": alt["waypoint"].tolist(),
                            "lam_waypoint": at_waypoint["lam"].tolist()}
@@ -244,13 +257,14 @@ def _run(ctx: Continuation, scheme):
     raise first
 
 
-def _attempt(ctx: Continuation, run, what: str, instead: str):
+def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
     """``run()`` (an optimised plan, as :func:`~dcji_pin.stages.run_stages` returns it) within
-    ``attempt_work``, or None after a typed failure (recorded in ``ctx.events`` as ``what``
-    failed, ``instead`` next; ctx is reset to the plan's grid and inverse)."""
+    ``work`` (rollouts of ``steps`` RK4 steps), or None after a typed failure (recorded in
+    ``ctx.events`` as ``what`` failed, ``instead`` next; ctx is reset to the plan's grid and
+    inverse)."""
     options = ctx.options
     before = ctx.rollouts
-    ctx.budget = (ctx.work, options.attempt_work)
+    ctx.budget = (ctx.work, work)
     try:
         return run()
     except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
@@ -292,14 +306,25 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     coarse = coarse_steps(options, problem.basis) if options.optimize is not None else 0
     from_start = options.optimize is not None and options.optimize_start == "lam0"
     if coarse:
-        first = _attempt(ctx, lambda: optimize_on_grids(ctx, scheme, coarse),
+        coarse_strategy = {"path": "optimize_from_start"}
+
+        def plain(c: Continuation):
+            """The plan of the inverse on the coarse grid, alternatives included."""
+            lam_c, E_c, it_c, _, how = _run(c, scheme, coarse, certified=False)
+            coarse_strategy.clear()
+            coarse_strategy.update(how)
+            return lam_c, E_c, it_c
+
+        first = _attempt(ctx, lambda: optimize_on_grids(ctx, scheme, coarse, plain),
                          f"the optimisation from the coarse grid of {coarse} steps",
-                         f"all of it on {options.steps} steps instead")
-        strategy = {"path": "optimize_from_start" if from_start else "straight",
-                    "coarse_steps": coarse}
-    if first is None and from_start:
+                         f"all of it on {options.steps} steps"
+                         + (" from the plan" if from_start else "") + " instead",
+                         math.inf if not from_start
+                         else options.attempt_work * coarse / options.steps)
+        strategy = {**coarse_strategy, "coarse_steps": coarse}
+    elif from_start:
         first = _attempt(ctx, lambda: optimize_from_start(ctx), "optimize_start 'lam0'",
-                         "optimising from the plan instead")
+                         "optimising from the plan instead", options.attempt_work)
         strategy = {"path": "optimize_from_start"}
     if first is not None:
         lam, E, iterations, cert, stages = first

@@ -25,7 +25,9 @@ reach K = y_d is a :class:`~dcji_pin.errors.Diverged`, after which the planner's
 :func:`optimize_on_grids` (the planner's default with an objective) runs the plan, or the SQP
 from λ0, and stages 1 and 2 on a coarse grid (:func:`coarse_steps`), then stages 1 and 2
 again on the plan's grid from the coarse optimum (the SQP keeps its BFGS model,
-:class:`~dcji_pin.optimize.Curvature`), then 3 and 4. The measured comparison of the ways is
+:class:`~dcji_pin.optimize.Curvature`), then 3 and 4 (where the certification's Newton
+cannot correct the optimum on a refined grid, stages 1 and 2 run there again from it, not
+the scheme from λ0). The measured comparison of the ways is
 ``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
 """
 
@@ -215,19 +217,22 @@ def _joined(coarse: dict, fine: dict) -> dict:
     return out
 
 
-def optimize_on_grids(ctx: Continuation, scheme, coarse: int
+def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
                       ) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
     """The optimised plan by grid sequencing: its start and most of the optimisation on a
     coarse grid, the rest on the plan's grid, then the certification.
 
-    On ``coarse`` RK4 steps: the plain plan (``scheme``, not certified: it is not returned)
-    and stages 1 and 2 after it, or with ``optimize_start = "lam0"`` the SQP from λ0. A
+    On ``coarse`` RK4 steps: the plain plan (``plain(ctx)`` -> (λ, rollout, iterations),
+    by default ``scheme`` on ctx's grid; the planner passes its own, with the alternatives
+    to the straight path; not certified: it is not returned) and stages 1 and 2 after it, or
+    with ``optimize_start = "lam0"`` the SQP from λ0. A
     rollout there costs about coarse / steps of one on the plan's grid, and the optimum of
     the coarse discretisation lies within its discretisation error (O(h⁴)) of the fine
     one's. Then on ``options.steps``: stages 1 and 2 again from the coarse optimum, the SQP
     starting with the coarse run's BFGS model (:class:`~dcji_pin.optimize.Curvature`), so
-    that a few iterations finish it; then :func:`~dcji_pin.certify.certify` as always (a
-    refined grid runs the scheme and both stages again when Newton cannot correct it).
+    that a few iterations finish it; then :func:`~dcji_pin.certify.certify` as always, except
+    that a refined grid where Newton cannot correct the optimum runs stages 1 and 2 again
+    from it, not the scheme from λ0.
 
     Returns:
         as :func:`run_stages`; ``records["objective"]`` has the coarse start's cost as
@@ -248,18 +253,23 @@ def optimize_on_grids(ctx: Continuation, scheme, coarse: int
     if options.optimize_start == "lam0":
         lam, E, iterations, coarse_records = _from_start(ctx, curvature)
     else:
-        lam, E, iterations = scheme(ctx)
+        lam, E, iterations = (plain or scheme)(ctx)
+        if ctx.rollout.steps != coarse:  # pragma: no cover - a plain plan on another grid
+            raise ProblemError("coarse_steps", coarse, "the plain plan left the coarse grid")
         lam, E = _improve(ctx, lam, E, coarse_records, curvature)
     ctx.use_grid(options.steps)
     records: dict = {}
     lam, E = _improve(ctx, lam, E, records, curvature)
     records["objective"] = _joined(coarse_records["objective"], records["objective"])
     records["coarse"] = coarse_records
+    optimum = lam
 
     def replan(c: Continuation):
-        lam_r, E_r, it = scheme(c)
-        lam_r, E_r = _improve(c, lam_r, E_r, records)
-        return lam_r, E_r, max(it, c.history[-1].iteration if c.history else it)
+        """On a refined grid: stages 1 and 2 again from the optimum (not the scheme from λ0:
+        the optimum of the finer grid is as near as the coarse one was)."""
+        it = c.history[-1].iteration if c.history else 0
+        lam_r, E_r = _improve(c, optimum, c.evaluate(optimum, it), records, curvature)
+        return lam_r, E_r, c.history[-1].iteration if c.history else it
 
     iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
     lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)

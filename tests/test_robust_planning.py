@@ -220,5 +220,5 @@ def test_an_alternative_that_needs_more_than_its_work_fails_and_the_next_is_trie
     attempts = info.value.result["attempts"]
     assert len(attempts) == 1 + 8 and attempts[0]["path"] == "straight"
     for a in attempts[1:]:
-        assert a["failure"] == "RolloutBudget" and "attempt_work = 20" in a["message"]
+        assert a["failure"] == "RolloutBudget" and "of 20 allowed" in a["message"]
         assert a["rollouts"] <= 20  # all on the first grid: one rollout counts one

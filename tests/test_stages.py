@@ -234,7 +234,7 @@ def test_optimize_start_lam0_falls_back_to_the_plan_after_a_failure():
     way, which reaches the same optimum (the straight path has no attempt budget)."""
     problem = _paper("trident_snake_body")
     result = plan(problem, PlannerOptions(optimize="energy", optimize_start="lam0",
-                                          attempt_work=5))
+                                          attempt_work=5, coarse_steps=0))
     assert result.strategy["path"] == "straight"
     assert any("optimize_start 'lam0': RolloutBudget" in e for e in result.events)
     assert _own_energy(problem, result.lam) < 0.305                # IPOPT's optimum 0.30093
@@ -294,12 +294,34 @@ def test_the_coarse_grid_rule_and_its_checks():
         coarse_steps(PlannerOptions(coarse_steps=4), basis)
 
 
-def test_a_failure_on_the_coarse_grid_falls_back_to_one_grid():
-    """An attempt_work too small for the coarse grid's plan: RolloutBudget there, an event
-    says so, and everything runs on 100 steps (the straight path has no attempt budget)."""
+def test_a_failure_on_the_coarse_grid_falls_back_to_one_grid(monkeypatch):
+    """A scheme that diverges on the coarse grid (every path, the alternatives too): an event
+    says so and everything runs on 100 steps; from λ0, the coarse attempt may use
+    attempt_work rollouts of its own grid (26/100 of the work) and then the plan's way runs
+    (no second attempt from λ0 on 100 steps)."""
+    from dcji_pin import planner
+    from dcji_pin.schemes import SCHEME_RUN
+
     problem = _paper("trident_snake_body")
-    result = plan(problem, PlannerOptions(optimize="energy", attempt_work=2))
-    assert any("coarse grid of 26 steps: RolloutBudget" in e for e in result.events)
-    assert "coarse_steps" not in result.strategy and "coarse" not in result.stages
-    assert _own_energy(problem, result.lam) < 0.305                # IPOPT's optimum 0.30093
-    assert result.success and end_point_error(result) < 1e-6
+    real = SCHEME_RUN["homotopy"]
+
+    def fails_when_coarse(ctx):
+        if ctx.rollout.steps < 100:
+            raise Diverged(0, 1.0, "a grid too coarse for the motion", ctx.partial())
+        return real(ctx)
+
+    monkeypatch.setitem(planner.SCHEME_RUN, "homotopy", fails_when_coarse)
+    result = plan(problem, PlannerOptions(optimize="energy", restarts=2))
+    failed = [e for e in result.events if "coarse grid of 26 steps: Diverged" in e]
+    assert len(failed) == 1 and failed[0].endswith("all of it on 100 steps instead")
+    monkeypatch.setitem(planner.SCHEME_RUN, "homotopy", real)
+    lam0 = plan(problem, PlannerOptions(optimize="energy", attempt_work=8,
+                                        optimize_start="lam0"))
+    failed += [e for e in lam0.events if "coarse grid of 26 steps: RolloutBudget" in e]
+    assert len(failed) == 2 and "of 2.08 allowed" in failed[1]      # 8 · 26 / 100
+    assert failed[1].endswith("all of it on 100 steps from the plan instead")
+    for r in (result, lam0):
+        assert r.strategy["path"] == "straight"                    # no λ0 attempt after it
+        assert "coarse_steps" not in r.strategy and "coarse" not in r.stages
+        assert _own_energy(problem, r.lam) < 0.305                 # IPOPT's optimum 0.30093
+        assert r.success and end_point_error(r) < 1e-6
