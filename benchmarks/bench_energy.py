@@ -189,9 +189,9 @@ def goals(study: Study, n: int = GOALS) -> None:
     """``plan(optimize="energy")`` against ``coarse_steps=0`` on ``n`` random goals of each
     trident snake (model-file basis, from rest), each pair run side by side; each λ graded by
     :func:`_check` (its E on 100 steps, its continuous error)."""
-    table = Table(["model", "goals", "both planned", "same optimum", "lower E: coarse / one "
-                   "grid", "median time, coarse / one grid", "median rollouts (coarse, one "
-                   "grid)", "worst continuous ‖e‖"], [])
+    table = Table(["model", "goals", "planned: coarse, one grid", "same optimum", "lower E: "
+                   "coarse, one grid", "median time, coarse / one grid", "median rollouts: "
+                   "coarse, one grid", "worst continuous ‖e‖"], [])
     ratios_all = []
     for name in ("trident_snake_body", "trident_snake_joint"):
         sysm = system(name)
@@ -217,8 +217,9 @@ def goals(study: Study, n: int = GOALS) -> None:
         lower_1 = sum(b["E"] < (1 - SAME) * a["E"] for a, b in both)
         ratios = [a["seconds"] / b["seconds"] for a, b in both]
         ratios_all += ratios
+        planned = [sum(pair[i] is not None for pair in pairs) for i in (0, 1)]
         table.rows.append([
-            name, str(n), str(len(both)), str(same), f"{lower_c} / {lower_1}",
+            name, str(n), f"{planned[0]}, {planned[1]}", str(same), f"{lower_c}, {lower_1}",
             f"{np.median(ratios):.2f}" if ratios else "—",
             f"{np.median([a['rollouts'] for a, _ in both]):.0f}, "
             f"{np.median([b['rollouts'] for _, b in both]):.0f}" if both else "—",
@@ -230,7 +231,9 @@ def goals(study: Study, n: int = GOALS) -> None:
               f"{n} seeded random goals of each trident snake (the model file's basis, from "
               f"rest), the two calls of a goal run one after the other. \"Same optimum\": "
               f"energies within {SAME:g} relative; \"lower E\": how often one of the two "
-              f"ended lower than the other (another local optimum).")
+              f"ended lower than the other (another local optimum); the medians and the "
+              f"counts are over the goals both planned; a goal not planned raised a typed "
+              f"error.")
     study.add(table)
     if ratios_all:
         study.add(study.target("random goals: median time from the coarse grid below that on "

@@ -136,3 +136,19 @@ def test_success_table_is_the_performance_pages():
                  if line.startswith("| Robustness | TIAGo DC ≤ 60 rollouts"))
     rollouts = tiago.rstrip(" |").rsplit("|", 1)[1].strip()        # "47 rollouts"
     assert f"in {rollouts}" in _section("Success on random goals")
+
+
+def test_the_energy_claim_is_the_generated_pages():
+    """The README's minimum-energy claim (IPOPT's optimum, in less time than its set-up and
+    solve from λ = 0) is what python -m benchmarks.bench_energy measured: the targets of
+    docs/optimization.md's generated block, for the body inputs (where IPOPT converges)."""
+    section = _section("Obstacles, limits, bounds, minimum energy")
+    assert "in less time than IPOPT's set-up and solve from λ = 0" in " ".join(section.split())
+    page = (ROOT / "docs" / "optimization.md").read_text(encoding="utf-8")
+    block = page.split("<!-- bench_energy:begin -->")[1].split("<!-- bench_energy:end -->")[0]
+    for target in ("body: E within 1 % of IPOPT's optimum",
+                   'body: plan(optimize="energy") in less time than IPOPT symbolic, exact '
+                   "Hessian from λ = 0, set-up + solve",
+                   "body: end point exact (grid ≤ 1e-9, continuous ≤ 1e-6)"):
+        line = next(x for x in block.splitlines() if x.startswith(f"Target: {target}:"))
+        assert line.startswith(f"Target: {target}: met ("), line
