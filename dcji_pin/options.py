@@ -114,8 +114,8 @@ class PlannerOptions:
             (:func:`dcji_pin.stages.optimize_from_start`: no plain plan, often a few times
             fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
             after a typed failure the "plan" way (an event says so).
-        coarse_steps: with ``optimize``: the RK4 steps of the coarse grid on which the
-            optimisation starts (:func:`dcji_pin.stages.optimize_on_grids`: the plan, or
+        coarse_steps: with ``optimize`` and no state constraints: the RK4 steps of the
+            coarse grid on which the optimisation starts (:func:`dcji_pin.stages.optimize_on_grids`: the plan, or
             the SQP from λ0, and most of the optimisation there; the rest on ``steps``).
             None (default): ⌈steps / 4⌉, at least twice the basis functions per input,
             even (:func:`dcji_pin.stages.coarse_steps`); 0: everything on ``steps``. After a

@@ -303,7 +303,8 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
     first, strategy = None, {}
-    coarse = coarse_steps(options, problem.basis) if options.optimize is not None else 0
+    coarse = (coarse_steps(options, problem.basis)
+              if options.optimize is not None and not problem.has_state_constraints else 0)
     from_start = options.optimize is not None and options.optimize_start == "lam0"
     if coarse:
         coarse_strategy = {"path": "optimize_from_start"}

@@ -11,7 +11,8 @@ is moved along K(λ) = y_d:
    near zero (``keep``, soft terms), and ``enforce`` runs once more when there are
    constraints, so the optimised plan meets them as the stage asks;
 3. :func:`dcji_pin.certify.certify` certifies the end point on the continuous system again
-   (a finer grid runs the scheme and both stages again when Newton cannot correct it);
+   (where Newton cannot correct the moved plan on a finer grid, stages 1 and 2 run there
+   again from it);
 4. :func:`dcji_pin.state_constraints.report` checks every constraint on the accurate motion
    (its samples on the final grid's nodes and between them): a violation is a
    :class:`~dcji_pin.errors.ConstraintViolation`, never a success.
@@ -97,16 +98,23 @@ def run_stages(ctx: Continuation, scheme, lam: np.ndarray, E: Endogenous, iterat
     if not (problem.has_state_constraints or options.optimize is not None):
         return lam, E, iterations, cert, {}
     records: dict = {}
-    lam, E = _improve(ctx, lam, E, records)
-
-    def replan(c: Continuation):
-        lam_r, E_r, it = scheme(c)
-        lam_r, E_r = _improve(c, lam_r, E_r, records)
-        return lam_r, E_r, max(it, c.history[-1].iteration if c.history else it)
-
+    curvature = Curvature()
+    lam, E = _improve(ctx, lam, E, records, curvature)
     iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
-    lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
+    lam, E, iterations, cert = certify(ctx, lam, E, iterations,
+                                       _from_here(lam, records, curvature))
     return lam, E, iterations, cert, records
+
+
+def _from_here(lam: np.ndarray, records: dict, curvature: Curvature):
+    """The certification's replan on a refined grid after the stages: stages 1 and 2 again
+    from λ (the moved plan: the finer grid's is near it), not the scheme from λ0 and both
+    stages after it."""
+    def replan(c: Continuation):
+        it = c.history[-1].iteration if c.history else 0
+        lam_r, E_r = _improve(c, lam, c.evaluate(lam, it), records, curvature)
+        return lam_r, E_r, c.history[-1].iteration if c.history else it
+    return replan
 
 
 def check_constraints(ctx: Continuation, trajectory, cert: Certificate) -> list[dict]:
@@ -234,6 +242,10 @@ def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
     that a refined grid where Newton cannot correct the optimum runs stages 1 and 2 again
     from it, not the scheme from λ0.
 
+    The planner uses it for problems without state constraints (the constraint stage is
+    not reliable on the coarse grid: the joint-input trident snake within its joint limits
+    fails there); it runs stages 1 and 2 there too when called on a problem with them.
+
     Returns:
         as :func:`run_stages`; ``records["objective"]`` has the coarse start's cost as
         "before" (``before_steps``: its grid), the sums of both grids' iterations, rollouts
@@ -262,15 +274,7 @@ def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
     lam, E = _improve(ctx, lam, E, records, curvature)
     records["objective"] = _joined(coarse_records["objective"], records["objective"])
     records["coarse"] = coarse_records
-    optimum = lam
-
-    def replan(c: Continuation):
-        """On a refined grid: stages 1 and 2 again from the optimum (not the scheme from λ0:
-        the optimum of the finer grid is as near as the coarse one was)."""
-        it = c.history[-1].iteration if c.history else 0
-        lam_r, E_r = _improve(c, optimum, c.evaluate(optimum, it), records, curvature)
-        return lam_r, E_r, c.history[-1].iteration if c.history else it
-
     iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
-    lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
+    lam, E, iterations, cert = certify(ctx, lam, E, iterations,
+                                       _from_here(lam, records, curvature))
     return lam, E, iterations, cert, records

@@ -123,10 +123,8 @@ def test_the_xy_figure_of_a_constrained_plan_draws_its_obstacles(parked, tmp_pat
 def test_optimize_energy_among_obstacles_keeps_clear_on_the_real_motion(diff_drive):
     problem = parking(diff_drive)
     best = plan(problem, PlannerOptions(optimize="energy"))
-    stages = {"constraints", "objective", "constraints_after_objective"}
-    assert set(best.stages) == stages | {"coarse"}    # both grids kept the constraints
-    assert set(best.stages["coarse"]) == stages
-    assert best.stages["coarse"]["objective"]["steps"] == best.strategy["coarse_steps"] < 100
+    assert set(best.stages) == {"constraints", "objective", "constraints_after_objective"}
+    assert "coarse_steps" not in best.strategy      # with state constraints: one grid
     assert best.stages["objective"]["after"] < best.stages["objective"]["before"]
     assert _own_clearance(problem, best.lam) >= -1e-9
     assert end_point_error(best) < 1e-6
