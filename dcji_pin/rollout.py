@@ -316,15 +316,15 @@ class Rollout:
         at_nodes = None
         if (trajectory or metric) and finite:
             nodes = np.r_[0:4 * N:4, 4 * N]  # stage 1 of every step, then the final node
-            G_nodes = G_all[nodes]  # (N+1, nv, m)
-            M = sysm.M_batch(tape.q[nodes]) if metric else None  # (N+1, nv, nv)
+            G_nodes, q_nodes = G_all[nodes], tape.q[nodes]  # (N+1, nv, m), (N+1, nq)
+            M = sysm.M_batch(q_nodes) if metric else None  # (N+1, nv, nv)
             if trajectory:
                 C_hist[N] = c
                 v_nodes = tape.v[nodes]
                 traj = Trajectory(self.t.copy(), C_hist, U_node.copy(),
                                   tuple(robot.coordinate_names), tuple(sysm.input_labels),
                                   v_nodes)
-                at_nodes = NodeStages(tape.q[nodes], v_nodes, G_nodes,
+                at_nodes = NodeStages(q_nodes, v_nodes, G_nodes,
                                       D_all[nodes] if D_all is not None else None, M)
             if metric:
                 F = np.swapaxes(G_nodes, 1, 2) @ (M @ G_nodes)  # (N+1, m, m)
