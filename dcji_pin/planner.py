@@ -331,7 +331,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         lam, E, iterations, cert, stages = first
     else:
         lam, E, iterations, cert, strategy = _run(ctx, scheme)
-        lam, E, iterations, cert, stages = run_stages(ctx, scheme, lam, E, iterations, cert)
+        lam, E, iterations, cert, stages = run_stages(ctx, lam, E, iterations, cert)
     final_error = float(np.linalg.norm(E.K - problem.goal))
     if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout
         raise Diverged(iterations, final_error, "the final rollout is not finite", ctx.partial())

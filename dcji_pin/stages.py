@@ -81,7 +81,7 @@ def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict,
     return lam, E
 
 
-def run_stages(ctx: Continuation, scheme, lam: np.ndarray, E: Endogenous, iterations: int,
+def run_stages(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                cert: Certificate) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
     """The stages on the certified plan λ (see the module); returns (λ, its rollout,
     iterations, the new :class:`~dcji_pin.certify.Certificate`, the stages' records:
@@ -232,13 +232,13 @@ def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
 
     On ``coarse`` RK4 steps: the plain plan (``plain(ctx)`` -> (λ, rollout, iterations),
     by default ``scheme`` on ctx's grid; the planner passes its own, with the alternatives
-    to the straight path; not certified: it is not returned) and stages 1 and 2 after it, or
-    with ``optimize_start = "lam0"`` the SQP from λ0. A
-    rollout there costs about coarse / steps of one on the plan's grid, and the optimum of
-    the coarse discretisation lies within its discretisation error (O(h⁴)) of the fine
-    one's. Then on ``options.steps``: stages 1 and 2 again from the coarse optimum, the SQP
-    starting with the coarse run's BFGS model (:class:`~dcji_pin.optimize.Curvature`), so
-    that a few iterations finish it; then :func:`~dcji_pin.certify.certify` as always, except
+    to the straight path, on ctx's grid; not certified: it is not returned) and stages 1
+    and 2 after it, or with ``optimize_start = "lam0"`` the SQP from λ0. A rollout there
+    costs about coarse / steps of one on the plan's grid, and the optimum of the coarse
+    discretisation lies within its discretisation error (O(h⁴)) of the fine one's. Then on
+    ``options.steps``: stages 1 and 2 again from the coarse optimum, the SQP starting with
+    the coarse run's BFGS model (:class:`~dcji_pin.optimize.Curvature`), so that a few
+    iterations finish it; then :func:`~dcji_pin.certify.certify` as always, except
     that a refined grid where Newton cannot correct the optimum runs stages 1 and 2 again
     from it, not the scheme from λ0.
 
@@ -266,8 +266,6 @@ def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
         lam, E, iterations, coarse_records = _from_start(ctx, curvature)
     else:
         lam, E, iterations = (plain or scheme)(ctx)
-        if ctx.rollout.steps != coarse:  # pragma: no cover - a plain plan on another grid
-            raise ProblemError("coarse_steps", coarse, "the plain plan left the coarse grid")
         lam, E = _improve(ctx, lam, E, coarse_records, curvature)
     ctx.use_grid(options.steps)
     records: dict = {}
