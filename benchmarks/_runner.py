@@ -34,9 +34,9 @@ import scipy
 
 import dcji_pin
 from dcji_pin.errors import DcjiError
-from dcji_pin.paper import GOAL, MODELS
-from dcji_pin.planner import PlannerOptions, PlanResult, Problem, plan
-from dcji_pin.system import System, load
+from dcji_pin.planning.planner import PlannerOptions, PlanResult, Problem, plan
+from dcji_pin.robot.system import System, load
+from dcji_pin.studies.paper import GOAL, MODELS
 
 ROOT = Path(__file__).resolve().parents[1]
 CELLS = (("body", "MP"), ("body", "DC"), ("joint", "MP"), ("joint", "DC"))
@@ -310,10 +310,10 @@ _PAPER: dict[int, list] = {}
 
 
 def paper_runs(repeats: int) -> list:
-    """``repeats`` runs of ``dcji-pin paper``'s four cells (:func:`dcji_pin.paper.run_paper`,
-    no variants): a list of :class:`~dcji_pin.paper.PaperReport`, computed once per process."""
+    """``repeats`` runs of ``dcji-pin paper``'s four cells (:func:`dcji_pin.studies.paper.run_paper`,
+    no variants): a list of :class:`~dcji_pin.studies.paper.PaperReport`, computed once per process."""
     if repeats not in _PAPER:
-        from dcji_pin.paper import run_paper
+        from dcji_pin.studies.paper import run_paper
 
         _PAPER[repeats] = [run_paper(variants=False) for _ in range(repeats)]
     return _PAPER[repeats]

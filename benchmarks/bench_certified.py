@@ -2,7 +2,7 @@
 
 Three tables:
 
-* the four cells of ``dcji-pin paper`` (:func:`dcji_pin.paper.run_paper`): each cell's
+* the four cells of ``dcji-pin paper`` (:func:`dcji_pin.studies.paper.run_paper`): each cell's
   continuous error (the returned controls integrated by DOP853 on the continuous system),
   the RK4 grids tried, rollouts and seconds; the four cells' planning time (median of the
   runs) against the target ≤ 2 s with every cell ≤ 1e-6 on the continuous system;
@@ -38,7 +38,7 @@ from benchmarks._runner import (
     run_goal,
     signed,
 )
-from dcji_pin.planner import PlannerOptions
+from dcji_pin.planning.planner import PlannerOptions
 
 TARGET_PLANNING_SECONDS = 2.0
 TARGET_CONTINUOUS_ERROR = 1e-6

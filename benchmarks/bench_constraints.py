@@ -1,7 +1,7 @@
 """The constraint stage (issue 13): extra outputs vs null-space descent, known-answer scenarios.
 
 Each scenario is planned once without its constraints (the plain plan, default options),
-then the constraint stage (:func:`dcji_pin.state_constraints.enforce`) runs from that plan
+then the constraint stage (:func:`dcji_pin.planning.state_constraints.enforce`) runs from that plan
 on its grid with each method:
 
 * ``imbalanced``: one extra output z = Σ z_i (the default);
@@ -41,14 +41,14 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks._runner import Study, Table, e, machine, machine_line, median, num, progress
-from dcji_pin.continuous import integrate
 from dcji_pin.errors import ConstraintViolation, PlanningError
+from dcji_pin.motion.continuous import integrate
 from dcji_pin.obstacles import Circle, ClearanceFrame, Polygon
-from dcji_pin.planner import plan
-from dcji_pin.problem import Problem
-from dcji_pin.schemes.base import Continuation
-from dcji_pin.state_constraints import EnforceOptions, check_feasible, enforce, report
-from dcji_pin.system import load
+from dcji_pin.planning.planner import plan
+from dcji_pin.planning.problem import Problem
+from dcji_pin.planning.schemes.base import Continuation
+from dcji_pin.planning.state_constraints import EnforceOptions, check_feasible, enforce, report
+from dcji_pin.robot.system import load
 
 METHODS = (("imbalanced", EnforceOptions()),
            ("imbalanced, one pass", EnforceOptions(singular_keep=0.0)),
@@ -71,7 +71,7 @@ def _peak(problem: Problem) -> np.ndarray:
 
 
 def scenarios() -> dict[str, Problem]:
-    """The scenarios of ``tests/test_state_constraints.py``, the joint-input trident snake
+    """The scenarios of ``tests/planning/test_state_constraints.py``, the joint-input trident snake
     within its limits (the first pass runs into the σ guard, toward a singular
     configuration; the second pass, with the singularity penalty, meets the limits) and a
     joint limit with an obstacle."""

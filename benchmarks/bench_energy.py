@@ -1,20 +1,20 @@
 """Minimum energy on the paper's problem (issue #13): null-space SQP against IPOPT.
 
-The problem: the paper's four-cell setting (:mod:`dcji_pin.paper`): trident snake, body (eq. 43)
+The problem: the paper's four-cell setting (:mod:`dcji_pin.studies.paper`): trident snake, body (eq. 43)
 or joint (eq. 44) inputs, physical M (CRBA), raw trig basis with 2 harmonics (s = 15),
 q0 = 0, y_d = (0.5, 0.5, π), T = 2 s, 100 RK4 steps; minimise E = ∫ uᵀ F(q) u dt (Simpson on
 the RK4 nodes) subject to K(λ) = y_d.
 
 * ours, as a user runs it: ``plan(problem, PlannerOptions(optimize="energy"))`` (``dcji-pin
-  plan --optimize energy``): the DCJI plan and :func:`dcji_pin.optimize.minimize` with
-  :class:`~dcji_pin.functional.Energy` on the coarse grid of 26 steps, ``minimize`` again on
+  plan --optimize energy``): the DCJI plan and :func:`dcji_pin.planning.optimize.minimize` with
+  :class:`~dcji_pin.motion.costs.Energy` on the coarse grid of 26 steps, ``minimize`` again on
   100 steps, the certification of the optimised controls on the continuous system
-  (:func:`dcji_pin.stages.optimize_on_grids`) — the whole call timed; the same from λ0
+  (:func:`dcji_pin.planning.pipeline.optimize_on_grids`) — the whole call timed; the same from λ0
   (``optimize_start="lam0"``) and on one grid (``coarse_steps=0``: the plan and the whole
   optimisation on 100 steps);
-* ours, each method of :data:`dcji_pin.optimize.METHODS`: ``plan``, then ``minimize`` with
+* ours, each method of :data:`dcji_pin.planning.optimize.METHODS`: ``plan``, then ``minimize`` with
   that method, then one accurate integration of the result
-  (:func:`dcji_pin.continuous.integrate`), timed together;
+  (:func:`dcji_pin.motion.continuous.integrate`), timed together;
 * IPOPT (CasADi, :mod:`benchmarks.ipopt_peer`), from λ = 0: on the hand transcription with
   the exact Hessian or L-BFGS, and on our K, J, E, ∇E (callbacks) with L-BFGS;
   IPOPT runs with tol = constr_viol_tol = 1e-10;
@@ -67,13 +67,13 @@ from benchmarks._runner import (
     system,
 )
 from benchmarks._runner import timed as timed_study
-from dcji_pin.continuous import integrate
 from dcji_pin.errors import DcjiError
-from dcji_pin.functional import Energy, evaluate
-from dcji_pin.optimize import METHODS, OptimizeOptions, minimize
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.rollout import Rollout
-from dcji_pin.schemes.base import Continuation
+from dcji_pin.motion.continuous import integrate
+from dcji_pin.motion.costs import Energy, evaluate
+from dcji_pin.motion.rollout import Rollout
+from dcji_pin.planning.optimize import METHODS, OptimizeOptions, minimize
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
+from dcji_pin.planning.schemes.base import Continuation
 
 STEPS = peer.STEPS
 BEGIN, END = "<!-- bench_energy:begin -->", "<!-- bench_energy:end -->"
@@ -98,7 +98,7 @@ def _check(problem, lam, steps: int = STEPS):
 
 ONE_GRID = {"coarse_steps": 0}
 """Everything on the plan's grid of 100 steps: no coarse grid first
-(:func:`dcji_pin.stages.optimize_on_grids` is the default)."""
+(:func:`dcji_pin.planning.pipeline.optimize_on_grids` is the default)."""
 
 
 def user(problem, **changes) -> dict:
@@ -122,7 +122,7 @@ def user(problem, **changes) -> dict:
 
 
 LAM0 = {"optimize_start": "lam0"}
-"""The SQP from λ0 itself (:func:`dcji_pin.stages.optimize_from_start`), no plain plan."""
+"""The SQP from λ0 itself (:func:`dcji_pin.planning.pipeline.optimize_from_start`), no plain plan."""
 DIRECT = USER[:-1] + ', optimize_start="lam0")'
 """The label of the row of ``plan`` with :data:`LAM0`."""
 

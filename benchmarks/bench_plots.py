@@ -4,7 +4,7 @@
 
 Plans the model file's default problem once, then, in a fresh Python process per format set
 (so that the first figure pays matplotlib's import and font loading, as ``dcji-pin plan``
-does), draws and saves the four figures ``dcji_pin.results`` writes, and prints the time
+does), draws and saves the four figures ``dcji_pin.results.folder`` writes, and prints the time
 of each figure and the total, best of ``--repeat`` processes. The target (issue 14): the
 plan's figures in ≤ 1 s total.
 """
@@ -24,7 +24,7 @@ CHILD = textwrap.dedent("""
     import json, pickle, sys, time
     from pathlib import Path
     t0 = time.perf_counter()
-    from dcji_pin import plots
+    from dcji_pin.display import plots
     import dcji_pin
     data = pickle.loads(Path(sys.argv[1]).read_bytes())
     formats = tuple(sys.argv[3].split(","))

@@ -10,11 +10,11 @@ targets (≥ 29 of 30 certified successes per model and inverse; TIAGo with the 
   ``diff_drive`` the base pose in the same box (with the model file's λ0: moving forward);
   ``tiago`` the tool position within ±0.3 m per axis of its start;
 * which path produced each plan: the straight output segment or an alternative after it
-  failed (a corner path, a moving start, a random waypoint: :func:`dcji_pin.planner.alternatives`),
+  failed (a corner path, a moving start, a random waypoint: :func:`dcji_pin.planning.planner.alternatives`),
   with its rollouts; every failure by its type, and the list of failures (each bounded by the
   budgets ``max_rollouts`` and ``attempt_work``);
 * TIAGo's default problem with DC and MP: rollouts, seconds, and whether the homotopy took
-  the stiff steps (:mod:`dcji_pin.schemes.stiff`, cond R(λ0) > ``stiff_condition``).
+  the stiff steps (:mod:`dcji_pin.planning.schemes.stiff`, cond R(λ0) > ``stiff_condition``).
 
     python -m benchmarks.bench_robustness [--quick] [--markdown out.md] [--json out.json]
 """
@@ -47,7 +47,7 @@ from benchmarks._runner import (
 )
 from benchmarks.bench_certified import failures_text, goal_summary
 from dcji_pin.errors import DcjiError
-from dcji_pin.planner import PlannerOptions, Problem, plan
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 
 MODELS = ("trident_snake_body", "trident_snake_joint", "diff_drive", "diff_drive_unicycle",
           "tiago", "car")
@@ -112,7 +112,7 @@ def success_section(study: Study, n: int) -> list:
               f"problem otherwise (q0, T, basis, λ0). A success is a certified one (continuous "
               f"error ≤ 1e-6). 'straight / other': the successes planned on the straight output "
               f"segment and by an alternative after it failed (a corner path, a moving start, "
-              f"a random waypoint: dcji_pin.planner.alternatives). Seconds and rollouts "
+              f"a random waypoint: dcji_pin.planning.planner.alternatives). Seconds and rollouts "
               f"are medians over the successes (max: the largest); 'failure s' is the longest "
               f"failure.",
               Table(["model", "goal region", "inverse", "successes", "straight / other",

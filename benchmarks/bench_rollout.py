@@ -1,6 +1,6 @@
 """The cost of one rollout (K, J, R): the generic path against closed forms, per stage, scaling.
 
-* One rollout of the generic Pinocchio path (:class:`dcji_pin.rollout.Rollout` on the URDF and
+* One rollout of the generic Pinocchio path (:class:`dcji_pin.motion.rollout.Rollout` on the URDF and
   a model file) against the paper's closed forms in vectorised numpy
   (``scripts/trident_closed_form.py``: G43, G44, ∂(Gu)/∂q, M_corrected; the same RK4, step
   count and batched Ξ and R), timed side by side, with their agreement. Target: the generic
@@ -37,12 +37,12 @@ from benchmarks._runner import (
     seeded_lam,
     system,
 )
-from dcji_pin.paper import MODELS
-from dcji_pin.planner import Problem
-from dcji_pin.reference.trident_snake import paper_v_indices
-from dcji_pin.rollout import DEFAULT_STEPS, Rollout
-from dcji_pin.system import System
-from dcji_pin.tape import StageTape
+from dcji_pin.motion.rollout import DEFAULT_STEPS, Rollout
+from dcji_pin.motion.tape import StageTape
+from dcji_pin.planning.planner import Problem
+from dcji_pin.robot.system import System
+from dcji_pin.studies.paper import MODELS
+from dcji_pin.studies.reference.trident_snake import paper_v_indices
 
 sys.path.insert(0, str(ROOT / "scripts"))
 from trident_closed_form import ClosedFormRollout, M_corrected_batch, stage43, stage44

@@ -33,8 +33,8 @@ from benchmarks._runner import (
     progress,
     signed,
 )
-from dcji_pin.planner import PlannerOptions, PlanResult, plan
-from dcji_pin.rollout import DEFAULT_STEPS
+from dcji_pin.motion.rollout import DEFAULT_STEPS
+from dcji_pin.planning.planner import PlannerOptions, PlanResult, plan
 
 FLOW_LIMIT = {"scheme": "flow", "flow_rtol": 1e-11, "refine": "replan"}
 """The reference: the flow's limit on the certified grid."""

@@ -20,8 +20,8 @@ if __package__ in (None, ""):  # run as a file: python benchmarks/bench_steps.py
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks._runner import CELLS, Study, Table, e, main_for, paper_problem, progress, signed
-from dcji_pin.planner import PlannerOptions, plan
-from dcji_pin.rollout import DEFAULT_STEPS
+from dcji_pin.motion.rollout import DEFAULT_STEPS
+from dcji_pin.planning.planner import PlannerOptions, plan
 
 RTOL = 1e-4
 """A step count is accurate enough when length and area are within this of the finest."""

@@ -11,14 +11,14 @@ Sections:
 ``throughput``
     The same sweep (trident snake, body inputs; random goals, DC and MP; default planner
     options), side by side in one run: a plain serial loop of :func:`dcji_pin.plan` calls,
-    then :func:`dcji_pin.sweep.run_sweep` on a LocalCluster of 1 and of 2 single-threaded
+    then :func:`dcji_pin.studies.sweep.run_sweep` on a LocalCluster of 1 and of 2 single-threaded
     worker processes (into a fresh folder each). Throughput = tasks / wall time of the sweep
     (the cluster's start, timed apart, is not in it). Target: ≥ 1.8 x the serial loop with 2
     workers on a 2-core machine.
 ``worker environment``
     The 1-worker sweep again on a LocalCluster with Dask's default worker configuration
     (``MALLOC_TRIM_THRESHOLD_`` = 64 KiB, the statistical profiler on; what
-    :data:`dcji_pin.sweep.run.LOCAL_CONFIG` changes): the median plan time inside the worker
+    :data:`dcji_pin.studies.sweep.run.LOCAL_CONFIG` changes): the median plan time inside the worker
     and the worker process's CPU seconds per task (all its threads; less sensitive than wall
     time to other work on the machine), each way, against the serial loop.
 ``ceiling``
@@ -55,10 +55,10 @@ import tracemalloc
 from pathlib import Path
 
 import dcji_pin
-from dcji_pin.sweep import parse_sweep, run_sweep
-from dcji_pin.sweep.run import BLAS_ENV, connect
-from dcji_pin.sweep.summary import write_block
-from dcji_pin.sweep.tasks import row_of, run_task
+from dcji_pin.studies.sweep import parse_sweep, run_sweep
+from dcji_pin.studies.sweep.run import BLAS_ENV, connect
+from dcji_pin.studies.sweep.summary import write_block
+from dcji_pin.studies.sweep.tasks import row_of, run_task
 
 BOX = {"low": [-0.6, -0.6, "-pi"], "high": [0.6, 0.6, "pi"]}
 _TEMPLATE: dict = {}
@@ -74,7 +74,7 @@ def make_sweep(tasks: int, seed: int = 11):
 def serial(sweep) -> tuple[float, list[float], float, float]:
     """Wall time of a plain loop of dcji_pin.plan calls, each plan's seconds, the loop's CPU
     seconds, and the seconds that building the sweep's rows of those plans takes
-    (:func:`~dcji_pin.sweep.tasks.row_of`: the energy's rollout; timed apart, not in the
+    (:func:`~dcji_pin.studies.sweep.tasks.row_of`: the energy's rollout; timed apart, not in the
     loop's wall time)."""
     systems = {m: dcji_pin.load(m) for m in {t.params["model"] for t in sweep.tasks}}
     first = sweep.tasks[0].params  # warm-up, untimed
@@ -133,14 +133,14 @@ def _cpu_seconds() -> float:
 
 
 def dask_default_cluster(workers: int):
-    """A LocalCluster as :func:`~dcji_pin.sweep.run.connect` makes it, but with Dask's default
-    worker configuration (not :data:`~dcji_pin.sweep.run.LOCAL_CONFIG`)."""
+    """A LocalCluster as :func:`~dcji_pin.studies.sweep.run.connect` makes it, but with Dask's default
+    worker configuration (not :data:`~dcji_pin.studies.sweep.run.LOCAL_CONFIG`)."""
     from distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            dashboard_address=None,
                            env=dict(BLAS_ENV),
-                           preload=["dcji_pin.sweep.worker_init"], silence_logs=logging.ERROR)
+                           preload=["dcji_pin.studies.sweep.worker_init"], silence_logs=logging.ERROR)
     return Client(cluster, set_as_default=False), cluster
 
 
@@ -182,7 +182,7 @@ def fake_task(task: dict) -> dict:
 _CLUSTER = """
 import sys
 from distributed import LocalCluster
-from dcji_pin.sweep.run import BLAS_ENV
+from dcji_pin.studies.sweep.run import BLAS_ENV
 c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                  env=dict(BLAS_ENV))
 print(c.scheduler_address, flush=True)

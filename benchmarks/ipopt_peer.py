@@ -6,13 +6,13 @@ joint (eq. 44) inputs, the physical M, a raw trig basis and ``STEPS`` RK4 steps.
 in one of two forms:
 
 * "symbolic" (:func:`transcription`): the trident snake transcribed by hand in CasADi — the
-  closed forms G43, G44 and M_corrected of :mod:`dcji_pin.reference.trident_snake`, the same
-  basis values, RK4 steps and Simpson weights as :class:`~dcji_pin.rollout.Rollout` (single
+  closed forms G43, G44 and M_corrected of :mod:`dcji_pin.studies.reference.trident_snake`, the same
+  basis values, RK4 steps and Simpson weights as :class:`~dcji_pin.motion.rollout.Rollout` (single
   shooting in λ); IPOPT with the exact Hessian by automatic differentiation, or L-BFGS. IPOPT
   at its best: compiled expression graphs and second derivatives, a transcription written by
   hand per robot. :func:`fairness` checks it against our rollout (K and E to ~1e-15).
 * "callback" (:func:`callbacks`): IPOPT given *our* K, J, E and ∇E (one rollout of
-  :mod:`dcji_pin.functional` per point, cached) through ``casadi.Callback``, L-BFGS: the same
+  :mod:`dcji_pin.motion.costs` per point, cached) through ``casadi.Callback``, L-BFGS: the same
   information and cost per evaluation as our method, for any model file.
 
 :func:`solve` runs one of them from a start and times the solve apart from the set-up
@@ -27,9 +27,9 @@ import time
 
 import numpy as np
 
-from dcji_pin.functional import Energy, evaluate
-from dcji_pin.reference.trident_snake import PARAMS
-from dcji_pin.rollout import Rollout, _simpson_weights
+from dcji_pin.motion.costs import Energy, evaluate
+from dcji_pin.motion.rollout import Rollout, _simpson_weights
+from dcji_pin.studies.reference.trident_snake import PARAMS
 
 try:
     import casadi as ca
@@ -101,7 +101,7 @@ def _M(q):
 
 def transcription(inputs: str, problem, steps: int = STEPS):
     """(λ (MX), E(λ), K(λ) − y_d, Function λ ↦ (K, E)) of the paper's problem in CasADi:
-    the same RK4 steps, basis values and Simpson weights as :class:`~dcji_pin.rollout.Rollout`
+    the same RK4 steps, basis values and Simpson weights as :class:`~dcji_pin.motion.rollout.Rollout`
     (the model's coordinates are the paper's here: x, y, θ, φ1, φ2, φ3)."""
     G_of = _G43 if inputs == "body" else _G44
     basis = problem.basis

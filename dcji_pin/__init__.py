@@ -10,16 +10,18 @@ The usual way through the package::
 """
 
 from . import errors
-from .basis import LegendreBasis, TrigBasis
-from .constraints import PfaffianRows
+from ._version import __version__ as __version__
+from .display.result_plots import save_plan
 from .errors import DcjiError
-from .inverses import Damped, DynamicallyConsistent, MoorePenrose
-from .outputs import PythonOutput
-from .planner import PlannerOptions, PlanResult, Problem, plan
-from .results import load_result, save_plan
-from .rollout import Rollout
-from .system import System, load
-from .trajectory import Trajectory
+from .motion.basis import LegendreBasis, TrigBasis
+from .motion.rollout import Rollout
+from .motion.trajectory import Trajectory
+from .planning.inverses import Damped, DynamicallyConsistent, MoorePenrose
+from .planning.planner import PlannerOptions, PlanResult, Problem, plan
+from .results.folder import load_result
+from .robot.outputs import PythonOutput
+from .robot.system import System, load
+from .robot.wheel_constraints import PfaffianRows
 
 __all__ = [
     "Damped",
@@ -42,4 +44,3 @@ __all__ = [
     "plan",
     "save_plan",
 ]
-__version__ = "0.1.0"

@@ -1,7 +1,7 @@
 """Typed fields of a parsed TOML or JSON object, with errors that name the file and the key.
 
 One reader serves every file the project reads: model files (:mod:`dcji_pin.spec`, raising
-:class:`~dcji_pin.errors.ModelFileError`) and result folders (:mod:`dcji_pin.plan_result`,
+:class:`~dcji_pin.errors.ModelFileError`) and result folders (:mod:`dcji_pin.planning.result`,
 raising :class:`~dcji_pin.errors.ResultError`). A key is dotted from its table
 (``problem.basis.harmonics``, ``history[3].lam``); numbers may be written as small
 expressions of π (:func:`parse_number`), and JSON's ``null`` reads as nan where a

@@ -2,7 +2,7 @@
 
 Each obstacle gives the signed distance d(p) of points p (n, 2) [m] to its boundary
 (negative inside) and its gradient ∇d(p) (n, 2) [m/m]; the planner's clearance constraints
-(:mod:`dcji_pin.state_constraints`) are g(q) = ρ + margin − d(p_frame(q)) ≤ 0.
+(:mod:`dcji_pin.planning.state_constraints`) are g(q) = ρ + margin − d(p_frame(q)) ≤ 0.
 
 * :class:`Circle` (centre c, radius ρ_o > 0): d(p) = ‖p − c‖ − ρ_o, ∇d = (p − c)/‖p − c‖,
   smooth everywhere except at the centre, where ∇d is taken as (1, 0) (any unit vector is a

@@ -3,7 +3,7 @@
 For every entry m_ij of the upper triangle: the form printed in section 5 of Ratajczak &
 Tchoń (2017), its largest deviation from CRBA on ``urdf/trident_snake.urdf`` over random
 configurations, and the corrected closed form with its own deviation (it should be at
-rounding level). The claims of :data:`dcji_pin.reference.trident_snake.INERTIA_ENTRIES`
+rounding level). The claims of :data:`dcji_pin.studies.reference.trident_snake.INERTIA_ENTRIES`
 are checked against the measurement: the exit code is 1 if one of them is contradicted.
 
 Usage::
@@ -19,9 +19,9 @@ import sys
 
 import numpy as np
 
-from dcji_pin.model import load_robot
-from dcji_pin.reference import trident_snake as ts
-from dcji_pin.spec import data_dir
+from dcji_pin.model_file import data_dir
+from dcji_pin.robot.model import load_robot
+from dcji_pin.studies.reference import trident_snake as ts
 
 AGREE_TOL = 1e-12
 """An entry agrees with CRBA when its largest absolute deviation is below this."""

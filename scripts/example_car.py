@@ -23,10 +23,10 @@ import tempfile
 from pathlib import Path
 
 import dcji_pin
-from dcji_pin import plots, viewer
-from dcji_pin.limits import format_violations, limit_violations
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.rollout import DEFAULT_STEPS
+from dcji_pin.display import plots, viewer
+from dcji_pin.motion.limit_violations import format_violations, limit_violations
+from dcji_pin.motion.rollout import DEFAULT_STEPS
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 
 
 def example(out: Path, steps: int):

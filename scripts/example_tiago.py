@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 
 import dcji_pin
-from dcji_pin import plots, viewer
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.rollout import DEFAULT_STEPS
+from dcji_pin.display import plots, viewer
+from dcji_pin.motion.rollout import DEFAULT_STEPS
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 
 
 def example(out: Path, steps: int, inverse: str = "mp"):

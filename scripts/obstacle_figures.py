@@ -5,9 +5,9 @@
 Plans the trident snake's own problem (``models/trident_snake_body.toml``, free space), puts a
 circle and a convex polygon beside the path, and draws them:
 
-* ``xy_obstacles.png``: :func:`dcji_pin.plots.plot_xy` with ``obstacles=``, the margin
-  (dashed), and the wheels' minimum clearance (:func:`dcji_pin.plots.clearance_mark`);
-* ``view_obstacles.png``: the page of :func:`dcji_pin.viewer.scene_html`, rendered by headless
+* ``xy_obstacles.png``: :func:`dcji_pin.display.plots.plot_xy` with ``obstacles=``, the margin
+  (dashed), and the wheels' minimum clearance (:func:`dcji_pin.display.plots.clearance_mark`);
+* ``view_obstacles.png``: the page of :func:`dcji_pin.display.viewer.scene_html`, rendered by headless
   Chromium (see docs/viewer.md; left out, with a note, when Chromium is missing).
 
 The pictures do not depend on the planner avoiding the obstacles: they are placed next to
@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 import dcji_pin
-from dcji_pin import plots, viewer
+from dcji_pin.display import plots, viewer
 from dcji_pin.obstacles import Circle, Polygon
 
 ROOT = Path(__file__).resolve().parents[1]

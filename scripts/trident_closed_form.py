@@ -1,7 +1,7 @@
 """The trident snake's rollout from the paper's closed forms, in vectorised numpy: a cost reference.
 
 ``benchmarks/bench_rollout.py`` times one rollout (K, J, R) of the generic Pinocchio path
-(:class:`dcji_pin.rollout.Rollout` on the URDF and a model file) against this one, which
+(:class:`dcji_pin.motion.rollout.Rollout` on the URDF and a model file) against this one, which
 computes the same things from the closed forms of section 5 of the paper:
 
 * eq. (43), inputs w = (vx, vy, ω) (the body's velocity in its frame):
@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from dcji_pin.basis import Basis
-from dcji_pin.reference.trident_snake import PARAMS, TridentSnakeParameters
+from dcji_pin.motion.basis import Basis
+from dcji_pin.studies.reference.trident_snake import PARAMS, TridentSnakeParameters
 
 __all__ = ["ClosedFormRollout", "G44_printed", "M_corrected_batch", "stage43", "stage44"]
 

@@ -6,8 +6,8 @@ tolerances than the planner's, on an input matrix G(q) that does not come from t
 planner's code path:
 
 * the trident snake: the paper's closed forms, eq. (43) (body inputs) and eq. (44) (joint
-  inputs), in the paper's coordinates (:mod:`dcji_pin.reference.trident_snake`);
-* any other robot: G = [A; S]⁻¹ [0; I] from :meth:`System.A <dcji_pin.system.System.A>` (the
+  inputs), in the paper's coordinates (:mod:`dcji_pin.studies.reference.trident_snake`);
+* any other robot: G = [A; S]⁻¹ [0; I] from :meth:`System.A <dcji_pin.robot.system.System.A>` (the
   constraint rows with their rank reduction) and :meth:`System.S`, solved by numpy, and the
   output from Pinocchio's forward kinematics directly.
 """
@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from dcji_pin.reference import trident_snake as ts
+from dcji_pin.studies.reference import trident_snake as ts
 
 RTOL = 1e-12
 ATOL = 1e-13

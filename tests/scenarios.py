@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dcji_pin.obstacles import Circle
-from dcji_pin.planner import Problem
+from dcji_pin.planning.planner import Problem
 
 
 def parking(system) -> Problem:

@@ -22,7 +22,7 @@ import pytest
 
 import dcji_pin
 from dcji_pin import errors
-from dcji_pin.rollout import DEFAULT_STEPS
+from dcji_pin.motion.rollout import DEFAULT_STEPS
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ("certified", "robustness", "schemes", "steps", "rollout")

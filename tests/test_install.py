@@ -27,11 +27,11 @@ IGNORE = (".git", "build", "dist", "site", "*.egg-info", "__pycache__", ".pytest
 
 PROBE = """
 import json, sys
-import dcji_pin, dcji_pin.spec
+import dcji_pin, dcji_pin.model_file
 system = dcji_pin.load("trident_snake_body")
 print(json.dumps({
     "file": dcji_pin.__file__,
-    "models": {k: str(v) for k, v in dcji_pin.spec.bundled_models().items()},
+    "models": {k: str(v) for k, v in dcji_pin.model_file.bundled_models().items()},
     "urdf": str(system.robot.urdf),
     "nv": system.nv,
     "mass": system.robot.total_mass,

@@ -28,8 +28,8 @@ from dcji_pin.errors import (
     SingularInputError,
     URDFError,
 )
-from dcji_pin.model import load_robot
-from dcji_pin.spec import parse_number, read_model_file
+from dcji_pin.model_file import parse_number, read_model_file
+from dcji_pin.robot.model import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 TRIDENT = ROOT / "urdf" / "trident_snake.urdf"
@@ -418,7 +418,7 @@ def test_missing_example_robot_data_file_names_the_package(tmp_path):
 
 def test_example_robot_data_without_the_package(tmp_path, monkeypatch):
     """No data directory at all: the error still names the package to install."""
-    monkeypatch.setattr("dcji_pin.spec._example_robot_data_dirs", lambda: [])
+    monkeypatch.setattr("dcji_pin.model_file._example_robot_data_dirs", lambda: [])
     data = {
         "robot": {"example_robot_data": TIAGO},
         "constraints": [{"type": "rolling", "joint": "wheel_left_joint", "radius": 0.0985}],

@@ -30,11 +30,11 @@ from hypothesis.extra.numpy import arrays
 
 import dcji_pin
 from dcji_pin.errors import SingularMatrixError
-from dcji_pin.inverses import Damped, DynamicallyConsistent, MoorePenrose
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.rollout import Rollout
-from dcji_pin.system import System
-from dcji_pin.tape import stage
+from dcji_pin.motion.rollout import Rollout
+from dcji_pin.motion.tape import stage
+from dcji_pin.planning.inverses import Damped, DynamicallyConsistent, MoorePenrose
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
+from dcji_pin.robot.system import System
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = sorted(p.stem for p in (ROOT / "models").glob("*.toml"))
@@ -177,7 +177,7 @@ def test_right_inverses_and_dynamic_consistency_on_rollouts(drawn):
     assert np.abs(JRinv @ (np.eye(s) - J.T @ dc.T)).max() <= 1e-9 * scale
     # ... and for any other right inverse X the left side is D (J#_DC − X)ᵀ (D = J R⁻¹ Jᵀ
     # invertible): zero only for X = J#_DC. The Moore–Penrose inverse differs from the DCJI
-    # in general (tests/test_inverses.py), though not always: on the trident snake at rest
+    # in general (tests/planning/test_inverses.py), though not always: on the trident snake at rest
     # (λ = 0, m = r) both are A⁻¹ on the constant functions.
     D = J @ JRinv.T
     np.testing.assert_allclose(JRinv @ (np.eye(s) - J.T @ mp.T), D @ (dc - mp).T,

@@ -4,7 +4,7 @@ results are written atomically and reproduced bit for bit; Ctrl-C ends cleanly.
 
 The catalogue of bad inputs, with the tests of each (here and elsewhere), is in
 the README (section "Robustness"). Cases already covered by ``tests/test_model_files.py``,
-``tests/test_cli_model.py``, ``tests/test_cli_view.py`` and ``tests/test_viewer.py`` are not
+``tests/cli/test_cli_model.py``, ``tests/cli/test_cli_view.py`` and ``tests/display/test_viewer.py`` are not
 repeated here.
 """
 
@@ -25,8 +25,6 @@ import pytest
 from toml_writer import write_model
 
 import dcji_pin
-from dcji_pin import io as dio
-from dcji_pin.basis import LegendreBasis, TrigBasis
 from dcji_pin.cli import EXIT_INTERRUPTED, EXIT_USER_ERROR, main
 from dcji_pin.errors import (
     ConstraintRankError,
@@ -42,10 +40,12 @@ from dcji_pin.errors import (
     UnsupportedJoint,
     URDFError,
 )
-from dcji_pin.inverses import Damped, DynamicallyConsistent, MoorePenrose, make_inverse
-from dcji_pin.planner import PlannerOptions, PlanResult, Problem, plan
-from dcji_pin.rollout import Rollout
-from dcji_pin.tape import stage
+from dcji_pin.motion.basis import LegendreBasis, TrigBasis
+from dcji_pin.motion.rollout import Rollout
+from dcji_pin.motion.tape import stage
+from dcji_pin.planning.inverses import Damped, DynamicallyConsistent, MoorePenrose, make_inverse
+from dcji_pin.planning.planner import PlannerOptions, PlanResult, Problem, plan
+from dcji_pin.results import io as dio
 
 ROOT = Path(__file__).resolve().parents[1]
 TRIDENT = ROOT / "urdf" / "trident_snake.urdf"
@@ -232,7 +232,7 @@ def test_empty_and_binary_urdfs_are_urdf_errors(tmp_path):
         path = tmp_path / name
         path.write_bytes(content)
         with pytest.raises(URDFError) as info:
-            dcji_pin.model.load_robot(path)
+            dcji_pin.robot.model.load_robot(path)
         assert info.value.path == str(path.resolve())
         assert info.value.reason.startswith("cannot be parsed")
 
@@ -275,7 +275,7 @@ def test_a_non_finite_configuration_is_a_problem_error():
     ({"lam0": ["a"] * 15}, "lam0", "expected numbers"),
 ])
 def test_bad_problems_name_their_field(kwargs, field, words):
-    """Beyond tests/test_planner.py::test_problem_validation (short goal, NaN/inf goal,
+    """Beyond tests/planning/test_planner.py::test_problem_validation (short goal, NaN/inf goal,
     T = 0, T < 0, 5 coordinates, 3 λ's)."""
     with pytest.raises(ProblemError) as info:
         Problem.from_system(system("trident_snake_body"), **kwargs)
@@ -330,7 +330,7 @@ def test_bases_refuse_bad_sizes_directly():
     ({"inverse": None}, "inverse"), ({"on_singular": "ignore"}, "on_singular"),
 ])
 def test_bad_options_name_their_field(changes, field):
-    """Beyond tests/test_planner.py::test_options_validation (scheme, tol NaN)."""
+    """Beyond tests/planning/test_planner.py::test_options_validation (scheme, tol NaN)."""
     problem = Problem.from_system(system("trident_snake_body"))
     with pytest.raises(ProblemError) as info:
         plan(problem, PlannerOptions(**changes))
@@ -388,7 +388,7 @@ def test_rollout_refuses_bad_shapes_and_values():
     ("trident_snake_body", ["--max-iterations", "0"], "max_iterations: must be >= 1"),
 ])
 def test_bad_plan_arguments_are_one_line_and_write_nothing(capfd, tmp_path, model, args, words):
-    """Beyond tests/test_cli_plan.py::test_bad_input_is_one_line_exit_2_and_no_folder."""
+    """Beyond tests/cli/test_cli_plan.py::test_bad_input_is_one_line_exit_2_and_no_folder."""
     out = tmp_path / "out"
     assert main(plan_args(model, out, *args)) == EXIT_USER_ERROR
     line = one_error_line(capfd)
@@ -550,8 +550,8 @@ def test_an_overflowing_rollout_is_diverged_without_warnings(capfd, tmp_path):
 
 
 def test_iteration_limit_of_the_homotopy_keeps_the_history():
-    """Euler's: tests/test_planner.py::test_iteration_limit_keeps_the_history; the CLI's:
-    tests/test_cli_plan.py::test_planner_failure_exits_1_with_one_line_and_writes_nothing."""
+    """Euler's: tests/planning/test_planner.py::test_iteration_limit_keeps_the_history; the CLI's:
+    tests/cli/test_cli_plan.py::test_planner_failure_exits_1_with_one_line_and_writes_nothing."""
     problem = Problem.from_system(system("trident_snake_body"))
     with pytest.raises(IterationLimit) as info:
         plan(problem, PlannerOptions(**PLAIN, max_iterations=3, steps=10))
@@ -586,7 +586,7 @@ def test_a_result_with_nan_is_never_a_success():
 def test_plan_refuses_a_non_finite_continuous_motion(monkeypatch):
     """If the accurate integration of the returned controls came out non-finite, plan raises
     IntegrationError instead of returning a result."""
-    import dcji_pin.certify as certify_module
+    import dcji_pin.planning.certify as certify_module
 
     integrate = certify_module.integrate
 
@@ -751,7 +751,7 @@ def test_a_rerun_gives_the_same_numbers_bit_for_bit(model, kwargs, options):
 
 def test_a_rerun_in_another_process_gives_the_same_numbers():
     code = ("import sys, json; import dcji_pin; "
-            "from dcji_pin.planner import Problem, PlannerOptions, plan; "
+            "from dcji_pin.planning.planner import Problem, PlannerOptions, plan; "
             "r = plan(Problem.from_system(dcji_pin.load('trident_snake_body')), "
             "PlannerOptions(steps=10)); "
             "json.dump({'lam': [x.hex() for x in r.lam], 'metrics': {k: v.hex() for k, v in "

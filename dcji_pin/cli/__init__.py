@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(dynamically consistent or Moore-Penrose) in the endogenous "
                     "configuration space, on Pinocchio.",
     )
-    from .. import __version__
+    from .._version import __version__
 
     parser.add_argument("--version", action="version", version=f"dcji-pin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

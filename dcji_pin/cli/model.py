@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..limits import joint_limits
-from ..model import BASE_JOINTS, RobotModel, load_robot
-from ..system import System, load
+from ..robot.limits import joint_limits
+from ..robot.model import BASE_JOINTS, RobotModel, load_robot
+from ..robot.system import System, load
 
 __all__ = ["format_matrix", "frame_report", "register", "report", "run"]
 

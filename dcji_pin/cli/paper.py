@@ -9,7 +9,7 @@ from pathlib import Path
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``paper`` subcommand."""
-    from ..rollout import DEFAULT_STEPS
+    from ..motion.rollout import DEFAULT_STEPS
 
     p = sub.add_parser(
         "paper", help="reproduce the trident snake experiment of the paper (Tables 1 and 2)",
@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from ..errors import ProblemError
-    from ..paper import run_paper
+    from ..studies.paper import run_paper
 
     if args.steps < 1:
         raise ProblemError("steps", args.steps, "must be an integer >= 1")

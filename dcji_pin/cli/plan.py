@@ -5,7 +5,7 @@ Every field of the problem defaults to the model file's ``[problem]`` table; the
 override them. While it plans, one line per iteration goes to stderr (iteration, ‖e‖, step,
 rollouts, elapsed seconds; none with ``--quiet``). At the end the summary (final error,
 iterations, rollouts, seconds, metrics) and, last, the result folder's path go to stdout.
-The folder (default ``results/<model name>``) is written by :func:`dcji_pin.results.save_plan`.
+The folder (default ``results/<model name>``) is written by :func:`dcji_pin.display.result_plots.save_plan`.
 
 Exit codes: 0 success; 2 bad input (unknown model, a goal of the wrong size or not finite,
 T <= 0, harmonics < 0, a basis smaller than the output, an option out of range, an output
@@ -22,6 +22,7 @@ import re
 import sys
 from pathlib import Path
 
+from ..display.result_plots import save_plan
 from ..errors import (
     FrameNotFound,
     NonholonomicSystemError,
@@ -29,15 +30,15 @@ from ..errors import (
     PlanningError,
     ProblemError,
 )
-from ..limits import format_violations
+from ..model_file import parse_number
+from ..motion.limit_violations import format_violations
 from ..obstacles import Circle, Polygon
-from ..options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
-from ..planner import IterationRecord, PlannerOptions, Problem, plan
-from ..results import check_output_folder, save_plan
-from ..spec import parse_number
-from ..state_constraints import check_feasible
-from ..state_constraints import report as state_report
-from ..system import load
+from ..planning.options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
+from ..planning.planner import IterationRecord, PlannerOptions, Problem, plan
+from ..planning.state_constraints import check_feasible
+from ..planning.state_constraints import report as state_report
+from ..results.folder import check_output_folder
+from ..robot.system import load
 
 __all__ = ["EXIT_PLANNING_FAILED", "format_summary", "register", "run"]
 
@@ -283,7 +284,7 @@ def _progress_line(rec: IterationRecord) -> str:
 
 
 def format_summary(result, model_name: str) -> str:
-    """The summary printed after a plan (a :class:`~dcji_pin.planner.PlanResult`)."""
+    """The summary printed after a plan (a :class:`~dcji_pin.planning.planner.PlanResult`)."""
     problem = result.problem
     names = problem.system.output_map.names
     goal = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, problem.goal, strict=True))

@@ -1,7 +1,7 @@
 """``dcji-pin sweep SWEEP.toml --out DIR``: run a sweep of plans on a Dask cluster.
 
 The sweep file names the model(s), the goals (a grid or seeded random samples) and the
-further axes (T, harmonics, inverse, planner options); see :mod:`dcji_pin.sweep.spec`. The
+further axes (T, harmonics, inverse, planner options); see :mod:`dcji_pin.studies.sweep.spec`. The
 tasks run on the Dask scheduler at ``--scheduler`` (or ``DASK_SCHEDULER_ADDRESS``), else on
 a LocalCluster with one single-threaded worker process per core. A progress bar goes to
 stderr (``--quiet``: none); rows stream into DIR as Parquet parts with a ``sweep.json``
@@ -67,7 +67,7 @@ def _terminate(signum, frame) -> None:
 
 
 def _summary(folder, docs, figures: bool) -> None:
-    from ..sweep import summarize
+    from ..studies.sweep import summarize
 
     summarize(folder, docs=docs, figures=figures)
     print((Path(folder) / "summary.md").read_text(), end="")
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and value < 1:
             raise SweepError(str(value), name, "must be an integer >= 1")
-    from ..sweep import read_sweep, run_sweep
+    from ..studies.sweep import read_sweep, run_sweep
 
     sweep = read_sweep(args.sweep)
     out = Path(args.out) if args.out is not None else Path("results") / sweep.name

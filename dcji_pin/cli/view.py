@@ -9,7 +9,7 @@ Each DIR holds a ``results.json`` in one of two layouts:
   ``--case NAME`` (repeatable; default: the first case).
 
 Every motion is drawn in one scene, each in its own colour, with its goal and a legend
-(:mod:`dcji_pin.viewer`). The model is looked for as given if absolute, else next to
+(:mod:`dcji_pin.display.viewer`). The model is looked for as given if absolute, else next to
 results.json, else as given (relative to the working directory, or a bundled model's name).
 The trajectory CSV is relative to DIR. ``--html FILE`` writes the self-contained page
 (atomically) and prints its path; without it a live server starts on 127.0.0.1, its URL is
@@ -25,12 +25,12 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import viewer
+from ..display import viewer
 from ..errors import ResultError
-from ..io import atomic_write_text
-from ..results import read_results_json
-from ..system import System, load
-from ..trajectory import Trajectory
+from ..motion.trajectory import Trajectory
+from ..results.folder import read_results_json
+from ..results.io import atomic_write_text
+from ..robot.system import System, load
 
 __all__ = ["ViewTarget", "read_result", "read_targets", "register", "run"]
 

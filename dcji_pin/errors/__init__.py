@@ -1,0 +1,102 @@
+"""The exception tree of dcji-pin.
+
+Every error a user can cause derives from :class:`DcjiError` and carries the offending data
+as attributes, so that a caller (or the CLI, which prints ``str(error)`` on one line) can tell
+what went wrong without parsing a message.
+
+::
+
+    DcjiError
+    ├── ModelError                 URDF / model file / robot-data problems
+    │   ├── URDFError              missing or malformed URDF (path, reason)
+    │   ├── ModelFileError         bad TOML model file (path, key, reason)
+    │   ├── FrameNotFound          unknown frame (name, valid frames)
+    │   │   └── OptionFrameNotFound  ... named by a CLI option (option, words, occurrence)
+    │   ├── JointNotFound          unknown joint (name, valid joints)
+    │   ├── RobotDataMissing       example-robot-data file not found (package, path)
+    │   ├── UnsupportedJoint       a joint dcji-pin cannot plan with (joint, kind, hint)
+    │   └── DerivativeMismatch     a Python Jacobian disagrees with central differences
+    ├── NonholonomicSystemError    the non-holonomic system cannot be formed at q
+    │   ├── ConstraintRankError    rank of A(q) differs from the rank at load (q, rank, expected)
+    │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
+    │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
+    ├── ProblemError               bad planning problem (field, value, reason)
+    ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
+    ├── ResultError                a result folder/file is unusable (path, reason)
+    ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
+    ├── ViewerError                meshcat missing or its server failed (missing, hint)
+    └── PlanningError              the planner failed (keeps the partial history)
+        ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
+        ├── Diverged               the error grew / a value went non-finite (iteration, error)
+        ├── IterationLimit         no convergence within the limit (iterations, error)
+        ├── Stalled                ‖e‖ has not dropped over a window (iteration, error, best)
+        ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
+        ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
+        │                          (constraint, worst, t)
+        └── RolloutBudget          the plan used up its rollouts, or an alternative its work
+                                   (rollouts, budget, error, work)
+"""
+
+from __future__ import annotations
+
+from .planning import (
+    ConstraintViolation,
+    Diverged,
+    IntegrationError,
+    IterationLimit,
+    PlanningError,
+    ProblemError,
+    ResultError,
+    RolloutBudget,
+    SingularJacobian,
+    SingularMatrixError,
+    Stalled,
+    SweepError,
+    ViewerError,
+)
+from .robot import (
+    ConstraintRankError,
+    DcjiError,
+    DerivativeMismatch,
+    FrameNotFound,
+    InputCountError,
+    JointNotFound,
+    ModelError,
+    ModelFileError,
+    NonholonomicSystemError,
+    OptionFrameNotFound,
+    RobotDataMissing,
+    SingularInputError,
+    UnsupportedJoint,
+    URDFError,
+)
+
+__all__ = [
+    "ConstraintRankError",
+    "ConstraintViolation",
+    "DcjiError",
+    "DerivativeMismatch",
+    "Diverged",
+    "FrameNotFound",
+    "InputCountError",
+    "IntegrationError",
+    "IterationLimit",
+    "JointNotFound",
+    "ModelError",
+    "ModelFileError",
+    "NonholonomicSystemError",
+    "OptionFrameNotFound",
+    "PlanningError",
+    "ProblemError",
+    "ResultError",
+    "RobotDataMissing",
+    "RolloutBudget",
+    "SingularInputError",
+    "SingularJacobian",
+    "SingularMatrixError",
+    "Stalled",
+    "SweepError",
+    "URDFError",
+    "UnsupportedJoint",
+    "ViewerError",
+]

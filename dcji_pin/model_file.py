@@ -1,0 +1,361 @@
+"""Model files: a TOML description of a wheeled robot, read and validated.
+
+A model file names the URDF, the planar base, the wheel constraints, the inputs, the output
+map and a default planning problem. The format is documented in ``docs/model-files.md``;
+every key is checked: unknown keys, wrong types and missing fields raise
+:class:`~dcji_pin.errors.ModelFileError` naming the key. What it is read into: the values of
+:mod:`dcji_pin.spec`.
+
+This module only reads text: it knows nothing of Pinocchio.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import ModelFileError, ProblemError
+from .fields import FieldReader, parse_number
+from .obstacles import OBSTACLE_TYPES, ClearanceFrame, obstacle_from_dict
+from .spec import (
+    AXES,
+    FRAME_COMPONENTS,
+    BasisSpec,
+    ConstraintSpec,
+    InputSpec,
+    ModelSpec,
+    OutputSpec,
+    ProblemSpec,
+    RobotSpec,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "OUTPUT_TYPES",
+    "bundled_models",
+    "data_dir",
+    "find_robot_data",
+    "parse_number",
+    "read_model_file",
+    "resolve_model_path",
+]
+
+
+class _Reader(FieldReader):
+    """Walks a model file's TOML tables (:class:`~dcji_pin.fields.FieldReader` raising
+    :class:`~dcji_pin.errors.ModelFileError` with the file and the key)."""
+
+    def __init__(self, path: Path):
+        super().__init__(path, lambda key, reason: ModelFileError(str(path), key, reason))
+
+
+def _example_robot_data_dirs() -> list[Path]:
+    """Candidate data directories of the installed example-robot-data package."""
+    dirs: list[Path] = []
+    for entry in sys.path:
+        base = Path(entry)
+        for candidate in (base / "cmeel.prefix" / "share" / "example-robot-data" / "robots",
+                          base / "share" / "example-robot-data" / "robots"):
+            if candidate.is_dir() and candidate not in dirs:
+                dirs.append(candidate)
+    prefix = Path(sys.prefix) / "share" / "example-robot-data" / "robots"
+    if prefix.is_dir() and prefix not in dirs:
+        dirs.append(prefix)
+    return dirs
+
+
+def find_robot_data(relpath: str) -> tuple[Path, tuple[Path, ...]]:
+    """Locate a URDF of example-robot-data; returns (urdf path, package directories).
+
+    example-robot-data 6.x installs only robot files (no Python loader), under
+    ``<site-packages>/cmeel.prefix/share/example-robot-data/robots``. Its URDFs name meshes
+    ``package://example-robot-data/robots/...``, so the ``share`` directory two levels up is
+    among the package directories returned.
+
+    Raises:
+        RobotDataMissing: the package or the file is not installed.
+    """
+    from .errors import RobotDataMissing
+
+    dirs = _example_robot_data_dirs()
+    for d in dirs:
+        candidate = d / relpath
+        if candidate.is_file():
+            return candidate, (d, d.parent, d.parent.parent)
+    raise RobotDataMissing("example-robot-data", relpath, [str(d) for d in dirs])
+
+
+def data_dir(kind: str) -> Path:
+    """The folder of bundled files, ``kind`` = "models" or "urdf".
+
+    Installed, they live in the package (``dcji_pin/models``, ``dcji_pin/urdf``); in a source
+    checkout, at the top level beside ``dcji_pin/``.
+    """
+    here = Path(__file__).resolve().parent
+    for candidate in (here / kind, here.parent / kind):
+        if candidate.is_dir():
+            return candidate
+    raise FileNotFoundError(f"bundled folder '{kind}' not found beside {here}")
+
+
+def bundled_models() -> dict[str, Path]:
+    """The model files shipped with dcji-pin: name (file stem) → path."""
+    try:
+        root = data_dir("models")
+    except FileNotFoundError:  # pragma: no cover - broken install
+        return {}
+    return {p.stem: p for p in sorted(root.glob("*.toml"))}
+
+
+def resolve_model_path(name_or_path: str | Path) -> Path:
+    """A model file path from a path or the name of a bundled model ("trident_snake_body").
+
+    Raises:
+        ModelFileError: neither an existing file nor a bundled model name.
+    """
+    path = Path(name_or_path)
+    if path.is_file():
+        return path.resolve()
+    models = bundled_models()
+    stem = path.name[:-5] if path.name.endswith(".toml") else path.name
+    if stem in models and (len(path.parts) == 1 or path.parts[-2] == "models"):
+        return models[stem]
+    raise ModelFileError(str(name_or_path), "",
+                         f"no such file, and not a bundled model (bundled: {', '.join(models)})")
+
+
+def read_model_file(name_or_path: str | Path) -> ModelSpec:
+    """Read and validate a model file (or a bundled model by name).
+
+    Raises:
+        ModelFileError: the file is missing, is not TOML, or fails validation.
+    """
+    path = resolve_model_path(name_or_path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(str(path), "", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(str(path), "", f"not valid TOML: not UTF-8 text ({exc.reason} at "
+                                            f"byte {exc.start})") from None
+    except OSError as exc:
+        raise ModelFileError(str(path), "", f"cannot be read: {exc.strerror}") from None
+    rd = _Reader(path)
+    top = rd.table(data, "", {"name", "description", "robot", "constraints", "inputs", "output",
+                              "problem"}, {"robot", "constraints", "inputs", "output"})
+    name = rd.typed(top, "", "name", str, path.stem)
+    description = rd.typed(top, "", "description", str, "")
+    robot = _read_robot(rd, top["robot"])
+    constraints_raw = rd.typed(top, "", "constraints", list)
+    if not constraints_raw:
+        raise rd.fail("constraints", "at least one constraint is needed")
+    constraints = tuple(_read_constraint(rd, c, f"constraints[{i}]")
+                        for i, c in enumerate(constraints_raw))
+    inputs_raw = rd.typed(top, "", "inputs", list)
+    if not inputs_raw:
+        raise rd.fail("inputs", "at least one input is needed")
+    inputs = tuple(_read_input(rd, c, f"inputs[{i}]") for i, c in enumerate(inputs_raw))
+    labels = [s.label for s in inputs]
+    for i, label in enumerate(labels):
+        if label in labels[:i]:
+            raise rd.fail(f"inputs[{i}].name" if inputs[i].name else f"inputs[{i}]",
+                          f"two inputs are called {label!r}: give them different names")
+    output = _read_output(rd, top["output"])
+    problem = _read_problem(rd, top.get("problem", {}))
+    return ModelSpec(path, name, description, robot, constraints, inputs, output, problem)
+
+
+def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
+    t = rd.table(data, "robot", {"urdf", "example_robot_data", "root", "lock_joints",
+                                 "lock_values", "package_dirs"})
+    has_urdf, has_erd = "urdf" in t, "example_robot_data" in t
+    if has_urdf == has_erd:
+        raise rd.fail("robot", "give exactly one of 'urdf' (a path relative to the model file) "
+                               "or 'example_robot_data' (a path inside that package)")
+    package_dirs: list[Path] = []
+    if has_urdf:
+        urdf = (rd.path.parent / rd.typed(t, "robot", "urdf", str)).resolve()
+        package_dirs.append(urdf.parent)
+    else:
+        rel = rd.typed(t, "robot", "example_robot_data", str)
+        urdf, dirs = find_robot_data(rel)
+        package_dirs.extend(dirs)
+    for i, p in enumerate(rd.typed(t, "robot", "package_dirs", list, [])):
+        if not isinstance(p, str):
+            raise rd.fail(f"robot.package_dirs[{i}]", "expected a string path")
+        package_dirs.append((rd.path.parent / p).resolve())
+    root = rd.choice(t, "robot", "root", ("planar", "fixed"), "planar")
+    locks = rd.typed(t, "robot", "lock_joints", list, [])
+    for i, j in enumerate(locks):
+        if not isinstance(j, str):
+            raise rd.fail(f"robot.lock_joints[{i}]", f"expected a joint name, got {j!r}")
+    values_raw = rd.typed(t, "robot", "lock_values", dict, {})
+    values = {k: rd.number(values_raw, "robot.lock_values", k) for k in values_raw}
+    return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values)
+
+
+_CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"}}
+
+
+def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
+    if not isinstance(data, dict):
+        raise rd.fail(key, f"expected a table, got {type(data).__name__}")
+    if "type" not in data:
+        raise rd.fail(key, f"missing required key(s) type (one of {', '.join(_CONSTRAINT_KEYS)})")
+    kind = rd.choice(data, key, "type", tuple(_CONSTRAINT_KEYS))
+    t = data  # the keys are checked for the type given, below
+    if kind == "no_slip":
+        rd.table(t, key, {"type", "frame", "axis"}, {"frame"})
+        return ConstraintSpec("no_slip", frame=rd.typed(t, key, "frame", str),
+                              axis=rd.choice(t, key, "axis", AXES, "y"))
+    rd.table(t, key, {"type", "joint", "radius"}, {"joint", "radius"})
+    radius = rd.number(t, key, "radius")
+    if radius <= 0:
+        raise rd.fail(f"{key}.radius", f"must be > 0, got {radius}")
+    return ConstraintSpec("rolling", joint=rd.typed(t, key, "joint", str), radius=radius)
+
+
+def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
+    t = rd.table(data, key, {"joint", "frame", "component", "name"})
+    name = rd.typed(t, key, "name", str)
+    if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise rd.fail(f"{key}.name", f"must be a name of letters, digits and _ not starting "
+                                     f"with a digit (it heads a CSV column), got {name!r}")
+    if "joint" in t:
+        rd.table(t, key, {"joint", "name"})
+        return InputSpec(joint=rd.typed(t, key, "joint", str), name=name)
+    rd.table(t, key, {"frame", "component", "name"}, {"frame", "component"})
+    return InputSpec(frame=rd.typed(t, key, "frame", str),
+                     component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name)
+
+
+OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates")
+_OUTPUT_KEYS = {"base_pose": ({"type"}, {"type"}),
+                "frame_position": ({"type", "frame"}, {"type", "frame"}),
+                "frame_pose": ({"type", "frame"}, {"type", "frame"}),
+                "coordinates": ({"type", "names"}, {"type", "names"})}
+
+
+def _read_output(rd: _Reader, data: Any) -> OutputSpec:
+    if not isinstance(data, dict):
+        raise rd.fail("output", f"expected a table, got {type(data).__name__}")
+    if "type" not in data:
+        raise rd.fail("output", f"missing required key(s) type (one of {', '.join(OUTPUT_TYPES)})")
+    kind = rd.choice(data, "output", "type", OUTPUT_TYPES)
+    allowed, required = _OUTPUT_KEYS[kind]
+    t = rd.table(data, "output", allowed, required)
+    if kind == "coordinates":
+        names = rd.typed(t, "output", "names", list)
+        if not names:
+            raise rd.fail("output.names", "at least one coordinate name is needed")
+        for i, n in enumerate(names):
+            if not isinstance(n, str):
+                raise rd.fail(f"output.names[{i}]", f"expected a coordinate name, got {n!r}")
+        if len(set(names)) != len(names):
+            raise rd.fail("output.names", f"names a coordinate twice: {names}")
+        return OutputSpec(kind, names=tuple(names))
+    return OutputSpec(kind, rd.typed(t, "output", "frame", str))
+
+
+def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
+    t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
+                                   "clearance_frames", "margin", "joint_limits", "u_max"})
+    q0_raw = rd.typed(t, "problem", "q0", dict, {})
+    q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
+    goal_raw = rd.typed(t, "problem", "goal", list, [])
+    goal = []
+    for i, g in enumerate(goal_raw):
+        try:
+            goal.append(parse_number(g, f"problem.goal[{i}]"))
+        except ValueError as exc:
+            raise rd.fail(f"problem.goal[{i}]", str(exc)) from None
+        if not math.isfinite(goal[-1]):
+            raise rd.fail(f"problem.goal[{i}]", f"must be finite, got {goal[-1]}")
+    T = rd.number(t, "problem", "T", 1.0)
+    if T <= 0:
+        raise rd.fail("problem.T", f"must be > 0, got {T}")
+    b = rd.table(t.get("basis", {}), "problem.basis", {"family", "harmonics", "normalized"})
+    basis = BasisSpec(
+        family=rd.choice(b, "problem.basis", "family", ("trig", "legendre"), "trig"),
+        harmonics=rd.typed(b, "problem.basis", "harmonics", int, 2),
+        normalized=rd.typed(b, "problem.basis", "normalized", bool, True),
+    )
+    if basis.harmonics < 0:
+        raise rd.fail("problem.basis.harmonics", f"must be >= 0, got {basis.harmonics}")
+    lam0: str | tuple[float, ...] = "zero"
+    if "lam0" in t:
+        raw = t["lam0"]
+        if raw == "zero":
+            lam0 = "zero"
+        elif isinstance(raw, list):
+            lam0 = tuple(rd.number({f"lam0[{i}]": x}, "problem", f"lam0[{i}]")
+                         for i, x in enumerate(raw))
+        else:
+            raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t))
+
+
+def _read_state_constraints(rd: _Reader, t: dict):
+    """(obstacles, clearance_frames, margin, joint_limits, u_max) of the ``[problem]`` table."""
+    obstacles = []
+    for i, o in enumerate(rd.typed(t, "problem", "obstacles", list, [])):
+        key = f"problem.obstacles[{i}]"
+        if not isinstance(o, dict):
+            raise rd.fail(key, f"expected a table with a type ({', '.join(OBSTACLE_TYPES)}), "
+                               f"got {type(o).__name__} {o!r}")
+        if o.get("type") not in OBSTACLE_TYPES:
+            got = f"got {o['type']!r}" if "type" in o else "but it is missing"
+            raise rd.fail(f"{key}.type", f"must be one of {', '.join(OBSTACLE_TYPES)}, {got}")
+        rd.table(o, key, {"type", *OBSTACLE_TYPES[o["type"]]}, {"type", *OBSTACLE_TYPES[o["type"]]})
+        numbers = dict(o)
+        if o["type"] == "circle":
+            numbers["radius"] = rd.number(o, key, "radius")
+            numbers["center"] = rd.vector(o, key, "center", 2).tolist()
+        else:
+            raw = rd.typed(o, key, "vertices", list)
+            verts = []
+            for j, v in enumerate(raw):
+                if not isinstance(v, list):
+                    raise rd.fail(f"{key}.vertices[{j}]", f"expected [x, y], got {v!r}")
+                verts.append(rd.vector({j: v}, f"{key}.vertices", j, 2).tolist())
+            numbers["vertices"] = verts
+        try:
+            obstacles.append(obstacle_from_dict(numbers))
+        except ProblemError as exc:  # the circle's radius or the polygon's vertices
+            field = "radius" if o["type"] == "circle" else "vertices"
+            raise rd.fail(f"{key}.{field}", f"{exc.reason}, got {exc.value!r}") from None
+    frames = []
+    for i, f in enumerate(rd.typed(t, "problem", "clearance_frames", list, [])):
+        key = f"problem.clearance_frames[{i}]"
+        rd.table(f, key, {"frame", "radius", "offset"}, {"frame"})
+        offset = rd.vector(f, key, "offset", 3, required=False)
+        frame = rd.typed(f, key, "frame", str)
+        if not frame:
+            raise rd.fail(f"{key}.frame", "expected a frame name, got ''")
+        radius = rd.number(f, key, "radius", 0.0)
+        if radius < 0:
+            raise rd.fail(f"{key}.radius", f"must be >= 0 [m], got {radius}")
+        frames.append(ClearanceFrame(frame, radius,
+                                     (0.0, 0.0, 0.0) if offset is None else tuple(offset)))
+    margin = rd.number(t, "problem", "margin")
+    if margin is not None and margin < 0:
+        raise rd.fail("problem.margin", f"must be >= 0, got {margin}")
+    joint_limits = rd.typed(t, "problem", "joint_limits", bool, False)
+    u_max = None
+    if "u_max" in t:
+        raw = t["u_max"]
+        raw = raw if isinstance(raw, list) else [raw]
+        u_max = tuple(rd.number({f"u_max[{i}]": x}, "problem", f"u_max[{i}]", finite=False)
+                      for i, x in enumerate(raw))
+        for i, x in enumerate(u_max):
+            if not x > 0:
+                raise rd.fail(f"problem.u_max[{i}]", f"must be > 0 (inf: no bound), got {x}")
+    return tuple(obstacles), tuple(frames), margin, joint_limits, u_max

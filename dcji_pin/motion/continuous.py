@@ -1,0 +1,154 @@
+"""The continuous motion of controls u(t) = P(t) λ: ċ = G(q(c)) P(t) λ integrated accurately.
+
+A rollout (:mod:`dcji_pin.motion.rollout`) is a fixed-step RK4 map; its end point K_N(λ) is exact
+for that discretisation only. This module integrates the same controls on the *continuous*
+system with an independent, error-controlled integrator (scipy's DOP853, an explicit
+Runge–Kutta pair of order 8(5,3) with step-size control and a dense output of order 7), so
+that the planner can measure, not estimate, how far the returned controls land from the
+goal on the real robot: the continuous error ‖k(q(T)) − y_d‖ that
+:func:`dcji_pin.planning.planner.plan` certifies.
+
+The state is the named coordinates c (nv,), q(c) = integrate(q_neutral, c) (every joint is
+abelian, :mod:`dcji_pin.robot.model`), and the right-hand side is v = G(q) u, one LU of N(q) = [A; S] per call
+(:class:`~dcji_pin.motion.tape.StageTape`'s velocity kernel; the stage is not kept). Only the
+integration differs from a rollout's: adaptive steps under an error control instead of a
+fixed RK4 grid. The trajectory it samples (:meth:`ContinuousMotion.sample`) checks the
+condition of N(q) at every sample (:meth:`StageTape.finish <dcji_pin.motion.tape.StageTape.finish>`,
+the test of :meth:`System.G <dcji_pin.robot.system.System.G>`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from ..errors import IntegrationError
+from ..robot.system import System
+from .basis import Basis
+from .tape import StageTape
+from .trajectory import Trajectory
+
+__all__ = ["ATOL", "RTOL", "ContinuousMotion", "continuous_error", "integrate"]
+
+RTOL = 1e-11
+"""Relative tolerance of the continuous integration (DOP853)."""
+ATOL = 1e-12
+"""Absolute tolerance of the continuous integration [m, rad]."""
+MAX_EVALUATIONS = 200_000
+"""Right-hand-side evaluations after which an integration counts as failed (a motion that
+nears a singular configuration makes DOP853's steps shrink without end)."""
+
+
+class _Budget(Exception):
+    """The integration ran out of evaluations."""
+
+
+@dataclass(frozen=True)
+class ContinuousMotion:
+    """The accurate motion of one λ.
+
+    Attributes:
+        lam: λ (s,).
+        c_T: the final named coordinates c(T), (nv,).
+        y_T: the output k(q(T)), (r,).
+        evaluations: right-hand-side evaluations the integrator used.
+        rtol: the integrator's relative tolerance; atol likewise.
+        dense: the dense output c(t) of the integrator (scipy ``OdeSolution``).
+    """
+
+    lam: np.ndarray
+    c_T: np.ndarray
+    y_T: np.ndarray
+    evaluations: int
+    rtol: float
+    atol: float
+    dense: object
+
+    def sample(self, system: System, basis: Basis, t: np.ndarray) -> Trajectory:
+        """The motion at the times t (n,): c(t) from the dense output, u(t), ċ = G(q(c)) u.
+
+        The last sample of a grid that ends at T is the integrator's own end point c(T).
+        """
+        t = np.asarray(t, dtype=float)
+        c = np.asarray(self.dense(t)).T.copy()  # (n, nv)
+        if t.size and t[-1] == basis.T:
+            c[-1] = self.c_T
+        u = basis.functions(t) @ self.lam.reshape(system.m, basis.k).T  # (n, m)
+        q_of = _q_of(system)
+        tape = StageTape(system, len(t))  # v = G(q)u at every sample, then N's condition
+        for ci, ui in zip(c, u, strict=True):
+            tape.velocity(q_of(ci), ui)
+        tape.finish(derivatives=False)  # raises at a singular sample, as System.G
+        cdot = tape.v.copy()
+        return Trajectory(t, c, u, tuple(system.robot.coordinate_names),
+                          tuple(system.input_labels), cdot)
+
+
+def _q_of(system: System):
+    robot = system.robot
+    if robot.nq == robot.nv and not np.any(robot.q_neutral):
+        return lambda c: c
+    model, q_neutral = robot.model, robot.q_neutral
+    return lambda c: pin.integrate(model, q_neutral, c)
+
+
+def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
+              rtol: float = RTOL, atol: float = ATOL,
+              max_evaluations: int = MAX_EVALUATIONS) -> ContinuousMotion:
+    """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853.
+
+    Args:
+        system: the driftless system.
+        basis: the control basis (its T is the horizon) [s].
+        c0: initial named coordinates (nv,).
+        lam: λ (s,).
+        rtol, atol: the integrator's tolerances (the error it controls is local; with the
+            defaults the end point is accurate to ~1e-10 on the shipped models, far below the
+            planner's default ``tol_continuous`` = 1e-6).
+        max_evaluations: the evaluation budget (:data:`MAX_EVALUATIONS`).
+
+    Raises:
+        IntegrationError: the integrator failed (its step fell below the machine's
+            resolution, it used up ``max_evaluations``, or the motion became non-finite).
+        SingularInputError / ConstraintRankError: the motion reaches a singular
+            configuration of the system.
+    """
+    lam = np.asarray(lam, dtype=float)
+    m, k = system.m, basis.k
+    Lam = lam.reshape(m, k)
+    q_of = _q_of(system)
+    tape = StageTape(system, 1)  # v = G(q)u by one LU of N(q), as a rollout's stage
+    velocity, functions = tape.velocity, basis.functions
+
+    count = [0]
+
+    def rhs(t, c):
+        count[0] += 1
+        if count[0] > max_evaluations:
+            raise _Budget
+        tape.n = 0
+        return velocity(q_of(c), functions(t) @ Lam.T)
+
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = solve_ivp(rhs, (0.0, basis.T), np.asarray(c0, dtype=float), method="DOP853",
+                            rtol=rtol, atol=atol, dense_output=True)
+    except _Budget:
+        raise IntegrationError(float("nan"), float("nan"), 0,
+                               f"the continuous integration used up its {max_evaluations} "
+                               f"evaluations: the motion nears a singular configuration of "
+                               f"the system") from None
+    c_T = sol.y[:, -1].copy()
+    if not sol.success or not np.all(np.isfinite(c_T)):
+        raise IntegrationError(float("nan"), float("nan"), 0,
+                               f"the continuous integration failed: {sol.message}")
+    y_T = system.output(q_of(c_T))
+    return ContinuousMotion(lam.copy(), c_T, y_T, int(sol.nfev), rtol, atol, sol.sol)
+
+
+def continuous_error(motion: ContinuousMotion, goal: np.ndarray) -> float:
+    """‖k(q(T)) − y_d‖ of the accurate motion [output units] (nan if it is not finite)."""
+    return float(np.linalg.norm(motion.y_T - np.asarray(goal, dtype=float)))

@@ -1,0 +1,223 @@
+"""The options of :func:`dcji_pin.planning.planner.plan` (one frozen dataclass, validated once)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import ProblemError
+from ..motion.costs import RunningCost
+from ..motion.rollout import DEFAULT_STEPS
+from .inverses import make_inverse
+
+__all__ = ["OBJECTIVES", "OPTIMIZE_STARTS", "REFINE", "SCHEMES", "PlannerOptions",
+           "with_options"]
+
+SCHEMES = ("homotopy", "flow", "euler")
+"""The continuation schemes (:mod:`dcji_pin.planning.schemes`)."""
+REFINE = ("auto", "newton", "replan")
+"""How the certification finds λ on a refined grid (:mod:`dcji_pin.planning.certify`)."""
+OBJECTIVES = ("energy",)
+"""The running costs ``optimize`` may name (:mod:`dcji_pin.motion.costs`)."""
+OPTIMIZE_STARTS = ("plan", "lam0")
+"""Where ``PlannerOptions.optimize_start`` starts the optimisation."""
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Options of :func:`plan`.
+
+    Attributes:
+        inverse: "dc" (DCJI, eq. 40), "mp" (Moore–Penrose) or "damped" (DC metric, damping μ).
+        scheme: "homotopy" (default), "flow" or "euler" (see the module docstring).
+        tol: stop when ‖e‖ = ‖K(λ) − y_d‖ < tol [output units].
+        steps: RK4 steps of every rollout.
+        gamma_dtheta: Euler's step γΔθ.
+        max_iterations: iteration limit (Euler/Newton iterations, homotopy steps, flow
+            right-hand-side evaluations).
+        damping: μ of the damped inverse (and of the fallback on singularities).
+        singular_rtol: the mobility matrix counts as singular when σ_min ≤ singular_rtol · σ_max.
+        on_singular: "raise" (SingularJacobian) or "damp" (switch to the damped inverse).
+        divergence_factor: Diverged when ‖e‖ > divergence_factor · max(‖e0‖, 1).
+        switch_error: ``flow``: integrate in θ until ‖e‖ ≤ switch_error, then Newton.
+        flow_rtol: ``flow``: relative tolerance of solve_ivp.
+        ds0: ``homotopy``: the first (RK4) step in s.
+        ds_min: ``homotopy``: smallest step before giving up (Diverged).
+        ds_max: ``homotopy``: largest step.
+        corrector_tol: ``homotopy``: accept a step when the predicted point's residual
+            ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
+        order: ``homotopy``: highest Adams order. The defaults (order 3, ds0 = ds_max = 1/30,
+            corrector_tol = 1e-2) come from the benchmark (``benchmarks/bench_schemes.py``):
+            along the joint-input flow ∂f/∂λ has eigenvalues up to ≈ 8, where order ≥ 4 with longer
+            steps loses stability; 30 steps of order 3 reach the flow's limit to ~1e-5 in
+            path length in all four paper cells with ≤ 40 rollouts.
+        pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
+            step). Off by default; it helps on stiff flows, where k taken at the predicted
+            point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).
+        stiff_condition: ``homotopy``: with an inverse that uses R (DC, damped), when the
+            condition number of R(λ0) exceeds it, the homotopy takes linearly implicit steps
+            with ∂f/∂λ on R's stiff subspace (:mod:`dcji_pin.planning.schemes.stiff`) instead of the
+            explicit Adams steps. The shipped models have cond R(λ0) ≤ 600 except TIAGo
+            (3.8e5); inf turns it off.
+        tol_continuous: the certified end point: the returned controls, integrated on the
+            continuous system by an independent accurate integrator
+            (:func:`dcji_pin.motion.continuous.integrate`), land within tol_continuous of y_d
+            [output units]; the RK4 grid is refined until they do (:mod:`dcji_pin.planning.certify`).
+        steps_max: the finest RK4 grid the refinement may use; beyond it the plan fails
+            with :class:`~dcji_pin.errors.IntegrationError`.
+        refine: how a refined grid's λ is found: "newton" (Newton steps of the same inverse
+            from the current λ, a few rollouts), "replan" (the whole scheme again from λ0
+            on the refined grid: the flow's limit on that grid) or "auto" (a replan when the
+            continuous error exceeds replan_error · ‖e0‖, else Newton). Newton falls back
+            to a replan when its steps fail (:mod:`dcji_pin.planning.certify`).
+        replan_error: ``refine = "auto"``: the continuous error, relative to ‖e0‖, above
+            which the grid counts as far off and the plan is made again on a finer one.
+        replan_error_mp: the same for the Moore–Penrose inverse. Its flow limit moves with
+            the grid by about the Newton correction itself (for an affine K it is the
+            orthogonal projection of λ0 onto the solution set, which a grid change shifts by
+            exactly J⁺ Δy), while the DC limit moves 10²–10³ times further in the null space
+            (R(λ) bends the flow), so Moore–Penrose may correct by Newton from further off.
+        continuous_rtol: the relative tolerance of the independent integrator (its absolute
+            tolerance is continuous_rtol / 10).
+        stall_window: Euler and Newton iterations: :class:`~dcji_pin.errors.Stalled` when
+            ‖e‖ has not dropped by 1 % over this many iterations.
+        rest_perturbation: the start-at-rest rule: when the mobility matrix at λ0 is
+            singular, start from λ0 + rest_perturbation · ξ, ξ ~ N(0, I_s) seeded by
+            ``seed`` (:meth:`~dcji_pin.planning.schemes.base.Continuation.start`); 0 turns it off.
+        restarts: how many bent paths the planner tries when the scheme fails on the
+            straight one: bent paths through a waypoint in the output space (corners of
+            the box from K(λ0) to y_d, seeded random points) and other starts, in the order
+            of :func:`dcji_pin.planning.planner.alternatives`.
+        restart_perturbation: δ of a restart from another start, λ0 + δ ξ (seeded by
+            ``seed``, :func:`dcji_pin.planning.planner.moving_start`), one of the alternatives.
+        seed: the seed of the start-at-rest rule, of the waypoints and of the other starts
+            (reproducible).
+        max_rollouts: the plan's budget of rollouts, over every path, grid and replan:
+            beyond it the plan stops with :class:`~dcji_pin.errors.RolloutBudget`
+            (deterministic, unlike a time limit).
+        attempt_work: the work one alternative to the straight path may use, in rollouts of
+            ``steps`` RK4 steps (a rollout on a grid of N steps counts N / steps, so the
+            budget bounds the time too); an alternative that needs more fails with
+            RolloutBudget and the next one is tried.
+        optimize: None; a running cost to lower among the λ with K(λ) = y_d after the plan
+            (:func:`dcji_pin.planning.optimize.minimize`): the name of one of :data:`OBJECTIVES`
+            ("energy": E = ∫ uᵀ F(q) u dt), or a :class:`~dcji_pin.motion.costs.RunningCost`
+            object (a :class:`~dcji_pin.motion.costs.PythonCost` of your own, say; results.json
+            records it by name, :func:`~dcji_pin.motion.costs.objective_to_json`).
+        optimize_start: where the optimisation of ``optimize`` starts (:data:`OPTIMIZE_STARTS`):
+            "plan", from the plan of the inverse (the scheme, then the stages of
+            :mod:`dcji_pin.planning.pipeline`: ``stages["objective"]`` has the plan's cost before and
+            the optimum's after; on the coarse grid first, ``coarse_steps``); "lam0", from
+            λ0 itself by the merit SQP
+            (:func:`dcji_pin.planning.pipeline.optimize_from_start`: no plain plan, often a few times
+            fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
+            after a typed failure the "plan" way (an event says so).
+        coarse_steps: with ``optimize`` and no state constraints: the RK4 steps of the
+            coarse grid on which the optimisation starts (:func:`dcji_pin.planning.pipeline.optimize_on_grids`: the plan, or
+            the SQP from λ0, and most of the optimisation there; the rest on ``steps``).
+            None (default): ⌈steps / 4⌉, at least twice the basis functions per input,
+            even (:func:`dcji_pin.planning.pipeline.coarse_steps`); 0: everything on ``steps``. After a
+            typed failure on the coarse grid the one-grid way runs (an event says so).
+    """
+
+    inverse: str = "dc"
+    scheme: str = "homotopy"
+    tol: float = 1e-9
+    steps: int = DEFAULT_STEPS
+    gamma_dtheta: float = 0.1
+    max_iterations: int = 2000
+    damping: float = 1e-3
+    singular_rtol: float = 1e-12
+    on_singular: str = "raise"
+    divergence_factor: float = 1e3
+    switch_error: float = 1e-7
+    flow_rtol: float = 1e-10
+    ds0: float = 1.0 / 30.0
+    ds_min: float = 1e-4
+    ds_max: float = 1.0 / 30.0
+    corrector_tol: float = 1e-2
+    order: int = 3
+    pece: bool = False
+    stiff_condition: float = 1e4
+    tol_continuous: float = 1e-6
+    steps_max: int = 6400
+    refine: str = "auto"
+    replan_error: float = 1e-5
+    replan_error_mp: float = 1e-4
+    continuous_rtol: float = 1e-11
+    stall_window: int = 50
+    rest_perturbation: float = 0.1
+    restarts: int = 8
+    restart_perturbation: float = 0.3
+    seed: int = 0
+    max_rollouts: int = 1500
+    attempt_work: float = 600.0
+    optimize: str | RunningCost | None = None
+    optimize_start: str = "plan"
+    coarse_steps: int | None = None
+
+    def validate(self) -> PlannerOptions:
+        """Check every field; raises ProblemError naming the field."""
+        if self.scheme not in SCHEMES:
+            raise ProblemError("scheme", self.scheme, f"must be one of {', '.join(SCHEMES)}")
+        if self.refine not in REFINE:
+            raise ProblemError("refine", self.refine, f"must be one of {', '.join(REFINE)}")
+        if not (self.optimize is None or isinstance(self.optimize, RunningCost)
+                or (isinstance(self.optimize, str) and self.optimize in OBJECTIVES)):
+            raise ProblemError("optimize", self.optimize,
+                               f"must be None, one of {', '.join(OBJECTIVES)} or a "
+                               f"dcji_pin.motion.costs.RunningCost")
+        if self.optimize_start not in OPTIMIZE_STARTS:
+            raise ProblemError("optimize_start", self.optimize_start,
+                               f"must be one of {', '.join(OPTIMIZE_STARTS)}")
+        n = self.coarse_steps
+        if n is not None and (isinstance(n, bool)
+                              or not (isinstance(n, (int, np.integer)) and n >= 0)):
+            raise ProblemError("coarse_steps", self.coarse_steps,
+                               "must be None (the default grid) or an integer >= 0 (0: none)")
+        if self.on_singular not in ("raise", "damp"):
+            raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
+        for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
+                     "ds0", "ds_min", "ds_max", "corrector_tol", "tol_continuous",
+                     "continuous_rtol", "replan_error", "replan_error_mp", "attempt_work"):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
+                raise ProblemError(name, x, "must be a finite number > 0")
+        for name, low in (("stall_window", 1), ("restarts", 0), ("seed", 0),
+                          ("max_rollouts", 1)):
+            x = getattr(self, name)
+            if isinstance(x, bool) or not (isinstance(x, (int, np.integer)) and x >= low):
+                raise ProblemError(name, x, f"must be an integer >= {low}")
+        for name in ("rest_perturbation", "restart_perturbation"):
+            x = getattr(self, name)
+            if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
+                raise ProblemError(name, x, "must be a finite number >= 0")
+        if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
+                and self.damping >= 0):
+            raise ProblemError("damping", self.damping, "must be a finite number >= 0")
+        if not (isinstance(self.singular_rtol, (int, float))
+                and math.isfinite(self.singular_rtol) and 0 <= self.singular_rtol < 1):
+            raise ProblemError("singular_rtol", self.singular_rtol,
+                               "must be a finite number, 0 <= singular_rtol < 1")
+        if not (isinstance(self.steps, (int, np.integer)) and self.steps >= 1):
+            raise ProblemError("steps", self.steps, "must be an integer >= 1")
+        if not (isinstance(self.steps_max, (int, np.integer)) and self.steps_max >= self.steps):
+            raise ProblemError("steps_max", self.steps_max,
+                               f"must be an integer >= steps = {self.steps}")
+        if not (isinstance(self.order, (int, np.integer)) and 1 <= self.order <= 6):
+            raise ProblemError("order", self.order, "must be an integer from 1 to 6")
+        if not (isinstance(self.stiff_condition, (int, float)) and not isinstance(
+                self.stiff_condition, bool) and self.stiff_condition >= 1):
+            raise ProblemError("stiff_condition", self.stiff_condition,
+                               "must be a number >= 1 (inf turns the stiff steps off)")
+        if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
+            raise ProblemError("max_iterations", self.max_iterations, "must be an integer >= 1")
+        make_inverse(self.inverse, self.damping)
+        return self
+
+
+def with_options(options: PlannerOptions, **changes) -> PlannerOptions:
+    """A copy of ``options`` with fields changed (validated)."""
+    return replace(options, **changes).validate()

@@ -1,0 +1,347 @@
+"""The Jacobian continuation planner (paper, eqs. 20–22 and 41): choose a scheme, run it, certify.
+
+The endogenous flow λ'(θ) = −γ J#(λ) (K(λ) − y_d) makes the error decay as
+e(θ) = e0 e^{−γθ}; the plan is its limit θ → ∞. :func:`plan` runs one of the schemes of
+:mod:`dcji_pin.planning.schemes` (``homotopy``, ``flow``, ``euler``) on an RK4 grid of
+``options.steps`` steps, then certifies the end point on the continuous system
+(:mod:`dcji_pin.planning.certify`), refining the grid as needed, and returns a :class:`PlanResult`
+whose trajectory and metrics are those of the accurate motion.
+
+When the scheme fails on the straight output segment from K(λ0) to y_d (or its plan does
+not certify), the planner tries up to ``options.restarts`` alternatives
+(:func:`alternatives`): bent paths through a waypoint y_m in the output space (a corner of
+the box from K(λ0) to y_d, or a seeded random point), planned to from λ0 and then on to y_d
+from there, and the straight path from other, seeded starts; ``PlanResult.strategy`` says
+which produced the plan. If every one fails, the first failure is raised, with the attempts
+in ``error.result["attempts"]``; ``max_rollouts`` bounds the work of the whole plan
+(:class:`~dcji_pin.errors.RolloutBudget`).
+
+It stops with a specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the
+mobility matrix below ``singular_rtol`` · σ_max), :class:`~dcji_pin.errors.Diverged`
+(non-finite values, or ‖e‖ > ``divergence_factor`` · ‖e0‖),
+:class:`~dcji_pin.errors.IterationLimit`, :class:`~dcji_pin.errors.IntegrationError` (the
+controls miss the goal on the continuous system at ``steps_max``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+
+from ..errors import (
+    ConstraintRankError,
+    ConstraintViolation,
+    Diverged,
+    IntegrationError,
+    IterationLimit,
+    PlanningError,
+    RolloutBudget,
+    SingularInputError,
+    SingularJacobian,
+    Stalled,
+)
+from ..motion.limit_violations import limit_violations
+from ..motion.metrics import metrics as path_metrics
+from ..motion.trajectory import Trajectory
+from .certify import certify
+from .inverses import make_inverse
+from .options import SCHEMES, PlannerOptions, with_options
+from .pipeline import (
+    check_constraints,
+    coarse_steps,
+    optimize_from_start,
+    optimize_on_grids,
+    run_stages,
+)
+from .problem import Problem
+from .result import FORMAT, FORMAT_VERSION, PlanResult
+from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
+from .state_constraints import check_feasible
+
+__all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
+           "PlannerOptions", "PlanningError", "Problem", "alternatives", "corner",
+           "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
+
+
+def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[str, float]:
+    """σ_min of the mobility matrix over the iterations, of N(q) and max ‖ċ‖ along the motion."""
+    sig = [h.sigma_min for h in ctx.history if math.isfinite(h.sigma_min)]
+    ctx.rollout.evaluate(lam, jacobian=False, metric=False)  # N(q) at every stage, on the tape
+    tape = ctx.rollout.tape
+    rows_sigma = np.linalg.svd(tape.rows, compute_uv=False)[:, -1]  # (4N + 1,)
+    i_rows = int(np.argmin(rows_sigma))
+    i = np.arange(tape.n)  # stage i: step i // 4, at a = 0, ½, ½, 1 of it
+    stage_t = ctx.rollout.h * (i // 4 + np.array([0.0, 0.5, 0.5, 1.0])[i % 4])
+    speed = np.linalg.norm(traj.cdot, axis=1)
+    i_speed = int(np.argmax(speed))
+    return {"mobility_sigma_min": float(min(sig)) if sig else float("nan"),
+            "rows_sigma_min": float(rows_sigma[i_rows]),
+            "rows_sigma_min_t": float(min(stage_t[i_rows], traj.t[-1])),
+            "speed_max": float(speed[i_speed]), "speed_max_t": float(traj.t[i_speed])}
+
+
+RECOVERABLE = (Diverged, SingularJacobian, IterationLimit, Stalled, IntegrationError,
+               SingularInputError, ConstraintRankError)
+"""The failures after which the planner tries the alternatives (``options.restarts``); an
+alternative's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_work``) too."""
+
+
+def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
+    """The k-th random waypoint (k = 1, 2, …) of a bent output path from y0 to y_d, (r,).
+
+    y_m = y0 + ½ (y_d − y0) + ‖y_d − y0‖ ξ_k, ξ_k ~ U(−1, 1)^r from
+    ``numpy.random.default_rng([seed, k])``: the midpoint, moved by up to the whole distance
+    in each output component (reproducible). The scale was chosen on seeded joint-input
+    trident snake goals that fail on the straight path: half the distance recovered 2 of 5,
+    the whole distance 4 of 5.
+    """
+    xi = np.random.default_rng([seed, k]).uniform(-1.0, 1.0, goal.size)
+    return y0 + 0.5 * (goal - y0) + float(np.linalg.norm(goal - y0)) * xi
+
+
+def corner(y0: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray:
+    """The k-th corner waypoint (k = 1, …, 2^r − 2) of a staircase path from y0 to y_d, (r,).
+
+    A corner of the box spanned by y0 and y_d: y_m = y0 + D_k (y_d − y0), D_k = diag(d),
+    d ∈ {0, 1}^r the k-th of the subsets of output components that move first, in the
+    order of :func:`corner_subsets` (for a base pose (x, y, θ): first (y, θ) then x, ...).
+    The path moves those components to their goal values and then the others.
+    """
+    d = np.zeros(goal.size, dtype=bool)
+    d[list(corner_subsets(goal.size)[k - 1])] = True
+    return np.where(d, goal, y0).astype(float)
+
+
+def corner_subsets(r: int) -> list[tuple[int, ...]]:
+    """The proper, non-empty subsets of the r output components, in the order tried: the
+    largest first and, among equal sizes, the later components first (r = 3: (1, 2), (0, 2),
+    (0, 1), (2,), (1,), (0,))."""
+    out = [c for n in range(r - 1, 0, -1)
+           for c in reversed(list(itertools.combinations(range(r), n)))]
+    return out
+
+
+def moving_start(lam0: np.ndarray, delta: float, seed: int, k: int) -> np.ndarray:
+    """The k-th other start (k = 1, 2, …) of a restart, (s,): λ0 + δ ξ_k, ξ_k ~ N(0, I_s)
+    from ``numpy.random.default_rng([seed, 100 + k])`` (a stream apart from the start-at-rest
+    rule's), δ = ``restart_perturbation``: the robot starts with another motion."""
+    xi = np.random.default_rng([seed, 100 + k]).standard_normal(lam0.size)
+    return lam0 + delta * xi
+
+
+def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, delta: float,
+                 count: int) -> list[dict]:
+    """The first ``count`` alternatives to the straight path, in the order tried.
+
+    Each is a dict with ``label`` and either ``waypoint`` (a bent path through y_m) or
+    ``lam0`` (the straight path from another start, :func:`moving_start`). The order: a
+    corner (:func:`corner`), a moving start, the next corner, the next start, … until the
+    2^r − 2 corners are used; then random waypoints (:func:`waypoint`) and starts in turn.
+    """
+    corners = [(f"corner {c}", corner(y0, goal, k))
+               for k, c in enumerate(corner_subsets(goal.size), 1)]
+    out: list[dict] = []
+    k = 0
+    while len(out) < count:
+        k += 1
+        if k <= len(corners):
+            label, y_m = corners[k - 1]
+        else:
+            label, y_m = f"waypoint {k - len(corners)}", waypoint(y0, goal, seed,
+                                                                   k - len(corners))
+        out.append({"label": label, "waypoint": y_m})
+        out.append({"label": f"start {k}", "lam0": moving_start(lam0, delta, seed, k)})
+    return out[:count]
+
+
+def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = True):
+    """Plan and certify on the straight output path; after a failure, the alternatives
+    (:func:`alternatives`): bent paths and other starts.
+
+    Each alternative may use at most ``attempt_work`` (rollouts weighted by their grids'
+    step counts; on a grid of ``steps`` < ``options.steps``, that many rollouts of it), and
+    the whole plan ``max_rollouts`` rollouts (:class:`~dcji_pin.errors.RolloutBudget`).
+    ``steps``: the grid (default ``options.steps``); without ``certified`` the plan is the
+    scheme's on that grid, not certified (the start of :func:`~dcji_pin.planning.pipeline.
+    optimize_on_grids`), and its certificate None.
+
+    Returns (λ, its rollout, iterations, :class:`~dcji_pin.planning.certify.Certificate`, strategy).
+    """
+    problem, options = ctx.problem, ctx.options
+    grid = options.steps if steps is None else steps
+    work = options.attempt_work * min(grid / options.steps, 1.0)
+
+    def certified_plan(lam, E, iterations, replan):
+        if not certified:
+            return lam, E, iterations, None
+        return certify(ctx, lam, E, iterations, replan)
+
+    if ctx.rollout.steps != grid:
+        ctx.use_grid(grid)
+    try:
+        lam, E, iterations = scheme(ctx)
+        return (*certified_plan(lam, E, iterations, scheme), {"path": "straight"})
+    except (*RECOVERABLE, RolloutBudget) as exc:
+        if options.restarts == 0 or isinstance(exc, RolloutBudget):
+            if isinstance(exc, RolloutBudget) and isinstance(exc.result, dict):
+                exc.result["attempts"] = [{"path": "straight", "failure": "RolloutBudget",
+                                           "message": str(exc), "rollouts": ctx.rollouts}]
+            raise
+        first = exc
+    attempts = [{"path": "straight", "failure": type(first).__name__, "message": str(first),
+                 "rollouts": ctx.rollouts}]
+    at_waypoint: dict[str, np.ndarray] = {}
+
+    def legs(alt: dict):
+        """The scheme from λ0 to the waypoint, then from there to y_d; or from the other
+        start to y_d (on ctx's grid)."""
+        try:
+            if "lam0" in alt:
+                ctx.lam0 = alt["lam0"]
+                out = scheme(ctx)
+                at_waypoint["start"] = ctx.lam0_used
+                return out
+            ctx.goal, ctx.lam0 = alt["waypoint"], problem.lam0
+            lam_m, _, _ = scheme(ctx)
+            at_waypoint["lam"], at_waypoint["start"] = lam_m, ctx.lam0_used
+            ctx.goal, ctx.lam0 = problem.goal, lam_m
+            return scheme(ctx)
+        finally:
+            ctx.goal, ctx.lam0 = problem.goal, problem.lam0
+            ctx.lam0_used = at_waypoint.get("start", ctx.lam0_used)
+
+    label, before = "straight", 0
+    try:
+        for alt in alternatives(ctx.y0, problem.goal, problem.lam0, options.seed,
+                                options.restart_perturbation, options.restarts):
+            label = alt["label"]
+            what = (f"bent path through the {label} "
+                    f"{np.array2string(alt['waypoint'], precision=4)}" if "waypoint" in alt
+                    else f"restart from another start, lam0 + {options.restart_perturbation:g}"
+                         f" xi_{label.split()[1]} ({label})")
+            ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
+                              + what)
+            ctx.inverse = make_inverse(options.inverse, options.damping)
+            ctx.use_grid(grid)
+            before = ctx.rollouts
+            ctx.budget = (ctx.work, work)
+            try:
+                lam, E, iterations = legs(alt)
+                out = certified_plan(lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
+                if "waypoint" in alt:
+                    how = {"path": "waypoint", "waypoint": alt["waypoint"].tolist(),
+                           "lam_waypoint": at_waypoint["lam"].tolist()}
+                else:
+                    how = {"path": "restart"}
+                return (*out, {**how, "alternative": label, "attempts": attempts})
+            except (*RECOVERABLE, RolloutBudget) as exc:
+                if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's
+                    raise
+                attempts.append({"path": label, "failure": type(exc).__name__,
+                                 "message": str(exc), "rollouts": ctx.rollouts - before})
+            finally:
+                ctx.budget = None
+    except RolloutBudget as exc:
+        attempts.append({"path": label, "failure": "RolloutBudget", "message": str(exc),
+                         "rollouts": ctx.rollouts - before})
+        first = exc
+    else:
+        first.args = (f"{first}; {len(attempts) - 1} alternatives (bent paths, other starts) "
+                      f"failed too",)
+    if isinstance(getattr(first, "result", None), dict):
+        first.result.update(attempts=attempts, history=list(ctx.history),
+                            events=list(ctx.events))
+    raise first
+
+
+def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
+    """``run()`` (an optimised plan, as :func:`~dcji_pin.planning.pipeline.run_stages` returns it) within
+    ``work`` (rollouts of ``steps`` RK4 steps), or None after a typed failure (recorded in
+    ``ctx.events`` as ``what`` failed, ``instead`` next; ctx is reset to the plan's grid and
+    inverse)."""
+    options = ctx.options
+    before = ctx.rollouts
+    ctx.budget = (ctx.work, work)
+    try:
+        return run()
+    except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
+        if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's own budget
+            raise
+        ctx.events.append(f"{what}: {type(exc).__name__} after {ctx.rollouts - before} "
+                          f"rollouts ({exc}); {instead}")
+        ctx.inverse = make_inverse(options.inverse, options.damping)
+        ctx.use_grid(options.steps)
+        return None
+    finally:
+        ctx.budget = None
+
+
+def plan(problem: Problem, options: PlannerOptions | None = None,
+         progress: ProgressFn | None = None) -> PlanResult:
+    """Plan a motion: find λ with k(q(T)) = y_d on the continuous system, by continuation.
+
+    Args:
+        problem: the :class:`~dcji_pin.planning.problem.Problem`.
+        options: the :class:`~dcji_pin.planning.options.PlannerOptions` (defaults: DCJI, homotopy,
+            tol 1e-9 on the RK4 map, tol_continuous 1e-6 on the continuous system).
+        progress: called with each :class:`~dcji_pin.planning.schemes.base.IterationRecord` as it
+            is made.
+
+    Raises:
+        SingularJacobian, Diverged, IterationLimit, IntegrationError: see the module
+            docstring; each keeps the partial history in ``error.result``.
+        SingularInputError, ConstraintRankError: the system is singular along the motion.
+        ConstraintViolation: an obstacle, joint limit or input bound of the problem cannot be
+            met, up front or on the accurate motion (:mod:`dcji_pin.planning.pipeline`).
+    """
+    options = (options or PlannerOptions()).validate()
+    if problem.has_state_constraints:
+        check_feasible(problem)   # a goal inside an obstacle fails before any planning
+    ctx = Continuation(problem, options, progress)
+    scheme = SCHEME_RUN[options.scheme]
+    first, strategy = None, {}
+    coarse = (coarse_steps(options, problem.basis)
+              if options.optimize is not None and not problem.has_state_constraints else 0)
+    from_start = options.optimize is not None and options.optimize_start == "lam0"
+    if coarse:
+        coarse_strategy = {"path": "optimize_from_start"}
+
+        def plain(c: Continuation):
+            """The plan of the inverse on the coarse grid, alternatives included."""
+            lam_c, E_c, it_c, _, how = _run(c, scheme, coarse, certified=False)
+            coarse_strategy.clear()
+            coarse_strategy.update(how)
+            return lam_c, E_c, it_c
+
+        first = _attempt(ctx, lambda: optimize_on_grids(ctx, scheme, coarse, plain),
+                         f"the optimisation from the coarse grid of {coarse} steps",
+                         f"all of it on {options.steps} steps"
+                         + (" from the plan" if from_start else "") + " instead",
+                         math.inf if not from_start
+                         else options.attempt_work * coarse / options.steps)
+        strategy = {**coarse_strategy, "coarse_steps": coarse}
+    elif from_start:
+        first = _attempt(ctx, lambda: optimize_from_start(ctx), "optimize_start 'lam0'",
+                         "optimising from the plan instead", options.attempt_work)
+        strategy = {"path": "optimize_from_start"}
+    if first is not None:
+        lam, E, iterations, cert, stages = first
+    else:
+        lam, E, iterations, cert, strategy = _run(ctx, scheme)
+        lam, E, iterations, cert, stages = run_stages(ctx, lam, E, iterations, cert)
+    final_error = float(np.linalg.norm(E.K - problem.goal))
+    if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout
+        raise Diverged(iterations, final_error, "the final rollout is not finite", ctx.partial())
+    traj = cert.motion.sample(problem.system, problem.basis, ctx.rollout.t)
+    constraints = check_constraints(ctx, traj, cert)
+    conditioning = _conditioning(ctx, lam, traj)
+    seconds = time.perf_counter() - ctx.t0
+    mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
+    strategy["lam0"] = ctx.lam0_used.tolist()
+    violations = limit_violations(problem.system.robot, traj)
+    return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
+                      seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
+                      violations, constraints, stages)

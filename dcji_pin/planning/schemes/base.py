@@ -1,0 +1,279 @@
+"""What every continuation scheme shares: the iteration record and the run's state."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import (
+    Diverged,
+    IterationLimit,
+    RolloutBudget,
+    SingularJacobian,
+    SingularMatrixError,
+    Stalled,
+)
+from ...motion.rollout import Endogenous, Rollout
+from ..inverses import Damped, JacobianInverse, make_inverse
+from ..options import PlannerOptions
+from ..problem import Problem
+
+__all__ = ["STEP_MAX", "Continuation", "IterationRecord", "ProgressFn"]
+
+STEP_MAX = 1e8
+"""A step ‖Δλ‖ beyond STEP_MAX · max(‖λ‖, ‖λ0‖, 1) is divergence (:meth:`Continuation.step`)."""
+
+
+@dataclass
+class IterationRecord:
+    """One iteration of a planner.
+
+    Attributes:
+        iteration: its index (0 = λ0).
+        error: ‖e‖ = ‖K(λ) − y_d‖ at ``lam``.
+        lam: λ (s,) (for ``homotopy``: the predicted point of the step; its distance to the
+            goal follows the segment, ‖e‖ ≈ (1 − s) ‖e0‖).
+        time: seconds since the start.
+        rollouts: rollouts run so far.
+        step: the step taken to get here (γΔθ, Δs, or 1 for Newton).
+        sigma_min: σ_min of the mobility matrix at this λ (J Jᵀ for Moore–Penrose,
+            D = J R⁻¹ Jᵀ for the DC inverses; nan when not computed).
+        speed_max: max over the rollout's stages of ‖G(q)u‖ (the coordinates' velocity norm,
+            m/s and rad/s together) at this λ (nan when not computed).
+        steps: the RK4 step count of the grid this iteration ran on.
+    """
+
+    iteration: int
+    error: float
+    lam: np.ndarray
+    time: float
+    rollouts: int
+    step: float = float("nan")
+    sigma_min: float = float("nan")
+    speed_max: float = float("nan")
+    steps: int = 0
+
+
+ProgressFn = Callable[[IterationRecord], None]
+"""A callback that sees each iteration as it is made."""
+
+
+class Continuation:
+    """State shared by the schemes: the rollout, the inverse, the history and the checks.
+
+    A scheme is a function ``run(ctx: Continuation) -> (λ, Endogenous at λ, iterations)``
+    (:mod:`dcji_pin.planning.schemes`). :meth:`use_grid` swaps the rollout for one on another RK4
+    grid (the certification's refinement); the rollout count runs on over the swap.
+
+    Attributes:
+        goal: the output the schemes drive K to, (r,): the problem's y_d, or a waypoint of
+            the planner's bent path (:func:`dcji_pin.planning.planner.plan`).
+        lam0: where :meth:`start` begins, (s,): the problem's λ0, or a previous leg's λ.
+        budget: None, or (the :attr:`work` at the start of an alternative, its share
+            ``attempt_work``): :meth:`evaluate` raises RolloutBudget once the alternative's
+            work reaches its share (set by the planner).
+    """
+
+    def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
+        self.problem = problem
+        self.options = options
+        self.rollout = Rollout(problem.system, problem.basis, problem.c0, options.steps)
+        self._rollouts_before = 0
+        self._work_before = 0.0
+        self.inverse: JacobianInverse = make_inverse(options.inverse, options.damping)
+        self.progress = progress
+        self.history: list[IterationRecord] = []
+        self.events: list[str] = []
+        self.t0 = time.perf_counter()
+        self.e0_norm = float("nan")
+        self.goal = problem.goal
+        self.lam0 = problem.lam0
+        self.lam0_used = problem.lam0  # after the start-at-rest rule, if it applied
+        self.y0 = np.full(problem.system.r, np.nan)  # K(λ0), once start() ran
+        self._best = (math.inf, 0)  # (‖e‖, iteration) of the last drop by 1 %
+        self.budget: tuple[float, float] | None = None  # (work at its start, its share)
+
+    @property
+    def rollouts(self) -> int:
+        """Rollouts run so far, over every grid used."""
+        return self._rollouts_before + self.rollout.count
+
+    @property
+    def work(self) -> float:
+        """Rollouts run so far, each weighted by its grid's step count relative to
+        ``options.steps`` (a rollout on 400 steps counts 4 when ``steps`` = 100): their cost."""
+        return self._work_before + self.rollout.count * self.rollout.steps / self.options.steps
+
+    def use_grid(self, steps: int) -> None:
+        """Continue on a rollout of ``steps`` RK4 steps."""
+        self._work_before = self.work
+        self._rollouts_before += self.rollout.count
+        self._best = (math.inf, 0)
+        p = self.problem
+        self.rollout = Rollout(p.system, p.basis, p.c0, steps)
+
+    def charge(self) -> None:
+        """Before a rollout: RolloutBudget when the rollouts have reached the plan's
+        ``max_rollouts`` or the work has reached :attr:`budget`. :meth:`evaluate` calls it;
+        so do the stages after the plan (:mod:`dcji_pin.planning.optimize`,
+        :mod:`dcji_pin.planning.state_constraints`), whose rollouts count too."""
+        if self.rollouts >= self.options.max_rollouts:
+            raise RolloutBudget(self.rollouts, self.options.max_rollouts,
+                                self.history[-1].error if self.history else float("nan"),
+                                self.partial())
+        if self.budget is not None and self.work - self.budget[0] >= self.budget[1]:
+            raise RolloutBudget(self.rollouts, self.options.max_rollouts,
+                                self.history[-1].error if self.history else float("nan"),
+                                self.partial(), work=self.work - self.budget[0],
+                                work_budget=self.budget[1])
+
+    def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
+        """The rollout at λ (K, J and, for the DC inverses, R); Diverged on non-finite values,
+        RolloutBudget when the rollouts have reached the plan's ``max_rollouts`` or the work
+        has reached :attr:`budget` (an alternative's ``attempt_work``,
+        :func:`dcji_pin.planning.planner.plan`)."""
+        self.charge()
+        if not np.all(np.isfinite(lam)):
+            raise Diverged(iteration, float("nan"), "λ became non-finite", self.partial())
+        # the damped fallback keeps the metric of the inverse it replaces
+        E = self.rollout.evaluate(lam, jacobian=True, metric=self.inverse.uses_metric)
+        if not (np.all(np.isfinite(E.K)) and np.all(np.isfinite(E.J))
+                and np.all(np.isfinite(E.c_T))):
+            raise Diverged(iteration, float("nan"), "the rollout produced non-finite values",
+                           self.partial())
+        return E
+
+    def error(self, E: Endogenous, target: np.ndarray | None = None) -> np.ndarray:
+        return E.K - (self.goal if target is None else target)
+
+    def _invert(self, E: Endogenous):
+        """(the inverse's result or the SingularMatrixError, whether it counts as singular)."""
+        try:
+            res = self.inverse.inverse(E.J, E.R)
+        except SingularMatrixError as exc:  # cannot even be factored (a zero row of J)
+            return exc, True
+        return res, not res.sigma_min > self.options.singular_rtol * res.sigma_max
+
+    def regular(self, E: Endogenous) -> bool:
+        """Whether the chosen inverse's mobility matrix at E is regular (σ_min test)."""
+        return not self._invert(E)[1]
+
+    def sharp(self, E: Endogenous, iteration: int):
+        res, is_singular = self._invert(E)
+        singular = isinstance(res, SingularMatrixError)
+        if is_singular:
+            if (self.options.on_singular == "damp" and not isinstance(self.inverse, Damped)
+                    and self.options.damping > 0):
+                metric = "dc" if self.inverse.uses_metric else "mp"
+                self.inverse = Damped(self.options.damping, metric)
+                self.events.append(f"mobility matrix singular at iteration {iteration} "
+                                   f"(sigma_min = {res.sigma_min:.3e}); switched to the damped "
+                                   f"inverse (mu = {self.options.damping:g})")
+                res = self.inverse.inverse(E.J, E.R)
+            elif singular or not isinstance(self.inverse, Damped):
+                hint = ("J(λ0) is singular — a robot at rest (λ0 = 0) is one such start: give a "
+                        "λ0 that moves it (lam0 in the model file's [problem], "
+                        "Problem.from_system(lam0=...)), set PlannerOptions.rest_perturbation "
+                        "> 0 (the start-at-rest rule), or on_singular='damp' "
+                        "(--on-singular damp)") if iteration == 0 else ""
+                raise SingularJacobian(iteration, res.sigma_min,
+                                       self.options.singular_rtol * res.sigma_max, self.partial(),
+                                       hint)
+        return res
+
+    def record(self, iteration: int, err: float, lam: np.ndarray, step: float,
+               sigma_min: float = float("nan"), speed_max: float = float("nan")) -> None:
+        rec = IterationRecord(iteration, float(err), lam.copy(), time.perf_counter() - self.t0,
+                              self.rollouts, float(step), float(sigma_min), speed_max,
+                              self.rollout.steps)
+        self.history.append(rec)
+        if self.progress is not None:
+            self.progress(rec)
+
+    def check(self, iteration: int, err: float, stall: bool = True) -> None:
+        """Diverged on a non-finite or growing ‖e‖; with ``stall``, Stalled when ‖e‖ has not
+        dropped by 1 % over ``stall_window`` iterations (the homotopy's corrector residual and
+        the flow's trial points are checked without it). An ‖e‖ below ``tol`` never stalls,
+        and the record of drops starts again on each grid (:meth:`use_grid`): ‖e‖ on a finer
+        grid is not comparable with the best of a coarser one."""
+        if not math.isfinite(err):
+            raise Diverged(iteration, err, "the error is not finite", self.partial())
+        if err > self.options.divergence_factor * max(self.e0_norm, 1.0):
+            raise Diverged(iteration, err, f"‖e‖ grew beyond {self.options.divergence_factor:g}"
+                                           f" × max(‖e0‖, 1)", self.partial())
+        if not stall or err < self.options.tol:
+            return
+        best, at = self._best
+        if err < 0.99 * best:
+            self._best = (err, iteration)
+        elif iteration - at >= self.options.stall_window:
+            raise Stalled(iteration, err, best, at, self.options.stall_window, self.partial())
+
+    def step(self, lam: np.ndarray, dlam: np.ndarray, iteration: int) -> np.ndarray:
+        """λ + Δλ, or Diverged when the step is not finite or ‖Δλ‖ exceeds
+        :data:`STEP_MAX` · max(‖λ‖, ‖λ0‖, 1) (an overflowing step, γΔθ = 1e300 say, never
+        reaches a rollout, whose motion would overflow into a rank error)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            size = float(np.linalg.norm(dlam))
+        bound = STEP_MAX * max(float(np.linalg.norm(lam)), float(np.linalg.norm(self.lam0)), 1.0)
+        if not size <= bound:
+            raise Diverged(iteration, float(self.history[-1].error) if self.history
+                           else float("nan"),
+                           f"the step ‖Δλ‖ = {size:.3e} exceeds {bound:.3e} "
+                           f"({STEP_MAX:.0e} × max(‖λ‖, ‖λ0‖, 1))", self.partial())
+        return lam + dlam
+
+    def partial(self):
+        return {"history": list(self.history), "events": list(self.events)}
+
+    def start(self) -> tuple[np.ndarray, Endogenous, np.ndarray]:
+        """Evaluate λ0, record iteration 0 and set ‖e0‖; returns (λ0, its rollout, e0).
+
+        The start-at-rest rule: when the mobility matrix at λ0 is singular (a robot at rest,
+        λ0 = 0, for one) and ``rest_perturbation`` δ > 0, λ0 is replaced by λ0 + δ ξ_k with
+        ξ_k ~ N(0, I_s) drawn from ``numpy.random.default_rng([seed, k])``, k = 1, 2, …, 8,
+        the first that is regular (an event says which; :attr:`lam0_used` holds it).
+        """
+        lam = self.lam0.copy()
+        E = self.evaluate(lam, 0)
+        delta = self.options.rest_perturbation
+        if delta > 0 and not self.regular(E):
+            for k in range(1, 9):
+                xi = np.random.default_rng([self.options.seed, k]).standard_normal(lam.size)
+                trial = self.lam0 + delta * xi
+                E_trial = self.evaluate(trial, 0)
+                if self.regular(E_trial):
+                    self.events.append(f"J(lam0) singular: started from lam0 + {delta:g} xi_{k} "
+                                       f"(xi ~ N(0, I) from default_rng([{self.options.seed}, "
+                                       f"{k}])), the start-at-rest rule")
+                    lam, E = trial, E_trial
+                    break
+        self.lam0_used = lam.copy()
+        self.y0 = E.K.copy()
+        e0 = self.error(E)
+        self.e0_norm = float(np.linalg.norm(e0))
+        self._best = (self.e0_norm, 0)
+        self.record(0, self.e0_norm, lam, 0.0, speed_max=E.speed_max)
+        return lam, E, e0
+
+    def newton(self, lam: np.ndarray, E: Endogenous, iteration: int, budget: int):
+        """Newton steps λ ← λ − J#(λ) e until ‖e‖ < tol."""
+        e = self.error(E)
+        err = float(np.linalg.norm(e))
+        while err >= self.options.tol:
+            if iteration >= budget:
+                raise IterationLimit(budget, err, self.options.tol, self.partial())
+            res = self.sharp(E, iteration)
+            lam = self.step(lam, -(res.Jsharp @ e), iteration)
+            iteration += 1
+            E = self.evaluate(lam, iteration)
+            e = self.error(E)
+            new = float(np.linalg.norm(e))
+            self.check(iteration, new)
+            self.record(iteration, new, lam, 1.0, res.sigma_min, E.speed_max)
+            err = new
+        return lam, E, iteration

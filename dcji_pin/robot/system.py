@@ -1,0 +1,265 @@
+"""The driftless control system q̇ = G(q) u with output y = k(q) (paper, eq. 2).
+
+The inputs are m linear functionals of the velocity, u = S(q) v (a joint velocity, or a
+component of a frame's body-frame velocity). With the Pfaffian rows A(q) (l × nv) the input
+matrix is
+
+    G(q) = N(q)⁻¹ [0; I_m],     N(q) = [A(q); S(q)]  (nv × nv),
+
+so that A G = 0 and S G = I. Differentiating N(q) G(q) u = [0; u] at fixed u gives the exact
+
+    ∂(G(q)u)/∂q = −N(q)⁻¹ ∂(N(q) v)/∂q |_{v = G(q)u},
+
+whose right-hand side is a combination of the rows' frame-velocity derivatives: exact, no
+finite differences. The rows of A and S are one :class:`~dcji_pin.robot.wheel_constraints.VelocityRows`
+stack, so one Pinocchio pass (the frames' Jacobians) gives N. The derivative itself is
+formed, for all stages of a rollout at once, by :class:`~dcji_pin.motion.tape.StageTape`.
+Derivatives with respect to q are taken in the tangent space (nv columns); all joints being
+abelian (see :mod:`dcji_pin.robot.model`), they equal derivatives in the named coordinates.
+
+Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with C(q) = ∂k/∂q
+(the output maps: :mod:`dcji_pin.robot.outputs`, re-exported here).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
+from ..model_file import read_model_file
+from ..spec import FRAME_COMPONENTS, InputSpec, ModelSpec
+from .model import RobotModel, check_names, load_robot
+from .outputs import Output, PythonOutput
+from .wheel_constraints import (
+    Constraints,
+    Term,
+    VelocityRows,
+    finite_configuration,
+)
+
+__all__ = ["COND_MAX", "Output", "PythonOutput", "System", "load"]
+
+COND_MAX = 1e10
+"""[A; S] counts as singular when its 1-norm condition number exceeds this."""
+
+
+def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
+    rows = []
+    for s in specs:
+        if s.joint is not None:
+            jid = robot.joint_id(s.joint)
+            joint = robot.model.joints[jid]
+            if joint.nv != 1:
+                raise JointNotFound(s.joint, robot.joint_names, "is not a 1-dof joint")
+            e = np.zeros(robot.nv)
+            e[joint.idx_v] = 1.0
+            rows.append(([], e))
+        else:
+            fid = robot.frame_id(s.frame)
+            rows.append(([Term(fid, "LOCAL", FRAME_COMPONENTS.index(s.component), 1.0)], None))
+    return rows
+
+
+class System:
+    """A non-holonomic system: robot, constraints A(q), inputs S(q), output k(q).
+
+    Args:
+        robot: the :class:`~dcji_pin.robot.model.RobotModel`.
+        constraints: the :class:`~dcji_pin.robot.wheel_constraints.Constraints`.
+        inputs: the input specifications (m,).
+        output: the :class:`Output` (k(q) and C(q)); ``output(q)`` evaluates it.
+        spec: the model file it came from (or None).
+        inertia: M(q) as a function (nq,) -> (nv, nv) [kg, kg·m, kg·m²] in place of CRBA on
+            the URDF (None: CRBA, the physical default). ``dcji-pin paper`` passes the
+            paper's printed M(q) here to run it through the same planner.
+    """
+
+    def __init__(self, robot: RobotModel, constraints: Constraints,
+                 inputs: tuple[InputSpec, ...], output: Output, spec: ModelSpec | None = None,
+                 inertia: Callable[[np.ndarray], np.ndarray] | None = None):
+        self.robot = robot
+        self.constraints = constraints
+        self.inputs = tuple(inputs)
+        self.output_map = output
+        self.spec = spec
+        self.inertia = inertia
+        expected = robot.nv - constraints.rank
+        if len(self.inputs) != expected or expected <= 0:
+            raise InputCountError(len(self.inputs), expected, robot.nv, constraints.rank)
+        self.S_rows = VelocityRows(robot.nv, _input_rows(robot, self.inputs))
+        # [A_raw; S] (l_raw + m, nv): one pass over the frames gives both
+        self.rows = VelocityRows.concatenate(robot.nv, constraints.raw, self.S_rows)
+        self._zero_nv = np.zeros(robot.nv)
+        self._zero_I = np.vstack([np.zeros((self.l, self.m)), np.eye(self.m)])  # (nv, m)
+
+    def with_inertia(self, inertia: Callable[[np.ndarray], np.ndarray] | None) -> System:
+        """The same system with M(q) = ``inertia(q)`` (None: CRBA); shares the robot's data."""
+        return System(self.robot, self.constraints, self.inputs, self.output_map, self.spec,
+                      inertia)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def nq(self) -> int:
+        """Dimension of q."""
+        return self.robot.nq
+
+    @property
+    def nv(self) -> int:
+        """Dimension of v (and of the named coordinates)."""
+        return self.robot.nv
+
+    @property
+    def l(self) -> int:  # noqa: E743 - the paper's symbol
+        """Number of independent constraints, rank A."""
+        return self.constraints.rank
+
+    @property
+    def m(self) -> int:
+        """Number of inputs, nv − l."""
+        return self.robot.nv - self.constraints.rank
+
+    @property
+    def r(self) -> int:
+        """Output dimension."""
+        return self.output_map.r
+
+    @property
+    def input_labels(self) -> list[str]:
+        """A label per input."""
+        return [s.label for s in self.inputs]
+
+    # ------------------------------------------------------------------ matrices at q
+    def _N(self, q: np.ndarray):
+        """N = [A; S] at q after computeJointJacobians; also returns W (rank reduction)."""
+        q = finite_configuration(q)
+        model, data = self.robot.model, self.robot.data
+        pin.computeJointJacobians(model, data, q)
+        NS = self.rows.matrix(model, data, q)  # [A_raw; S]
+        l_raw = self.constraints.raw.n
+        A_raw = NS[:l_raw]
+        A, W = self.constraints.reduce(A_raw, q)
+        N = NS if W is None else np.vstack([A, NS[l_raw:]])
+        return N, W, A_raw
+
+    def invert_rows(self, N: np.ndarray, q: np.ndarray, A_raw: np.ndarray) -> np.ndarray:
+        """N⁻¹ (nv, nv) of N = [A; S] at q, after the 1-norm condition check.
+
+        Raises:
+            ConstraintRankError: rank A_raw(q) differs from the rank at load.
+            SingularInputError: cond₁ N > :data:`COND_MAX` (the inputs do not span ker A).
+        """
+        try:
+            Ninv = np.linalg.inv(N)
+            cond = np.abs(N).sum(axis=0).max() * np.abs(Ninv).sum(axis=0).max()
+        except np.linalg.LinAlgError:
+            Ninv, cond = None, np.inf
+        if not np.isfinite(cond) or cond > COND_MAX:
+            if not self.constraints.redundant:
+                sigma_a = np.linalg.svd(A_raw, compute_uv=False)
+                rank = self.constraints.rank_of(sigma_a)
+                if rank != self.constraints.rank:
+                    raise ConstraintRankError(q, rank, self.constraints.rank, sigma_a)
+            sigma = np.linalg.svd(N, compute_uv=False)
+            raise SingularInputError(q, sigma[-1], f"condition number {cond:.2e} > {COND_MAX:.0e}")
+        return Ninv
+
+    def A(self, q: np.ndarray) -> np.ndarray:
+        """Pfaffian matrix A(q), (l, nv)."""
+        return self.constraints.A(np.asarray(q, dtype=float))
+
+    def S(self, q: np.ndarray) -> np.ndarray:
+        """Input functionals S(q) (u = S v), (m, nv).
+
+        Raises:
+            ProblemError: q is not finite.
+        """
+        model, data = self.robot.model, self.robot.data
+        pin.computeJointJacobians(model, data, finite_configuration(q))
+        return self.S_rows.matrix(model, data)
+
+    def G(self, q: np.ndarray) -> np.ndarray:
+        """Input matrix G(q), (nv, m): columns span ker A(q), S G = I.
+
+        Raises:
+            SingularInputError: [A; S] is singular at q.
+            ConstraintRankError: rank A(q) differs from the rank at load.
+        """
+        q = np.asarray(q, dtype=float)
+        N, _, A_raw = self._N(q)
+        return self.invert_rows(N, q, A_raw) @ self._zero_I
+
+    def M_batch(self, Q: np.ndarray) -> np.ndarray:
+        """M(q) at every row of Q (n, nq): (n, nv, nv), as :meth:`M` row by row."""
+        Q = np.asarray(Q, dtype=float)
+        out = np.empty((len(Q), self.nv, self.nv))
+        if self.inertia is not None:
+            for i, q in enumerate(Q):
+                out[i] = self.inertia(q)
+            return out
+        model, data, crba = self.robot.model, self.robot.data, pin.crba
+        for i, q in enumerate(Q):
+            out[i] = crba(model, data, q)  # upper triangle
+        return np.triu(out) + np.swapaxes(np.triu(out, 1), 1, 2)
+
+    def M(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix M(q), (nv, nv): CRBA, or ``inertia(q)`` when the system has one."""
+        q = finite_configuration(q)
+        if self.inertia is not None:
+            return np.asarray(self.inertia(q), dtype=float)
+        return self.robot.M(q)
+
+    def F(self, q: np.ndarray) -> np.ndarray:
+        """Reduced inertia F(q) = Gᵀ(q) M(q) G(q) (eq. 24), (m, m), symmetric positive definite."""
+        G = self.G(q)
+        F = G.T @ self.M(q) @ G
+        return 0.5 * (F + F.T)
+
+    def output(self, q: np.ndarray) -> np.ndarray:
+        """y = k(q), (r,).
+
+        Raises:
+            ProblemError: q is not finite (as every function of q here).
+        """
+        return self.output_map.value(finite_configuration(q))
+
+    def output_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """C(q) = ∂k/∂q, (r, nv).
+
+        Raises:
+            ProblemError: q is not finite.
+        """
+        return self.output_map.jacobian(finite_configuration(q))
+
+    def q0(self) -> np.ndarray:
+        """The model file's default initial configuration q0 (nq,)."""
+        c0 = self.c0()
+        return self.robot.q_from_coordinates(c0)
+
+    def c0(self) -> np.ndarray:
+        """The model file's default initial named coordinates c0 (nv,)."""
+        values = self.spec.problem.q0 if self.spec is not None else {}
+        return self.robot.coordinates_from_dict(values)
+
+
+
+
+def load(path) -> System:
+    """Load a model file (path, or a bundled model's name) into a :class:`System`.
+
+    Raises:
+        ModelFileError, URDFError, FrameNotFound, JointNotFound, RobotDataMissing,
+        InputCountError, ConstraintRankError: see :mod:`dcji_pin.errors`.
+    """
+    spec = read_model_file(path)
+    robot = load_robot(spec.robot)
+    check_names(robot, spec)  # errors that name the file and the key
+    c0 = robot.coordinates_from_dict(spec.problem.q0)
+    q0 = robot.q_from_coordinates(c0)
+    constraints = Constraints(robot, spec.constraints, q0)
+    output = Output(robot, spec.output)
+    system = System(robot, constraints, spec.inputs, output, spec)
+    system.G(q0)  # a singular input choice at q0 is an error at load
+    return system
