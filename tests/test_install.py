@@ -22,8 +22,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-IGNORE = (".git", "build", "dist", "site", "*.egg-info", "__pycache__", ".pytest_cache",
-          ".hypothesis", ".venv", "paper-results", "results", "out", "tests", "*.pyc")
+IGNORE = (".git", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis", ".venv", "*.pyc")
+TOP_IGNORE = {"build", "dist", "site", "paper-results", "results", "out", "tests"}
+"""Left out of the copy at the top of the checkout only (``dcji_pin/results`` is a package)."""
+
+
+def _ignore(folder: str, names: list[str]) -> set[str]:
+    skipped = set(shutil.ignore_patterns(*IGNORE)(folder, names))
+    if Path(folder).resolve() == ROOT:
+        skipped |= TOP_IGNORE & set(names)
+    return skipped
 
 PROBE = """
 import json, sys
@@ -63,7 +71,7 @@ def wheel(tmp_path_factory) -> tuple[Path, Path]:
                     f"(pip install 'setuptools>=70.1')")
     tmp = tmp_path_factory.mktemp("wheel")
     src = tmp / "src"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*IGNORE))
+    shutil.copytree(ROOT, src, ignore=_ignore)
     pip = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
          "--no-index", "--disable-pip-version-check", "-q", "-w", str(tmp / "dist"), str(src)],

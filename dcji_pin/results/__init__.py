@@ -1,0 +1,1 @@
+"""Result folders: results.json and the trajectory CSV written atomically, and read back."""
