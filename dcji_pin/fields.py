@@ -14,11 +14,12 @@ import math
 import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import DcjiError
+if TYPE_CHECKING:
+    from .errors import DcjiError
 
 __all__ = ["FieldReader", "parse_number"]
 

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .obstacles import Circle, ClearanceFrame, Polygon
+if TYPE_CHECKING:
+    from .obstacles import Circle, ClearanceFrame, Polygon
 
 __all__ = [
     "AXES",

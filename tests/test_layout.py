@@ -1,7 +1,9 @@
 """The package's layout: folders that follow the data, imports that run one way down them.
 
 The import graph is read from the source with :mod:`ast`: every module is a node, every
-``import`` of a module of the package an edge (also imports inside functions). A folder's
+``import`` of a module of the package an edge (also imports inside functions). Imports under
+``if TYPE_CHECKING:`` name types for annotations only and are never run: they are not edges
+of the levels, but they keep to the folders' order like every import. A folder's
 ``__init__`` (its face) is not a node: an import of a face stands for the imports the face
 makes. A module's level is one more than the highest level among the modules it imports.
 """
@@ -20,6 +22,7 @@ ORDER = ("robot", "motion", "planning", "results", "display", "studies", "cli")
 """The folders in the data's order: a module may import its own folder, the ones before it
 and the root modules, never a folder after its own."""
 MAX_ROOT_MODULES = 8
+MAX_LEVELS = 12
 MAX_LINES = 450
 
 
@@ -37,8 +40,21 @@ def _faces() -> set[str]:
     return {name for name, path in _sources().items() if path.name == "__init__.py"}
 
 
-def _imported(name: str, path: Path) -> set[str]:
-    """The package's modules (or faces) that ``name`` imports."""
+def _typing_only(tree: ast.Module) -> set[int]:
+    """The ids of the nodes under ``if TYPE_CHECKING:``."""
+    inside: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and any(
+                isinstance(n, (ast.Name, ast.Attribute))
+                and getattr(n, "id", getattr(n, "attr", None)) == "TYPE_CHECKING"
+                for n in ast.walk(node.test)):
+            inside.update(id(n) for stmt in node.body for n in ast.walk(stmt))
+    return inside
+
+
+def _imported(name: str, path: Path, typing: bool) -> set[str]:
+    """The package's modules (or faces) that ``name`` imports (with ``typing``, also those
+    under ``if TYPE_CHECKING:``)."""
     sources = _sources()
     package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
     found: set[str] = set()
@@ -49,7 +65,11 @@ def _imported(name: str, path: Path) -> set[str]:
         if target in sources and target != name:
             found.add(target)
 
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skip = set() if typing else _typing_only(tree)
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 if alias.name.split(".")[0] == PACKAGE.name:
@@ -69,9 +89,10 @@ def _imported(name: str, path: Path) -> set[str]:
 
 
 @cache
-def _graph() -> dict[str, frozenset[str]]:
-    """Module → the modules it imports, faces replaced by what they import."""
-    direct = {name: _imported(name, path) for name, path in _sources().items()}
+def _graph(typing: bool = False) -> dict[str, frozenset[str]]:
+    """Module → the modules it imports, faces replaced by what they import (with ``typing``,
+    also the imports under ``if TYPE_CHECKING:``)."""
+    direct = {name: _imported(name, path, typing) for name, path in _sources().items()}
     faces = _faces()
     graph = {}
     for name in direct:
@@ -122,9 +143,11 @@ def _folder(name: str) -> str | None:
 def test_the_graph_is_read():
     graph = _graph()
     assert "dcji_pin.planning.planner" in graph and "dcji_pin.robot" not in graph
-    assert "dcji_pin.robot.system" in graph["dcji_pin.motion.rollout"]
-    # a face stands for what it imports
+    assert "dcji_pin.motion.tape" in graph["dcji_pin.motion.rollout"]
+    # a face stands for what it imports; a typing-only import is no edge of the levels
     assert "dcji_pin.errors.planning" in graph["dcji_pin.planning.planner"]
+    assert "dcji_pin.robot.system" not in graph["dcji_pin.motion.tape"]
+    assert "dcji_pin.robot.system" in _graph(typing=True)["dcji_pin.motion.tape"]
 
 
 def test_at_most_eight_modules_at_the_root():
@@ -133,15 +156,17 @@ def test_at_most_eight_modules_at_the_root():
     assert len(root) <= MAX_ROOT_MODULES, root
 
 
-def test_no_cycles():
-    _, cycles = _levels()
+def test_no_cycles_and_at_most_twelve_levels():
+    level, cycles = _levels()
     assert not cycles, cycles
+    deepest = max(level, key=level.get)
+    assert level[deepest] <= MAX_LEVELS, (deepest, level[deepest])
 
 
 def test_imports_run_down_the_folders():
     rank = {folder: i for i, folder in enumerate(ORDER)}
     wrong = []
-    for name, targets in _graph().items():
+    for name, targets in _graph(typing=True).items():
         if name == "dcji_pin.__main__":
             continue
         here = _folder(name)

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..planning.result import PlanResult
 from ..results.folder import save_result
+
+if TYPE_CHECKING:
+    from ..planning.result import PlanResult
 
 __all__ = ["LABELS", "PLOTS", "save_plan", "write_plots"]
 

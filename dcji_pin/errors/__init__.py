@@ -39,22 +39,7 @@ what went wrong without parsing a message.
 
 from __future__ import annotations
 
-from .planning import (
-    ConstraintViolation,
-    Diverged,
-    IntegrationError,
-    IterationLimit,
-    PlanningError,
-    ProblemError,
-    ResultError,
-    RolloutBudget,
-    SingularJacobian,
-    SingularMatrixError,
-    Stalled,
-    SweepError,
-    ViewerError,
-)
-from .robot import (
+from .inputs import (
     ConstraintRankError,
     DcjiError,
     DerivativeMismatch,
@@ -65,10 +50,25 @@ from .robot import (
     ModelFileError,
     NonholonomicSystemError,
     OptionFrameNotFound,
+    ProblemError,
     RobotDataMissing,
     SingularInputError,
     UnsupportedJoint,
     URDFError,
+)
+from .planning import (
+    ConstraintViolation,
+    Diverged,
+    IntegrationError,
+    IterationLimit,
+    PlanningError,
+    ResultError,
+    RolloutBudget,
+    SingularJacobian,
+    SingularMatrixError,
+    Stalled,
+    SweepError,
+    ViewerError,
 )
 
 __all__ = [

@@ -1,10 +1,11 @@
-"""Errors of planning problems, plans, result folders, sweeps and the viewer."""
+"""Errors while planning (a Jacobian inverse, the schemes, the certification, the budget), and
+of the result folders, sweeps and viewer after it."""
 
 from __future__ import annotations
 
 import os
 
-from .robot import DcjiError
+from .inputs import DcjiError
 
 __all__ = [
     "ConstraintViolation",
@@ -12,7 +13,6 @@ __all__ = [
     "IntegrationError",
     "IterationLimit",
     "PlanningError",
-    "ProblemError",
     "ResultError",
     "RolloutBudget",
     "SingularJacobian",
@@ -21,22 +21,6 @@ __all__ = [
     "SweepError",
     "ViewerError",
 ]
-
-
-class ProblemError(DcjiError):
-    """A planning problem is malformed (wrong dimension, non-finite value, T <= 0, ...).
-
-    Attributes:
-        field: the offending field ("goal", "q0", "T", "basis", ...).
-        value: the value given.
-        reason: what is wrong.
-    """
-
-    def __init__(self, field: str, value: object, reason: str):
-        self.field = field
-        self.value = value
-        self.reason = reason
-        super().__init__(f"{field}: {reason} (got {value!r})")
 
 
 class SingularMatrixError(DcjiError):

@@ -19,12 +19,15 @@ the DCJI (its metric R(λ) transforms with the basis).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.polynomial import legendre as npleg
 
 from ..errors import ProblemError
-from ..spec import BasisSpec
+
+if TYPE_CHECKING:
+    from ..spec import BasisSpec
 
 __all__ = ["Basis", "LegendreBasis", "TrigBasis", "make_basis"]
 

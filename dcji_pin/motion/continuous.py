@@ -20,16 +20,19 @@ the test of :meth:`System.G <dcji_pin.robot.system.System.G>`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from ..errors import IntegrationError
-from ..robot.system import System
-from .basis import Basis
 from .tape import StageTape
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from ..robot.system import System
+    from .basis import Basis
 
 __all__ = ["ATOL", "RTOL", "ContinuousMotion", "continuous_error", "integrate"]
 

@@ -32,14 +32,17 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import ProblemError
-from ..robot.system import System
-from .rollout import Endogenous, NodeStages, Rollout
-from .tape import StageTape
+from .tape import NodeStages, StageTape
+
+if TYPE_CHECKING:
+    from ..robot.system import System
+    from .rollout import Endogenous, Rollout
 
 __all__ = ["CostValues", "Energy", "PythonCost", "RunningCost", "SavedCost", "evaluate",
            "objective_from_json", "objective_to_json", "values_of"]

@@ -7,12 +7,15 @@ crossed: the joint, the limit, the worst value and when.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..robot.limits import joint_limits
-from ..robot.model import RobotModel
-from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from ..robot.model import RobotModel
+    from .trajectory import Trajectory
 
 __all__ = ["LimitViolation", "format_violations", "limit_violations"]
 

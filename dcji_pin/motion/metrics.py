@@ -14,9 +14,12 @@ applied; otherwise the node polyline is used.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .trajectory import Trajectory
+if TYPE_CHECKING:
+    from .trajectory import Trajectory
 
 __all__ = ["area_lobes", "area_signed", "metrics", "path_length", "refine_xy"]
 

@@ -29,15 +29,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import partial
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import ProblemError
-from ..robot.system import System
-from .basis import Basis
-from .tape import StageTape
+from .tape import NodeStages, StageTape
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from ..robot.system import System
+    from .basis import Basis
 
 __all__ = ["DEFAULT_STEPS", "Endogenous", "NodeStages", "Rollout"]
 
@@ -49,27 +52,6 @@ steps the length and area of three of the four paper cells' flow limits (measure
 motion) are within 5e-6 relative of 400 steps; the joint-MP cell's are within 2e-4, and its end
 point misses by ~2e-4 on the continuous system, so the certification refines its grid.
 """
-
-
-@dataclass(frozen=True)
-class NodeStages:
-    """The rollout's stages at its N + 1 step nodes (the first stage of every RK4 step, then
-    the end point): what the running costs of :mod:`dcji_pin.motion.costs` would otherwise
-    evaluate again.
-
-    Attributes:
-        q: configurations q(c_n), (N+1, nq).
-        v: velocities G(q_n) u_n, (N+1, nv).
-        G: input matrices G(q_n), (N+1, nv, m).
-        dGu: ∂(G(q) u_n)/∂q at q_n, (N+1, nv, nv), or None (a rollout without J).
-        M: inertia M(q_n), (N+1, nv, nv), or None (a rollout without R).
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    G: np.ndarray
-    dGu: np.ndarray | None
-    M: np.ndarray | None
 
 
 @dataclass

@@ -7,16 +7,19 @@ evaluates one (q, u) the same way, for tests and tools.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from ..errors import SingularInputError
-from ..robot.system import COND_MAX, System
-from ..robot.wheel_constraints import RANK_RTOL, finite_configuration
+from ..errors.inputs import SingularInputError
+from ..robot.tolerances import COND_MAX, RANK_RTOL, finite_configuration
 
-__all__ = ["StageEval", "StageTape", "levi_civita", "stage"]
+if TYPE_CHECKING:
+    from ..robot.system import System
+
+__all__ = ["NodeStages", "StageEval", "StageTape", "levi_civita", "stage"]
 
 
 @dataclass
@@ -73,6 +76,27 @@ class _Bilinear:
         self.Q = np.zeros((n_rows, len(pairs)))
         for r, p, coef in entries:
             self.Q[r, p] += coef
+
+
+@dataclass(frozen=True)
+class NodeStages:
+    """The rollout's stages at its N + 1 step nodes (the first stage of every RK4 step, then
+    the end point): what the running costs of :mod:`dcji_pin.motion.costs` would otherwise
+    evaluate again.
+
+    Attributes:
+        q: configurations q(c_n), (N+1, nq).
+        v: velocities G(q_n) u_n, (N+1, nv).
+        G: input matrices G(q_n), (N+1, nv, m).
+        dGu: ∂(G(q) u_n)/∂q at q_n, (N+1, nv, nv), or None (a rollout without J).
+        M: inertia M(q_n), (N+1, nv, nv), or None (a rollout without R).
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    G: np.ndarray
+    dGu: np.ndarray | None
+    M: np.ndarray | None
 
 
 class StageTape:

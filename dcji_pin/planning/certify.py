@@ -33,13 +33,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import IntegrationError, NonholonomicSystemError, PlanningError
 from ..motion.continuous import ContinuousMotion, continuous_error, integrate
-from ..motion.rollout import Endogenous
-from .schemes.base import Continuation
+
+if TYPE_CHECKING:
+    from ..motion.rollout import Endogenous
+    from .schemes.base import Continuation
 
 __all__ = ["NEWTON_BUDGET", "Certificate", "GridCheck", "certify", "next_steps"]
 

@@ -42,12 +42,15 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import DcjiError, ProblemError, RolloutBudget
 from ..motion.costs import CostValues, RunningCost, evaluate
-from ..motion.rollout import Endogenous
+
+if TYPE_CHECKING:
+    from ..motion.rollout import Endogenous
 
 __all__ = ["METHODS", "Curvature", "OptimizeOptions", "minimize"]
 

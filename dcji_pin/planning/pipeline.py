@@ -35,17 +35,20 @@ the scheme from λ0). The measured comparison of the ways is
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import Diverged, ProblemError
 from ..motion.costs import Energy, RunningCost, SavedCost
-from ..motion.rollout import Endogenous
 from .certify import Certificate, certify
 from .optimize import Curvature, minimize
-from .schemes import Continuation
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
+
+if TYPE_CHECKING:
+    from ..motion.rollout import Endogenous
+    from .schemes import Continuation
 
 __all__ = ["OBJECTIVE_COSTS", "check_constraints", "coarse_steps", "objective",
            "optimize_from_start", "optimize_on_grids", "run_stages"]

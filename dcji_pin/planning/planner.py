@@ -28,6 +28,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,7 +46,6 @@ from ..errors import (
 )
 from ..motion.limit_violations import limit_violations
 from ..motion.metrics import metrics as path_metrics
-from ..motion.trajectory import Trajectory
 from .certify import certify
 from .inverses import make_inverse
 from .options import SCHEMES, PlannerOptions, with_options
@@ -60,6 +60,9 @@ from .problem import Problem
 from .result import FORMAT, FORMAT_VERSION, PlanResult
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
 from .state_constraints import check_feasible
+
+if TYPE_CHECKING:
+    from ..motion.trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
            "PlannerOptions", "PlanningError", "Problem", "alternatives", "corner",

@@ -6,6 +6,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,8 +15,10 @@ from ..model_file import bundled_models
 from ..motion.basis import Basis, make_basis
 from ..obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 from ..robot.limits import joint_limits as urdf_joint_limits
-from ..robot.system import System
 from ..spec import BasisSpec
+
+if TYPE_CHECKING:
+    from ..robot.system import System
 
 __all__ = ["DEFAULT_MARGIN", "Problem", "clearance_frame_names", "model_reference"]
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,11 +18,13 @@ from ..errors import ResultError
 from ..fields import FieldReader
 from ..motion.costs import objective_from_json, objective_to_json
 from ..motion.limit_violations import LimitViolation
-from ..motion.trajectory import Trajectory
 from .certify import Certificate, GridCheck
 from .options import PlannerOptions
 from .problem import Problem, model_reference
-from .schemes import IterationRecord
+from .schemes.base import IterationRecord
+
+if TYPE_CHECKING:
+    from ..motion.trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "PlanResult"]
 

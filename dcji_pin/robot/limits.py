@@ -11,10 +11,14 @@ which holds the URDF's values, also after joints are locked. The limits a motion
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .model import BASE_JOINTS, RobotModel
+from .urdf import BASE_JOINTS
+
+if TYPE_CHECKING:
+    from .model import RobotModel
 
 __all__ = ["JointLimit", "joint_limits"]
 

@@ -33,6 +33,7 @@ from ..model_file import read_model_file
 from ..spec import FRAME_COMPONENTS, InputSpec, ModelSpec
 from .model import RobotModel, check_names, load_robot
 from .outputs import Output, PythonOutput
+from .tolerances import COND_MAX
 from .wheel_constraints import (
     Constraints,
     Term,
@@ -42,8 +43,6 @@ from .wheel_constraints import (
 
 __all__ = ["COND_MAX", "Output", "PythonOutput", "System", "load"]
 
-COND_MAX = 1e10
-"""[A; S] counts as singular when its 1-norm condition number exceeds this."""
 
 
 def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):

@@ -42,14 +42,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConstraintRankError, DerivativeMismatch, JointNotFound, ProblemError
+from ..errors import ConstraintRankError, DerivativeMismatch, JointNotFound
 from ..spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 from .model import RobotModel, check_jacobian
+from .tolerances import RANK_RTOL, finite_configuration
 
 __all__ = ["RANK_RTOL", "Constraints", "PfaffianRows", "VelocityRows", "finite_configuration"]
 
-RANK_RTOL = 1e-9
-"""Relative tolerance of the rank of A(q): σ_i counts when σ_i > RANK_RTOL · max(σ_1, 1)."""
 
 _RF = {"LOCAL": pin.ReferenceFrame.LOCAL,
        "LOCAL_WORLD_ALIGNED": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
@@ -188,18 +187,6 @@ class VelocityRows:
                 raise ValueError("rows from Python need q")
             out[first:first + obj.n] += obj.A(q)
         return out
-
-
-def finite_configuration(q) -> np.ndarray:
-    """q as a float array (nq,).
-
-    Raises:
-        ProblemError: q has a NaN or an infinity (its rank and singular values are undefined).
-    """
-    q = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(q)):
-        raise ProblemError("q", q.tolist(), "the configuration must be finite (no NaN or inf)")
-    return q
 
 
 def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):

@@ -12,12 +12,15 @@ from __future__ import annotations
 
 import base64
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from ...motion.trajectory import Trajectory
-from ...robot.model import RobotModel
 from ._meshcat import meshcat_modules
 from .layout import Camera, Goal, Layout, Motion, layout
 from .scene import draw_scene
+
+if TYPE_CHECKING:
+    from ...motion.trajectory import Trajectory
+    from ...robot.model import RobotModel
 
 __all__ = ["CommandRecorder", "animation_html", "page", "record_scene", "scene_html"]
 

@@ -10,14 +10,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from ...motion.trajectory import Trajectory
-from ...robot.model import RobotModel
 from .camera import ASPECT, CAMERA_FOV, Camera, view_axes
 from .solids import OBSTACLE_COLOR, footprint, obstacle_height, unique
+
+if TYPE_CHECKING:
+    from ...motion.trajectory import Trajectory
+    from ...robot.model import RobotModel
 
 __all__ = [
     "ASPECT",

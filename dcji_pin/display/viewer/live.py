@@ -29,13 +29,16 @@ import time
 import webbrowser
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...errors import ViewerError
-from ...motion.trajectory import Trajectory
-from ...robot.model import RobotModel
 from ._meshcat import meshcat_modules
 from .layout import Camera, Goal, Motion, layout
 from .scene import RobotScene, draw_scene
+
+if TYPE_CHECKING:
+    from ...motion.trajectory import Trajectory
+    from ...robot.model import RobotModel
 
 __all__ = ["LOOPBACK", "SERVER_TIMEOUT", "LiveViewer", "run_server", "serve", "serve_scene"]
 

@@ -6,6 +6,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,8 +20,10 @@ from ...errors import (
 )
 from ...motion.rollout import Endogenous, Rollout
 from ..inverses import Damped, JacobianInverse, make_inverse
-from ..options import PlannerOptions
-from ..problem import Problem
+
+if TYPE_CHECKING:
+    from ..options import PlannerOptions
+    from ..problem import Problem
 
 __all__ = ["STEP_MAX", "Continuation", "IterationRecord", "ProgressFn"]
 

@@ -6,10 +6,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ...errors import IterationLimit
-from .base import Continuation
+
+if TYPE_CHECKING:
+    from .base import Continuation
 
 __all__ = ["run"]
 

@@ -7,11 +7,14 @@ switch_error)); the Newton steps to ``tol`` then move λ by O(‖e‖) only.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
-from .base import Continuation
+
+if TYPE_CHECKING:
+    from .base import Continuation
 
 __all__ = ["run"]
 

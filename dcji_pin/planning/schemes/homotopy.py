@@ -16,12 +16,15 @@ instead.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
 from . import stiff
-from .base import Continuation
+
+if TYPE_CHECKING:
+    from .base import Continuation
 
 __all__ = ["run"]
 

@@ -41,11 +41,14 @@ cond R(λ0) > ``stiff_condition`` (:func:`dcji_pin.planning.schemes.homotopy.run
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
-from .base import Continuation
+
+if TYPE_CHECKING:
+    from .base import Continuation
 
 __all__ = ["REFRESH_RATIO", "STEP_TOL", "STIFF_EIGENVALUE", "implicit_solve", "run",
            "stiff_subspace"]

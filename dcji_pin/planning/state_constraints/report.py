@@ -21,13 +21,16 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import ConstraintViolation, NonholonomicSystemError
-from ...motion.trajectory import Trajectory
 from ...obstacles import BASE_FRAME
 from .terms import Clearance, Constraint, InputBound, JointLimitSide, build, frame_points
+
+if TYPE_CHECKING:
+    from ...motion.trajectory import Trajectory
 
 __all__ = ["check_feasible", "report", "require", "slacks", "worst"]
 

@@ -24,11 +24,15 @@ coordinates (:mod:`dcji_pin.robot.model`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ...motion.costs import RunningCost
-from ...robot.system import System
 from .terms import phi
+
+if TYPE_CHECKING:
+    from ...robot.system import System
 
 __all__ = ["SingularityPenalty", "rows_matrix", "sigma_gradient", "sigma_min"]
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -38,7 +39,9 @@ import pinocchio as pin
 from ...motion.costs import RunningCost
 from ...obstacles import BASE_FRAME, ClearanceFrame, Obstacle
 from ...robot.limits import joint_limits
-from ...robot.system import System
+
+if TYPE_CHECKING:
+    from ...robot.system import System
 
 __all__ = ["EXPONENT", "Clearance", "Constraint", "InputBound", "JointLimitSide", "Penalty",
            "build", "frame_points", "phi"]

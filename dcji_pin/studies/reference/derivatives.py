@@ -13,11 +13,15 @@ J_ω the frame's angular Jacobian in world axes.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
 from ...motion.tape import levi_civita
-from ...robot.wheel_constraints import VelocityRows
+
+if TYPE_CHECKING:
+    from ...robot.wheel_constraints import VelocityRows
 
 __all__ = ["frame_velocity_derivative", "lwa_derivative_from_local", "rows_derivative"]
 

@@ -24,12 +24,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from ...errors import SweepError
-from .spec import Sweep
 from .store import Store
 from .tasks import run_task
+
+if TYPE_CHECKING:
+    from .spec import Sweep
 
 __all__ = ["BLAS_ENV", "LOCAL_CONFIG", "Progress", "SweepReport", "connect", "run_sweep"]
 

@@ -44,7 +44,8 @@ import numpy as np
 
 from ...errors import DcjiError, ProblemError, SweepError
 from ...model_file import parse_number
-from ...planning.planner import PlannerOptions, Problem
+from ...planning.options import PlannerOptions
+from ...planning.problem import Problem
 from ...robot.system import load
 
 if sys.version_info >= (3, 11):

@@ -18,13 +18,16 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ...errors import SweepError
-from .spec import Sweep
-from .tasks import ROW_FIELDS
+from .columns import ROW_FIELDS
+
+if TYPE_CHECKING:
+    from .spec import Sweep
 
 __all__ = ["MANIFEST", "SCHEMA", "Store", "code_fingerprint", "load", "read_manifest"]
 
@@ -40,7 +43,7 @@ SCHEMA = pa.schema([
     ("energy", _f64), ("rollouts", _i64), ("iterations", _i64), ("seconds", _f64),
     ("task_seconds", _f64), ("lam", pa.list_(_f64)), ("worker", _str),
 ])
-"""The table's columns (:data:`.tasks.ROW_FIELDS`, typed)."""
+"""The table's columns (:data:`.columns.ROW_FIELDS`, typed)."""
 assert tuple(SCHEMA.names) == ROW_FIELDS
 
 

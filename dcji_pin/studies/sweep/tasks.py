@@ -21,16 +21,10 @@ from ...errors import DcjiError
 from ...motion.rollout import Rollout
 from ...planning.planner import PlannerOptions, PlanResult, Problem, plan
 from ...robot.system import System, load
+from .columns import ROW_FIELDS
 
 __all__ = ["ROW_FIELDS", "energy", "problem_of", "row_of", "run_task"]
 
-ROW_FIELDS = (
-    "index", "task_id", "model", "inverse", "goal", "output_names", "T", "harmonics", "s",
-    "options", "success", "error_type", "error_message", "final_error", "continuous_error",
-    "steps", "length", "area_signed", "area_lobes", "energy", "rollouts", "iterations",
-    "seconds", "task_seconds", "lam", "worker",
-)
-"""The columns of a row, in table order (the Parquet schema is in :mod:`.store`)."""
 
 
 @functools.lru_cache(maxsize=16)

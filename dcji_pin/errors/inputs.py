@@ -1,5 +1,6 @@
-"""Errors of robot descriptions (URDF, model file, robot data) and of the driftless system
-q̇ = G(q)u, under the base class :class:`DcjiError` of every dcji-pin error."""
+"""The base class :class:`DcjiError` of every dcji-pin error, and the errors of what a user gives:
+robot descriptions (URDF, model file, robot data), the driftless system q̇ = G(q)u they make,
+and planning problems."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ __all__ = [
     "ModelFileError",
     "NonholonomicSystemError",
     "OptionFrameNotFound",
+    "ProblemError",
     "RobotDataMissing",
     "SingularInputError",
     "URDFError",
@@ -264,3 +266,19 @@ class SingularInputError(NonholonomicSystemError):
             f"the input choice is singular at q = {_fmt_q(q)}: [A; S] has "
             f"sigma_min = {self.sigma_min:.3e}{extra}"
         )
+
+
+class ProblemError(DcjiError):
+    """A planning problem is malformed (wrong dimension, non-finite value, T <= 0, ...).
+
+    Attributes:
+        field: the offending field ("goal", "q0", "T", "basis", ...).
+        value: the value given.
+        reason: what is wrong.
+    """
+
+    def __init__(self, field: str, value: object, reason: str):
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field}: {reason} (got {value!r})")
