@@ -183,3 +183,22 @@ def test_imports_run_down_the_folders():
 def test_no_module_over_450_lines(name):
     lines = len(_sources()[name].read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_LINES, f"{name}: {lines} lines"
+
+
+def test_the_design_page_shows_every_module():
+    """docs/design.md's layout table names each module (or its subfolder) in its folder."""
+    text = (PACKAGE.parent / "docs" / "design.md").read_text(encoding="utf-8")
+    table = text[text.index("## The layers"):]
+    missing = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE).parts
+        if rel[-1] in ("__init__.py", "__main__.py") and len(rel) <= 2:
+            continue
+        top_folder = len(rel) > 1 and rel[0] in ORDER
+        if len(rel) > (2 if top_folder else 1):   # a subfolder: errors/, schemes/, viewer/, ...
+            name = f"`{rel[1] if top_folder else rel[0]}/`"
+        else:
+            name = f"`{rel[-1]}`"
+        if name not in table:
+            missing.append("/".join(rel))
+    assert not missing, missing
