@@ -310,8 +310,9 @@ _PAPER: dict[int, list] = {}
 
 
 def paper_runs(repeats: int) -> list:
-    """``repeats`` runs of ``dcji-pin paper``'s four cells (:func:`dcji_pin.studies.paper.run_paper`,
-    no variants): a list of :class:`~dcji_pin.studies.paper.PaperReport`, computed once per process."""
+    """``repeats`` runs of ``dcji-pin paper``'s four cells
+    (:func:`dcji_pin.studies.paper.run_paper`, no variants): a list of
+    :class:`~dcji_pin.studies.paper.PaperReport`, computed once per process."""
     if repeats not in _PAPER:
         from dcji_pin.studies.paper import run_paper
 

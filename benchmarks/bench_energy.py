@@ -1,7 +1,7 @@
 """Minimum energy on the paper's problem (issue #13): null-space SQP against IPOPT.
 
-The problem: the paper's four-cell setting (:mod:`dcji_pin.studies.paper`): trident snake, body (eq. 43)
-or joint (eq. 44) inputs, physical M (CRBA), raw trig basis with 2 harmonics (s = 15),
+The problem: the paper's four-cell setting (:mod:`dcji_pin.studies.paper`): trident snake, body (eq.
+43) or joint (eq. 44) inputs, physical M (CRBA), raw trig basis with 2 harmonics (s = 15),
 q0 = 0, y_d = (0.5, 0.5, π), T = 2 s, 100 RK4 steps; minimise E = ∫ uᵀ F(q) u dt (Simpson on
 the RK4 nodes) subject to K(λ) = y_d.
 
@@ -122,7 +122,8 @@ def user(problem, **changes) -> dict:
 
 
 LAM0 = {"optimize_start": "lam0"}
-"""The SQP from λ0 itself (:func:`dcji_pin.planning.pipeline.optimize_from_start`), no plain plan."""
+"""The SQP from λ0 itself (:func:`dcji_pin.planning.pipeline.optimize_from_start`), no plain
+plan."""
 DIRECT = USER[:-1] + ', optimize_start="lam0")'
 """The label of the row of ``plan`` with :data:`LAM0`."""
 

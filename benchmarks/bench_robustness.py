@@ -10,9 +10,9 @@ targets (≥ 29 of 30 certified successes per model and inverse; TIAGo with the 
   ``diff_drive`` the base pose in the same box (with the model file's λ0: moving forward);
   ``tiago`` the tool position within ±0.3 m per axis of its start;
 * which path produced each plan: the straight output segment or an alternative after it
-  failed (a corner path, a moving start, a random waypoint: :func:`dcji_pin.planning.planner.alternatives`),
-  with its rollouts; every failure by its type, and the list of failures (each bounded by the
-  budgets ``max_rollouts`` and ``attempt_work``);
+  failed (a corner path, a moving start, a random waypoint:
+  :func:`dcji_pin.planning.planner.alternatives`), with its rollouts; every failure by its type, and
+  the list of failures (each bounded by the budgets ``max_rollouts`` and ``attempt_work``);
 * TIAGo's default problem with DC and MP: rollouts, seconds, and whether the homotopy took
   the stiff steps (:mod:`dcji_pin.planning.schemes.stiff`, cond R(λ0) > ``stiff_condition``).
 

@@ -1,7 +1,7 @@
 """The cost of one rollout (K, J, R): the generic path against closed forms, per stage, scaling.
 
-* One rollout of the generic Pinocchio path (:class:`dcji_pin.motion.rollout.Rollout` on the URDF and
-  a model file) against the paper's closed forms in vectorised numpy
+* One rollout of the generic Pinocchio path (:class:`dcji_pin.motion.rollout.Rollout` on the URDF
+  and a model file) against the paper's closed forms in vectorised numpy
   (``scripts/trident_closed_form.py``: G43, G44, ∂(Gu)/∂q, M_corrected; the same RK4, step
   count and batched Ξ and R), timed side by side, with their agreement. Target: the generic
   rollout no slower than the closed form (ratio ≤ 1) for both input choices.

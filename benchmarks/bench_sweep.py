@@ -133,14 +133,15 @@ def _cpu_seconds() -> float:
 
 
 def dask_default_cluster(workers: int):
-    """A LocalCluster as :func:`~dcji_pin.studies.sweep.run.connect` makes it, but with Dask's default
-    worker configuration (not :data:`~dcji_pin.studies.sweep.run.LOCAL_CONFIG`)."""
+    """A LocalCluster as :func:`~dcji_pin.studies.sweep.run.connect` makes it, but with Dask's
+    default worker configuration (not :data:`~dcji_pin.studies.sweep.run.LOCAL_CONFIG`)."""
     from distributed import Client, LocalCluster
 
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            dashboard_address=None,
                            env=dict(BLAS_ENV),
-                           preload=["dcji_pin.studies.sweep.worker_init"], silence_logs=logging.ERROR)
+                           preload=["dcji_pin.studies.sweep.worker_init"],
+                           silence_logs=logging.ERROR)
     return Client(cluster, set_as_default=False), cluster
 
 

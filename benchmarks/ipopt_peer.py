@@ -101,8 +101,9 @@ def _M(q):
 
 def transcription(inputs: str, problem, steps: int = STEPS):
     """(λ (MX), E(λ), K(λ) − y_d, Function λ ↦ (K, E)) of the paper's problem in CasADi:
-    the same RK4 steps, basis values and Simpson weights as :class:`~dcji_pin.motion.rollout.Rollout`
-    (the model's coordinates are the paper's here: x, y, θ, φ1, φ2, φ3)."""
+    the same RK4 steps, basis values and Simpson weights as
+    :class:`~dcji_pin.motion.rollout.Rollout` (the model's coordinates are the paper's here: x, y,
+    θ, φ1, φ2, φ3)."""
     G_of = _G43 if inputs == "body" else _G44
     basis = problem.basis
     q, u = ca.SX.sym("q", 6), ca.SX.sym("u", 3)

@@ -83,7 +83,8 @@ class FieldReader:
 
     def table(self, data: Any, key: str, allowed: set[str],
               required: set[str] = frozenset()) -> dict:
-        """``data`` itself, checked to be a table with only ``allowed`` and all ``required`` keys."""
+        """``data`` itself, checked to be a table with only ``allowed`` and all ``required``
+        keys."""
         if not isinstance(data, dict):
             raise self.fail(key, f"expected a table, got {type(data).__name__}")
         unknown = sorted(set(data) - allowed)

@@ -102,7 +102,8 @@ class OutputSpec:
         type: "base_pose" (x [m], y [m], θ [rad], θ continuous), "frame_position" (a frame's
             world position [m], r = 3), "frame_pose" (a frame's planar pose: world x [m],
             y [m] and yaw [rad], r = 3) or "coordinates" (named coordinates, r = len(names)).
-            "python" marks an output defined in Python (:class:`~dcji_pin.robot.outputs.PythonOutput`).
+            "python" marks an output defined in Python
+            (:class:`~dcji_pin.robot.outputs.PythonOutput`).
         frame: the frame for "frame_position" and "frame_pose".
         names: the coordinate names for "coordinates".
     """

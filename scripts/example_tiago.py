@@ -10,8 +10,8 @@ stiff flow the homotopy follows with linearly implicit steps), and writes into D
 plots), ``coordinates.png``/``.svg`` (arm joints and θ against t) and ``view.html`` (the
 motion in meshcat, a self-contained page). Needs example-robot-data.
 
-``--quick`` uses 40 RK4 steps instead of the default 100; ``--view`` also starts a live meshcat viewer on
-127.0.0.1 (Ctrl-C stops it). Nothing opens a window otherwise.
+``--quick`` uses 40 RK4 steps instead of the default 100; ``--view`` also starts a live meshcat
+viewer on 127.0.0.1 (Ctrl-C stops it). Nothing opens a window otherwise.
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ with both inverses and writes into DIR (default: a new temporary folder):
 * ``xy.png``, ``xy.svg``: both XY paths, the robot drawn along them;
 * ``view.html``: the DCJI motion in meshcat, a self-contained page.
 
-``--quick`` uses 40 RK4 steps instead of the default 100; ``--view`` also starts a live meshcat viewer on
-127.0.0.1 (Ctrl-C stops it). Nothing opens a window otherwise.
+``--quick`` uses 40 RK4 steps instead of the default 100; ``--view`` also starts a live meshcat
+viewer on 127.0.0.1 (Ctrl-C stops it). Nothing opens a window otherwise.
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ def example(out: Path, steps: int):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="output folder (default: a new temp folder)")
-    parser.add_argument("--quick", action="store_true", help="40 RK4 steps instead of the default 100")
+    parser.add_argument("--quick", action="store_true",
+                        help="40 RK4 steps instead of the default 100")
     parser.add_argument("--view", action="store_true", help="also start a live meshcat viewer")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="dcji-pin-trident-"))

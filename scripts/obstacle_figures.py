@@ -7,8 +7,8 @@ circle and a convex polygon beside the path, and draws them:
 
 * ``xy_obstacles.png``: :func:`dcji_pin.display.plots.plot_xy` with ``obstacles=``, the margin
   (dashed), and the wheels' minimum clearance (:func:`dcji_pin.display.plots.clearance_mark`);
-* ``view_obstacles.png``: the page of :func:`dcji_pin.display.viewer.scene_html`, rendered by headless
-  Chromium (see docs/viewer.md; left out, with a note, when Chromium is missing).
+* ``view_obstacles.png``: the page of :func:`dcji_pin.display.viewer.scene_html`, rendered by
+  headless Chromium (see docs/viewer.md; left out, with a note, when Chromium is missing).
 
 The pictures do not depend on the planner avoiding the obstacles: they are placed next to
 the free-space plan's path.

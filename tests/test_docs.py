@@ -76,9 +76,11 @@ def test_getting_started_examples_run(tmp_path):
 
 # What the examples' comments claim, checked after each example has run.
 CLAIMS = {
-    "model-files.md": "assert (system.nq, system.nv, system.l, system.m, system.r) == (7, 5, 3, 2, 3)\n"
+    "model-files.md": "assert (system.nq, system.nv, system.l, system.m, system.r)"
+                      " == (7, 5, 3, 2, 3)\n"
                       "assert np.abs(system.A(q) @ system.G(q)).max() < 1e-12\n",
-    "paper.md": "assert np.abs(ts.M_corrected(q) - ts.paper_M_from_robot(system.robot, q)).max() < 1e-12\n"
+    "paper.md": "assert np.abs(ts.M_corrected(q)"
+                " - ts.paper_M_from_robot(system.robot, q)).max() < 1e-12\n"
                 "assert np.abs(ts.G43(q) - ts.paper_G_from_system(system, q)).max() < 1e-12\n",
 }
 

@@ -122,7 +122,7 @@ def _levels() -> tuple[dict[str, int], list[list[str]]]:
         if name in level:
             return level[name]
         if name in path:
-            cycles.append(path[path.index(name):] + [name])
+            cycles.append([*path[path.index(name):], name])
             return 0
         path.append(name)
         level[name] = 1 + max((visit(t) for t in sorted(graph[name])), default=0)

@@ -2,10 +2,10 @@
 command line in one line on stderr with a non-zero exit code; singular Jacobians are caught;
 results are written atomically and reproduced bit for bit; Ctrl-C ends cleanly.
 
-The catalogue of bad inputs, with the tests of each (here and elsewhere), is in
-the README (section "Robustness"). Cases already covered by ``tests/test_model_files.py``,
-``tests/cli/test_cli_model.py``, ``tests/cli/test_cli_view.py`` and ``tests/display/test_viewer.py`` are not
-repeated here.
+The catalogue of bad inputs, with the tests of each (here and elsewhere), is on the docs'
+robustness page (docs/robustness.md). Cases already covered by ``tests/test_model_files.py``,
+``tests/cli/test_cli_model.py``, ``tests/cli/test_cli_view.py`` and
+``tests/display/test_viewer.py`` are not repeated here.
 """
 
 from __future__ import annotations
@@ -565,7 +565,8 @@ def test_iteration_limit_of_the_homotopy_keeps_the_history():
 # ================================================================ NaN is never a success
 @functools.cache
 def small_plan() -> PlanResult:
-    return plan(Problem.from_system(system("trident_snake_body")), PlannerOptions(**PLAIN, steps=10))
+    return plan(Problem.from_system(system("trident_snake_body")),
+                PlannerOptions(**PLAIN, steps=10))
 
 
 def test_a_result_with_nan_is_never_a_success():

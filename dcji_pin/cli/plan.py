@@ -5,7 +5,8 @@ Every field of the problem defaults to the model file's ``[problem]`` table; the
 override them. While it plans, one line per iteration goes to stderr (iteration, ‖e‖, step,
 rollouts, elapsed seconds; none with ``--quiet``). At the end the summary (final error,
 iterations, rollouts, seconds, metrics) and, last, the result folder's path go to stdout.
-The folder (default ``results/<model name>``) is written by :func:`dcji_pin.display.result_plots.save_plan`.
+The folder (default ``results/<model name>``) is written by
+:func:`dcji_pin.display.result_plots.save_plan`.
 
 Exit codes: 0 success; 2 bad input (unknown model, a goal of the wrong size or not finite,
 T <= 0, harmonics < 0, a basis smaller than the output, an option out of range, an output

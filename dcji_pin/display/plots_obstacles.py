@@ -108,7 +108,8 @@ def format_clearance(value: float) -> str:
 
 @dataclass(frozen=True)
 class ClearanceMark:
-    """Where a path comes closest to an obstacle, as :func:`~dcji_pin.display.plots.plot_xy` marks it.
+    """Where a path comes closest to an obstacle, as :func:`~dcji_pin.display.plots.plot_xy` marks
+    it.
 
     Attributes:
         point: the robot frame's position (x, y) [m] at the closest instant.

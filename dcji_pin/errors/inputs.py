@@ -43,6 +43,10 @@ def _where(path: str | None, key: str | None) -> str:
 class DcjiError(Exception):
     """Base class of every dcji-pin error."""
 
+    def extend(self, text: str) -> None:
+        """Append ``text`` to the message (``str(error)``)."""
+        self.args = (f"{self}{text}",)
+
 
 class ModelError(DcjiError):
     """A robot description (URDF, model file, robot data) is unusable."""

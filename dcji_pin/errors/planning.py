@@ -241,9 +241,14 @@ class RolloutBudget(PlanningError):
         self.error = float(error)
         self.work = float(work)
         self.work_budget = float(work_budget)
-        if self.work == self.work:
+        if not self.plan_wide:
             what = (f"an alternative's work budget used up: {self.work:.0f} rollouts' worth "
                     f"(of {self.work_budget:g} allowed; {rollouts} rollouts in all)")
         else:
             what = f"rollout budget used up: {rollouts} rollouts (max_rollouts = {budget})"
         super().__init__(f"{what} with ‖e‖ = {self.error:.3e}", result)
+
+    @property
+    def plan_wide(self) -> bool:
+        """Whether the plan's own budget ran out (not an alternative's share of work)."""
+        return self.work != self.work

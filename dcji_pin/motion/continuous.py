@@ -9,10 +9,10 @@ goal on the real robot: the continuous error ‖k(q(T)) − y_d‖ that
 :func:`dcji_pin.planning.planner.plan` certifies.
 
 The state is the named coordinates c (nv,), q(c) = integrate(q_neutral, c) (every joint is
-abelian, :mod:`dcji_pin.robot.model`), and the right-hand side is v = G(q) u, one LU of N(q) = [A; S] per call
-(:class:`~dcji_pin.motion.tape.StageTape`'s velocity kernel; the stage is not kept). Only the
-integration differs from a rollout's: adaptive steps under an error control instead of a
-fixed RK4 grid. The trajectory it samples (:meth:`ContinuousMotion.sample`) checks the
+abelian, :mod:`dcji_pin.robot.model`), and the right-hand side is v = G(q) u, one LU of
+N(q) = [A; S] per call (:class:`~dcji_pin.motion.tape.StageTape`'s velocity kernel; the stage is
+not kept). Only the integration differs from a rollout's: adaptive steps under an error control
+instead of a fixed RK4 grid. The trajectory it samples (:meth:`ContinuousMotion.sample`) checks the
 condition of N(q) at every sample (:meth:`StageTape.finish <dcji_pin.motion.tape.StageTape.finish>`,
 the test of :meth:`System.G <dcji_pin.robot.system.System.G>`).
 """
@@ -132,7 +132,7 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         count[0] += 1
         if count[0] > max_evaluations:
             raise _Budget
-        tape.n = 0
+        tape.reset()
         return velocity(q_of(c), functions(t) @ Lam.T)
 
     try:

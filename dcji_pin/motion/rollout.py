@@ -278,7 +278,7 @@ class Rollout:
             stage(q_T, U_node[N])  # the last node's G and v
         # G and ∂(G u)/∂q at every stage; raises on the first singular one, also when the
         # motion diverged after it
-        n_ok, G_all, D_all = tape.finish(derivatives=jacobian and finite)
+        _, G_all, D_all = tape.finish(derivatives=jacobian and finite)
         K = sysm.output_map.value(q_T)
         J = None
         Xi_nodes = None

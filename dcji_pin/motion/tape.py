@@ -125,14 +125,14 @@ class StageTape:
                                                    that carries the joint of dof k, else 0)
 
     in LOCAL, and less [ν]× J_ω (ν = J_f v, J_ω its angular rows) in LOCAL_WORLD_ALIGNED, whose
-    frame turns with q (:func:`~dcji_pin.studies.reference.derivatives.lwa_derivative_from_local`). Only the
-    products that the rows combine are formed (:class:`_Bilinear`); then
+    frame turns with q (:func:`~dcji_pin.studies.reference.derivatives.lwa_derivative_from_local`).
+    Only the products that the rows combine are formed (:class:`_Bilinear`); then
     ∂(G u)/∂q = −N⁻¹ ∂(N v)/∂q. This needs one-dof (abelian) joints, which
-    :mod:`dcji_pin.robot.model` guarantees; ``tests/robot/test_system_derivatives.py`` checks it against
-    Pinocchio's ``getFrameVelocityDerivatives`` and against central differences.
+    :mod:`dcji_pin.robot.model` guarantees; ``tests/robot/test_system_derivatives.py`` checks it
+    against Pinocchio's ``getFrameVelocityDerivatives`` and against central differences.
 
-    Rows written in Python (:class:`~dcji_pin.robot.wheel_constraints.PfaffianRows`) are added in the
-    loop (their ``A(q)``) and in :meth:`finish` (their ``dAv(q, v)``, stage by stage); a
+    Rows written in Python (:class:`~dcji_pin.robot.wheel_constraints.PfaffianRows`) are added in
+    the loop (their ``A(q)``) and in :meth:`finish` (their ``dAv(q, v)``, stage by stage); a
     system without them runs the same code as before (one empty-tuple test per stage).
 
     A singular N raises :class:`SingularInputError` (or :class:`ConstraintRankError` when
@@ -170,13 +170,13 @@ class StageTape:
         cross_terms, turn_terms = [], []
         for key, (_, ref) in enumerate(rows.keys):
             o = 6 * key
-            for r, comp in zip(*np.nonzero(rows.combination[:, o:o + 6])):
+            for r, comp in zip(*np.nonzero(rows.combination[:, o:o + 6]), strict=True):
                 c = float(rows.combination[r, o + comp])
-                for al, be in zip(*np.nonzero(E[comp])):
+                for al, be in zip(*np.nonzero(E[comp]), strict=True):
                     cross_terms.append((r, o + al, o + be, c * E[comp, al, be]))
                 if ref == "LOCAL_WORLD_ALIGNED":  # − ([ν_lin]× J_ω ; [ν_ang]× J_ω)
                     half, i = divmod(comp, 3)
-                    for j_, k_ in zip(*np.nonzero(eps[i])):
+                    for j_, k_ in zip(*np.nonzero(eps[i]), strict=True):
                         turn_terms.append((r, o + 3 * half + j_, o + 3 + k_, -c * eps[i, j_, k_]))
                 elif ref != "LOCAL":  # pragma: no cover - the rows use LOCAL and LWA only
                     raise ValueError(f"unsupported reference frame {ref!r}")
@@ -217,7 +217,7 @@ class StageTape:
         """``velocity(q, u)`` as a closure over everything it uses (the loop's hot path)."""
         system = self.system
         model, data = system.robot.model, system.robot.data
-        nv, l, l_raw = system.nv, self._l, self._l_raw
+        nv, l, l_raw = system.nv, self._l, self._l_raw  # noqa: E741 - the paper's l
         joint_jacobians, frame_jacobian = pin.computeJointJacobians, pin.getFrameJacobian
         gesv, isfinite, matmul = _GESV, np.isfinite, np.matmul
         ref_of = {"LOCAL": pin.LOCAL, "LOCAL_WORLD_ALIGNED": pin.LOCAL_WORLD_ALIGNED}
@@ -261,7 +261,7 @@ class StageTape:
 
     def _reduce(self, i: int, NS: np.ndarray, q: np.ndarray) -> np.ndarray:
         """N = [W A_raw; S] with W = U_lᵀ (the first l left singular vectors of A_raw)."""
-        l, l_raw = self._l, self._l_raw
+        l, l_raw = self._l, self._l_raw  # noqa: E741 - the paper's l
         A_raw = NS[:l_raw]
         W = self._W[i]
         if not np.all(np.isfinite(A_raw)):

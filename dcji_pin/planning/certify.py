@@ -103,7 +103,7 @@ def next_steps(steps: int, error: float, target: float, steps_max: int) -> int:
     """The refined step count after a continuous error ``error`` at ``steps``, for an error
     ``target`` / 4 (see the module docstring)."""
     ratio = (error / (0.25 * target)) ** 0.25 if math.isfinite(error) else 16.0
-    n = int(math.ceil(steps * min(max(ratio, 2.0), 16.0)))
+    n = math.ceil(steps * min(max(ratio, 2.0), 16.0))
     n += n % 2
     return min(n, steps_max)
 

@@ -370,8 +370,8 @@ def minimize(ctx, lam: np.ndarray, E: Endogenous, cost: RunningCost,
     """Lower ``cost`` (+ μ Σ ``keep``) among the λ with K(λ) = y_d, from a plan λ.
 
     Args:
-        ctx: the planner's :class:`~dcji_pin.planning.schemes.base.Continuation` (its rollout and grid,
-            its inverse for the Newton corrections, ``options.tol``, ``goal``).
+        ctx: the planner's :class:`~dcji_pin.planning.schemes.base.Continuation` (its rollout
+            and grid, its inverse for the Newton corrections, ``options.tol``, ``goal``).
         lam: the start λ (s,) on ctx's grid: a plan, or a point near K = y_d that Newton
             steps of ctx's inverse bring there (``"sqp"`` also starts from further off).
         E: its rollout (only its K is read: the optimisation evaluates λ again).

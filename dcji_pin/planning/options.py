@@ -64,7 +64,8 @@ class PlannerOptions:
         tol_continuous: the certified end point: the returned controls, integrated on the
             continuous system by an independent accurate integrator
             (:func:`dcji_pin.motion.continuous.integrate`), land within tol_continuous of y_d
-            [output units]; the RK4 grid is refined until they do (:mod:`dcji_pin.planning.certify`).
+            [output units]; the RK4 grid is refined until they do
+            (:mod:`dcji_pin.planning.certify`).
         steps_max: the finest RK4 grid the refinement may use; beyond it the plan fails
             with :class:`~dcji_pin.errors.IntegrationError`.
         refine: how a refined grid's λ is found: "newton" (Newton steps of the same inverse
@@ -108,17 +109,18 @@ class PlannerOptions:
             records it by name, :func:`~dcji_pin.motion.costs.objective_to_json`).
         optimize_start: where the optimisation of ``optimize`` starts (:data:`OPTIMIZE_STARTS`):
             "plan", from the plan of the inverse (the scheme, then the stages of
-            :mod:`dcji_pin.planning.pipeline`: ``stages["objective"]`` has the plan's cost before and
-            the optimum's after; on the coarse grid first, ``coarse_steps``); "lam0", from
+            :mod:`dcji_pin.planning.pipeline`: ``stages["objective"]`` has the plan's cost before
+            and the optimum's after; on the coarse grid first, ``coarse_steps``); "lam0", from
             λ0 itself by the merit SQP
-            (:func:`dcji_pin.planning.pipeline.optimize_from_start`: no plain plan, often a few times
-            fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
+            (:func:`dcji_pin.planning.pipeline.optimize_from_start`: no plain plan, often a few
+            times fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
             after a typed failure the "plan" way (an event says so).
         coarse_steps: with ``optimize`` and no state constraints: the RK4 steps of the
-            coarse grid on which the optimisation starts (:func:`dcji_pin.planning.pipeline.optimize_on_grids`: the plan, or
-            the SQP from λ0, and most of the optimisation there; the rest on ``steps``).
-            None (default): ⌈steps / 4⌉, at least twice the basis functions per input,
-            even (:func:`dcji_pin.planning.pipeline.coarse_steps`); 0: everything on ``steps``. After a
+            coarse grid on which the optimisation starts
+            (:func:`dcji_pin.planning.pipeline.optimize_on_grids`: the plan, or the SQP from λ0, and
+            most of the optimisation there; the rest on ``steps``). None (default): ⌈steps / 4⌉, at
+            least twice the basis functions per input, even
+            (:func:`dcji_pin.planning.pipeline.coarse_steps`); 0: everything on ``steps``. After a
             typed failure on the coarse grid the one-grid way runs (an event says so).
     """
 

@@ -18,8 +18,8 @@ is moved along K(λ) = y_d:
    :class:`~dcji_pin.errors.ConstraintViolation`, never a success.
 
 :func:`optimize_from_start` does without the plain plan: the merit SQP of
-:func:`dcji_pin.planning.optimize.minimize` runs from λ0 itself (its −e row drives K to y_d while the
-objective drops), then stages 1 (after it), 3 and 4 as above. A start where the SQP does not
+:func:`dcji_pin.planning.optimize.minimize` runs from λ0 itself (its −e row drives K to y_d while
+the objective drops), then stages 1 (after it), 3 and 4 as above. A start where the SQP does not
 reach K = y_d is a :class:`~dcji_pin.errors.Diverged`, after which the planner's own path
 (scheme, stages) remains.
 

@@ -47,7 +47,6 @@ from ..errors import (
 from ..motion.limit_violations import limit_violations
 from ..motion.metrics import metrics as path_metrics
 from .certify import certify
-from .inverses import make_inverse
 from .options import SCHEMES, PlannerOptions, with_options
 from .pipeline import (
     check_constraints,
@@ -203,18 +202,17 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
         start to y_d (on ctx's grid)."""
         try:
             if "lam0" in alt:
-                ctx.lam0 = alt["lam0"]
-                out = scheme(ctx)
+                with ctx.leg(lam0=alt["lam0"]):
+                    out = scheme(ctx)
                 at_waypoint["start"] = ctx.lam0_used
                 return out
-            ctx.goal, ctx.lam0 = alt["waypoint"], problem.lam0
-            lam_m, _, _ = scheme(ctx)
+            with ctx.leg(goal=alt["waypoint"]):
+                lam_m, _, _ = scheme(ctx)
             at_waypoint["lam"], at_waypoint["start"] = lam_m, ctx.lam0_used
-            ctx.goal, ctx.lam0 = problem.goal, lam_m
-            return scheme(ctx)
+            with ctx.leg(lam0=lam_m):
+                return scheme(ctx)
         finally:
-            ctx.goal, ctx.lam0 = problem.goal, problem.lam0
-            ctx.lam0_used = at_waypoint.get("start", ctx.lam0_used)
+            ctx.keep_start(at_waypoint.get("start"))
 
     label, before = "straight", 0
     try:
@@ -227,33 +225,29 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
                          f" xi_{label.split()[1]} ({label})")
             ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
                               + what)
-            ctx.inverse = make_inverse(options.inverse, options.damping)
-            ctx.use_grid(grid)
+            ctx.restart(grid)
             before = ctx.rollouts
-            ctx.budget = (ctx.work, work)
-            try:
-                lam, E, iterations = legs(alt)
-                out = certified_plan(lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
-                if "waypoint" in alt:
-                    how = {"path": "waypoint", "waypoint": alt["waypoint"].tolist(),
-                           "lam_waypoint": at_waypoint["lam"].tolist()}
-                else:
-                    how = {"path": "restart"}
-                return (*out, {**how, "alternative": label, "attempts": attempts})
-            except (*RECOVERABLE, RolloutBudget) as exc:
-                if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's
-                    raise
-                attempts.append({"path": label, "failure": type(exc).__name__,
-                                 "message": str(exc), "rollouts": ctx.rollouts - before})
-            finally:
-                ctx.budget = None
+            with ctx.within(work):
+                try:
+                    lam, E, iterations = legs(alt)
+                    out = certified_plan(lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
+                    if "waypoint" in alt:
+                        how = {"path": "waypoint", "waypoint": alt["waypoint"].tolist(),
+                               "lam_waypoint": at_waypoint["lam"].tolist()}
+                    else:
+                        how = {"path": "restart"}
+                    return (*out, {**how, "alternative": label, "attempts": attempts})
+                except (*RECOVERABLE, RolloutBudget) as exc:
+                    if isinstance(exc, RolloutBudget) and exc.plan_wide:
+                        raise
+                    attempts.append({"path": label, "failure": type(exc).__name__,
+                                     "message": str(exc), "rollouts": ctx.rollouts - before})
     except RolloutBudget as exc:
         attempts.append({"path": label, "failure": "RolloutBudget", "message": str(exc),
                          "rollouts": ctx.rollouts - before})
         first = exc
     else:
-        first.args = (f"{first}; {len(attempts) - 1} alternatives (bent paths, other starts) "
-                      f"failed too",)
+        first.extend(f"; {len(attempts) - 1} alternatives (bent paths, other starts) failed too")
     if isinstance(getattr(first, "result", None), dict):
         first.result.update(attempts=attempts, history=list(ctx.history),
                             events=list(ctx.events))
@@ -261,25 +255,21 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
 
 
 def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
-    """``run()`` (an optimised plan, as :func:`~dcji_pin.planning.pipeline.run_stages` returns it) within
-    ``work`` (rollouts of ``steps`` RK4 steps), or None after a typed failure (recorded in
+    """``run()`` (an optimised plan, as :func:`~dcji_pin.planning.pipeline.run_stages` returns it)
+    within ``work`` (rollouts of ``steps`` RK4 steps), or None after a typed failure (recorded in
     ``ctx.events`` as ``what`` failed, ``instead`` next; ctx is reset to the plan's grid and
     inverse)."""
-    options = ctx.options
     before = ctx.rollouts
-    ctx.budget = (ctx.work, work)
-    try:
-        return run()
-    except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
-        if isinstance(exc, RolloutBudget) and exc.work != exc.work:  # the plan's own budget
-            raise
-        ctx.events.append(f"{what}: {type(exc).__name__} after {ctx.rollouts - before} "
-                          f"rollouts ({exc}); {instead}")
-        ctx.inverse = make_inverse(options.inverse, options.damping)
-        ctx.use_grid(options.steps)
-        return None
-    finally:
-        ctx.budget = None
+    with ctx.within(work):
+        try:
+            return run()
+        except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
+            if isinstance(exc, RolloutBudget) and exc.plan_wide:
+                raise
+            ctx.events.append(f"{what}: {type(exc).__name__} after {ctx.rollouts - before} "
+                              f"rollouts ({exc}); {instead}")
+            ctx.restart(ctx.options.steps)
+            return None
 
 
 def plan(problem: Problem, options: PlannerOptions | None = None,

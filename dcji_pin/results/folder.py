@@ -5,7 +5,8 @@ A result folder holds::
     results.json        the summary: model, goal, inverse, scheme, final error, λ, λ0, q0,
                         T, basis, options, metrics, events, history (one entry per iteration)
     trajectory.csv      t, the model's named coordinates (x, y, theta, ... — θ continuous),
-                        u1..um (:meth:`Trajectory.to_csv <dcji_pin.motion.trajectory.Trajectory.to_csv>`)
+                        u1..um (:meth:`Trajectory.to_csv
+                        <dcji_pin.motion.trajectory.Trajectory.to_csv>`)
     xy.png              the base's XY path with the robot drawn along it (planar base only),
                         the obstacles, their margin and the least clearance
     error.png           ‖e‖ and σ_min of the mobility matrix per iteration (log scale)
@@ -14,8 +15,8 @@ A result folder holds::
     (each figure also as .svg with ``svg=True``, ``dcji-pin plan --svg``)
 
 :func:`save_plan` builds the folder under a temporary name and renames it into place
-(:func:`dcji_pin.results.io.atomic_directory`): an error or Ctrl-C leaves either the old folder or the
-new one, never a partial one. It refuses to replace a folder that is not a result folder.
+(:func:`dcji_pin.results.io.atomic_directory`): an error or Ctrl-C leaves either the old folder or
+the new one, never a partial one. It refuses to replace a folder that is not a result folder.
 
 :func:`load_result` reads it back as the :class:`~dcji_pin.planning.result.PlanResult` it saved
 (results.json's object is :meth:`PlanResult.to_dict

@@ -1,9 +1,9 @@
 """Joint limits: the URDF's ``<limit lower upper>``.
 
-Each revolute or prismatic joint with ``lower < upper`` in its URDF ``<limit>`` gives a :class:`JointLimit`
-on its named coordinate (rad or m); continuous joints and the planar base have none, and a
-``<limit>`` without ``lower``/``upper`` (both 0 by the URDF's default) is taken as no limit.
-The limits are read from the Pinocchio model (``lowerPositionLimit``/``upperPositionLimit``),
+Each revolute or prismatic joint with ``lower < upper`` in its URDF ``<limit>`` gives a
+:class:`JointLimit` on its named coordinate (rad or m); continuous joints and the planar base have
+none, and a ``<limit>`` without ``lower``/``upper`` (both 0 by the URDF's default) is taken as no
+limit. The limits are read from the Pinocchio model (``lowerPositionLimit``/``upperPositionLimit``),
 which holds the URDF's values, also after joints are locked. The limits a motion crosses:
 :mod:`dcji_pin.motion.limit_violations`.
 """

@@ -11,11 +11,12 @@ so that A G = 0 and S G = I. Differentiating N(q) G(q) u = [0; u] at fixed u giv
     ∂(G(q)u)/∂q = −N(q)⁻¹ ∂(N(q) v)/∂q |_{v = G(q)u},
 
 whose right-hand side is a combination of the rows' frame-velocity derivatives: exact, no
-finite differences. The rows of A and S are one :class:`~dcji_pin.robot.wheel_constraints.VelocityRows`
-stack, so one Pinocchio pass (the frames' Jacobians) gives N. The derivative itself is
-formed, for all stages of a rollout at once, by :class:`~dcji_pin.motion.tape.StageTape`.
-Derivatives with respect to q are taken in the tangent space (nv columns); all joints being
-abelian (see :mod:`dcji_pin.robot.model`), they equal derivatives in the named coordinates.
+finite differences. The rows of A and S are one
+:class:`~dcji_pin.robot.wheel_constraints.VelocityRows` stack, so one Pinocchio pass (the frames'
+Jacobians) gives N. The derivative itself is formed, for all stages of a rollout at once, by
+:class:`~dcji_pin.motion.tape.StageTape`. Derivatives with respect to q are taken in the tangent
+space (nv columns); all joints being abelian (see :mod:`dcji_pin.robot.model`), they equal
+derivatives in the named coordinates.
 
 Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with C(q) = ∂k/∂q
 (the output maps: :mod:`dcji_pin.robot.outputs`, re-exported here).

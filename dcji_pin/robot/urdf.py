@@ -9,8 +9,8 @@ origin · (x, y, θ) exactly as Pinocchio's planar joint has it) and the URDF's 
 is dropped (it must be empty: no inertial, visual or collision, no other joint). The
 coordinates are x, y, theta (nq = nv = 3), not Pinocchio's (x, y, cos θ, sin θ) (nq = 4,
 nv = 3). The plane is the xy plane of the joint's origin frame (``<axis>`` absent or
-0 0 1). :attr:`~dcji_pin.robot.model.RobotModel.root_joint` keeps the URDF joint's name. A planar root joint
-named in ``robot.lock_joints`` is locked instead (and dcji-pin's base is added).
+0 0 1). :attr:`~dcji_pin.robot.model.RobotModel.root_joint` keeps the URDF joint's name. A planar
+root joint named in ``robot.lock_joints`` is locked instead (and dcji-pin's base is added).
 
 A ``floating`` root joint (Pinocchio's free-flyer, nq = 7, nv = 6) is refused with
 :class:`~dcji_pin.errors.UnsupportedJoint`: a wheeled robot moves in the ground plane, so

@@ -8,8 +8,8 @@ fixed v, exactly. :class:`VelocityRows` does this bookkeeping for any set of suc
 input matrix S(q) of :mod:`dcji_pin.robot.system` uses it too.
 
 The rows' q-derivatives are formed, for all stages of a rollout at once, by
-:class:`~dcji_pin.motion.tape.StageTape`; :mod:`dcji_pin.studies.reference.derivatives` computes the same
-from Pinocchio's ``getFrameVelocityDerivatives`` for the tests.
+:class:`~dcji_pin.motion.tape.StageTape`; :mod:`dcji_pin.studies.reference.derivatives` computes the
+same from Pinocchio's ``getFrameVelocityDerivatives`` for the tests.
 
 Constraint kinds
 ----------------
@@ -118,7 +118,8 @@ def check_rows(robot: RobotModel, rows, q_ref: np.ndarray) -> None:
 
 
 class VelocityRows:
-    """Rows of the form Σ_k c_k [J_{f_k} v]_{i_k} + e·v (their q-derivatives: :mod:`dcji_pin.motion.tape`).
+    """Rows of the form Σ_k c_k [J_{f_k} v]_{i_k} + e·v (their q-derivatives:
+    :mod:`dcji_pin.motion.tape`).
 
     Args:
         nv: velocity dimension.

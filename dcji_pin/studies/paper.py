@@ -129,7 +129,8 @@ class PaperReport:
             out[f"{inputs}: MP/DC area ratio >= 2"] = mp.area / dc.area >= 2.0
         for c in self.cases:
             p = PAPER_TABLES[(c.inputs, c.inverse)]
-            out[f"{c.inputs} {c.inverse}: length within 1 %"] = abs(c.length / p["length"] - 1) <= 0.01
+            out[f"{c.inputs} {c.inverse}: length within 1 %"] = \
+                abs(c.length / p["length"] - 1) <= 0.01
             out[f"{c.inputs} {c.inverse}: area within 15 %"] = abs(c.area / p["area"] - 1) <= 0.15
             out[f"{c.inputs} {c.inverse}: ‖e‖ < 1e-6"] = c.result.final_error < 1e-6
             out[f"{c.inputs} {c.inverse}: continuous ‖e‖ <= 1e-6"] = (
@@ -139,7 +140,8 @@ class PaperReport:
     def table(self) -> str:
         """The comparison with the paper's Tables 1 and 2, as text."""
         lines = []
-        titles = {"body": "Table 1 - position and orientation control (inputs: body velocities, eq. 43)",
+        titles = {"body": "Table 1 - position and orientation control "
+                          "(inputs: body velocities, eq. 43)",
                   "joint": "Table 2 - joint angle control (inputs: joint velocities, eq. 44)"}
         for inputs in ("body", "joint"):
             lines.append(titles[inputs])
@@ -158,7 +160,9 @@ class PaperReport:
                     lines.append(f"  J#{inverse} {label:17s}{p[key]:11.6f}{ours:12.6f}"
                                  f"{ours / p[key] - 1:+11.2%}{extra}")
             mp, dc = self.cell(inputs, "MP"), self.cell(inputs, "DC")
-            lines.append(f"  MP/DC area ratio: paper {PAPER_TABLES[(inputs, 'MP')]['area'] / PAPER_TABLES[(inputs, 'DC')]['area']:.2f}, "
+            paper_ratio = (PAPER_TABLES[(inputs, 'MP')]['area']
+                           / PAPER_TABLES[(inputs, 'DC')]['area'])
+            lines.append(f"  MP/DC area ratio: paper {paper_ratio:.2f}, "
                          f"dcji-pin {mp.area / dc.area:.2f}")
             lines.append("")
         if self.variants:
@@ -168,7 +172,8 @@ class PaperReport:
             for c in self.variants:
                 p = PAPER_TABLES[(c.inputs, c.inverse)]
                 lines.append(f"  {c.inputs + ' ' + c.inverse + ', ' + c.variant:36s}"
-                             f"{c.length:10.6f}{p['length']:10.6f}{c.length / p['length'] - 1:+9.2%}"
+                             f"{c.length:10.6f}{p['length']:10.6f}"
+                             f"{c.length / p['length'] - 1:+9.2%}"
                              f"{c.area:10.6f}{p['area']:10.6f}{c.area / p['area'] - 1:+9.2%}"
                              f"{c.result.rollouts:10d}")
             lines.append("")
@@ -176,7 +181,8 @@ class PaperReport:
         lines.append(f"Fidelity targets: {sum(checks.values())}/{len(checks)} met"
                      + ("" if all(checks.values()) else "; not met: "
                         + ", ".join(k for k, v in checks.items() if not v)))
-        lines.append(f"Planning time, four cells: {sum(c.result.seconds for c in self.cases):.2f} s "
+        planning = sum(c.result.seconds for c in self.cases)
+        lines.append(f"Planning time, four cells: {planning:.2f} s "
                      f"(RK4, {self.steps} steps per rollout); whole run {self.seconds:.1f} s")
         return "\n".join(lines)
 

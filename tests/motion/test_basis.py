@@ -14,8 +14,8 @@ def gram(basis):
     G = np.zeros((k, k))
     for i in range(k):
         for j in range(k):
-            G[i, j] = quad(lambda t: basis.functions(t)[i] * basis.functions(t)[j], 0, basis.T,
-                           limit=200)[0]
+            G[i, j] = quad(lambda t, i=i, j=j: basis.functions(t)[i] * basis.functions(t)[j],
+                           0, basis.T, limit=200)[0]
     return G
 
 

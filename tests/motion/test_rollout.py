@@ -33,7 +33,7 @@ def test_R_is_the_integral_of_PtFP(rollout):
     sysm, basis, traj = rollout.system, rollout.basis, E.trajectory
     # independent trapezoid on the same nodes, from F(q(t)) of the public API
     vals = np.array([basis.P(t).T @ sysm.F(sysm.robot.q_from_coordinates(c)) @ basis.P(t)
-                     for t, c in zip(traj.t, traj.c)])
+                     for t, c in zip(traj.t, traj.c, strict=True)])
     R_trap = np.trapezoid(vals, traj.t, axis=0)
     assert np.abs(E.R - R_trap).max() <= 2e-3 * np.abs(E.R).max()  # Simpson vs trapezoid
     assert np.all(np.linalg.eigvalsh(E.R) > 0)

@@ -48,7 +48,7 @@ def test_euler_error_decays_like_the_flow(problem):
     assert np.all(np.abs(e / predicted - 1) < 0.05)
     assert res.iterations == len(e) - 1 == res.rollouts - 1
     assert [h.iteration for h in res.history] == list(range(len(e)))
-    assert all(b.time >= a.time for a, b in zip(res.history, res.history[1:]))
+    assert all(b.time >= a.time for a, b in zip(res.history, res.history[1:], strict=False))
 
 
 def test_iteration_limit_keeps_the_history(problem):

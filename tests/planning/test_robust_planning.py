@@ -199,7 +199,7 @@ def test_moore_penrose_certifies_the_paper_joint_cell_by_newton_near_its_flow_li
                                   family="trig", normalized=False, c0=np.zeros(system.nv),
                                   lam0="zero")
     res = plan(problem, PlannerOptions(inverse="mp"))
-    assert [g.steps for g in res.certificate.grids][0] == 100 and res.steps > 100
+    assert res.certificate.grids[0].steps == 100 and res.steps > 100
     assert any("newton on" in e for e in res.events)
     assert not any("replan on" in e for e in res.events)
     assert end_point_error(res) <= 1e-6

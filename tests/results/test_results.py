@@ -13,12 +13,19 @@ import pytest
 
 import dcji_pin
 from dcji_pin.display import plots
-from dcji_pin.planning.planner import PlannerOptions, PlanResult, Problem, plan
-from dcji_pin.results.folder import RESULTS_FILE, TRAJECTORY_FILE, ResultError, _jsonable, load_result, model_reference
 from dcji_pin.display.result_plots import save_plan
+from dcji_pin.display.viewer import ResultError as ViewerResultError
 from dcji_pin.motion.rollout import Rollout
 from dcji_pin.motion.trajectory import Trajectory
-from dcji_pin.display.viewer import ResultError as ViewerResultError
+from dcji_pin.planning.planner import PlannerOptions, PlanResult, Problem, plan
+from dcji_pin.results.folder import (
+    RESULTS_FILE,
+    TRAJECTORY_FILE,
+    ResultError,
+    _jsonable,
+    load_result,
+    model_reference,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 TOL = 1e-8
@@ -150,7 +157,7 @@ def test_a_loaded_result_whose_success_disagrees_with_its_errors_is_refused(save
     folder = tmp_path / "r"
     shutil.copytree(saved, folder)
     edit_json(folder, lambda d: d.update(continuous_error=1.0))    # beyond tol_continuous
-    with pytest.raises(ResultError, match="'continuous_error' is 1.0, but certification"):
+    with pytest.raises(ResultError, match=r"'continuous_error' is 1\.0, but certification"):
         load_result(folder)
     edit_json(folder, lambda d: d["certification"].update(continuous_error=1.0))
     with pytest.raises(ResultError, match="'success' is True, but the saved errors say False"):

@@ -5,8 +5,9 @@ a few seeded random configurations near the model's q0 (named coordinates c, q =
 angles of continuous joints are drawn far beyond ±π) and random inputs u:
 
 * A(q) G(q) = 0 (l, m), S(q) G(q) = I_m, rank G = m;
-* ∂(G(q)u)/∂q (nv, nv) from :func:`dcji_pin.motion.tape.stage` against central differences of G(q(c))u in the
-  named coordinates, q(c ± h e_i) = integrate(q_neutral, c ± h e_i) (the tangent space);
+* ∂(G(q)u)/∂q (nv, nv) from :func:`dcji_pin.motion.tape.stage` against central differences of
+  G(q(c))u in the named coordinates, q(c ± h e_i) = integrate(q_neutral, c ± h e_i) (the
+  tangent space);
 * C(q) = ∂k/∂q (r, nv) against central differences of the output k(q(c));
 * M(q) (nv, nv) symmetric positive definite, F(q) = Gᵀ M G (m, m) symmetric positive definite.
 
@@ -157,7 +158,8 @@ def test_tape_derivative_equals_pinocchios_frame_velocity_derivatives(sys_: Syst
     _, q, u = random_state(sys_, seed)
     D_ref = pinocchio_dGu(sys_, q, u)
     assert np.abs(D_ref).max() > 1e-6
-    np.testing.assert_allclose(stage(sys_, q, u).dGu, D_ref, rtol=0, atol=1e-12 * np.abs(D_ref).max())
+    np.testing.assert_allclose(stage(sys_, q, u).dGu, D_ref, rtol=0,
+                               atol=1e-12 * np.abs(D_ref).max())
 
 
 def test_tape_batch_equals_stage_by_stage(sys_: System):

@@ -14,11 +14,12 @@ frame position), the obstacles (cylinders and prisms on the ground), a ground gr
 scene's scale, a legend tile, and a camera that frames it all from above at an angle. Several
 motions share one scene, each in its own colour.
 
-Modules: :mod:`~dcji_pin.display.viewer.layout` (the scene as numbers), :mod:`~dcji_pin.display.viewer.camera`
-(the view), :mod:`~dcji_pin.display.viewer.scene`
-(drawing it with meshcat and Pinocchio's ``MeshcatVisualizer``), :mod:`~dcji_pin.display.viewer.html`
-(the offline page), :mod:`~dcji_pin.display.viewer.live` (the live server),
-:mod:`~dcji_pin.display.viewer.solids` (the obstacles' solids, and reading them from results.json).
+Modules: :mod:`~dcji_pin.display.viewer.layout` (the scene as numbers),
+:mod:`~dcji_pin.display.viewer.camera` (the view), :mod:`~dcji_pin.display.viewer.scene`
+(drawing it with meshcat and Pinocchio's ``MeshcatVisualizer``),
+:mod:`~dcji_pin.display.viewer.html` (the offline page), :mod:`~dcji_pin.display.viewer.live` (the
+live server), :mod:`~dcji_pin.display.viewer.solids` (the obstacles' solids, and reading them from
+results.json).
 """
 
 from ...errors import ResultError, ViewerError

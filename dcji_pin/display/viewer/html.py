@@ -64,7 +64,8 @@ def page(commands: Sequence[bytes], title: str = "dcji-pin") -> str:
 
 
 def record_scene(lay: Layout, fps: float = 30.0) -> list[bytes]:
-    """The packed meshcat commands that draw ``lay`` (:func:`~dcji_pin.display.viewer.scene.draw_scene`)."""
+    """The packed meshcat commands that draw ``lay``
+    (:func:`~dcji_pin.display.viewer.scene.draw_scene`)."""
     mc = meshcat_modules()
     recorder = CommandRecorder()
     draw_scene(mc.meshcat.Visualizer(window=recorder), lay, fps)

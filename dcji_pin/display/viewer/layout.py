@@ -219,7 +219,8 @@ class Layout:
         legend_yaw: its rotation about z [rad] (text along the screen's x).
         camera: the initial view.
         obstacles: the motions' obstacles, each once (:mod:`~dcji_pin.display.viewer.solids`).
-        obstacle_height: their height h [m] (:func:`~dcji_pin.display.viewer.solids.obstacle_height`).
+        obstacle_height: their height h [m]
+        (:func:`~dcji_pin.display.viewer.solids.obstacle_height`).
     """
 
     motions: list[MotionLayout]

@@ -101,7 +101,8 @@ def _start_server() -> tuple[subprocess.Popen, str, str, io.BufferedRandom]:
     env["PYTHONPATH"] = os.pathsep.join([package_root, *filter(None, [env.get("PYTHONPATH")])])
     stderr = tempfile.TemporaryFile()
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", "from dcji_pin.display.viewer.live import run_server; run_server()"],
+        [sys.executable, "-u", "-c",
+         "from dcji_pin.display.viewer.live import run_server; run_server()"],
         stdout=subprocess.PIPE, stderr=stderr, stdin=subprocess.DEVNULL, env=env,
         start_new_session=True)
     out = b""

@@ -1,4 +1,5 @@
-"""Draw a :class:`~dcji_pin.display.viewer.layout.Layout` into a meshcat visualizer (offline or live).
+"""Draw a :class:`~dcji_pin.display.viewer.layout.Layout` into a meshcat visualizer (offline or
+live).
 
 The robot, its faint copies at the start and the final configuration, and the animation are
 Pinocchio's :class:`pinocchio.visualize.MeshcatVisualizer` on the URDF's visual geometry; the

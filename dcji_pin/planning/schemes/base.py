@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -110,6 +111,39 @@ class Continuation:
         """Rollouts run so far, each weighted by its grid's step count relative to
         ``options.steps`` (a rollout on 400 steps counts 4 when ``steps`` = 100): their cost."""
         return self._work_before + self.rollout.count * self.rollout.steps / self.options.steps
+
+    @contextmanager
+    def leg(self, goal: np.ndarray | None = None,
+            lam0: np.ndarray | None = None) -> Iterator[None]:
+        """Inside the block the schemes drive K to ``goal`` from ``lam0`` (default: the
+        problem's y_d and λ0); after it, to the problem's again."""
+        self.goal = self.problem.goal if goal is None else goal
+        self.lam0 = self.problem.lam0 if lam0 is None else lam0
+        try:
+            yield
+        finally:
+            self.goal, self.lam0 = self.problem.goal, self.problem.lam0
+
+    def keep_start(self, lam0_used: np.ndarray | None) -> None:
+        """Record ``lam0_used`` as the plan's start (the first leg's, after a bent path);
+        None keeps the one recorded."""
+        if lam0_used is not None:
+            self.lam0_used = lam0_used
+
+    @contextmanager
+    def within(self, work: float) -> Iterator[None]:
+        """Inside the block the rollouts may add up to ``work`` (:attr:`work` units) before
+        :meth:`charge` raises RolloutBudget: an alternative's share."""
+        self.budget = (self.work, work)
+        try:
+            yield
+        finally:
+            self.budget = None
+
+    def restart(self, steps: int) -> None:
+        """Start again with the options' inverse (not the damped fallback) on ``steps``."""
+        self.inverse = make_inverse(self.options.inverse, self.options.damping)
+        self.use_grid(steps)
 
     def use_grid(self, steps: int) -> None:
         """Continue on a rollout of ``steps`` RK4 steps."""

@@ -5,9 +5,9 @@ A driftless system ċ = G(q) u with G = N⁻¹ [0; I] is singular where N(q) = [
 (the trident snake with joint inputs: where the lines of its three wheel axles meet in one
 point, about which a rigid turn moves no joint). A constraint step that keeps K(λ) = y_d
 may drive the motion toward such a configuration: near it a little joint motion turns the
-body a lot, which is what keeping a joint limit and the end point at once can ask for. There the RK4 map and the continuous motion part
-ways (the stage's σ guard, ``EnforceOptions.sigma_factor``, rejects such steps and the stage
-then stops).
+body a lot, which is what keeping a joint limit and the end point at once can ask for. There the RK4
+map and the continuous motion part ways (the stage's σ guard, ``EnforceOptions.sigma_factor``,
+rejects such steps and the stage then stops).
 
 :class:`SingularityPenalty` makes the distance from the singular set one more penalty of
 the stage, so that the step slides along it instead of into it:

@@ -1,7 +1,7 @@
 """The constraints of a problem as slacks along a motion, and their penalties as running costs.
 
-Every state or input constraint of a :class:`~dcji_pin.planning.problem.Problem` is a slack s(t) that
-must stay ≥ 0 along the motion, in the constraint's own unit:
+Every state or input constraint of a :class:`~dcji_pin.planning.problem.Problem` is a slack s(t)
+that must stay ≥ 0 along the motion, in the constraint's own unit:
 
 * clearance of a robot disc (:class:`~dcji_pin.obstacles.ClearanceFrame`, centre p(q),
   radius ρ) from an obstacle with signed distance d: s = d(p(q)) − ρ [m];

@@ -8,4 +8,5 @@ ROW_FIELDS = (
     "steps", "length", "area_signed", "area_lobes", "energy", "rollouts", "iterations",
     "seconds", "task_seconds", "lam", "worker",
 )
-"""The columns of a row, in table order (their Parquet types: :data:`dcji_pin.studies.sweep.store.SCHEMA`)."""
+"""The columns of a row, in table order (their Parquet types:
+:data:`dcji_pin.studies.sweep.store.SCHEMA`)."""
