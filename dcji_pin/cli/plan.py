@@ -36,7 +36,6 @@ from ..motion.limit_violations import format_violations
 from ..obstacles import Circle, Polygon
 from ..planning.options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
 from ..planning.planner import IterationRecord, PlannerOptions, Problem, plan
-from ..planning.state_constraints import check_feasible
 from ..planning.state_constraints import report as state_report
 from ..results.folder import check_output_folder
 from ..robot.system import load
@@ -372,7 +371,6 @@ def run(args: argparse.Namespace) -> int:
         print(_progress_line(rec), file=sys.stderr, flush=True)
 
     try:
-        check_feasible(problem)  # an infeasible problem fails before planning
         result = plan(problem, options, None if args.quiet else progress)
     except (PlanningError, NonholonomicSystemError) as exc:
         print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)

@@ -20,43 +20,17 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from ..display import viewer
 from ..errors import ResultError
 from ..motion.trajectory import Trajectory
-from ..results.folder import read_results_json
 from ..results.io import atomic_write_text
+from ..results.reader import ViewTarget, read_result, read_results_json, read_targets
 from ..robot.system import System, load
 
 __all__ = ["ViewTarget", "read_result", "read_targets", "register", "run"]
-
-
-@dataclass(frozen=True)
-class ViewTarget:
-    """What a result folder asks to show.
-
-    Attributes:
-        model: the model file path or bundled name, as resolved.
-        trajectory: the trajectory CSV.
-        case: the case name (paper results), or None (plan results).
-        goal: y_d as results.json records it (plan: ``goal``; paper: ``problem.goal``), or
-            None.
-        folder: the result folder.
-        inverse: the Jacobian inverse a plan result names ("dc", "mp", ...), or None.
-        obstacles: the obstacles results.json lists under "obstacles" (none if absent).
-    """
-
-    model: str
-    trajectory: Path
-    case: str | None
-    goal: tuple[float, ...] | None = None
-    folder: Path | None = None
-    inverse: str | None = None
-    obstacles: tuple = ()
 
 
 def _fps(text: str) -> float:
@@ -90,82 +64,6 @@ def register(subparsers) -> None:
     p.add_argument("--open", action="store_true",
                    help="open the live viewer in the default web browser")
     p.set_defaults(func=run)
-
-
-def _string_field(entry: dict, key: str, where: str, path: Path) -> str:
-    value = entry.get(key)
-    if not isinstance(value, str) or not value:
-        raise ResultError(path, f"{where}'{key}' must be a non-empty string, got {value!r}")
-    return value
-
-
-def _resolve_model(model: str, folder: Path) -> str:
-    given = Path(model)
-    if not given.is_absolute() and (folder / given).is_file():
-        return str(folder / given)
-    return model
-
-
-def _goal(value, path: Path, where: str) -> tuple[float, ...] | None:
-    if value is None:
-        return None
-    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and
-                                              not isinstance(v, bool) for v in value):
-        raise ResultError(path, f"'{where}' must be a list of numbers, got {value!r}")
-    return tuple(float(v) for v in value)
-
-
-def read_targets(folder: str | os.PathLike, cases: list[str] | None = None) -> list[ViewTarget]:
-    """Read ``DIR/results.json`` and say which models and trajectories to show.
-
-    Args:
-        folder: the result folder.
-        cases: the cases of a paper result (default: its first case); must be None or empty
-            for a plan result.
-
-    Raises:
-        ResultError: DIR or results.json is missing, not JSON, has neither layout, a case is
-            unknown (the message lists the valid ones) or a CSV is missing.
-    """
-    folder, path, data = read_results_json(folder)
-    if "cases" in data:
-        entries = data["cases"]
-        if not isinstance(entries, list) or not entries or \
-                not all(isinstance(c, dict) for c in entries):
-            raise ResultError(path, "'cases' must be a non-empty list of objects")
-        names = [_string_field(c, "name", f"cases[{i}].", path) for i, c in enumerate(entries)]
-        for case in cases or []:
-            if case not in names:
-                raise ResultError(path, f"no case '{case}'; valid cases: {', '.join(names)}")
-        problem = data.get("problem")
-        goal = _goal(problem.get("goal") if isinstance(problem, dict) else None, path,
-                     "problem.goal")
-        picked = [(names.index(c), c) for c in dict.fromkeys(cases)] if cases \
-            else [(0, names[0])]
-        chosen = [(entries[i], f"cases[{i}].", name, goal) for i, name in picked]
-    elif "model" in data or "trajectory" in data:
-        if cases:
-            raise ResultError(path, f"--case {cases[0]}: this is a plan result, it has no cases")
-        chosen = [(data, "", None, _goal(data.get("goal"), path, "goal"))]
-    else:
-        raise ResultError(path, "neither a plan result ('model', 'trajectory') nor a paper "
-                                "result ('cases')")
-    inverse = data.get("inverse") if isinstance(data.get("inverse"), str) and \
-        "cases" not in data else None
-    obstacles = viewer.read_obstacles(data, path)  # ResultError on a malformed list
-    targets = []
-    for entry, where, name, goal in chosen:
-        model = _resolve_model(_string_field(entry, "model", where, path), folder)
-        trajectory = folder / _string_field(entry, "trajectory", where, path)
-        if not trajectory.is_file():
-            raise ResultError(trajectory, f"no such trajectory file (named by {path})")
-        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse, obstacles))
-    return targets
-
-
-def read_result(folder: str | os.PathLike, case: str | None = None) -> ViewTarget:
-    """The one target of ``DIR`` (:func:`read_targets` with at most one case)."""
-    return read_targets(folder, [case] if case is not None else None)[0]
 
 
 def _read_trajectory(target: ViewTarget, coordinate_names: list[str],

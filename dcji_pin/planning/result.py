@@ -28,9 +28,6 @@ if TYPE_CHECKING:
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "PlanResult"]
 
-RESULTS_NAME = "results.json"
-"""The file a result folder keeps :meth:`PlanResult.to_dict` in."""
-
 FORMAT = "dcji-pin plan result"
 """The ``format`` field of a plan's results.json."""
 FORMAT_VERSION = 3
@@ -186,8 +183,8 @@ class PlanResult:
         return np.array([h.error for h in self.history])
 
     @classmethod
-    def from_dict(cls, data: dict, trajectory: Trajectory, system=None,
-                  path: str | Path = RESULTS_NAME, folder: str | Path | None = None) -> PlanResult:
+    def from_dict(cls, data: dict, trajectory: Trajectory, system=None, *, path: str | Path,
+                  folder: str | Path | None = None) -> PlanResult:
         """The plan that :meth:`to_dict` recorded as ``data``, rebuilt.
 
         The problem is rebuilt on the recorded model (or on ``system``): its goal, T, basis,
@@ -200,7 +197,8 @@ class PlanResult:
             trajectory: the plan's motion (trajectory.csv).
             system: the system to plan on (default: :func:`dcji_pin.load` of ``data["model"]``,
                 a bundled name or a path, relative paths first tried against ``folder``).
-            path: the file ``data`` came from (for the errors).
+            path: the file ``data`` came from (for the errors; a result folder's
+                :data:`~dcji_pin.results.reader.RESULTS_FILE`).
             folder: the result folder (to find a model file saved beside it).
 
         Raises:

@@ -50,6 +50,7 @@ from ..motion.trajectory import Trajectory
 from ..planning.problem import model_reference
 from ..planning.result import FORMAT, PlanResult
 from .io import atomic_directory, atomic_write_text
+from .reader import RESULTS_FILE, TRAJECTORY_FILE, read_results_json
 
 __all__ = [
     "FORMAT",
@@ -62,8 +63,6 @@ __all__ = [
     "save_result",
 ]
 
-RESULTS_FILE = "results.json"
-TRAJECTORY_FILE = "trajectory.csv"
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -149,30 +148,6 @@ def save_result(result: PlanResult, out_dir: str | os.PathLike, model: str | Non
 
 
 # ----------------------------------------------------------------------------- loading
-def read_results_json(folder: str | os.PathLike) -> tuple[Path, Path, dict]:
-    """Read ``folder/results.json``: returns (folder, its path, the JSON object).
-
-    Raises:
-        ResultError: the folder or the file is missing, unreadable, not JSON, or not an object.
-    """
-    folder = Path(folder).expanduser().resolve()
-    if not folder.is_dir():
-        raise ResultError(folder, "no such result folder")
-    path = folder / RESULTS_FILE
-    if not path.is_file():
-        raise ResultError(path, "no such file (a result folder holds results.json)")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ResultError(path, f"not valid JSON: {exc.msg} (line {exc.lineno}, "
-                                f"column {exc.colno})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ResultError(path, f"cannot be read: {exc}") from None
-    if not isinstance(data, dict):
-        raise ResultError(path, f"must hold a JSON object, got {type(data).__name__}")
-    return folder, path, data
-
-
 def load_result(folder: str | os.PathLike, system=None) -> PlanResult:
     """Read a result folder written by :func:`save_plan` back as the
     :class:`~dcji_pin.planning.result.PlanResult` it saved (:meth:`PlanResult.from_dict

@@ -19,12 +19,11 @@ means no obstacles, so older result folders still load.
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from ...errors import DcjiError, ResultError
+from ...results.reader import read_obstacles
 
 __all__ = ["OBSTACLE_COLOR", "OBSTACLE_OPACITY", "draw_obstacles", "footprint", "obstacle_height",
            "prism", "read_obstacles"]
@@ -81,33 +80,6 @@ def prism(vertices, height: float) -> tuple[np.ndarray, np.ndarray]:
         sides += [bottom[i], bottom[j], top[j], top[i]]
         faces.append(np.array([[base, base + 1, base + 2], [base, base + 2, base + 3]]))
     return np.vstack([top, bottom, np.array(sides)]), np.vstack(faces)
-
-
-def read_obstacles(data: Mapping, path: str | os.PathLike = "results.json") -> tuple:
-    """The obstacles a ``results.json`` records under ``"obstacles"`` (none if absent).
-
-    Each entry is an obstacle's dict form (``{"type": "circle", "center": [x, y], "radius":
-    r}``, ``{"type": "polygon", "vertices": [[x, y], ...]}``), read with
-    :func:`dcji_pin.obstacles.obstacle_from_dict`.
-
-    Raises:
-        ResultError: "obstacles" is not a list, or an entry is not a valid obstacle (the
-            message gives its index and why).
-    """
-    from ...obstacles import obstacle_from_dict
-
-    entries = data.get("obstacles", [])
-    if entries is None:
-        return ()
-    if not isinstance(entries, list):
-        raise ResultError(path, f"'obstacles' must be a list of obstacles, got {entries!r}")
-    out = []
-    for i, entry in enumerate(entries):
-        try:
-            out.append(obstacle_from_dict(entry))
-        except DcjiError as exc:
-            raise ResultError(path, f"obstacles[{i}]: {exc}") from None
-    return tuple(out)
 
 
 def unique(obstacles: Sequence) -> tuple:
