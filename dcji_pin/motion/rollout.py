@@ -45,13 +45,8 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_STEPS", "Endogenous", "NodeStages", "Rollout"]
 
 DEFAULT_STEPS = 100
-"""RK4 steps of a rollout unless asked otherwise (the planner's and ``dcji-pin paper``'s default).
-
-Chosen from the step-count table of ``benchmarks/bench_steps.py`` (docs, "Performance"): at 100
-steps the length and area of three of the four paper cells' flow limits (measured on the accurate
-motion) are within 5e-6 relative of 400 steps; the joint-MP cell's are within 2e-4, and its end
-point misses by ~2e-4 on the continuous system, so the certification refines its grid.
-"""
+"""RK4 steps of a rollout unless asked otherwise (the planner's and ``dcji-pin paper``'s default;
+the reason: docs, "Design")."""
 
 
 @dataclass

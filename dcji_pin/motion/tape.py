@@ -133,7 +133,7 @@ class StageTape:
 
     Rows written in Python (:class:`~dcji_pin.robot.wheel_constraints.PfaffianRows`) are added in
     the loop (their ``A(q)``) and in :meth:`finish` (their ``dAv(q, v)``, stage by stage); a
-    system without them runs the same code as before (one empty-tuple test per stage).
+    system without them pays one empty-tuple test per stage.
 
     A singular N raises :class:`SingularInputError` (or :class:`ConstraintRankError` when
     rank A changed): in the loop when LU breaks down, else from :meth:`finish` for the first

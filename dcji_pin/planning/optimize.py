@@ -25,7 +25,7 @@ accepted step:
   three rollouts an iteration.
 * ``"gauss-newton"``: as ``sqp-feasible`` with H = 2 R(λ) at every iterate (the Hessian of
   λᵀRλ at fixed R: it leaves out how R moves with λ).
-* ``"flow"``: explicit Euler steps of the null-space flow of the issue,
+* ``"flow"``: explicit Euler steps of the null-space flow
   λ' = −J# e − (I − J# J) W⁻¹ ∇φ with the DC metric W = R and J# = W⁻¹Jᵀ(J W⁻¹ Jᵀ)⁻¹, of a
   fixed step γ = ``flow_step`` (halved when φ does not drop), each corrected onto tol. With
   W = R it is the Gauss–Newton step scaled: that step is the flow's Euler step of γ = ½.

@@ -48,11 +48,8 @@ class PlannerOptions:
         ds_max: ``homotopy``: largest step.
         corrector_tol: ``homotopy``: accept a step when the predicted point's residual
             ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
-        order: ``homotopy``: highest Adams order. The defaults (order 3, ds0 = ds_max = 1/30,
-            corrector_tol = 1e-2) come from the benchmark (``benchmarks/bench_schemes.py``):
-            along the joint-input flow ∂f/∂λ has eigenvalues up to ≈ 8, where order ≥ 4 with longer
-            steps loses stability; 30 steps of order 3 reach the flow's limit to ~1e-5 in
-            path length in all four paper cells with ≤ 40 rollouts.
+        order: ``homotopy``: highest Adams order, 1 to 6 (the defaults' reasons: docs,
+            "Design").
         pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
             step). Off by default; it helps on stiff flows, where k taken at the predicted
             point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).

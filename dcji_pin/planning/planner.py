@@ -96,9 +96,7 @@ def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
 
     y_m = y0 + ½ (y_d − y0) + ‖y_d − y0‖ ξ_k, ξ_k ~ U(−1, 1)^r from
     ``numpy.random.default_rng([seed, k])``: the midpoint, moved by up to the whole distance
-    in each output component (reproducible). The scale was chosen on seeded joint-input
-    trident snake goals that fail on the straight path: half the distance recovered 2 of 5,
-    the whole distance 4 of 5.
+    in each output component (reproducible; the scale's reason: docs, "Design").
     """
     xi = np.random.default_rng([seed, k]).uniform(-1.0, 1.0, goal.size)
     return y0 + 0.5 * (goal - y0) + float(np.linalg.norm(goal - y0)) * xi

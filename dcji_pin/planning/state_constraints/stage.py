@@ -86,7 +86,7 @@ class EnforceOptions:
 
     Attributes:
         method: "imbalanced" (extra outputs, damped constraint rows) or "nullspace".
-        rows: "imbalanced": one extra output z = Σ_i z_i ("sum", the issue's ż = Σ φ) or
+        rows: "imbalanced": one extra output z = Σ_i z_i ("sum", ż = Σ φ) or
             one per constraint ("each").
         factor: the penalties ask for factor · σ of slack (σ: the margin), the test for σ.
         overshoot: ω_max, the largest multiple of the constraint part of a step (the step's
