@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from .basis import Basis
 from .errors import ProblemError
+from .kernel import CompiledRollout, compiled_system
 from .system import System
 from .tape import StageTape
 from .trajectory import Trajectory
@@ -163,6 +164,8 @@ class Rollout:
         basis: the control basis (its m must equal system.m).
         c0: initial named coordinates (nv,); q0 = robot.q_from_coordinates(c0).
         steps: RK4 steps on [0, T].
+        kernel: ``"auto"`` (the compiled kernel when it can run the system), ``"compiled"`` or
+            ``"python"`` (the reference path); see :mod:`dcji_pin.kernel`.
 
     Attributes:
         count: how many rollouts were run (for the planners' bookkeeping).
@@ -171,7 +174,7 @@ class Rollout:
     """
 
     def __init__(self, system: System, basis: Basis, c0: np.ndarray,
-                 steps: int = DEFAULT_STEPS):
+                 steps: int = DEFAULT_STEPS, kernel: str | None = "auto"):
         if basis.m != system.m:
             raise ProblemError("basis", basis.m, f"the basis has {basis.m} inputs, the system "
                                                  f"{system.m}")
@@ -213,6 +216,10 @@ class Rollout:
             self._q_of = _identity  # prismatic and revolute joints only: q(c) = c exactly
         else:
             self._q_of = partial(pin.integrate, robot.model, robot.q_neutral)  # q(c), (nq,)
+        compiled = compiled_system(system, kernel)
+        self._compiled = (None if compiled is None
+                          else CompiledRollout(compiled, self.steps, k * basis.m))
+        self._last_compiled = False
 
     @property
     def s(self) -> int:
@@ -222,7 +229,12 @@ class Rollout:
     @property
     def tape(self) -> StageTape:
         """The stages of the last rollout (q, v, N = [A; S] at each; overwritten by the next)."""
-        return self._tape
+        return self._compiled.tape if self._last_compiled else self._tape
+
+    @property
+    def compiled(self) -> bool:
+        """Whether this rollout runs on the compiled kernel (:mod:`dcji_pin.kernel`)."""
+        return self._compiled is not None
 
     def _check_lam(self, lam) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
@@ -268,6 +280,14 @@ class Rollout:
         Lam = lam.reshape(m, k)
         U_node = self._f_node @ Lam.T  # (N+1, m)
         U_mid = self._f_mid @ Lam.T  # (N, m)
+        if self._compiled is not None:
+            E = self._compiled.evaluate(self, lam, U_node, U_mid, jacobian, metric, trajectory,
+                                        sensitivities)
+            if E is not None:  # else a stage failed: the Python path runs it and raises
+                self.count += 1
+                self._last_compiled = True
+                return E
+        self._last_compiled = False
         tape = self._tape
         tape.reset()
         stage = tape.velocity

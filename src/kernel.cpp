@@ -1,0 +1,444 @@
+// The rollout's inner loop in C++ on Pinocchio: the compiled path of dcji_pin.rollout.
+//
+// One Kernel holds a pinocchio::Model rebuilt from the Python model's arrays (joints, their
+// placements, axes and inertias: dcji_pin.kernel hands them over) and the rows N = [A; S] of a
+// System as a fixed combination of frame-Jacobian components (constraints.VelocityRows), with
+// the bilinear tables of tape.StageTape for d(N v)/dq. Kernel.run is one RK4 rollout:
+//
+//   stage (q, u):  computeJointJacobians, the frames' Jacobians J_f (6, nv), NS = comb J + const,
+//                  N = [W A_raw; S] (W = U_l^T by SVD when the rows are redundant),
+//                  LU of N: v = N^-1 [0; u], N^-1, the 1-norm condition check,
+//                  d(Gu)/dq = -N^-1 W d(N v)/dq (the cross and turn products of StageTape),
+//   step:          c_{n+1} = c_n + h/6 (k1 + 2 k2 + 2 k3 + k4), the discrete variational
+//                  equation d_i = D_i (Xi + a_i h d_{i-1}) + G_i P(t_i), Xi_{n+1} = Xi_n + h/6 (...).
+//
+// Kernel.metric forms R = sum_n w_n F_n (x) f_n f_n^T, F = G^T M G, with M by CRBA (or given).
+// Every failure (a singular or ill-conditioned N, a change of rank, a diverging motion) is a
+// status code: the Python reference path then runs the same rollout and raises its error.
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+namespace nb = nanobind;
+namespace pin = pinocchio;
+
+using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using MapR = Eigen::Map<RowMat>;
+using CMapR = Eigen::Map<const RowMat>;
+using Vec = Eigen::VectorXd;
+using MapV = Eigen::Map<Vec>;
+using CMapV = Eigen::Map<const Vec>;
+using In = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
+using Out = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
+
+// The joints the kernel builds: the abelian ones of dcji_pin.model (one dof; a continuous joint
+// has nq = 2). A collection of 12 types, not Pinocchio's 25, keeps the variant's visitors (and
+// the compilation) small.
+template<typename _Scalar, int _Options>
+struct AbelianJointsTpl {
+  typedef _Scalar Scalar;
+  static constexpr int Options = _Options;
+  typedef pin::JointModelRevoluteTpl<Scalar, Options, 0> JointModelRX;
+  typedef pin::JointModelRevoluteTpl<Scalar, Options, 1> JointModelRY;
+  typedef pin::JointModelRevoluteTpl<Scalar, Options, 2> JointModelRZ;
+  typedef pin::JointModelRevoluteUnalignedTpl<Scalar, Options> JointModelRevoluteUnaligned;
+  typedef pin::JointModelRevoluteUnboundedTpl<Scalar, Options, 0> JointModelRUBX;
+  typedef pin::JointModelRevoluteUnboundedTpl<Scalar, Options, 1> JointModelRUBY;
+  typedef pin::JointModelRevoluteUnboundedTpl<Scalar, Options, 2> JointModelRUBZ;
+  typedef pin::JointModelRevoluteUnboundedUnalignedTpl<Scalar, Options>
+    JointModelRevoluteUnboundedUnaligned;
+  typedef pin::JointModelPrismaticTpl<Scalar, Options, 0> JointModelPX;
+  typedef pin::JointModelPrismaticTpl<Scalar, Options, 1> JointModelPY;
+  typedef pin::JointModelPrismaticTpl<Scalar, Options, 2> JointModelPZ;
+  typedef pin::JointModelPrismaticUnalignedTpl<Scalar, Options> JointModelPrismaticUnaligned;
+  // Pinocchio's Model and Data look for mimic joints in every collection
+  typedef pin::JointModelMimicTpl<Scalar, Options, AbelianJointsTpl> JointModelMimic;
+  typedef pin::JointDataMimicTpl<Scalar, Options, AbelianJointsTpl> JointDataMimic;
+  typedef boost::variant<JointModelRX, JointModelRY, JointModelRZ, JointModelRevoluteUnaligned,
+                         JointModelRUBX, JointModelRUBY, JointModelRUBZ,
+                         JointModelRevoluteUnboundedUnaligned, JointModelPX, JointModelPY,
+                         JointModelPZ, JointModelPrismaticUnaligned,
+                         boost::recursive_wrapper<JointModelMimic>>
+    JointModelVariant;
+  typedef boost::variant<
+    pin::JointDataRevoluteTpl<Scalar, Options, 0>, pin::JointDataRevoluteTpl<Scalar, Options, 1>,
+    pin::JointDataRevoluteTpl<Scalar, Options, 2>,
+    pin::JointDataRevoluteUnalignedTpl<Scalar, Options>,
+    pin::JointDataRevoluteUnboundedTpl<Scalar, Options, 0>,
+    pin::JointDataRevoluteUnboundedTpl<Scalar, Options, 1>,
+    pin::JointDataRevoluteUnboundedTpl<Scalar, Options, 2>,
+    pin::JointDataRevoluteUnboundedUnalignedTpl<Scalar, Options>,
+    pin::JointDataPrismaticTpl<Scalar, Options, 0>, pin::JointDataPrismaticTpl<Scalar, Options, 1>,
+    pin::JointDataPrismaticTpl<Scalar, Options, 2>,
+    pin::JointDataPrismaticUnalignedTpl<Scalar, Options>, boost::recursive_wrapper<JointDataMimic>>
+    JointDataVariant;
+};
+using Joints = AbelianJointsTpl<double, 0>;
+using Model = pin::ModelTpl<double, 0, AbelianJointsTpl>;
+using Data = pin::DataTpl<double, 0, AbelianJointsTpl>;
+using JointModel = pin::JointModelTpl<double, 0, AbelianJointsTpl>;
+using Inertia = pin::InertiaTpl<double, 0>;
+using SE3 = pin::SE3Tpl<double, 0>;
+
+// sparse rows: out.row(r) += coef * x.row(a) (.* y.row(b))
+struct Term {
+  int r, a, b;
+  double coef;
+};
+
+enum Status { OK = 0, DIVERGED = 1, SINGULAR = 2, ILL_CONDITIONED = 3, RANK_CHANGED = 4 };
+
+static SE3 se3_of(const double *T) {  // a 4 x 4 row-major homogeneous matrix
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) R(i, j) = T[4 * i + j];
+    p(i) = T[4 * i + 3];
+  }
+  return SE3(R, p);
+}
+
+static JointModel joint_of(const std::string &kind, const Eigen::Vector3d &axis) {
+  if (kind == "JointModelRX") return Joints::JointModelRX();
+  if (kind == "JointModelRY") return Joints::JointModelRY();
+  if (kind == "JointModelRZ") return Joints::JointModelRZ();
+  if (kind == "JointModelPX") return Joints::JointModelPX();
+  if (kind == "JointModelPY") return Joints::JointModelPY();
+  if (kind == "JointModelPZ") return Joints::JointModelPZ();
+  if (kind == "JointModelRUBX") return Joints::JointModelRUBX();
+  if (kind == "JointModelRUBY") return Joints::JointModelRUBY();
+  if (kind == "JointModelRUBZ") return Joints::JointModelRUBZ();
+  if (kind == "JointModelRevoluteUnaligned") return Joints::JointModelRevoluteUnaligned(axis);
+  if (kind == "JointModelPrismaticUnaligned") return Joints::JointModelPrismaticUnaligned(axis);
+  if (kind == "JointModelRevoluteUnboundedUnaligned")
+    return Joints::JointModelRevoluteUnboundedUnaligned(axis);
+  throw std::invalid_argument("the compiled kernel has no joint of type " + kind);
+}
+
+static double norm1(const Eigen::MatrixXd &A) {  // max column sum
+  return A.cwiseAbs().colwise().sum().maxCoeff();
+}
+
+struct Kernel {
+  Model model;
+  Data data;
+  int nq, nv, m, l, l_raw, n_rows, n_keys;
+  std::vector<pin::JointIndex> key_joint;
+  std::vector<SE3> key_place;
+  std::vector<Term> comb_terms, cross_terms, turn_terms;
+  std::vector<pin::ReferenceFrame> key_ref;
+  RowMat comb, cnst, Qc, Qt, support;
+  std::vector<int> ca, cb, ta, tb;
+  bool has_const, redundant, identity_q;
+  Vec q_neutral;
+  double rank_rtol, cond_max;
+  // work space
+  RowMat Js, NS, JM, Mv, dNS, dN;
+  Vec nu;
+  Eigen::MatrixXd Nm, Ninv, W, Id, D[4], B[4];
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J6;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd;
+  Vec rhs, v, q, c, cs, k[4];
+  Eigen::MatrixXd Xi, Xt, d[4], Xacc;
+
+  // joints: kind, parent, placement (4 x 4), axis (3), inertia (mass, lever (3), I (3 x 3));
+  // keys: joint, placement (4 x 4), reference (0 LOCAL, 1 LOCAL_WORLD_ALIGNED) of each frame
+  Kernel(std::vector<std::string> kinds, std::vector<int> parents, In placements, In axes,
+         In mass, In lever, In rot_inertia, In armature, In q_neutral_, bool identity_q_,
+         std::vector<int> key_joints, In key_placements, std::vector<int> key_refs, In comb_,
+         In cnst_, int l_, bool redundant_, std::vector<int> ca_, std::vector<int> cb_, In Qc_,
+         std::vector<int> ta_, std::vector<int> tb_, In Qt_, In support_, double rank_rtol_,
+         double cond_max_) {
+    const size_t nj = kinds.size();
+    for (size_t j = 0; j < nj; ++j) {
+      Eigen::Vector3d axis(axes.data()[3 * j], axes.data()[3 * j + 1], axes.data()[3 * j + 2]);
+      pin::JointIndex id = model.addJoint(pin::JointIndex(parents[j]), joint_of(kinds[j], axis),
+                                          se3_of(placements.data() + 16 * j),
+                                          "joint_" + std::to_string(j + 1));
+      Eigen::Vector3d c_(lever.data()[3 * j], lever.data()[3 * j + 1], lever.data()[3 * j + 2]);
+      Eigen::Matrix3d I;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) I(a, b) = rot_inertia.data()[9 * j + 3 * a + b];
+      model.inertias[id] = Inertia(mass.data()[j], c_, I);
+    }
+    nq = model.nq;
+    nv = model.nv;
+    if (int(armature.shape(0)) != nv || int(q_neutral_.shape(0)) != nq)
+      throw std::invalid_argument("the model's sizes differ from the arrays handed over");
+    model.armature = CMapV(armature.data(), nv);
+    data = Data(model);
+    q_neutral = CMapV(q_neutral_.data(), nq);
+    identity_q = identity_q_;
+    n_keys = int(key_joints.size());
+    for (int i = 0; i < n_keys; ++i) {
+      key_joint.push_back(pin::JointIndex(key_joints[i]));
+      key_place.push_back(se3_of(key_placements.data() + 16 * i));
+      key_ref.push_back(key_refs[i] == 0 ? pin::LOCAL : pin::LOCAL_WORLD_ALIGNED);
+    }
+    n_rows = int(comb_.shape(0));
+    comb = CMapR(comb_.data(), n_rows, 6 * n_keys);
+    cnst = CMapR(cnst_.data(), n_rows, nv);
+    has_const = cnst.cwiseAbs().maxCoeff() > 0.0;
+    l = l_;
+    m = nv - l;
+    l_raw = n_rows - m;
+    redundant = redundant_;
+    ca = ca_;
+    cb = cb_;
+    ta = ta_;
+    tb = tb_;
+    Qc = CMapR(Qc_.data(), n_rows, int(ca.size()));
+    Qt = CMapR(Qt_.data(), n_rows, int(ta.size()));
+    support = CMapR(support_.data(), nv, nv);
+    rank_rtol = rank_rtol_;
+    cond_max = cond_max_;
+    Js = RowMat::Zero(6 * n_keys, nv);
+    NS = RowMat::Zero(n_rows, nv);
+    JM = RowMat::Zero(6 * n_keys, nv);
+    Mv = RowMat::Zero(nv, nv);
+    nu = Vec::Zero(Qt.cols());
+    for (int r = 0; r < n_rows; ++r) {
+      for (int p = 0; p < comb.cols(); ++p)
+        if (comb(r, p) != 0.0) comb_terms.push_back({r, p, 0, comb(r, p)});
+      for (int p = 0; p < Qc.cols(); ++p)
+        if (Qc(r, p) != 0.0) cross_terms.push_back({r, ca[p], cb[p], Qc(r, p)});
+      for (int p = 0; p < Qt.cols(); ++p)
+        if (Qt(r, p) != 0.0) turn_terms.push_back({r, p, tb[p], Qt(r, p)});
+    }
+    dNS = RowMat::Zero(n_rows, nv);
+    dN = RowMat::Zero(nv, nv);
+    Nm = Eigen::MatrixXd::Zero(nv, nv);
+    Ninv = Eigen::MatrixXd::Zero(nv, nv);
+    W = Eigen::MatrixXd::Zero(nv, n_rows);
+    if (redundant) W.bottomRightCorner(m, m).setIdentity();
+    Id = Eigen::MatrixXd::Identity(nv, nv);
+    J6 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
+    lu = Eigen::PartialPivLU<Eigen::MatrixXd>(nv);
+    svd = Eigen::JacobiSVD<Eigen::MatrixXd>(l_raw, nv, Eigen::ComputeThinU);
+    rhs = Vec::Zero(nv);
+    v = Vec::Zero(nv);
+    q = Vec::Zero(nq);
+    c = Vec::Zero(nv);
+    cs = Vec::Zero(nv);
+    for (auto &ki : k) ki = Vec::Zero(nv);
+  }
+
+  void q_of(const Vec &cc, Vec &out) {
+    if (identity_q)
+      out = cc;
+    else
+      pin::integrate(model, q_neutral, cc, out);
+  }
+
+  // One stage at q (nq), u (m): v, N, N^-1 and, with derivatives, D = d(Gu)/dq.
+  int stage(const Vec &qq, const double *u, bool derivatives) {
+    pin::computeJointJacobians(model, data, qq);
+    for (int i = 0; i < n_keys; ++i) {
+      J6.setZero();
+      pin::getFrameJacobian(model, data, key_joint[i], key_place[i], key_ref[i], J6);
+      Js.middleRows(6 * i, 6) = J6;
+    }
+    if (has_const)
+      NS = cnst;
+    else
+      NS.setZero();
+    for (const Term &t : comb_terms) NS.row(t.r) += t.coef * Js.row(t.a);
+    if (!NS.allFinite()) return DIVERGED;
+    if (redundant) {
+      svd.compute(NS.topRows(l_raw), Eigen::ComputeThinU);
+      const Vec &sigma = svd.singularValues();
+      const double tol = rank_rtol * std::max(sigma(0), 1.0);
+      if (l == 0 || !(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol))
+        return RANK_CHANGED;
+      W.topLeftCorner(l, l_raw) = svd.matrixU().leftCols(l).transpose();
+      Nm.noalias() = W.lazyProduct(NS);
+    } else {
+      Nm = NS;
+    }
+    lu.compute(Nm);
+    if ((lu.matrixLU().diagonal().array() == 0.0).any()) return SINGULAR;
+    rhs.head(l).setZero();
+    rhs.tail(m) = CMapV(u, m);
+    v.noalias() = lu.solve(rhs);
+    Ninv.noalias() = lu.solve(Id);
+    const double cond = norm1(Nm) * norm1(Ninv);
+    if (!(cond <= cond_max)) return std::isfinite(cond) ? ILL_CONDITIONED : DIVERGED;
+    if (derivatives) {
+      // d(J_f v)/dq_k = (J_f M_v)_k x_m (J_f)_k, M_v[i, k] = support[i, k] v_i
+      Mv.noalias() = v.asDiagonal() * support;
+      JM.noalias() = Js.lazyProduct(Mv);
+      dNS.setZero();
+      for (const Term &t : cross_terms)
+        dNS.row(t.r) += t.coef * JM.row(t.a).cwiseProduct(Js.row(t.b));
+      for (int p = 0; p < int(ta.size()); ++p) nu(p) = Js.row(ta[p]).dot(v);
+      for (const Term &t : turn_terms) dNS.row(t.r) += (t.coef * nu(t.a)) * Js.row(t.b);
+      if (redundant)
+        dN.noalias() = W.lazyProduct(dNS);
+      else
+        dN = dNS;
+    }
+    return OK;
+  }
+
+  // One rollout. Records at stage i: Q[i] (nq), V[i] (nv), N[i] (nv, nv), G[i] (nv, m),
+  // D[i] (nv, nv) with jacobian; C (N+1, nv) the nodes; Xi (N+1, nv, s) with sensitivities,
+  // else (1, nv, s) the end; qT (nq), cT (nv); info = (speed_max, stages recorded).
+  int run(In c0, In U_node, In U_mid, In f_stage, double h, int N, bool jacobian, bool last,
+          bool sensitivities, Out Q, Out V, Out Nrec, Out G, Out Drec, Out C, Out XiOut,
+          Out qT, Out cT, Out info) {
+    const int k_ = int(f_stage.shape(2)), s = m * k_;
+    const double hh = 0.5 * h, h6 = h / 6.0;
+    const double *un = U_node.data(), *um = U_mid.data(), *fs = f_stage.data();
+    c = CMapV(c0.data(), nv);
+    if (jacobian) {
+      Xi = Eigen::MatrixXd::Zero(nv, s);
+      for (int i = 0; i < 4; ++i) {
+        D[i].resize(nv, nv);
+        B[i].resize(nv, s);
+        d[i].resize(nv, s);
+      }
+      Xt.resize(nv, s);
+      if (sensitivities) MapR(XiOut.data(), nv, s).setZero();
+    }
+    double speed = 0.0;
+    int n_rec = 0;
+    static const double a[4] = {0.0, 0.5, 0.5, 1.0};
+    auto record = [&](int i, int which, const double *u) -> int {
+      int st = stage(q, u, jacobian);
+      if (st != OK) return st;
+      MapV(Q.data() + size_t(i) * nq, nq) = q;
+      MapV(V.data() + size_t(i) * nv, nv) = v;
+      MapR(Nrec.data() + size_t(i) * nv * nv, nv, nv) = Nm;
+      MapR(G.data() + size_t(i) * nv * m, nv, m) = Ninv.rightCols(m);
+      if (jacobian) {
+        MapR(Drec.data() + size_t(i) * nv * nv, nv, nv).noalias() = -Ninv.lazyProduct(dN);
+        if (which >= 0) D[which] = MapR(Drec.data() + size_t(i) * nv * nv, nv, nv);
+      }
+      speed = std::max(speed, v.norm());
+      n_rec = i + 1;
+      return OK;
+    };
+    for (int n = 0; n < N; ++n) {
+      MapR(C.data() + size_t(n) * nv, 1, nv) = c.transpose();
+      const double *us[4] = {un + size_t(n) * m, um + size_t(n) * m, um + size_t(n) * m,
+                             un + size_t(n + 1) * m};
+      for (int i = 0; i < 4; ++i) {
+        if (i == 0)
+          cs = c;
+        else
+          cs = c + (i == 3 ? h : hh) * k[i - 1];
+        q_of(cs, q);
+        int st = record(4 * n + i, i, us[i]);
+        if (st != OK) return st;
+        k[i] = v;
+      }
+      c = c + h6 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3]);
+      if (!c.allFinite()) return DIVERGED;
+      if (jacobian) {
+        for (int i = 0; i < 4; ++i) {
+          MapR Gi(G.data() + size_t(4 * n + i) * nv * m, nv, m);
+          const double *f = fs + (size_t(n) * 4 + i) * k_;
+          for (int j = 0; j < m; ++j)
+            for (int kk = 0; kk < k_; ++kk) B[i].col(j * k_ + kk) = Gi.col(j) * f[kk];
+          if (i == 0) {
+            d[0].noalias() = D[0].lazyProduct(Xi);
+          } else {
+            Xt = Xi + (a[i] * h) * d[i - 1];
+            d[i].noalias() = D[i].lazyProduct(Xt);
+          }
+          d[i] += B[i];
+        }
+        Xi += h6 * (d[0] + 2.0 * d[1] + 2.0 * d[2] + d[3]);
+        if (sensitivities) MapR(XiOut.data() + size_t(n + 1) * nv * s, nv, s) = Xi;
+      }
+    }
+    MapR(C.data() + size_t(N) * nv, 1, nv) = c.transpose();
+    q_of(c, q);
+    MapV(qT.data(), nq) = q;
+    MapV(cT.data(), nv) = c;
+    if (last) {
+      int st = record(4 * N, -1, un + size_t(N) * m);
+      if (st != OK) return st;
+    }
+    if (jacobian && !sensitivities) MapR(XiOut.data(), nv, s) = Xi;
+    info.data()[0] = speed;
+    info.data()[1] = double(n_rec);
+    return OK;
+  }
+
+  // M(q) by CRBA at every row of Q (n, nq), both triangles: (n, nv, nv).
+  void inertia(In Q, Out M) {
+    const size_t n = Q.shape(0);
+    for (size_t i = 0; i < n; ++i) {
+      pin::crba(model, data, CMapV(Q.data() + i * nq, nq));
+      data.M.triangularView<Eigen::StrictlyLower>() =
+          data.M.transpose().triangularView<Eigen::StrictlyLower>();
+      MapR(M.data() + i * nv * nv, nv, nv) = data.M;
+    }
+  }
+
+  // R = sum_n w_n F_n (x) f_n f_n^T (s, s), F_n = G_n^T M_n G_n, symmetrised; G (n, nv, m) at
+  // the nodes, M (n, nv, nv), f (n, k), w (n).
+  void metric(In G, In M, In f, In w, Out R) {
+    const size_t n = G.shape(0);
+    const int k_ = int(f.shape(1)), s = m * k_;
+    MapR Rm(R.data(), s, s);
+    Rm.setZero();
+    Eigen::MatrixXd F(m, m), ff(k_, k_), MG(nv, m);
+    for (size_t i = 0; i < n; ++i) {
+      CMapR Gi(G.data() + i * nv * m, nv, m);
+      CMapR Mi(M.data() + i * nv * nv, nv, nv);
+      MG.noalias() = Mi.lazyProduct(Gi);
+      F.noalias() = Gi.transpose().lazyProduct(MG);
+      CMapV fi(f.data() + i * k_, k_);
+      ff.noalias() = (w.data()[i] * fi) * fi.transpose();
+      for (int p = 0; p < m; ++p)
+        for (int r = 0; r < m; ++r) Rm.block(p * k_, r * k_, k_, k_) += F(p, r) * ff;
+    }
+    RowMat sym = 0.5 * (Rm + Rm.transpose());
+    Rm = sym;
+  }
+
+  // v = G(q(c)) u (nv) for the continuous integration: the status of the stage.
+  int velocity(In c_, In u, Out out) {
+    cs = CMapV(c_.data(), nv);
+    q_of(cs, q);
+    int st = stage(q, u.data(), false);
+    if (st == ILL_CONDITIONED) st = OK;  // as the Python velocity: only exact singularity
+    if (st == OK) MapV(out.data(), nv) = v;
+    return st;
+  }
+};
+
+NB_MODULE(_dcji_pin_kernel, mod) {
+  mod.doc() = "dcji-pin's compiled rollout on Pinocchio (see dcji_pin.kernel)";
+  mod.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  nb::class_<Kernel>(mod, "Kernel")
+      .def(nb::init<std::vector<std::string>, std::vector<int>, In, In, In, In, In, In, In, bool,
+                    std::vector<int>, In, std::vector<int>, In, In, int, bool, std::vector<int>,
+                    std::vector<int>, In, std::vector<int>, std::vector<int>, In, In, double,
+                    double>())
+      .def_ro("nq", &Kernel::nq)
+      .def_ro("nv", &Kernel::nv)
+      .def("run", &Kernel::run)
+      .def("inertia", &Kernel::inertia)
+      .def("metric", &Kernel::metric)
+      .def("velocity", &Kernel::velocity);
+}
