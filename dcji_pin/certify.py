@@ -129,7 +129,8 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
     while True:
         steps = ctx.rollout.steps
         try:
-            motion = integrate(p.system, p.basis, p.c0, lam, rtol=rtol, atol=atol)
+            motion = integrate(p.system, p.basis, p.c0, lam, rtol=rtol, atol=atol,
+                               kernel=opt.kernel)
         except IntegrationError as exc:
             raise IntegrationError(exc.error, opt.tol_continuous, steps,
                                    str(exc).split(" (")[0], ctx.partial()) from None

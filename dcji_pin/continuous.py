@@ -27,6 +27,7 @@ from scipy.integrate import solve_ivp
 
 from .basis import Basis
 from .errors import IntegrationError
+from .kernel import velocity_function
 from .system import System
 from .tape import StageTape
 from .trajectory import Trajectory
@@ -97,7 +98,8 @@ def _q_of(system: System):
 
 def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
               rtol: float = RTOL, atol: float = ATOL,
-              max_evaluations: int = MAX_EVALUATIONS) -> ContinuousMotion:
+              max_evaluations: int = MAX_EVALUATIONS, kernel: str | None = "auto"
+              ) -> ContinuousMotion:
     """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853.
 
     Args:
@@ -109,6 +111,8 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
             defaults the end point is accurate to ~1e-10 on the shipped models, far below the
             planner's default ``tol_continuous`` = 1e-6).
         max_evaluations: the evaluation budget (:data:`MAX_EVALUATIONS`).
+        kernel: where v = G(q) u is evaluated (:mod:`dcji_pin.kernel`: "auto", "compiled",
+            "python"); the integrator is scipy's either way.
 
     Raises:
         IntegrationError: the integrator failed (its step fell below the machine's
@@ -122,6 +126,7 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
     q_of = _q_of(system)
     tape = StageTape(system, 1)  # v = G(q)u by one LU of N(q), as a rollout's stage
     velocity, functions = tape.velocity, basis.functions
+    compiled = velocity_function(system, kernel)  # v = G(q(c)) u in C++, or None
 
     count = [0]
 
@@ -129,6 +134,8 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         count[0] += 1
         if count[0] > max_evaluations:
             raise _Budget
+        if compiled is not None:
+            return compiled(c, functions(t) @ Lam.T)
         tape.n = 0
         return velocity(q_of(c), functions(t) @ Lam.T)
 

@@ -275,3 +275,31 @@ class CompiledRollout:
                                       tape._D[nodes].copy() if jacobian else None, M)
         return Endogenous(lam.copy(), K, J, R, traj, self.c_T.copy(), float(self.info[0]),
                           Xi_nodes, at_nodes)
+
+
+def velocity_function(system: System, kernel: str | None = "auto"):
+    """``velocity(c (nv,), u (m,)) -> v = G(q(c)) u (nv,)`` on the compiled kernel, for the
+    continuous integration (:mod:`dcji_pin.continuous`), or None for the Python path.
+
+    As the Python stage: a motion whose rows are not finite gives NaN; a singular stage is
+    run again in Python, which raises.
+    """
+    compiled = compiled_system(system, kernel)
+    if compiled is None:
+        return None
+    ext, nv = compiled.ext, system.nv
+    tape = StageTape(system, 1)
+    robot = system.robot
+    identity = robot.nq == robot.nv and not np.any(robot.q_neutral)
+
+    def velocity(c: np.ndarray, u: np.ndarray) -> np.ndarray:
+        v = np.empty(nv)
+        status = ext.velocity(c, u, v)
+        if status == 0:
+            return v
+        if status == 1:
+            return np.full(nv, np.nan)
+        tape.n = 0  # the Python stage raises its error
+        return tape.velocity(c if identity else robot.q_from_coordinates(c), u)
+
+    return velocity

@@ -10,6 +10,7 @@ import numpy as np
 from .errors import ProblemError
 from .functional import RunningCost
 from .inverses import make_inverse
+from .kernel import KERNELS
 from .rollout import DEFAULT_STEPS
 
 __all__ = ["OBJECTIVES", "OPTIMIZE_STARTS", "REFINE", "SCHEMES", "PlannerOptions",
@@ -120,6 +121,10 @@ class PlannerOptions:
             None (default): ⌈steps / 4⌉, at least twice the basis functions per input,
             even (:func:`dcji_pin.stages.coarse_steps`); 0: everything on ``steps``. After a
             typed failure on the coarse grid the one-grid way runs (an event says so).
+        kernel: which rollout runs (:mod:`dcji_pin.kernel`): "auto" (the compiled kernel
+            when it can run the system, else the Python path; ``DCJI_PIN_KERNEL=python``
+            picks Python), "compiled" (an error when it cannot) or "python" (the reference
+            path). The two agree to rounding.
     """
 
     inverse: str = "dc"
@@ -157,6 +162,7 @@ class PlannerOptions:
     optimize: str | RunningCost | None = None
     optimize_start: str = "plan"
     coarse_steps: int | None = None
+    kernel: str = "auto"
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -177,6 +183,8 @@ class PlannerOptions:
                               or not (isinstance(n, (int, np.integer)) and n >= 0)):
             raise ProblemError("coarse_steps", self.coarse_steps,
                                "must be None (the default grid) or an integer >= 0 (0: none)")
+        if self.kernel not in KERNELS:
+            raise ProblemError("kernel", self.kernel, f"must be one of {', '.join(KERNELS)}")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",

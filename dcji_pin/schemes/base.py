@@ -81,7 +81,8 @@ class Continuation:
     def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
         self.problem = problem
         self.options = options
-        self.rollout = Rollout(problem.system, problem.basis, problem.c0, options.steps)
+        self.rollout = Rollout(problem.system, problem.basis, problem.c0, options.steps,
+                               options.kernel)
         self._rollouts_before = 0
         self._work_before = 0.0
         self.inverse: JacobianInverse = make_inverse(options.inverse, options.damping)
@@ -114,7 +115,7 @@ class Continuation:
         self._rollouts_before += self.rollout.count
         self._best = (math.inf, 0)
         p = self.problem
-        self.rollout = Rollout(p.system, p.basis, p.c0, steps)
+        self.rollout = Rollout(p.system, p.basis, p.c0, steps, self.options.kernel)
 
     def charge(self) -> None:
         """Before a rollout: RolloutBudget when the rollouts have reached the plan's
