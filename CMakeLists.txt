@@ -4,7 +4,7 @@
 # module links no Pinocchio library). The package's Python files and its robot files
 # (urdf/ -> dcji_pin/urdf, models/ -> dcji_pin/models) are installed here too.
 cmake_minimum_required(VERSION 3.18...3.31)
-project(dcji_pin_kernel LANGUAGES CXX)
+project(dcji_pin_kernel LANGUAGES NONE)
 
 option(DCJI_PIN_BUILD_KERNEL "Build the compiled rollout (else the wheel is Python only)" ON)
 
@@ -15,7 +15,22 @@ if(NOT DCJI_PIN_BUILD_KERNEL)
   return()
 endif()
 
-find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+# Without a C++ compiler or Python's headers the package installs without the kernel: the
+# rollout then runs in Python (dcji_pin.kernel says so in one line).
+include(CheckLanguage)
+check_language(CXX)
+if(NOT CMAKE_CXX_COMPILER)
+  message(WARNING "dcji-pin: no C++ compiler found, installing without the compiled kernel "
+                  "(install g++ and reinstall for the fast rollout)")
+  return()
+endif()
+enable_language(CXX)
+find_package(Python 3.10 COMPONENTS Interpreter Development.Module)
+if(NOT Python_Development.Module_FOUND)
+  message(WARNING "dcji-pin: Python's C headers (Python.h) not found, installing without the "
+                  "compiled kernel (install python3-dev and reinstall for the fast rollout)")
+  return()
+endif()
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
   OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT COMMAND_ERROR_IS_FATAL ANY)

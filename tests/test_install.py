@@ -1,7 +1,9 @@
 """The wheel holds the whole package and its robot files, and works outside the checkout.
 
 The source tree is copied to a temporary folder (so that the build leaves nothing in the
-checkout) and built into a wheel offline (no index, no build isolation, no dependencies).
+checkout) and built into a wheel offline (no index, no build isolation, no dependencies) by
+scikit-build-core, without the compiled kernel (``DCJI_PIN_BUILD_KERNEL=OFF``: the package's
+files are the same; CI's step 5 builds the whole wheel).
 Its file list is compared with the source tree: every module of ``dcji_pin/``, every URDF
 file and every model file. The wheel is then unpacked and a fresh interpreter with only that
 folder added to its path loads a bundled model from there. (CI also installs the wheel with
@@ -40,12 +42,11 @@ print(json.dumps({
 
 
 def _wheel_builder_missing() -> str | None:
-    """Why setuptools cannot build a wheel here (None when it can)."""
-    if importlib.util.find_spec("setuptools") is None:
-        return "setuptools is not installed"
-    if (importlib.util.find_spec("setuptools.command.bdist_wheel") is None
-            and importlib.util.find_spec("wheel") is None):
-        return "setuptools < 70.1 without the 'wheel' package cannot build a wheel"
+    """Why scikit-build-core cannot build a wheel here (None when it can)."""
+    if importlib.util.find_spec("scikit_build_core") is None:
+        return "scikit-build-core is not installed"
+    if shutil.which("cmake") is None and importlib.util.find_spec("cmake") is None:
+        return "CMake is not installed"
     return None
 
 
@@ -59,14 +60,16 @@ def wheel(tmp_path_factory) -> tuple[Path, Path]:
     """(the source copy, the wheel built from it)."""
     missing = _wheel_builder_missing()
     if missing:
-        pytest.fail(f"{missing}: the test environment needs setuptools>=70.1 "
-                    f"(pip install 'setuptools>=70.1')")
+        pytest.fail(f"{missing}: the test environment needs the `test` extra's "
+                    f"scikit-build-core and cmake (pip install '.[test]')")
     tmp = tmp_path_factory.mktemp("wheel")
     src = tmp / "src"
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*IGNORE))
     pip = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-         "--no-index", "--disable-pip-version-check", "-q", "-w", str(tmp / "dist"), str(src)],
+         "--no-index", "--disable-pip-version-check", "-q",
+         "--config-settings=cmake.define.DCJI_PIN_BUILD_KERNEL=OFF", "-w", str(tmp / "dist"),
+         str(src)],
         capture_output=True, text=True, timeout=180)
     assert pip.returncode == 0, pip.stdout + pip.stderr
     (whl,) = (tmp / "dist").glob("dcji_pin-*.whl")

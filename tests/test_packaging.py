@@ -1,18 +1,27 @@
-"""The wheel ships every subpackage: pyproject's package list against the source tree."""
+"""The wheel ships every subpackage and the robot files: pyproject's and CMakeLists' lists."""
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_every_subpackage_is_listed_in_pyproject():
-    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    listed = set(config["packages"])
-    on_disk = {".".join(p.parent.relative_to(ROOT).parts)
-               for p in (ROOT / "dcji_pin").rglob("__init__.py")}
-    assert on_disk <= listed, f"not in pyproject's packages: {sorted(on_disk - listed)}"
-    for name, folder in config["package-dir"].items():
-        assert name in listed and (ROOT / folder).is_dir(), (name, folder)
+def test_the_whole_package_and_the_robot_folders_are_installed():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert config["build-system"]["build-backend"] == "scikit_build_core.build"
+    assert config["tool"]["scikit-build"]["wheel"]["packages"] == ["dcji_pin"]  # all of it
+    cmake = (ROOT / "CMakeLists.txt").read_text()
+    for folder in ("urdf", "models"):
+        assert (ROOT / folder).is_dir()
+        assert re.search(rf"install\(DIRECTORY {folder}/ DESTINATION dcji_pin/{folder}\b",
+                         cmake), folder
+
+
+def test_the_kernel_source_is_in_the_sdist():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    excluded = set(config["tool"]["scikit-build"]["sdist"]["exclude"])
+    assert not excluded & {"src", "CMakeLists.txt", "urdf", "models", "dcji_pin"}
+    assert "src/kernel.cpp" in (ROOT / "CMakeLists.txt").read_text()
