@@ -26,6 +26,7 @@ nav:
   - Sweeps: sweep.md
   - Design: design.md
   - Performance: performance.md
+  - The compiled rollout: kernel.md
   - Development: development.md
   - API:
       - api/index.md

@@ -9,6 +9,9 @@
   calls) against what the tape forms for all stages at once after the loop (G and ∂(Gu)/∂q),
   and the closed forms' stage; M(q) per node by CRBA and in closed form.
 * Scaling of one rollout with s (harmonics), the step count and the robot.
+* The compiled kernel (:mod:`dcji_pin.kernel`, C++ on Pinocchio) against the Python path, on
+  every robot, timed side by side: per stage and per rollout. Targets: ≤ 1.5 µs per stage on
+  the trident snake, ≤ 3 µs on TIAGo, a rollout ≥ 8× faster than the Python path.
 
     python -m benchmarks.bench_rollout [--quick] [--markdown out.md] [--json out.json]
 """
@@ -25,9 +28,11 @@ import numpy as np
 import pinocchio as pin
 
 from benchmarks._runner import (
+    CELLS,
     ROOT,
     Study,
     Table,
+    best_of,
     e,
     interleaved,
     main_for,
@@ -37,8 +42,9 @@ from benchmarks._runner import (
     seeded_lam,
     system,
 )
+from dcji_pin import kernel
 from dcji_pin.paper import MODELS
-from dcji_pin.planner import Problem
+from dcji_pin.planner import PlannerOptions, Problem, plan
 from dcji_pin.reference.trident_snake import paper_v_indices
 from dcji_pin.rollout import DEFAULT_STEPS, Rollout
 from dcji_pin.system import System
@@ -49,6 +55,31 @@ from trident_closed_form import ClosedFormRollout, M_corrected_batch, stage43, s
 
 TARGET_RATIO = 1.0
 """Generic rollout / closed-form rollout."""
+TARGET_KERNEL_US = {"trident_snake_body": 1.5, "trident_snake_joint": 1.5, "tiago": 3.0}
+"""The compiled kernel's µs per stage (one rollout with K, J, R over its 4N + 1 stages)."""
+TARGET_KERNEL_SPEEDUP = 8.0
+"""Python rollout / compiled rollout (K, J, R), every robot."""
+TARGET_PAPER_SPEEDUP = 5.0
+"""``dcji-pin paper``'s four cells: Python path / compiled kernel (summed planning time)."""
+
+
+def paper_cells_both_ways(repeats: int) -> list[dict]:
+    """The four cells of ``dcji-pin paper`` planned on the compiled kernel and on the Python
+    path, cell by cell side by side (best of ``repeats``): seconds, rollouts, length."""
+    out = []
+    for inputs, inverse in CELLS:
+        problem = paper_problem(inputs)
+        rec = {"cell": f"{inputs} {inverse}"}
+        for k in ("compiled", "python"):
+            t, res = best_of(lambda k=k: plan(problem, PlannerOptions(inverse=inverse.lower(),
+                                                                      kernel=k)), repeats)
+            rec[k] = {"seconds": t, "rollouts": res.rollouts,
+                      "length": res.metrics.get("length", float("nan")),
+                      "steps": res.steps, "continuous_error": res.continuous_error}
+        rec["speedup"] = rec["python"]["seconds"] / rec["compiled"]["seconds"]
+        rec["length_diff"] = abs(rec["compiled"]["length"] - rec["python"]["length"])
+        out.append(rec)
+    return out
 
 
 def _pinocchio_only(sysm: System, q: np.ndarray):
@@ -85,7 +116,7 @@ def closed_form(inputs: str, steps: int, repeats: int, number: int) -> tuple[dic
     """Generic against closed-form rollout, and per-stage costs, for one input choice."""
     problem = paper_problem(inputs)
     sysm = problem.system
-    generic = Rollout(sysm, problem.basis, problem.c0, steps)
+    generic = Rollout(sysm, problem.basis, problem.c0, steps, kernel="python")
     closed = ClosedFormRollout(inputs, problem.basis, np.zeros(6), steps)
     lam = seeded_lam(generic.s)
     E = generic.evaluate(lam, trajectory=True)
@@ -117,14 +148,23 @@ def closed_form(inputs: str, steps: int, repeats: int, number: int) -> tuple[dic
 
 
 def rollout_seconds(problem: Problem, steps: int, repeats: int, lam=None) -> dict:
-    """Min seconds of one rollout with K, J, R and with K only (side by side)."""
-    ro = Rollout(problem.system, problem.basis, problem.c0, steps)
+    """Min seconds of one rollout with K, J, R and with K only, on the Python path and on the
+    compiled kernel when it is built (side by side)."""
+    ro = Rollout(problem.system, problem.basis, problem.c0, steps, kernel="python")
     lam = problem.lam0 + seeded_lam(ro.s, scale=0.1) if lam is None else lam
-    full, k_only = interleaved([lambda: ro.evaluate(lam, metric=ro.metric_resolved),
-                                lambda: ro.evaluate(lam, jacobian=False, metric=False)],
-                               repeats)
+    fns = [lambda: ro.evaluate(lam, metric=ro.metric_resolved),
+           lambda: ro.evaluate(lam, jacobian=False, metric=False)]
+    if kernel.available():
+        kr = Rollout(problem.system, problem.basis, problem.c0, steps, kernel="compiled")
+        fns += [lambda: kr.evaluate(lam, metric=kr.metric_resolved),
+                lambda: kr.evaluate(lam, jacobian=False, metric=False)]
+    times = interleaved(fns, repeats) + [float("nan")] * (4 - len(fns))
+    full, k_only, k_full, k_k_only = times
     return {"steps": steps, "s": ro.s, "seconds": full, "seconds_K_only": k_only,
-            "us_per_stage": 1e6 * full / (4 * steps)}
+            "us_per_stage": 1e6 * full / (4 * steps), "seconds_kernel": k_full,
+            "seconds_kernel_K_only": k_k_only,
+            "us_per_stage_kernel": 1e6 * k_full / (4 * steps + 1),
+            "kernel_speedup": full / k_full}
 
 
 def scaling(harmonics, step_counts, robots, steps: int, repeats: int) -> dict:
@@ -144,7 +184,7 @@ def scaling(harmonics, step_counts, robots, steps: int, repeats: int) -> dict:
         p = Problem.from_system(s)
         rec = {"robot": name, "nq": s.nq, "nv": s.nv, "m": s.m, "frames": len(s.rows.keys),
                **rollout_seconds(p, steps, repeats)}
-        ro = Rollout(s, p.basis, p.c0, steps)
+        ro = Rollout(s, p.basis, p.c0, steps, kernel="python")
         u = np.random.default_rng(5).standard_normal(s.m)
         rec.update(stage_costs(s, ro, p.lam0 + seeded_lam(ro.s, scale=0.1), s.q0(), u, 500))
         by_robot.append(rec)
@@ -212,6 +252,52 @@ def run(quick: bool) -> Study:
                       ms(r["seconds"]), ms(r["seconds_K_only"]), f"{r['us_per_stage']:.1f}",
                       f"{r['us_stage_loop']:.1f}", f"{r['us_finish_per_stage']:.2f}"]
                      for r in sc["robots"]]))
+    kr = sc["robots"]
+    if kernel.available():
+        us_met = all(r["us_per_stage_kernel"] <= TARGET_KERNEL_US[r["robot"]]
+                     for r in kr if r["robot"] in TARGET_KERNEL_US)
+        speed_met = all(r["kernel_speedup"] >= TARGET_KERNEL_SPEEDUP for r in kr)
+        study.add("### The compiled kernel",
+                  f"The same rollouts (each model file's default problem, {steps} steps, K, J, "
+                  f"R) on the compiled kernel (`src/kernel.cpp`: C++ on Pinocchio's C++ API, "
+                  f"bound with nanobind; `dcji_pin.kernel`) and on the Python path, timed "
+                  f"interleaved; µs per stage = one rollout over its 4N + 1 stages (the RK4 "
+                  f"stages, ∂(Gu)/∂q, Ξ, M by CRBA and R included):",
+                  Table(["robot", "Python K, J, R [ms]", "kernel K, J, R [ms]",
+                         "kernel K only [ms]", "kernel µs per stage", "Python / kernel"],
+                        [[r["robot"], ms(r["seconds"]), ms(r["seconds_kernel"]),
+                          ms(r["seconds_kernel_K_only"]), f"{r['us_per_stage_kernel']:.2f}",
+                          f"{r['kernel_speedup']:.1f}"] for r in kr]),
+                  study.target("kernel ≤ 1.5 µs per stage on the trident snake, ≤ 3 µs on "
+                               "TIAGo", us_met,
+                               ", ".join(f"{r['robot']} {r['us_per_stage_kernel']:.2f} µs"
+                                         for r in kr if r["robot"] in TARGET_KERNEL_US)),
+                  study.target("a kernel rollout ≥ 8× faster than the Python path, every "
+                               "robot", speed_met,
+                               ", ".join(f"{r['kernel_speedup']:.1f}×" for r in kr)))
+        progress("rollout: the paper's cells on both paths")
+        cells = paper_cells_both_ways(1 if quick else 3)
+        total = [sum(c[k]["seconds"] for c in cells) for k in ("python", "compiled")]
+        same = all(c["compiled"]["rollouts"] == c["python"]["rollouts"]
+                   and c["length_diff"] <= 1e-10 for c in cells)
+        study.add("`dcji-pin paper`'s four cells (default options, certified), planned on both "
+                  f"paths cell by cell, best of {1 if quick else 3}:",
+                  Table(["cell", "Python [s]", "kernel [s]", "Python / kernel",
+                         "rollouts Python / kernel", "final steps", "length [m]",
+                         "length diff"],
+                        [[c["cell"], f"{c['python']['seconds']:.3f}",
+                          f"{c['compiled']['seconds']:.3f}", f"{c['speedup']:.1f}",
+                          f"{c['python']['rollouts']} / {c['compiled']['rollouts']}",
+                          c["compiled"]["steps"], f"{c['compiled']['length']:.9f}",
+                          e(c["length_diff"])] for c in cells]),
+                  study.target("`dcji-pin paper`'s four cells ≥ 5× faster on the kernel, "
+                               "identical rollouts, lengths within 1e-10",
+                               total[0] / total[1] >= TARGET_PAPER_SPEEDUP and same,
+                               f"{total[0] / total[1]:.1f}× ({total[0]:.2f} s against "
+                               f"{total[1]:.2f} s); rollouts "
+                               f"{'identical' if same else 'differ'}; largest length diff "
+                               f"{e(max(c['length_diff'] for c in cells))}"))
+        study.records["paper_cells"] = cells
     study.records.update(steps=steps, rollout_cost=recs, stage_cost=stages,
                          target={"ratio_max": TARGET_RATIO, "ratio_worst": worst["ratio"],
                                  "met": met}, scaling=sc)

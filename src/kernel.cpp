@@ -15,6 +15,7 @@
 // Kernel.metric forms R = sum_n w_n F_n (x) f_n f_n^T, F = G^T M G, with M by CRBA (or given).
 // Every failure (a singular or ill-conditioned N, a change of rank, a diverging motion) is a
 // status code: the Python reference path then runs the same rollout and raises its error.
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -135,6 +136,41 @@ static double norm1(const Eigen::MatrixXd &A) {  // max column sum
   return A.cwiseAbs().colwise().sum().maxCoeff();
 }
 
+// [v, N^-1] = N^-1 [b, I] by Gaussian elimination with partial pivoting (LAPACK's dgesv
+// algorithm, unblocked: the matrices are small): false when a pivot is exactly zero.
+static bool solve_inverse(const Eigen::MatrixXd &N, const Vec &b, Eigen::MatrixXd &LU,
+                          Eigen::MatrixXd &X) {
+  const int n = int(N.rows());
+  LU = N;
+  X.col(0) = b;
+  X.rightCols(n).setIdentity();
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    double best = std::abs(LU(k, k));
+    for (int i = k + 1; i < n; ++i)
+      if (std::abs(LU(i, k)) > best) best = std::abs(LU(p = i, k));
+    if (best == 0.0) return false;
+    if (p != k) {
+      LU.row(p).swap(LU.row(k));
+      X.row(p).swap(X.row(k));
+    }
+    const double inv = 1.0 / LU(k, k);
+    for (int i = k + 1; i < n; ++i) {
+      const double f = LU(i, k) * inv;
+      LU(i, k) = f;
+      if (f != 0.0) {
+        LU.row(i).tail(n - k - 1) -= f * LU.row(k).tail(n - k - 1);
+        X.row(i) -= f * X.row(k);
+      }
+    }
+  }
+  for (int k = n - 1; k >= 0; --k) {  // back substitution, all right-hand sides at once
+    X.row(k).noalias() -= LU.row(k).tail(n - k - 1) * X.bottomRows(n - k - 1);
+    X.row(k) /= LU(k, k);
+  }
+  return true;
+}
+
 struct Kernel {
   Model model;
   Data data;
@@ -144,7 +180,7 @@ struct Kernel {
   std::vector<Term> comb_terms, cross_terms, turn_terms;
   std::vector<pin::ReferenceFrame> key_ref;
   RowMat comb, cnst, Qc, Qt, support;
-  std::vector<int> ca, cb, ta, tb;
+  std::vector<int> ca, cb, ta, tb, cross_rows;
   bool has_const, redundant, identity_q;
   Vec q_neutral;
   double rank_rtol, cond_max;
@@ -153,7 +189,7 @@ struct Kernel {
   Vec nu;
   Eigen::MatrixXd Nm, Ninv, W, Id, D[4], B[4];
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6;
-  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  Eigen::MatrixXd LU, X;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd;
   Vec rhs, v, q, c, cs, k[4];
   Eigen::MatrixXd Xi, Xt, d[4], Xacc;
@@ -213,6 +249,9 @@ struct Kernel {
     NS = RowMat::Zero(n_rows, nv);
     JM = RowMat::Zero(6 * n_keys, nv);
     Mv = RowMat::Zero(nv, nv);
+    for (int a : ca)  // the rows of J M_v the cross products use
+      if (std::find(cross_rows.begin(), cross_rows.end(), a) == cross_rows.end())
+        cross_rows.push_back(a);
     nu = Vec::Zero(Qt.cols());
     for (int r = 0; r < n_rows; ++r) {
       for (int p = 0; p < comb.cols(); ++p)
@@ -230,7 +269,8 @@ struct Kernel {
     if (redundant) W.bottomRightCorner(m, m).setIdentity();
     Id = Eigen::MatrixXd::Identity(nv, nv);
     J6 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
-    lu = Eigen::PartialPivLU<Eigen::MatrixXd>(nv);
+    LU = Eigen::MatrixXd::Zero(nv, nv);
+    X = Eigen::MatrixXd::Zero(nv, nv + 1);
     svd = Eigen::JacobiSVD<Eigen::MatrixXd>(l_raw, nv, Eigen::ComputeThinU);
     rhs = Vec::Zero(nv);
     v = Vec::Zero(nv);
@@ -272,18 +312,17 @@ struct Kernel {
     } else {
       Nm = NS;
     }
-    lu.compute(Nm);
-    if ((lu.matrixLU().diagonal().array() == 0.0).any()) return SINGULAR;
     rhs.head(l).setZero();
     rhs.tail(m) = CMapV(u, m);
-    v.noalias() = lu.solve(rhs);
-    Ninv.noalias() = lu.solve(Id);
+    if (!solve_inverse(Nm, rhs, LU, X)) return SINGULAR;
+    v = X.col(0);
+    Ninv = X.rightCols(nv);
     const double cond = norm1(Nm) * norm1(Ninv);
     if (!(cond <= cond_max)) return std::isfinite(cond) ? ILL_CONDITIONED : DIVERGED;
     if (derivatives) {
       // d(J_f v)/dq_k = (J_f M_v)_k x_m (J_f)_k, M_v[i, k] = support[i, k] v_i
       Mv.noalias() = v.asDiagonal() * support;
-      JM.noalias() = Js.lazyProduct(Mv);
+      for (int a : cross_rows) JM.row(a).noalias() = Js.row(a) * Mv;
       dNS.setZero();
       for (const Term &t : cross_terms)
         dNS.row(t.r) += t.coef * JM.row(t.a).cwiseProduct(Js.row(t.b));

@@ -25,9 +25,9 @@ from dcji_pin import errors
 from dcji_pin.rollout import DEFAULT_STEPS
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDIES = ("certified", "robustness", "schemes", "steps", "rollout")
+STUDIES = ("certified", "robustness", "schemes", "steps", "rollout", "peer")
 TITLES = ("## Certified end point", "## Robustness", "## Schemes", "## The step count",
-          "## One rollout")
+          "## One rollout", "## Against Crocoddyl")
 
 
 @pytest.fixture(scope="module")
@@ -261,6 +261,24 @@ def test_rollout_cost_agreement_and_scaling(bench):
         assert r["us_per_stage"] == pytest.approx(1e6 * r["seconds"] / (4 * r["steps"]))
     robots = {r["robot"]: r for r in sc["robots"]}
     assert robots["diff_drive"]["nq"] == 7 and robots["diff_drive"]["nv"] == 5
+
+
+def test_the_kernel_rows_and_the_peer_agree_with_their_records(bench):
+    *_, studies = bench
+    for r in studies["rollout"]["scaling"]["robots"]:
+        assert r["kernel_speedup"] == pytest.approx(r["seconds"] / r["seconds_kernel"])
+        assert r["us_per_stage_kernel"] == pytest.approx(
+            1e6 * r["seconds_kernel"] / (4 * r["steps"] + 1))
+    peer = studies["peer"]
+    croc = [r for r in peer["crocoddyl"] if (r["steps"], r["weight"]) == (100, 1e3)]
+    ours = [r for r in peer["dcji"]["auto"] if r["failure"] is None]
+    ratio = (statistics.median(r["seconds"] for r in ours)
+             / statistics.median(r["seconds"] for r in croc))
+    assert peer["target"]["time_ratio"] == pytest.approx(ratio)
+    for r in ours:  # certified plans land on the goal on the independent unicycle too
+        assert r["certified"] <= 1e-6 and r["error"] <= 1e-5 and r["energy"] > 0
+    for r in croc:
+        assert r["iterations"] >= 1 and math.isfinite(r["error"]) and r["energy"] > 0
 
 
 def test_a_study_runs_alone_as_a_file(tmp_path):

@@ -223,8 +223,11 @@ def test_energy_from_the_rollouts_nodes_equals_its_own_evaluation(rollout):
         np.testing.assert_array_equal(E.nodes.q, q)
         own = energy.terms(system, traj.t, traj.c, q, traj.u)
         from_nodes = energy.node_terms(system, traj.t, traj.c, traj.u, E.nodes)
+        # (to rounding: the rollout's nodes come from the compiled kernel when it is built;
+        # a term that is zero analytically is rounding noise on both sides)
+        scale = max(np.abs(x).max() for x in own)
         for a, b in zip(own, from_nodes, strict=True):
-            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.abs(a).max())
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * scale)
     cost = _x_cost(system)
     for a, b in zip(cost.terms(system, traj.t, traj.c, q, traj.u),
                     cost.node_terms(system, traj.t, traj.c, traj.u, E.nodes), strict=True):
