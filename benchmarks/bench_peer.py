@@ -10,7 +10,8 @@ T = 10 s:
   (only the controls are penalised on the way), terminal weights w_x = 1e2, 1e3, 1e4 on the
   pose relative to the goal (the start is put in the goal's frame, where the model's target is
   the origin; a unicycle's motion is the same in any frame). FDDP from zero controls, at most
-  500 iterations; one solve before the timed ones warms it up.
+  500 iterations; one solve before the timed ones warms it up. With the shooting problem's
+  default threads (OpenMP, one per core) and, for weight 1e3, on one thread.
 * dcji-pin: ``diff_drive_unicycle`` (the URDF differential drive with inputs (v, ω)),
   ``plan()`` with the default options (the DCJI homotopy, certified to 1e-6 on the continuous
   system), on the compiled kernel and on the Python path.
@@ -83,8 +84,10 @@ def unicycle_smooth(u_of_t, T_: float) -> np.ndarray:
     return sol.y[:, -1]
 
 
-def crocoddyl_plan(goal: np.ndarray, steps: int, weight: float) -> dict:
-    """One FDDP plan of Crocoddyl's unicycle to ``goal``: time, iterations, error, energy."""
+def crocoddyl_plan(goal: np.ndarray, steps: int, weight: float,
+                   threads: int | None = None) -> dict:
+    """One FDDP plan of Crocoddyl's unicycle to ``goal``: time, iterations, error, energy.
+    ``threads``: the shooting problem's ``nthreads`` (None: Crocoddyl's default)."""
     import crocoddyl
 
     dt = T / steps
@@ -95,13 +98,17 @@ def crocoddyl_plan(goal: np.ndarray, steps: int, weight: float) -> dict:
     terminal = crocoddyl.ActionModelUnicycle()
     terminal.dt, terminal.costWeights = dt, np.array([weight, 0.0])
     problem = crocoddyl.ShootingProblem(x0, [running] * steps, terminal)
+    if threads is not None:
+        problem.nthreads = threads
     solver = crocoddyl.SolverFDDP(problem)
     t0 = time.perf_counter()
     converged = solver.solve([x0] * (steps + 1), [np.zeros(2)] * steps, 500)
     seconds = time.perf_counter() - t0
     us = np.array(solver.us)
     end = unicycle_arcs(us, dt)
-    return {"goal": goal.tolist(), "steps": steps, "weight": weight, "seconds": seconds,
+    return {"goal": goal.tolist(), "steps": steps, "weight": weight,
+            "threads": int(problem.nthreads), "default_threads": threads is None,
+            "seconds": seconds,
             "iterations": int(solver.iter), "converged": bool(converged),
             "error": float(np.linalg.norm(end - goal)), "energy": float((us ** 2).sum() * dt)}
 
@@ -134,7 +141,10 @@ def run(quick: bool) -> Study:
 
     study = Study("peer", "Against Crocoddyl: parking a unicycle")
     gs = goals(3 if quick else 10)
-    configs = [(100, 1e3)] if quick else [(n, w) for n in (100, 1000) for w in (1e2, 1e3, 1e4)]
+    configs = [(100, 1e3, None), (100, 1e3, 1)]
+    if not quick:
+        configs = ([(n, w, None) for n in (100, 1000) for w in (1e2, 1e3, 1e4)]
+                   + [(100, 1e3, 1), (1000, 1e3, 1)])
     crocoddyl_plan(gs[0], 100, 1e3)  # the first solve's warm-up (library loading, allocation)
     dcji_plan(gs[0], "auto")
     croc: dict = {c: [] for c in configs}
@@ -146,8 +156,10 @@ def run(quick: bool) -> Study:
         for k in ours:
             ours[k].append(dcji_plan(g, k))
     rows = []
-    for (n, w), recs in croc.items():
-        rows.append([f"Crocoddyl FDDP, {n} Euler steps, terminal weight {w:.0e}",
+    for (n, w, threads), recs in croc.items():
+        rows.append([f"Crocoddyl FDDP, {n} Euler steps, terminal weight {w:.0e}, "
+                     f"{recs[0]['threads']} thread(s)"
+                     + (" (its default)" if threads is None else ""),
                      f"{sum(r['converged'] for r in recs)}/{len(recs)}",
                      num(1e3 * median([r["seconds"] for r in recs]), ".1f"),
                      num(1e3 * max(r["seconds"] for r in recs), ".1f"),
@@ -165,12 +177,14 @@ def run(quick: bool) -> Study:
                      e(median([r["error"] for r in ok])),
                      e(max((r["error"] for r in ok), default=math.nan)),
                      num(median([r["energy"] for r in ok]), ".4f")])
-    ref = croc[(100, 1e3)]
+    ref = croc[(100, 1e3, None)]
+    one = croc[(100, 1e3, 1)]
     ok = [r for r in ours["auto"] if r["failure"] is None]
     t_croc, t_ours = median([r["seconds"] for r in ref]), median([r["seconds"] for r in ok])
     err_croc, err_ours = median([r["error"] for r in ref]), median([r["error"] for r in ok])
     speed, accuracy = t_ours / t_croc, err_croc / err_ours
     met = len(ok) == len(gs) and speed <= TARGET_SPEED and accuracy >= TARGET_ACCURACY
+    t_one = median([r["seconds"] for r in one])
     kernel_ratio = (median([r["seconds"] for r in ours["python"] if r["failure"] is None])
                     / t_ours)
     study.add(f"{len(gs)} goals (the parallel-parking goal {PARKING} and seeded goals with "
@@ -183,7 +197,12 @@ def run(quick: bool) -> Study:
               Table(["planner", "converged", "median ms", "max ms", "iterations",
                      "end-point error median", "max", "energy median"], rows),
               f"dcji-pin on the Python path takes {kernel_ratio:.1f}× as long as on the "
-              f"compiled kernel (medians, same goals, same run).",
+              f"compiled kernel (medians, same goals, same run). Crocoddyl's default "
+              f"shooting problem runs on as many OpenMP threads as the machine has cores "
+              f"({ref[0]['threads']} here); on one thread its median plan (weight 1e3, 100 "
+              f"steps) takes {1e3 * t_one:.2f} ms, {t_ours / t_one:.0f}× less than dcji-pin's "
+              f"— on a shared machine the threads' synchronisation dominates its default's "
+              f"time. The target compares with the default, as a user would run it.",
               study.target("the median certified dcji-pin plan no slower than Crocoddyl's "
                            "median (weight 1e3, 100 steps), with an end-point error ≥ 1000× "
                            "smaller", met,

@@ -27,13 +27,16 @@ from __future__ import annotations
 
 import logging
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .constraints import RANK_RTOL
 from .errors import ProblemError
-from .system import COND_MAX, System
-from .tape import StageTape
+from .system import COND_MAX
+
+if TYPE_CHECKING:
+    from .system import System
 
 try:
     import _dcji_pin_kernel as _ext
@@ -147,6 +150,8 @@ def _build(system: System) -> CompiledSystem:
         key_joints.append(int(frame.parentJoint))
         key_place[i] = frame.placement.homogeneous
         key_refs.append(_REF[ref])
+    from .tape import StageTape  # (here: the kernel sits beside the tape, not above it)
+
     tape = StageTape(system, 1)  # its tables of d(N v)/dq: the same products as Python's
     cross, turn = tape._cross, tape._turn
     ta = [] if turn is None else turn.a.tolist()
@@ -287,6 +292,8 @@ def velocity_function(system: System, kernel: str | None = "auto"):
     compiled = compiled_system(system, kernel)
     if compiled is None:
         return None
+    from .tape import StageTape
+
     ext, nv = compiled.ext, system.nv
     tape = StageTape(system, 1)
     robot = system.robot

@@ -136,6 +136,15 @@ static double norm1(const Eigen::MatrixXd &A) {  // max column sum
   return A.cwiseAbs().colwise().sum().maxCoeff();
 }
 
+// dst = a b: coefficient by coefficient for small sizes, Eigen's blocked product beyond
+template <typename Dst, typename A, typename B>
+static void multiply(Dst &&dst, const A &a, const B &b) {
+  if (a.rows() + a.cols() + b.cols() < 32)
+    dst.noalias() = a.lazyProduct(b);
+  else
+    dst.noalias() = a * b;
+}
+
 // [v, N^-1] = N^-1 [b, I] by Gaussian elimination with partial pivoting (LAPACK's dgesv
 // algorithm, unblocked: the matrices are small): false when a pivot is exactly zero.
 static bool solve_inverse(const Eigen::MatrixXd &N, const Vec &b, Eigen::MatrixXd &LU,
@@ -187,7 +196,7 @@ struct Kernel {
   // work space
   RowMat Js, NS, JM, Mv, dNS, dN;
   Vec nu;
-  Eigen::MatrixXd Nm, Ninv, W, Id, D[4], B[4];
+  Eigen::MatrixXd Nm, Ninv, W, Id, Dn, D[4], B[4];
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6;
   Eigen::MatrixXd LU, X;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd;
@@ -268,6 +277,7 @@ struct Kernel {
     W = Eigen::MatrixXd::Zero(nv, n_rows);
     if (redundant) W.bottomRightCorner(m, m).setIdentity();
     Id = Eigen::MatrixXd::Identity(nv, nv);
+    Dn = Eigen::MatrixXd::Zero(nv, nv);
     J6 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
     LU = Eigen::MatrixXd::Zero(nv, nv);
     X = Eigen::MatrixXd::Zero(nv, nv + 1);
@@ -367,7 +377,8 @@ struct Kernel {
       MapR(Nrec.data() + size_t(i) * nv * nv, nv, nv) = Nm;
       MapR(G.data() + size_t(i) * nv * m, nv, m) = Ninv.rightCols(m);
       if (jacobian) {
-        MapR(Drec.data() + size_t(i) * nv * nv, nv, nv).noalias() = -Ninv.lazyProduct(dN);
+        multiply(Dn, Ninv, dN);
+        MapR(Drec.data() + size_t(i) * nv * nv, nv, nv) = -Dn;
         if (which >= 0) D[which] = MapR(Drec.data() + size_t(i) * nv * nv, nv, nv);
       }
       speed = std::max(speed, v.norm());
@@ -397,10 +408,10 @@ struct Kernel {
           for (int j = 0; j < m; ++j)
             for (int kk = 0; kk < k_; ++kk) B[i].col(j * k_ + kk) = Gi.col(j) * f[kk];
           if (i == 0) {
-            d[0].noalias() = D[0].lazyProduct(Xi);
+            multiply(d[0], D[0], Xi);
           } else {
             Xt = Xi + (a[i] * h) * d[i - 1];
-            d[i].noalias() = D[i].lazyProduct(Xt);
+            multiply(d[i], D[i], Xt);
           }
           d[i] += B[i];
         }

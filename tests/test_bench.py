@@ -270,7 +270,8 @@ def test_the_kernel_rows_and_the_peer_agree_with_their_records(bench):
         assert r["us_per_stage_kernel"] == pytest.approx(
             1e6 * r["seconds_kernel"] / (4 * r["steps"] + 1))
     peer = studies["peer"]
-    croc = [r for r in peer["crocoddyl"] if (r["steps"], r["weight"]) == (100, 1e3)]
+    croc = [r for r in peer["crocoddyl"]
+            if (r["steps"], r["weight"], r["default_threads"]) == (100, 1e3, True)]
     ours = [r for r in peer["dcji"]["auto"] if r["failure"] is None]
     ratio = (statistics.median(r["seconds"] for r in ours)
              / statistics.median(r["seconds"] for r in croc))
