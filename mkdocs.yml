@@ -27,6 +27,7 @@ nav:
   - Design: design.md
   - Performance: performance.md
   - The compiled rollout: kernel.md
+  - "Performance: the compiled rollout": kernel-performance.md
   - Development: development.md
   - API:
       - api/index.md

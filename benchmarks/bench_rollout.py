@@ -71,8 +71,8 @@ def paper_cells_both_ways(repeats: int) -> list[dict]:
         problem = paper_problem(inputs)
         rec = {"cell": f"{inputs} {inverse}"}
         for k in ("compiled", "python"):
-            t, res = best_of(lambda k=k: plan(problem, PlannerOptions(inverse=inverse.lower(),
-                                                                      kernel=k)), repeats)
+            options = PlannerOptions(inverse=inverse.lower(), kernel=k)
+            t, res = best_of(lambda p=problem, o=options: plan(p, o), repeats)
             rec[k] = {"seconds": t, "rollouts": res.rollouts,
                       "length": res.metrics.get("length", float("nan")),
                       "steps": res.steps, "continuous_error": res.continuous_error}

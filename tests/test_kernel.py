@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 
 from dcji_pin import kernel
+from dcji_pin.basis import TrigBasis
 from dcji_pin.constraints import Constraints
 from dcji_pin.continuous import integrate
 from dcji_pin.errors import ProblemError, SingularInputError
-from dcji_pin.basis import TrigBasis
 from dcji_pin.paper import GOAL, MODELS, _printed_inertia
 from dcji_pin.planner import PlannerOptions, Problem, plan
 from dcji_pin.rollout import Rollout
