@@ -10,7 +10,9 @@ T = 10 s:
   (only the controls are penalised on the way), terminal weights w_x = 1e2, 1e3, 1e4 on the
   pose relative to the goal (the start is put in the goal's frame, where the model's target is
   the origin; a unicycle's motion is the same in any frame). FDDP from zero controls, at most
-  500 iterations; one solve before the timed ones warms it up. With the shooting problem's
+  500 iterations; one solve before the timed ones warms it up. (On the parallel-parking goal
+  zero controls are a stationary point of its problem — at rest the unicycle's linearisation
+  has no sideways motion — so FDDP stops there after one iteration, 0.4 m off.) With the shooting problem's
   default threads (OpenMP, one per core) and, for weight 1e3, on one thread.
 * dcji-pin: ``diff_drive_unicycle`` (the URDF differential drive with inputs (v, ω)),
   ``plan()`` with the default options (the DCJI homotopy, certified to 1e-6 on the continuous

@@ -278,8 +278,8 @@ def test_the_kernel_rows_and_the_peer_agree_with_their_records(bench):
     assert peer["target"]["time_ratio"] == pytest.approx(ratio)
     for r in ours:  # certified plans land on the goal on the independent unicycle too
         assert r["certified"] <= 1e-6 and r["error"] <= 1e-5 and r["energy"] > 0
-    for r in croc:
-        assert r["iterations"] >= 1 and math.isfinite(r["error"]) and r["energy"] > 0
+    for r in croc:  # (zero controls on the parallel-parking goal: FDDP stops at its start)
+        assert r["iterations"] >= 1 and math.isfinite(r["error"]) and r["energy"] >= 0
 
 
 def test_a_study_runs_alone_as_a_file(tmp_path):
