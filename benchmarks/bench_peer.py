@@ -12,8 +12,8 @@ T = 10 s:
   the origin; a unicycle's motion is the same in any frame). FDDP from zero controls, at most
   500 iterations; one solve before the timed ones warms it up. (On the parallel-parking goal
   zero controls are a stationary point of its problem — at rest the unicycle's linearisation
-  has no sideways motion — so FDDP stops there after one iteration, 0.4 m off.) With the shooting problem's
-  default threads (OpenMP, one per core) and, for weight 1e3, on one thread.
+  has no sideways motion — so FDDP stops there after one iteration, 0.4 m off.) With the
+  shooting problem's default threads (OpenMP, one per core) and, for weight 1e3, on one thread.
 * dcji-pin: ``diff_drive_unicycle`` (the URDF differential drive with inputs (v, ω)),
   ``plan()`` with the default options (the DCJI homotopy, certified to 1e-6 on the continuous
   system), on the compiled kernel and on the Python path.
@@ -42,7 +42,7 @@ from scipy.integrate import simpson, solve_ivp
 
 from benchmarks._runner import Study, Table, e, main_for, median, num, progress, system
 from dcji_pin.errors import DcjiError
-from dcji_pin.planner import PlannerOptions, Problem, plan
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 
 T = 10.0
 PARKING = (0.0, 0.4, 0.0)

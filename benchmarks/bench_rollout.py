@@ -1,6 +1,6 @@
 """The cost of one rollout (K, J, R): the generic path against closed forms, per stage, scaling.
 
-* One rollout of the generic Pinocchio path (:class:`dcji_pin.rollout.Rollout` on the URDF and
+* One rollout of the generic Pinocchio path (:class:`dcji_pin.motion.rollout.Rollout` on the URDF and
   a model file) against the paper's closed forms in vectorised numpy
   (``scripts/trident_closed_form.py``: G43, G44, ∂(Gu)/∂q, M_corrected; the same RK4, step
   count and batched Ξ and R), timed side by side, with their agreement. Target: the generic
@@ -9,7 +9,7 @@
   calls) against what the tape forms for all stages at once after the loop (G and ∂(Gu)/∂q),
   and the closed forms' stage; M(q) per node by CRBA and in closed form.
 * Scaling of one rollout with s (harmonics), the step count and the robot.
-* The compiled kernel (:mod:`dcji_pin.kernel`, C++ on Pinocchio) against the Python path, on
+* The compiled kernel (:mod:`dcji_pin.motion.kernel`, C++ on Pinocchio) against the Python path, on
   every robot, timed side by side: per stage and per rollout. Targets: ≤ 1.5 µs per stage on
   the trident snake, ≤ 3 µs on TIAGo, a rollout ≥ 8× faster than the Python path.
 
@@ -42,13 +42,13 @@ from benchmarks._runner import (
     seeded_lam,
     system,
 )
-from dcji_pin import kernel
-from dcji_pin.paper import MODELS
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.reference.trident_snake import paper_v_indices
-from dcji_pin.rollout import DEFAULT_STEPS, Rollout
-from dcji_pin.system import System
-from dcji_pin.tape import StageTape
+from dcji_pin.motion import kernel
+from dcji_pin.motion.rollout import DEFAULT_STEPS, Rollout
+from dcji_pin.motion.tape import StageTape
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
+from dcji_pin.robot.system import System
+from dcji_pin.studies.paper import MODELS
+from dcji_pin.studies.reference.trident_snake import paper_v_indices
 
 sys.path.insert(0, str(ROOT / "scripts"))
 from trident_closed_form import ClosedFormRollout, M_corrected_batch, stage43, stage44
@@ -260,7 +260,7 @@ def run(quick: bool) -> Study:
         study.add("### The compiled kernel",
                   f"The same rollouts (each model file's default problem, {steps} steps, K, J, "
                   f"R) on the compiled kernel (`src/kernel.cpp`: C++ on Pinocchio's C++ API, "
-                  f"bound with nanobind; `dcji_pin.kernel`) and on the Python path, timed "
+                  f"bound with nanobind; `dcji_pin.motion.kernel`) and on the Python path, timed "
                   f"interleaved; µs per stage = one rollout over its 4N + 1 stages (the RK4 "
                   f"stages, ∂(Gu)/∂q, Ξ, M by CRBA and R included):",
                   Table(["robot", "Python K, J, R [ms]", "kernel K, J, R [ms]",

@@ -1,7 +1,7 @@
 """Typed fields of a parsed TOML or JSON object, with errors that name the file and the key.
 
 One reader serves every file the project reads: model files (:mod:`dcji_pin.spec`, raising
-:class:`~dcji_pin.errors.ModelFileError`) and result folders (:mod:`dcji_pin.plan_result`,
+:class:`~dcji_pin.errors.ModelFileError`) and result folders (:mod:`dcji_pin.planning.result`,
 raising :class:`~dcji_pin.errors.ResultError`). A key is dotted from its table
 (``problem.basis.harmonics``, ``history[3].lam``); numbers may be written as small
 expressions of π (:func:`parse_number`), and JSON's ``null`` reads as nan where a
@@ -14,11 +14,12 @@ import math
 import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import DcjiError
+if TYPE_CHECKING:
+    from .errors import DcjiError
 
 __all__ = ["FieldReader", "parse_number"]
 
