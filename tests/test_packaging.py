@@ -23,6 +23,9 @@ def test_the_whole_package_and_the_robot_folders_are_installed():
 
 def test_the_kernel_source_is_in_the_sdist():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    excluded = set(config["tool"]["scikit-build"]["sdist"]["exclude"])
-    assert not excluded & {"src", "CMakeLists.txt", "urdf", "models", "dcji_pin"}
+    excluded = config["tool"]["scikit-build"]["sdist"]["exclude"]
+    # anchored at the root: a bare "results" would drop the dcji_pin/results package too
+    assert all(p.startswith("/") for p in excluded), excluded
+    assert not {p.strip("/") for p in excluded} & {"src", "CMakeLists.txt", "urdf", "models",
+                                                    "dcji_pin"}
     assert "src/kernel.cpp" in (ROOT / "CMakeLists.txt").read_text()
