@@ -26,6 +26,8 @@ nav:
   - Sweeps: sweep.md
   - Design: design.md
   - Performance: performance.md
+  - The compiled rollout: kernel.md
+  - "Performance: the compiled rollout": kernel-performance.md
   - Development: development.md
   - API:
       - api/index.md

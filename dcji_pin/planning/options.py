@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..motion.costs import RunningCost
+from ..motion.kernel import KERNELS
 from ..motion.rollout import DEFAULT_STEPS
 from .inverses import make_inverse
 
@@ -119,6 +120,10 @@ class PlannerOptions:
             least twice the basis functions per input, even
             (:func:`dcji_pin.planning.pipeline.coarse_steps`); 0: everything on ``steps``. After a
             typed failure on the coarse grid the one-grid way runs (an event says so).
+        kernel: which rollout runs (:mod:`dcji_pin.motion.kernel`): "auto" (the compiled kernel
+            when it can run the system, else the Python path; ``DCJI_PIN_KERNEL=python``
+            picks Python), "compiled" (an error when it cannot) or "python" (the reference
+            path). The two agree to rounding.
     """
 
     inverse: str = "dc"
@@ -156,6 +161,7 @@ class PlannerOptions:
     optimize: str | RunningCost | None = None
     optimize_start: str = "plan"
     coarse_steps: int | None = None
+    kernel: str = "auto"
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -176,6 +182,8 @@ class PlannerOptions:
                               or not (isinstance(n, (int, np.integer)) and n >= 0)):
             raise ProblemError("coarse_steps", self.coarse_steps,
                                "must be None (the default grid) or an integer >= 0 (0: none)")
+        if self.kernel not in KERNELS:
+            raise ProblemError("kernel", self.kernel, f"must be one of {', '.join(KERNELS)}")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
