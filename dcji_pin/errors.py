@@ -25,6 +25,7 @@ what went wrong without parsing a message.
     ├── ResultError                a result folder/file is unusable (path, reason)
     ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
     ├── ViewerError                meshcat missing or its server failed (missing, hint)
+    ├── ExtraMissing               an optional part's package is not installed (extra, module)
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
@@ -33,8 +34,9 @@ what went wrong without parsing a message.
         ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
         ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
         │                          (constraint, worst, t)
-        └── RolloutBudget          the plan used up its rollouts, or an alternative its work
-                                   (rollouts, budget, error, work)
+        ├── RolloutBudget          the plan used up its rollouts, or an alternative its work
+        │                          (rollouts, budget, error, work)
+        └── NoRoute                the global search found no route (planner, seconds, time)
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ __all__ = [
     "DcjiError",
     "DerivativeMismatch",
     "Diverged",
+    "ExtraMissing",
     "FrameNotFound",
     "InputCountError",
     "IntegrationError",
@@ -57,6 +60,7 @@ __all__ = [
     "JointNotFound",
     "ModelError",
     "ModelFileError",
+    "NoRoute",
     "NonholonomicSystemError",
     "OptionFrameNotFound",
     "PlanningError",
@@ -556,3 +560,40 @@ class RolloutBudget(PlanningError):
         else:
             what = f"rollout budget used up: {rollouts} rollouts (max_rollouts = {budget})"
         super().__init__(f"{what} with ‖e‖ = {self.error:.3e}", result)
+
+
+class ExtraMissing(DcjiError):
+    """An optional part of dcji-pin needs a package that is not installed.
+
+    Attributes:
+        extra: the extra that installs it (``pip install "dcji-pin[extra]"``).
+        module: the module that failed to import.
+        what: the part that needs it ("--global", ...).
+    """
+
+    def __init__(self, extra: str, module: str, what: str):
+        self.extra = extra
+        self.module = module
+        self.what = what
+        super().__init__(f"{what} needs the '{module}' package, which is not installed; "
+                         f"install it with: pip install \"dcji-pin[{extra}]\"")
+
+
+class NoRoute(PlanningError):
+    """The global search (:mod:`dcji_pin.global_route`) found no route within its time.
+
+    Attributes:
+        planner: the OMPL planner that searched ("rrtstar", ...).
+        seconds: how long it searched [s].
+        time: the search time it was given [s].
+        reason: what was found (an approximate route's distance from the goal, say).
+    """
+
+    def __init__(self, planner: str, seconds: float, time: float, reason: str,
+                 result: object = None):
+        self.planner = planner
+        self.seconds = float(seconds)
+        self.time = float(time)
+        self.reason = reason
+        super().__init__(f"no route: OMPL's {planner} found none in {self.seconds:.3g} s "
+                         f"(time = {self.time:g} s): {reason}", result)

@@ -157,7 +157,8 @@ def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, 
     return out[:count]
 
 
-def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = True):
+def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = True,
+         route=None):
     """Plan and certify on the straight output path; after a failure, the alternatives
     (:func:`alternatives`): bent paths and other starts.
 
@@ -167,6 +168,10 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
     ``steps``: the grid (default ``options.steps``); without ``certified`` the plan is the
     scheme's on that grid, not certified (the start of :func:`~dcji_pin.stages.
     optimize_on_grids`), and its certificate None.
+
+    ``route``: a global route's plan (:func:`dcji_pin.global_route.follow_route`: called as
+    ``route(ctx, scheme)``, it returns (λ, its rollout, iterations) along the route), tried
+    instead of the straight path and without the alternatives.
 
     Returns (λ, its rollout, iterations, :class:`~dcji_pin.certify.Certificate`, strategy).
     """
@@ -181,6 +186,10 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
 
     if ctx.rollout.steps != grid:
         ctx.use_grid(grid)
+    if route is not None:
+        lam, E, iterations = route(ctx, scheme)
+        return (*certified_plan(lam, E, iterations, lambda c: route(c, scheme)),
+                {"path": "global"})
     try:
         lam, E, iterations = scheme(ctx)
         return (*certified_plan(lam, E, iterations, scheme), {"path": "straight"})
@@ -280,7 +289,7 @@ def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
 
 
 def plan(problem: Problem, options: PlannerOptions | None = None,
-         progress: ProgressFn | None = None) -> PlanResult:
+         progress: ProgressFn | None = None, route=None) -> PlanResult:
     """Plan a motion: find λ with k(q(T)) = y_d on the continuous system, by continuation.
 
     Args:
@@ -289,6 +298,9 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
             tol 1e-9 on the RK4 map, tol_continuous 1e-6 on the continuous system).
         progress: called with each :class:`~dcji_pin.schemes.base.IterationRecord` as it
             is made.
+        route: a global route's plan to start from instead of the straight path (see
+            :func:`_run`). With ``problem.global_route`` set and no route, the global stage
+            plans (:func:`dcji_pin.global_route.plan_global`: OMPL's route first).
 
     Raises:
         SingularJacobian, Diverged, IterationLimit, IntegrationError: see the module
@@ -298,6 +310,9 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
             met, up front or on the accurate motion (:mod:`dcji_pin.stages`).
     """
     options = (options or PlannerOptions()).validate()
+    if route is None and getattr(problem, "global_route", None) is not None:
+        from .global_route import plan_global  # the global stage calls plan() with a route
+        return plan_global(problem, options, progress)
     if problem.has_state_constraints:
         check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)
@@ -305,13 +320,14 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     first, strategy = None, {}
     coarse = (coarse_steps(options, problem.basis)
               if options.optimize is not None and not problem.has_state_constraints else 0)
-    from_start = options.optimize is not None and options.optimize_start == "lam0"
+    from_start = (options.optimize is not None and options.optimize_start == "lam0"
+                  and route is None)
     if coarse:
         coarse_strategy = {"path": "optimize_from_start"}
 
         def plain(c: Continuation):
             """The plan of the inverse on the coarse grid, alternatives included."""
-            lam_c, E_c, it_c, _, how = _run(c, scheme, coarse, certified=False)
+            lam_c, E_c, it_c, _, how = _run(c, scheme, coarse, certified=False, route=route)
             coarse_strategy.clear()
             coarse_strategy.update(how)
             return lam_c, E_c, it_c
@@ -330,7 +346,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     if first is not None:
         lam, E, iterations, cert, stages = first
     else:
-        lam, E, iterations, cert, strategy = _run(ctx, scheme)
+        lam, E, iterations, cert, strategy = _run(ctx, scheme, route=route)
         lam, E, iterations, cert, stages = run_stages(ctx, lam, E, iterations, cert)
     final_error = float(np.linalg.norm(E.K - problem.goal))
     if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout

@@ -11,6 +11,7 @@ import numpy as np
 
 from .basis import Basis, make_basis
 from .errors import FrameNotFound, ProblemError
+from .global_route.options import GlobalOptions
 from .limits import joint_limits as urdf_joint_limits
 from .obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 from .spec import BasisSpec, bundled_models
@@ -42,6 +43,9 @@ class Problem:
             limit [rad or m] and, as a fraction of u_max,i, below an input bound.
         joint_limits: whether the URDF's joint limits are planning constraints.
         u_max: input bounds |u_i(t)| ≤ u_max,i (m,) (inf: unbounded), or None.
+        global_route: the global stage's options
+            (:class:`~dcji_pin.global_route.options.GlobalOptions`: OMPL's route first), or
+            None (the local planner alone).
     """
 
     system: System
@@ -55,6 +59,7 @@ class Problem:
     margin: float = DEFAULT_MARGIN
     joint_limits: bool = False
     u_max: np.ndarray | None = None
+    global_route: GlobalOptions | None = None
 
     @property
     def has_state_constraints(self) -> bool:
@@ -67,7 +72,7 @@ class Problem:
                     normalized: bool | None = None, c0: dict | np.ndarray | None = None,
                     lam0=None, obstacles=None, clearance_frames=None,
                     margin: float | None = None, joint_limits: bool | None = None,
-                    u_max=None) -> Problem:
+                    u_max=None, global_route: GlobalOptions | bool | None = None) -> Problem:
         """The model file's default problem, with any field overridden.
 
         Args:
@@ -90,6 +95,9 @@ class Problem:
             joint_limits: plan within the URDF's joint limits (default: the model file's).
             u_max: input bounds (m,) (a number: the same for every input; None: the model
                 file's, if any).
+            global_route: the global stage (:class:`~dcji_pin.global_route.options.
+                GlobalOptions`; None: the model file's ``[problem.global]``, if any; False:
+                none).
 
         Raises:
             ProblemError: a wrong dimension, a non-finite value, T <= 0, s < r, ...
@@ -149,7 +157,12 @@ class Problem:
         model = str(system.spec.path) if system.spec is not None else ""
         constraints = _constraint_data(system, spec, obstacles, clearance_frames, margin,
                                        joint_limits, u_max)
-        return cls(system, goal, basis, c0, lam0, model, *constraints)
+        if global_route is None:
+            global_route = spec.global_route if spec is not None else None
+        if global_route is not None and not isinstance(global_route, (GlobalOptions, bool)):
+            raise ProblemError("global", global_route, "expected GlobalOptions, None or False")
+        return cls(system, goal, basis, c0, lam0, model, *constraints,
+                   global_route=global_route or None)
 
 
 def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limits, u_max):

@@ -20,6 +20,7 @@ from typing import Any
 
 from .errors import ModelFileError, ProblemError
 from .fields import FieldReader, parse_number
+from .global_route.options import GlobalOptions, read_global
 from .obstacles import OBSTACLE_TYPES, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 
 if sys.version_info >= (3, 11):
@@ -160,6 +161,8 @@ class ProblemSpec:
         margin: the constraints' margin (None: the default, 0.02).
         joint_limits: plan within the URDF's joint limits.
         u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
+        global_route: ``[problem.global]``: the global stage's options
+            (:class:`~dcji_pin.global_route.options.GlobalOptions`), or None.
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -172,6 +175,7 @@ class ProblemSpec:
     margin: float | None = None
     joint_limits: bool = False
     u_max: tuple[float, ...] | None = None
+    global_route: GlobalOptions | None = None
 
 
 @dataclass(frozen=True)
@@ -407,7 +411,8 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
-                                   "clearance_frames", "margin", "joint_limits", "u_max"})
+                                   "clearance_frames", "margin", "joint_limits", "u_max",
+                                   "global"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -440,7 +445,10 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                          for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
-    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t))
+    global_route = (read_global(t["global"], "problem.global", rd.fail) if "global" in t
+                    else None)
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
+                       global_route=global_route)
 
 
 def _read_state_constraints(rd: _Reader, t: dict):
