@@ -153,7 +153,8 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
             formats: Sequence[str] = DEFAULT_FORMATS, *,
             obstacles: Sequence = (),
             margin: float = 0.0,
-            clearance=None) -> Figure:
+            clearance=None,
+            route=None) -> Figure:
     """The base's XY paths, with the robot drawn at several instants along each.
 
     Args:
@@ -181,6 +182,8 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
             :func:`~dcji_pin.plots_obstacles.clearance_mark`), a mapping of its fields, a
             sequence of them, or None: a segment from the frame to the obstacle, labelled
             with the value in mm (m from 1 m).
+        route: a global route's XY points (n, ≥ 2) [m], drawn dashed in place of the
+            straight segment (:func:`~dcji_pin.plots_route.draw_route`), or None.
 
     Returns:
         The figure. Robot artists carry a ``gid`` starting with :data:`ROBOT_GID`; the
@@ -230,7 +233,7 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
         g = np.asarray(goal, dtype=float).ravel()
         if g.size < 2 or not np.all(np.isfinite(g)):
             raise ValueError(f"goal must be (x, y[, theta]) and finite, got {goal!r}")
-        for n, s in enumerate(starts):
+        for n, s in enumerate(starts if route is None else ()):
             ax.plot([s[0], g[0]], [s[1], g[1]], "--", color=SEGMENT_COLOR, lw=1.2, zorder=1,
                     label="straight segment" if n == 0 else "_nolegend_", gid="segment")
         ax.plot(g[0], g[1], "*", color=GOAL_COLOR, ms=13, zorder=6, label="goal", gid="goal")
@@ -240,6 +243,10 @@ def plot_xy(trajectories: Mapping[str, Trajectory] | Trajectory,
                                 g[1] + 0.08 * span * np.sin(g[2])),
                         xytext=(g[0], g[1]),
                         arrowprops={"arrowstyle": "->", "color": GOAL_COLOR, "lw": 1.5})
+    if route is not None:
+        from .plots_route import draw_route
+
+        draw_route(ax, route)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -115,6 +115,7 @@ def check_output_folder(out_dir: str | os.PathLike) -> Path:
 def _write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> list[str]:
     """The figures of a plan into ``folder`` in ``formats``; returns the file names written."""
     from . import plots  # matplotlib only when plots are asked for
+    from .plots_route import route_points
 
     problem = result.problem
     system = problem.system
@@ -133,7 +134,8 @@ def _write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> 
                                          system.robot)
         plots.plot_xy({label: traj}, system, folder / "xy", goal=goal, formats=formats,
                       obstacles=problem.obstacles,
-                      margin=problem.margin if problem.obstacles else 0.0, clearance=mark)
+                      margin=problem.margin if problem.obstacles else 0.0, clearance=mark,
+                      route=route_points(result.strategy))
         stems.append("xy")
     plots.plot_convergence(result.errors, [h.sigma_min for h in result.history],
                            folder / "error", label=label, formats=formats)

@@ -38,6 +38,7 @@ from ..spec import parse_number
 from ..state_constraints import check_feasible
 from ..state_constraints import report as state_report
 from ..system import load
+from .route import add_global_arguments, global_from_args, strategy_line
 
 __all__ = ["EXIT_PLANNING_FAILED", "format_summary", "register", "run"]
 
@@ -141,6 +142,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--u-max", nargs="+", metavar="U",
                    help="input bounds |u_i| <= U_i, one per input or one for all "
                         "(default: problem.u_max)")
+    add_global_arguments(p)
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -248,6 +250,7 @@ def problem_from_args(args: argparse.Namespace):
         constraints["joint_limits"] = True
     if getattr(args, "u_max", None):
         constraints["u_max"] = [_number(u, f"u_max[{i}]") for i, u in enumerate(args.u_max)]
+    constraints["global_route"] = global_from_args(args, system)
     try:
         problem = Problem.from_system(system, goal=goal, T=T, harmonics=harmonics,
                                       family=family, normalized=normalized, **constraints)
@@ -320,6 +323,8 @@ def format_summary(result, model_name: str) -> str:
                 f"the straight path from a moving start ({result.strategy['alternative']})")
         lines.append(f"strategy     {what} (the straight path failed: "
                      f"{result.strategy['attempts'][0]['failure']})")
+    if strategy_line(result.strategy):
+        lines.append(strategy_line(result.strategy))
     objective = (getattr(result, "stages", None) or {}).get("objective")
     if objective:
         start = ("λ0, the SQP without a plain plan" if path == "optimize_from_start"

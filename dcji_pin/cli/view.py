@@ -28,6 +28,7 @@ from pathlib import Path
 from .. import viewer
 from ..errors import ResultError
 from ..io import atomic_write_text
+from ..plots_route import route_points
 from ..results import read_results_json
 from ..system import System, load
 from ..trajectory import Trajectory
@@ -48,6 +49,7 @@ class ViewTarget:
         folder: the result folder.
         inverse: the Jacobian inverse a plan result names ("dc", "mp", ...), or None.
         obstacles: the obstacles results.json lists under "obstacles" (none if absent).
+        route: a global route's XY points (results.json's ``strategy.global``), or None.
     """
 
     model: str
@@ -57,6 +59,7 @@ class ViewTarget:
     folder: Path | None = None
     inverse: str | None = None
     obstacles: tuple = ()
+    route: object = None
 
 
 def _fps(text: str) -> float:
@@ -159,7 +162,8 @@ def read_targets(folder: str | os.PathLike, cases: list[str] | None = None) -> l
         trajectory = folder / _string_field(entry, "trajectory", where, path)
         if not trajectory.is_file():
             raise ResultError(trajectory, f"no such trajectory file (named by {path})")
-        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse, obstacles))
+        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse, obstacles,
+                                  route_points(data.get("strategy"))))
     return targets
 
 
@@ -221,7 +225,7 @@ def _motion(target: ViewTarget, system: System, label: str, noted: set) -> viewe
                               f"({', '.join(system.output_map.names)}) has {system.r}")
         goal = viewer.Goal.of_output(system, target.goal)
     return viewer.Motion(robot, traj, label, goal, viewer.constrained_frames(system),
-                         obstacles=target.obstacles)
+                         obstacles=target.obstacles, route=target.route)
 
 
 def _labels(targets: list[ViewTarget], several_folders: bool) -> list[str]:

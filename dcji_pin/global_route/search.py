@@ -75,10 +75,15 @@ class Route:
     log: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        """results.json's form (``strategy["global"]``, without the dense route)."""
-        return {"planner": self.planner, "space": self.space,
-                "states": self.states.tolist(), "length": self.length,
-                "seconds": self.seconds, "checks": self.checks, "ended": self.ended}
+        """results.json's form (``strategy["global"]``): the states, and for a car path its
+        curve every 5 cm or less (``curve``)."""
+        d = {"planner": self.planner, "space": self.space, "states": self.states.tolist(),
+             "length": self.length, "seconds": self.seconds, "checks": self.checks,
+             "ended": self.ended}
+        if self.space != "se2":
+            step = max(1, round(0.05 / RESOLUTION))
+            d["curve"] = np.vstack([self.dense[::step], self.dense[-1:]]).tolist()
+        return d
 
 
 def _space(ob, opts: GlobalOptions, low, high):
@@ -183,7 +188,7 @@ def search_route(problem, opts: GlobalOptions) -> Route:
         og.PathSimplifier(si).simplifyMax(path)
         states = _states(path)
         path.interpolate(max(path.getStateCount(),
-                             int(math.ceil(_xy_length(states, space, path) / RESOLUTION)) + 1))
+                             math.ceil(_xy_length(states, space, path) / RESOLUTION) + 1))
         dense = _states(path)
         checks = count[0]
     finally:

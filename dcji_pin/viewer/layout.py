@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import RobotModel
+from ..plots_route import route_points
 from ..trajectory import Trajectory
 from .camera import ASPECT, CAMERA_FOV, Camera, view_axes
 from .solids import OBSTACLE_COLOR, footprint, obstacle_height, unique
@@ -109,6 +110,8 @@ class Motion:
         obstacles: the problem's obstacles (``Circle`` / ``Polygon`` of
             :mod:`dcji_pin.obstacles`), drawn on the ground; motions that share them show
             them once.
+        route: a global route's XY points ((x, y), ...) [m], drawn dashed on the ground
+            (:mod:`~dcji_pin.viewer.route`), or None.
     """
 
     robot: RobotModel
@@ -118,6 +121,7 @@ class Motion:
     traced_frames: tuple[str, ...] = ()
     color: tuple[float, float, float] | None = None
     obstacles: tuple = ()
+    route: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self):
         traj, robot = self.trajectory, self.robot
@@ -132,6 +136,9 @@ class Motion:
             robot.frame_id(name)  # FrameNotFound lists the valid names
         object.__setattr__(self, "traced_frames", tuple(self.traced_frames))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if self.route is not None:
+            object.__setattr__(self, "route", tuple((float(x), float(y))
+                                                    for x, y, *_ in self.route))
 
     @classmethod
     def from_plan(cls, result, label: str = "", color=None) -> Motion:
@@ -146,7 +153,8 @@ class Motion:
         system = result.problem.system
         goal = Goal.of_output(system, result.problem.goal)
         return cls(system.robot, result.trajectory, label, goal, constrained_frames(system),
-                   color, tuple(getattr(result.problem, "obstacles", ())))
+                   color, tuple(getattr(result.problem, "obstacles", ())),
+                   route_points(result.strategy))
 
 
 def constrained_frames(system) -> tuple[str, ...]:

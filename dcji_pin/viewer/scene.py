@@ -8,6 +8,7 @@ paths, traces, markers, grid and legend are meshcat geometry drawn here. Node na
     grid                      the ground grid (meshcat's own /Grid and /Axes are hidden)
     motions/<k>/path          the base's XY path, a flat ribbon
     motions/<k>/traces/<f>    the ground trace of frame f (a wheel), a thin line
+    motions/<k>/route         a global route, dashed (:mod:`~dcji_pin.viewer.route`)
     motions/<k>/robot         the animated robot (visuals under .../robot/visuals)
     motions/<k>/start|final   its faint copies
     starts/<i>, goals/<i>     the start discs, the goal markers
@@ -24,6 +25,7 @@ import numpy as np
 
 from ._meshcat import meshcat_modules
 from .layout import CAMERA_FOV, GOAL_COLOR, START_COLOR, Layout, MotionLayout
+from .route import draw_route
 from .solids import draw_obstacles
 
 __all__ = ["BACKGROUND_BOTTOM", "BACKGROUND_TOP", "GHOST_OPACITY", "RobotScene", "draw_scene"]
@@ -171,6 +173,8 @@ def _draw_motion(vis, mc, lay: Layout, k: int, part: MotionLayout, tinted: bool)
         if strip is not None:
             vis[f"{node}/path"].set_object(g.TriangularMeshGeometry(*strip),
                                            g.MeshBasicMaterial(color=_hex(color)))
+    if part.motion.route is not None:
+        draw_route(vis, g, f"{node}/route", part.motion.route, lay.scale / 80, lay.lift)
     for name, trace in part.traces.items():
         pts = np.column_stack([trace[:, :2], np.full(len(trace), lay.lift)])
         vis[f"{node}/traces/{name}"].set_object(
