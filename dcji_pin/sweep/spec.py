@@ -23,6 +23,10 @@ A sweep file is TOML::
     steps = 100
     tol = [1e-9, 1e-6]
 
+    [problem.global]                           # optional: the global stage of every task
+    planner = "auto"                           # (GlobalOptions; over the model's own)
+    time = 2.0
+
 Every list is an axis; the sweep is the product goals x model x T x harmonics x options x
 inverse (the inverse varies fastest, so the DC and MP plans of one goal are neighbours).
 A task is identified by :func:`task_id`, a hash of its parameters, so the same task has the
@@ -43,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DcjiError, ProblemError, SweepError
+from ..global_route.options import GlobalOptions, read_global
 from ..planner import PlannerOptions, Problem
 from ..spec import parse_number
 from ..system import load
@@ -57,7 +62,7 @@ __all__ = ["AXES", "DEFAULT_BATCH", "Sweep", "Task", "parse_sweep", "read_sweep"
 DEFAULT_BATCH = 100
 AXES = ("model", "inverse", "T", "harmonics")
 """The top-level axes; ``[goals]`` and ``[options]`` are tables."""
-_TOP_KEYS = ("name", "batch", "goals", "options", *AXES)
+_TOP_KEYS = ("name", "batch", "goals", "options", "problem", *AXES)
 _OPTION_FIELDS = tuple(f.name for f in fields(PlannerOptions) if f.name != "inverse")
 
 
@@ -235,6 +240,18 @@ def _option_combos(path, table) -> list[dict]:
     return [dict(sorted(c)) for c in itertools.product(*axes)]
 
 
+def _global(path, table) -> GlobalOptions | None:
+    """``[problem.global]`` (the only key of ``[problem]``), or None."""
+    if table is None:
+        return None
+    if not isinstance(table, dict) or set(table) - {"global"}:
+        raise SweepError(path, "problem", "expected a table with only [problem.global]")
+    if "global" not in table:
+        return None
+    return read_global(table["global"], "problem.global",
+                       lambda key, reason: SweepError(path, key, reason))
+
+
 # ---------------------------------------------------------------------- parsing
 def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Sweep:
     """Validate a sweep document (the parsed TOML) and enumerate its tasks.
@@ -269,6 +286,7 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
         if h is not None and (isinstance(h, bool) or not isinstance(h, int) or h < 0):
             raise SweepError(path, "harmonics", f"expected integers >= 0, got {h!r}")
     combos = _option_combos(path, doc.get("options", {}))
+    global_route = _global(path, doc.get("problem"))
     goals = _goals(path, doc["goals"], outputs)
     for inverse, combo in itertools.product(inverses, combos):
         try:
@@ -287,6 +305,8 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
             goals, models, Ts, harmonics, combos, inverses):
         params = {"model": model, "goal": [float(g) for g in goal], "T": T, "harmonics": h,
                   "inverse": inverse, "options": combo}
+        if global_route is not None:  # only then: the other tasks keep their identities
+            params["global"] = global_route.to_dict()
         tasks.append(Task(len(tasks), task_id(params), params))
     ids = {t.id for t in tasks}
     if len(ids) != len(tasks):

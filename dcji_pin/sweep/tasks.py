@@ -18,6 +18,7 @@ import socket
 import time
 
 from ..errors import DcjiError
+from ..global_route.options import GlobalOptions
 from ..planner import PlannerOptions, PlanResult, Problem, plan
 from ..rollout import Rollout
 from ..system import System, load
@@ -41,8 +42,9 @@ def _system(model: str) -> System:
 
 def problem_of(params: dict) -> Problem:
     """The :class:`~dcji_pin.planner.Problem` of a task's parameters."""
+    route = GlobalOptions(**params["global"]) if "global" in params else None
     return Problem.from_system(_system(params["model"]), goal=params["goal"], T=params["T"],
-                               harmonics=params["harmonics"])
+                               harmonics=params["harmonics"], global_route=route)
 
 
 def options_of(params: dict) -> PlannerOptions:
