@@ -13,7 +13,7 @@ import math
 from dataclasses import replace
 
 from ..errors import ProblemError
-from ..global_route.options import AUTO, PLANNERS, SPACES, GlobalOptions
+from ..global_route.options import PLANNERS, SPACES, GlobalOptions
 
 __all__ = ["add_global_arguments", "global_from_args", "strategy_line"]
 
@@ -76,10 +76,7 @@ def global_from_args(args: argparse.Namespace, system) -> GlobalOptions | None:
                                "[problem.global] table in the model file)")
         return None
     if planner is not None:
-        if planner != AUTO and planner not in PLANNERS:
-            raise ProblemError("global.planner", planner,
-                               f"must be auto or one of {', '.join(PLANNERS)}")
-        changes["planner"] = planner
+        changes["planner"] = planner  # GlobalOptions names the valid ones
     opts = replace(base, **changes) if base is not None else GlobalOptions(**changes)
     from ..global_route.search import require_ompl
 

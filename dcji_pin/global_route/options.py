@@ -27,21 +27,33 @@ from dataclasses import asdict, dataclass
 
 from ..errors import DcjiError, ProblemError
 
-__all__ = ["AUTO", "AUTO_PLANNER", "GLOBAL_KEYS", "PLANNERS", "SPACES", "GlobalOptions",
-           "read_global"]
+__all__ = ["AUTO", "AUTO_PLANNER", "DUBINS_PLANNERS", "GLOBAL_KEYS", "PLANNERS", "SPACES",
+           "UNAVAILABLE", "GlobalOptions", "read_global"]
 
 PLANNERS = {
     "rrtstar": "RRTstar", "rrtconnect": "RRTConnect", "rrt": "RRT",
     "informed_rrtstar": "InformedRRTstar", "sorrtstar": "SORRTstar", "bitstar": "BITstar",
-    "aorrtc": "AORRTC", "prm": "PRM", "prmstar": "PRMstar", "fmt": "FMT", "bfmt": "BFMT",
-    "kpiece": "KPIECE1", "bkpiece": "BKPIECE1", "lbkpiece": "LBKPIECE1",
+    "aorrtc": "AORRTC", "fmt": "FMT", "kpiece": "KPIECE1", "bkpiece": "BKPIECE1",
+    "lbkpiece": "LBKPIECE1",
 }
-"""The planner names dcji-pin accepts → the class of ``ompl.geometric`` (the wheel 2.0.1's
-geometric planners)."""
+"""The planner names dcji-pin accepts → the class of ``ompl.geometric``: the geometric
+planners of the wheel 2.0.1 that run with a Python validity checker."""
+UNAVAILABLE = {
+    "prm": "OMPL's PRM grows its roadmap in a second thread, which waits forever for the "
+           "Python validity checker (the wheel 2.0.1 holds the interpreter lock in solve)",
+    "prmstar": "OMPL's PRM* grows its roadmap in a second thread, which waits forever for "
+               "the Python validity checker (the wheel 2.0.1 holds the interpreter lock in "
+               "solve)",
+    "bfmt": "OMPL 2.0.1's BFMT* crashes (a segmentation fault) on these spaces",
+}
+"""Planners of the wheel that dcji-pin refuses, and why (found with ompl 2.0.1)."""
+DUBINS_PLANNERS = ("rrt", "rrtconnect", "bitstar", "fmt", "kpiece", "bkpiece", "lbkpiece")
+"""The planners that run in the Dubins space: the wheel's RRT*, informed RRT*, SORRT*,
+AORRTC and PRM* crash there (a segmentation fault in solve)."""
 AUTO = "auto"
 """``planner = "auto"``: the local plan first, the global route only when it fails."""
 AUTO_PLANNER = "rrtstar"
-"""The planner ``"auto"`` searches with."""
+"""The planner ``"auto"`` searches with (``"bitstar"`` in the Dubins space)."""
 SPACES = ("se2", "reeds_shepp", "dubins")
 """The spaces of the search (the base's SE(2); Reeds–Shepp and Dubins car paths)."""
 GLOBAL_KEYS = ("planner", "time", "checks", "space", "turning_radius", "range", "seed")
@@ -74,10 +86,15 @@ class GlobalOptions:
         def bad(key: str, reason: str):
             raise ProblemError(f"global.{key}", getattr(self, key), reason)
 
+        if self.planner in UNAVAILABLE:
+            bad("planner", f"{UNAVAILABLE[self.planner]}; use one of {', '.join(PLANNERS)}")
         if self.planner != AUTO and self.planner not in PLANNERS:
             bad("planner", f"must be auto or one of {', '.join(PLANNERS)}")
         if self.space not in SPACES:
             bad("space", f"must be one of {', '.join(SPACES)}")
+        if self.space == "dubins" and self.planner not in (AUTO, *DUBINS_PLANNERS):
+            bad("planner", f"crashes OMPL 2.0.1 in the Dubins space; use one of "
+                           f"{', '.join(DUBINS_PLANNERS)}")
         for key in ("time", "turning_radius"):
             x = getattr(self, key)
             if isinstance(x, bool) or not (isinstance(x, (int, float)) and math.isfinite(x)
@@ -97,8 +114,11 @@ class GlobalOptions:
 
     @property
     def search_planner(self) -> str:
-        """The planner that searches (:data:`AUTO_PLANNER` for ``"auto"``)."""
-        return AUTO_PLANNER if self.planner == AUTO else self.planner
+        """The planner that searches (:data:`AUTO_PLANNER` for ``"auto"``; ``"bitstar"`` in
+        the Dubins space)."""
+        if self.planner != AUTO:
+            return self.planner
+        return "bitstar" if self.space == "dubins" else AUTO_PLANNER
 
     def to_dict(self) -> dict:
         """The ``[problem.global]`` form (``range`` left out when it is OMPL's default)."""
