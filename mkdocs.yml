@@ -21,6 +21,7 @@ nav:
   - Certified end point: certified.md
   - Robustness: robustness.md
   - Constraints: constraints.md
+  - Cluttered scenes: global.md
   - Minimum-energy plans: optimization.md
   - Viewer: viewer.md
   - Sweeps: sweep.md
