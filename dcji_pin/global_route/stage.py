@@ -26,7 +26,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..errors import NonholonomicSystemError, PlanningError
+from ..errors import NonholonomicSystemError, NoRoute, PlanningError
 from .options import AUTO
 from .scene import base_pose_indices
 from .search import Route, require_ompl, search_route
@@ -106,7 +106,12 @@ def plan_global(problem, options=None, progress=None):
             result.strategy["global"] = {"planner": AUTO, "used": False}
             result.problem = problem
             return result
-    route = search_route(local, opts)
+    try:
+        route = search_route(local, opts)
+    except NoRoute as exc:
+        if events:
+            exc.args = (f"{exc}; the local plan had failed before it",)
+        raise
     events.append(f"global route: OMPL's {route.planner} in {route.space}, "
                   f"{len(route.states)} states, {route.length:.4g} m, {route.seconds:.3g} s, "
                   f"{route.checks} validity checks (ended by {route.ended})")
