@@ -132,3 +132,40 @@ def test_route_points_read_results_json_and_dashes_cover_the_route():
     assert seg.shape == (10, 3) and np.allclose(seg[:, 2], 0.01)
     lengths = np.hypot(*(seg[1::2, :2] - seg[0::2, :2]).T)
     assert np.allclose(lengths, 0.1) and np.isclose(seg[0::2, 0][1] - seg[1::2, 0][0], 0.1)
+
+
+def test_the_meshcat_page_draws_the_route_dashed_on_the_ground():
+    import base64
+    import re
+
+    umsgpack = pytest.importorskip("umsgpack")
+    from dcji_pin import viewer
+    from dcji_pin.trajectory import Trajectory
+
+    system = load("diff_drive")
+    t = np.linspace(0, 1, 11)
+    c = np.zeros((11, system.nv))
+    c[:, 0] = 3 * t
+    traj = Trajectory(t=t, c=c, u=np.zeros((11, system.m)),
+                      coordinate_names=tuple(system.robot.coordinate_names),
+                      input_names=tuple(system.input_labels))
+    route = [[0, 0], [1.5, -1.2], [3, 0]]
+    pages = [viewer.scene_html([viewer.Motion(system.robot, traj, route=r)])
+             for r in (route, None)]
+    commands = [[umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(
+        r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)', html)]
+        for html in pages]
+    objects = [{c["path"]: c["object"] for c in cmds if c["type"] == "set_object"}
+               for cmds in commands]
+    assert "/meshcat/motions/0/route" in objects[0]
+    assert "/meshcat/motions/0/route" not in objects[1]
+    (geometry,) = objects[0]["/meshcat/motions/0/route"]["geometries"]
+    position = geometry["data"]["attributes"]["position"]
+    P = np.frombuffer(position["array"].data, dtype=np.float32).reshape(-1, 3)
+    # every dash end lies on the route's two segments
+    a, b, d = np.array([0, 0]), np.array([1.5, -1.2]), np.array([3, 0])
+    def off(p, u, v):
+        s = np.clip((p - u) @ (v - u) / ((v - u) @ (v - u)), 0, 1)
+        return np.linalg.norm(p - (u + s * (v - u)))
+    assert max(min(off(p[:2], a, b), off(p[:2], b, d)) for p in P) < 1e-5
+    assert len(P) >= 20 and len(P) % 2 == 0
