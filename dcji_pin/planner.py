@@ -44,6 +44,7 @@ from .errors import (
     SingularJacobian,
     Stalled,
 )
+from .global_route.stage import plan_global
 from .inverses import make_inverse
 from .limits import limit_violations
 from .metrics import metrics as path_metrics
@@ -311,8 +312,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     """
     options = (options or PlannerOptions()).validate()
     if route is None and getattr(problem, "global_route", None) is not None:
-        from .global_route import plan_global  # the global stage calls plan() with a route
-        return plan_global(problem, options, progress)
+        return plan_global(problem, options, progress, plan)  # it plans here with a route
     if problem.has_state_constraints:
         check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)

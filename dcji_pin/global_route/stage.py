@@ -77,8 +77,14 @@ def waypoints(problem, route: Route) -> list[np.ndarray]:
     return out
 
 
-def plan_global(problem, options=None, progress=None):
+def plan_global(problem, options, progress, plan):
     """Plan ``problem`` with its global stage (``problem.global_route``; see the module).
+
+    Args:
+        problem: the problem (its ``global_route`` set).
+        options, progress: as :func:`dcji_pin.planner.plan` takes them.
+        plan: :func:`dcji_pin.planner.plan` itself (the planner calls this function, and
+            this function the planner: passed, not imported, so that imports go one way).
 
     Returns:
         The :class:`~dcji_pin.plan_result.PlanResult` (its problem is ``problem``).
@@ -89,8 +95,6 @@ def plan_global(problem, options=None, progress=None):
         PlanningError and subclasses: the plan along the route failed (as
             :func:`dcji_pin.planner.plan`).
     """
-    from ..planner import plan  # the planner calls this module back for the global stage
-
     opts = problem.global_route
     require_ompl("the global stage" if opts.planner == AUTO else f"--global {opts.planner}")
     local = replace(problem, global_route=None)
