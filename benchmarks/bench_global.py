@@ -6,8 +6,8 @@ spot (the goal parked in it), and seeded random fields of 10 and 30 discs (``--s
 each, 20 by default). Robots: the differential drive, the car and the body-input trident
 snake, each with its model file's basis, T and λ0. For every scene and robot:
 
-* feasible: OMPL's rrtstar (the default :class:`~dcji_pin.global_route.GlobalOptions`) finds
-  a route for the robot's clearance disc;
+* feasible: OMPL's rrtstar (the default :class:`~dcji_pin.spec.GlobalOptions`) finds a
+  route for the robot's clearance disc;
 * (a) the local planner alone: :func:`dcji_pin.plan` without a global stage;
 * (b) ``--global auto``: the local plan, and when it fails, the plan along OMPL's rrtstar
   route. (a)'s plan is (b)'s when it succeeds (auto runs exactly it first), so (b) is timed
@@ -20,7 +20,7 @@ snake, each with its model file's basis, T and λ0. For every scene and robot:
 
 A success of (a) or (b) is certified (‖k(q(T)) − y_d‖ ≤ 1e-6 on the continuous system) and
 collision-free on the accurate motion (the base's disc keeps the margin at every sample of
-the accurate motion, by :class:`~dcji_pin.global_route.BaseScene`); a success of (c) is an
+the accurate motion, by :class:`~dcji_pin.planning.global_route.BaseScene`); a success of (c) is an
 exact solution of OMPL's (within 0.05) whose states keep the margin.
 
     python -m benchmarks.bench_global [--seeds 20] [--seeds30 N] [--robots diff_drive,car,...]
@@ -54,12 +54,12 @@ from scipy.integrate import solve_ivp
 
 from benchmarks._runner import Table, machine, machine_line, median, num, progress
 from dcji_pin.errors import DcjiError
-from dcji_pin.global_route import BaseScene, GlobalOptions, search_route
-from dcji_pin.global_route.search import goal_pose
 from dcji_pin.obstacles import Circle, Polygon
-from dcji_pin.planner import plan
-from dcji_pin.problem import Problem
-from dcji_pin.system import load
+from dcji_pin.planning.global_route import BaseScene, GlobalOptions, search_route
+from dcji_pin.planning.global_route.search import goal_pose
+from dcji_pin.planning.planner import plan
+from dcji_pin.planning.problem import Problem
+from dcji_pin.robot.system import load
 
 ROBOTS = ("diff_drive", "car", "trident_snake_body")
 RADIUS = 0.15

@@ -13,11 +13,11 @@ import argparse
 from pathlib import Path
 
 import dcji_pin
-from dcji_pin import plots
-from dcji_pin.global_route import GlobalOptions
+from dcji_pin.display import plots
+from dcji_pin.display.plots_obstacles import clearance_from_report
+from dcji_pin.display.plots_route import route_points
 from dcji_pin.obstacles import Polygon
-from dcji_pin.plots_obstacles import clearance_from_report
-from dcji_pin.plots_route import route_points
+from dcji_pin.planning.global_route import GlobalOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 BOXES = ((1.2, -0.8, 1.4, 0.8), (0.4, 0.8, 1.4, 1.0), (0.4, -1.0, 1.4, -0.8))

@@ -2,7 +2,7 @@
 
 ``--global`` turns the stage on (or picks another planner than the model file's
 ``[problem.global]``); the other flags change one field of the model file's table or of the
-defaults (:class:`~dcji_pin.global_route.options.GlobalOptions`). Without the ``ompl``
+defaults (:class:`~dcji_pin.spec.GlobalOptions`). Without the ``ompl``
 package, ``--global`` is one line naming the extra (exit 2).
 """
 
@@ -13,7 +13,7 @@ import math
 from dataclasses import replace
 
 from ..errors import ProblemError
-from ..global_route.options import PLANNERS, SPACES, GlobalOptions
+from ..spec import PLANNERS, SPACES, GlobalOptions
 
 __all__ = ["add_global_arguments", "global_from_args", "strategy_line"]
 
@@ -78,7 +78,7 @@ def global_from_args(args: argparse.Namespace, system) -> GlobalOptions | None:
     if planner is not None:
         changes["planner"] = planner  # GlobalOptions names the valid ones
     opts = replace(base, **changes) if base is not None else GlobalOptions(**changes)
-    from ..global_route.search import require_ompl
+    from ..planning.global_route.search import require_ompl
 
     require_ompl(f"--global {opts.planner}" if planner is not None else "[problem.global]")
     return opts
