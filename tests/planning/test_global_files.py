@@ -102,18 +102,24 @@ def test_waypoints_take_the_routes_heading_in_se2_and_unwrap_theta():
     assert np.isclose(ys[0][2], 3.0) and np.isclose(ys[1][2], 2 * np.pi - 3.0)  # unwrapped
 
 
-def test_the_route_is_drawn_dashed_in_the_xy_plot():
-    pytest.importorskip("matplotlib")
-    from dcji_pin.display import plots
+def straight_motion(system):
+    """The base along x from 0 to 3 m, 11 samples (a trajectory for the pictures)."""
     from dcji_pin.motion.trajectory import Trajectory
 
-    system = load("diff_drive")
     t = np.linspace(0, 1, 11)
     c = np.zeros((11, system.nv))
     c[:, 0] = 3 * t
-    traj = Trajectory(t=t, c=c, u=np.zeros((11, system.m)),
+    return Trajectory(t=t, c=c, u=np.zeros((11, system.m)),
                       coordinate_names=tuple(system.robot.coordinate_names),
                       input_names=tuple(system.input_labels))
+
+
+def test_the_route_is_drawn_dashed_in_the_xy_plot():
+    pytest.importorskip("matplotlib")
+    from dcji_pin.display import plots
+
+    system = load("diff_drive")
+    traj = straight_motion(system)
     strategy = {"global": {"states": [[0, 0, 0], [1.5, -1.2, 0], [3, 0, 0]]}}
     fig = plots.plot_xy({"plan": traj}, None, goal=(3, 0, 0), route=route_points(strategy))
     lines = [a for a in fig.axes[0].lines if a.get_gid() == ROUTE_GID]
@@ -140,15 +146,9 @@ def test_the_meshcat_page_draws_the_route_dashed_on_the_ground():
 
     umsgpack = pytest.importorskip("umsgpack")
     from dcji_pin.display import viewer
-    from dcji_pin.motion.trajectory import Trajectory
 
     system = load("diff_drive")
-    t = np.linspace(0, 1, 11)
-    c = np.zeros((11, system.nv))
-    c[:, 0] = 3 * t
-    traj = Trajectory(t=t, c=c, u=np.zeros((11, system.m)),
-                      coordinate_names=tuple(system.robot.coordinate_names),
-                      input_names=tuple(system.input_labels))
+    traj = straight_motion(system)
     route = [[0, 0], [1.5, -1.2], [3, 0]]
     pages = [viewer.scene_html([viewer.Motion(system.robot, traj, route=r)])
              for r in (route, None)]

@@ -157,7 +157,7 @@ class Motion:
         goal = Goal.of_output(system, result.problem.goal)
         return cls(system.robot, result.trajectory, label, goal, constrained_frames(system),
                    color, tuple(getattr(result.problem, "obstacles", ())),
-                   route_points(result.strategy))
+                   route_points(getattr(result, "strategy", {})))
 
 
 def constrained_frames(system) -> tuple[str, ...]:
