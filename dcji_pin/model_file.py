@@ -14,17 +14,20 @@ from __future__ import annotations
 import math
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .errors import ModelFileError, ProblemError
+from .errors import DcjiError, ModelFileError, ProblemError
 from .fields import FieldReader, parse_number
 from .obstacles import OBSTACLE_TYPES, ClearanceFrame, obstacle_from_dict
 from .spec import (
     AXES,
     FRAME_COMPONENTS,
+    GLOBAL_KEYS,
     BasisSpec,
     ConstraintSpec,
+    GlobalOptions,
     InputSpec,
     ModelSpec,
     OutputSpec,
@@ -43,6 +46,7 @@ __all__ = [
     "data_dir",
     "find_robot_data",
     "parse_number",
+    "read_global",
     "read_model_file",
     "resolve_model_path",
 ]
@@ -267,7 +271,8 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
-                                   "clearance_frames", "margin", "joint_limits", "u_max"})
+                                   "clearance_frames", "margin", "joint_limits", "u_max",
+                                   "global"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -300,7 +305,10 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                          for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
-    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t))
+    global_route = (read_global(t["global"], "problem.global", rd.fail) if "global" in t
+                    else None)
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
+                       global_route=global_route)
 
 
 def _read_state_constraints(rd: _Reader, t: dict):
@@ -359,3 +367,30 @@ def _read_state_constraints(rd: _Reader, t: dict):
             if not x > 0:
                 raise rd.fail(f"problem.u_max[{i}]", f"must be > 0 (inf: no bound), got {x}")
     return tuple(obstacles), tuple(frames), margin, joint_limits, u_max
+
+
+def read_global(table: object, key: str, fail: Callable[[str, str], DcjiError]
+                ) -> GlobalOptions:
+    """:class:`GlobalOptions` from a ``[problem.global]`` table of a file.
+
+    Args:
+        table: the parsed table.
+        key: its dotted name in the file ("problem.global").
+        fail: makes the file's error for a (dotted key, reason) pair.
+
+    Raises:
+        what ``fail`` makes: not a table, an unknown key, a value of the wrong type or range.
+    """
+    if not isinstance(table, dict):
+        raise fail(key, f"expected a table, got {type(table).__name__}")
+    unknown = sorted(set(table) - set(GLOBAL_KEYS))
+    if unknown:
+        raise fail(key, f"unknown key(s) {', '.join(unknown)}; allowed: "
+                        f"{', '.join(GLOBAL_KEYS)}")
+    try:
+        return GlobalOptions(**table)
+    except ProblemError as exc:
+        name = exc.field.split(".", 1)[1]
+        raise fail(f"{key}.{name}", f"{exc.reason}, got {exc.value!r}") from None
+    except TypeError as exc:  # pragma: no cover - every key is checked above
+        raise fail(key, str(exc)) from None

@@ -8,18 +8,29 @@ These are plain values: they know nothing of Pinocchio. :mod:`dcji_pin.robot.mod
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from .errors.inputs import ProblemError
 
 if TYPE_CHECKING:
     from .obstacles import Circle, ClearanceFrame, Polygon
 
 __all__ = [
+    "AUTO",
+    "AUTO_PLANNER",
     "AXES",
+    "DUBINS_PLANNERS",
     "FRAME_COMPONENTS",
+    "GLOBAL_KEYS",
+    "PLANNERS",
+    "SPACES",
+    "UNAVAILABLE",
     "BasisSpec",
     "ConstraintSpec",
+    "GlobalOptions",
     "InputSpec",
     "ModelSpec",
     "OutputSpec",
@@ -130,6 +141,105 @@ class BasisSpec:
     normalized: bool = True
 
 
+# --------------------------------------------- [problem.global]: the global stage
+PLANNERS = {
+    "rrtstar": "RRTstar", "rrtconnect": "RRTConnect", "rrt": "RRT",
+    "informed_rrtstar": "InformedRRTstar", "sorrtstar": "SORRTstar", "bitstar": "BITstar",
+    "aorrtc": "AORRTC", "fmt": "FMT", "kpiece": "KPIECE1", "bkpiece": "BKPIECE1",
+    "lbkpiece": "LBKPIECE1",
+}
+"""The planner names dcji-pin accepts → the class of ``ompl.geometric``: the geometric
+planners of the wheel 2.0.1 that run with a Python validity checker."""
+UNAVAILABLE = {
+    "prm": "OMPL's PRM grows its roadmap in a second thread, which waits forever for the "
+           "Python validity checker (the wheel 2.0.1 holds the interpreter lock in solve)",
+    "prmstar": "OMPL's PRM* grows its roadmap in a second thread, which waits forever for "
+               "the Python validity checker (the wheel 2.0.1 holds the interpreter lock in "
+               "solve)",
+    "bfmt": "OMPL 2.0.1's BFMT* crashes (a segmentation fault) on these spaces",
+}
+"""Planners of the wheel that dcji-pin refuses, and why (found with ompl 2.0.1)."""
+DUBINS_PLANNERS = ("rrt", "rrtconnect", "bitstar", "fmt", "kpiece", "bkpiece", "lbkpiece")
+"""The planners that run in the Dubins space: the wheel's RRT*, informed RRT*, SORRT*,
+AORRTC and PRM* crash there (a segmentation fault in solve)."""
+AUTO = "auto"
+"""``planner = "auto"``: the local plan first, the global route only when it fails."""
+AUTO_PLANNER = "rrtstar"
+"""The planner ``"auto"`` searches with (``"bitstar"`` in the Dubins space)."""
+SPACES = ("se2", "reeds_shepp", "dubins")
+"""The spaces of the search (the base's SE(2); Reeds–Shepp and Dubins car paths)."""
+GLOBAL_KEYS = ("planner", "time", "checks", "space", "turning_radius", "range", "seed")
+"""The keys of ``[problem.global]``."""
+
+
+@dataclass(frozen=True)
+class GlobalOptions:
+    """How the global stage searches a route (see the module docstring).
+
+    Attributes:
+        planner: one of :data:`PLANNERS` or ``"auto"``.
+        time: the search's wall-clock limit [s] (> 0).
+        checks: the validity checks after which a search that has a route stops (≥ 0).
+        space: one of :data:`SPACES`.
+        turning_radius: the car paths' turning radius [m] (> 0; ``reeds_shepp``, ``dubins``).
+        range: the planner's longest edge [m] (> 0), or None for OMPL's default.
+        seed: OMPL's seed (≥ 0; OMPL is given seed + 1, as it takes no 0).
+    """
+
+    planner: str = AUTO_PLANNER
+    time: float = 2.0
+    checks: int = 50000
+    space: str = "se2"
+    turning_radius: float = 0.5
+    range: float | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        def bad(key: str, reason: str):
+            raise ProblemError(f"global.{key}", getattr(self, key), reason)
+
+        if self.planner in UNAVAILABLE:
+            bad("planner", f"{UNAVAILABLE[self.planner]}; use one of {', '.join(PLANNERS)}")
+        if self.planner != AUTO and self.planner not in PLANNERS:
+            bad("planner", f"must be auto or one of {', '.join(PLANNERS)}")
+        if self.space not in SPACES:
+            bad("space", f"must be one of {', '.join(SPACES)}")
+        if self.space == "dubins" and self.planner not in (AUTO, *DUBINS_PLANNERS):
+            bad("planner", f"crashes OMPL 2.0.1 in the Dubins space; use one of "
+                           f"{', '.join(DUBINS_PLANNERS)}")
+        for key in ("time", "turning_radius"):
+            x = getattr(self, key)
+            if isinstance(x, bool) or not (isinstance(x, (int, float)) and math.isfinite(x)
+                                           and x > 0):
+                bad(key, "must be a finite number > 0" + (" [s]" if key == "time" else " [m]"))
+            object.__setattr__(self, key, float(x))
+        r = self.range
+        if r is not None:
+            if isinstance(r, bool) or not (isinstance(r, (int, float)) and math.isfinite(r)
+                                           and r > 0):
+                bad("range", "must be a finite number > 0 [m] (or absent: OMPL's default)")
+            object.__setattr__(self, "range", float(r))
+        for key in ("checks", "seed"):
+            n = getattr(self, key)
+            if isinstance(n, bool) or not (isinstance(n, int) and n >= 0):
+                bad(key, "must be an integer >= 0")
+
+    @property
+    def search_planner(self) -> str:
+        """The planner that searches (:data:`AUTO_PLANNER` for ``"auto"``; ``"bitstar"`` in
+        the Dubins space)."""
+        if self.planner != AUTO:
+            return self.planner
+        return "bitstar" if self.space == "dubins" else AUTO_PLANNER
+
+    def to_dict(self) -> dict:
+        """The ``[problem.global]`` form (``range`` left out when it is OMPL's default)."""
+        d = asdict(self)
+        if d["range"] is None:
+            del d["range"]
+        return d
+
+
 @dataclass(frozen=True)
 class ProblemSpec:
     """The default planning problem of a model file.
@@ -146,6 +256,8 @@ class ProblemSpec:
         margin: the constraints' margin (None: the default, 0.02).
         joint_limits: plan within the URDF's joint limits.
         u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
+        global_route: ``[problem.global]``: the global stage's options
+            (:class:`GlobalOptions`), or None.
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -158,6 +270,7 @@ class ProblemSpec:
     margin: float | None = None
     joint_limits: bool = False
     u_max: tuple[float, ...] | None = None
+    global_route: GlobalOptions | None = None
 
 
 @dataclass(frozen=True)

@@ -119,7 +119,7 @@ def _motion(target: ViewTarget, system: System, label: str, noted: set) -> viewe
                               f"({', '.join(system.output_map.names)}) has {system.r}")
         goal = viewer.Goal.of_output(system, target.goal)
     return viewer.Motion(robot, traj, label, goal, viewer.constrained_frames(system),
-                         obstacles=target.obstacles)
+                         obstacles=target.obstacles, route=target.route)
 
 
 def _labels(targets: list[ViewTarget], several_folders: bool) -> list[str]:

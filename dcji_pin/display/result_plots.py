@@ -30,6 +30,7 @@ def write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> l
     """The figures of a plan into ``folder`` in ``formats``; returns the file names written."""
     from . import plots  # matplotlib only when plots are asked for
     from .plots_obstacles import clearance_from_report
+    from .plots_route import route_points
 
     problem = result.problem
     system = problem.system
@@ -46,7 +47,8 @@ def write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> l
                                          system.robot)
         plots.plot_xy({label: traj}, system, folder / "xy", goal=goal, formats=formats,
                       obstacles=problem.obstacles,
-                      margin=problem.margin if problem.obstacles else 0.0, clearance=mark)
+                      margin=problem.margin if problem.obstacles else 0.0, clearance=mark,
+                      route=route_points(result.strategy))
         stems.append("xy")
     plots.plot_convergence(result.errors, [h.sigma_min for h in result.history],
                            folder / "error", label=label, formats=formats)

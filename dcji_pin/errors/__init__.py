@@ -25,6 +25,7 @@ what went wrong without parsing a message.
     ├── ResultError                a result folder/file is unusable (path, reason)
     ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
     ├── ViewerError                meshcat missing or its server failed (missing, hint)
+    ├── ExtraMissing               an optional part's package is not installed (extra, module)
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
         ├── Diverged               the error grew / a value went non-finite (iteration, error)
@@ -33,8 +34,9 @@ what went wrong without parsing a message.
         ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
         ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
         │                          (constraint, worst, t)
-        └── RolloutBudget          the plan used up its rollouts, or an alternative its work
-                                   (rollouts, budget, error, work)
+        ├── RolloutBudget          the plan used up its rollouts, or an alternative its work
+        │                          (rollouts, budget, error, work)
+        └── NoRoute                the global search found no route (planner, seconds, time)
 """
 
 from __future__ import annotations
@@ -59,8 +61,10 @@ from .inputs import (
 from .planning import (
     ConstraintViolation,
     Diverged,
+    ExtraMissing,
     IntegrationError,
     IterationLimit,
+    NoRoute,
     PlanningError,
     ResultError,
     RolloutBudget,
@@ -77,6 +81,7 @@ __all__ = [
     "DcjiError",
     "DerivativeMismatch",
     "Diverged",
+    "ExtraMissing",
     "FrameNotFound",
     "InputCountError",
     "IntegrationError",
@@ -84,6 +89,7 @@ __all__ = [
     "JointNotFound",
     "ModelError",
     "ModelFileError",
+    "NoRoute",
     "NonholonomicSystemError",
     "OptionFrameNotFound",
     "PlanningError",

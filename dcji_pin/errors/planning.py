@@ -10,8 +10,10 @@ from .inputs import DcjiError
 __all__ = [
     "ConstraintViolation",
     "Diverged",
+    "ExtraMissing",
     "IntegrationError",
     "IterationLimit",
+    "NoRoute",
     "PlanningError",
     "ResultError",
     "RolloutBudget",
@@ -252,3 +254,40 @@ class RolloutBudget(PlanningError):
     def plan_wide(self) -> bool:
         """Whether the plan's own budget ran out (not an alternative's share of work)."""
         return self.work != self.work
+
+
+class ExtraMissing(DcjiError):
+    """An optional part of dcji-pin needs a package that is not installed.
+
+    Attributes:
+        extra: the extra that installs it (``pip install "dcji-pin[extra]"``).
+        module: the module that failed to import.
+        what: the part that needs it ("--global", ...).
+    """
+
+    def __init__(self, extra: str, module: str, what: str):
+        self.extra = extra
+        self.module = module
+        self.what = what
+        super().__init__(f"{what} needs the '{module}' package, which is not installed; "
+                         f"install it with: pip install \"dcji-pin[{extra}]\"")
+
+
+class NoRoute(PlanningError):
+    """The global search (:mod:`dcji_pin.planning.global_route`) found no route within its time.
+
+    Attributes:
+        planner: the OMPL planner that searched ("rrtstar", ...).
+        seconds: how long it searched [s].
+        time: the search time it was given [s].
+        reason: what was found (an approximate route's distance from the goal, say).
+    """
+
+    def __init__(self, planner: str, seconds: float, time: float, reason: str,
+                 result: object = None):
+        self.planner = planner
+        self.seconds = float(seconds)
+        self.time = float(time)
+        self.reason = reason
+        super().__init__(f"no route: OMPL's {planner} found none in {self.seconds:.3g} s "
+                         f"(time = {self.time:g} s): {reason}", result)

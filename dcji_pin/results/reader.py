@@ -21,11 +21,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import DcjiError, ResultError
 from ..obstacles import obstacle_from_dict
 
 __all__ = ["RESULTS_FILE", "TRAJECTORY_FILE", "ViewTarget", "read_obstacles", "read_result",
-           "read_results_json", "read_targets"]
+           "read_results_json", "read_targets", "route_points"]
 
 RESULTS_FILE = "results.json"
 """The file of a result folder that holds its summary (:meth:`PlanResult.to_dict
@@ -47,6 +49,8 @@ class ViewTarget:
         folder: the result folder.
         inverse: the Jacobian inverse a plan result names ("dc", "mp", ...), or None.
         obstacles: the obstacles results.json lists under "obstacles" (none if absent).
+        route: a global route's XY points (n, 2) [m] (results.json's ``strategy.global``),
+            or None.
     """
 
     model: str
@@ -56,6 +60,18 @@ class ViewTarget:
     folder: Path | None = None
     inverse: str | None = None
     obstacles: tuple = ()
+    route: object = None
+
+
+def route_points(strategy: dict) -> np.ndarray | None:
+    """The XY points (n, 2) [m] of a plan's global route, or None when it has none."""
+    g = strategy.get("global") if isinstance(strategy, dict) else None
+    if not isinstance(g, dict) or not g.get("states"):
+        return None
+    points = np.asarray(g.get("curve") or g["states"], dtype=float)
+    if points.ndim != 2 or points.shape[1] < 2 or not np.all(np.isfinite(points[:, :2])):
+        return None
+    return points[:, :2]
 
 
 def read_results_json(folder: str | os.PathLike) -> tuple[Path, Path, dict]:
@@ -174,7 +190,8 @@ def read_targets(folder: str | os.PathLike, cases: list[str] | None = None) -> l
         trajectory = folder / _string_field(entry, "trajectory", where, path)
         if not trajectory.is_file():
             raise ResultError(trajectory, f"no such trajectory file (named by {path})")
-        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse, obstacles))
+        targets.append(ViewTarget(model, trajectory, name, goal, folder, inverse, obstacles,
+                                  route_points(data.get("strategy"))))
     return targets
 
 

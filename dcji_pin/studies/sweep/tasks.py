@@ -21,6 +21,7 @@ from ...errors import DcjiError
 from ...motion.rollout import Rollout
 from ...planning.planner import PlannerOptions, PlanResult, Problem, plan
 from ...robot.system import System, load
+from ...spec import GlobalOptions
 from .columns import ROW_FIELDS
 
 __all__ = ["ROW_FIELDS", "energy", "problem_of", "row_of", "run_task"]
@@ -35,8 +36,9 @@ def _system(model: str) -> System:
 
 def problem_of(params: dict) -> Problem:
     """The :class:`~dcji_pin.planning.planner.Problem` of a task's parameters."""
+    route = GlobalOptions(**params["global"]) if "global" in params else None
     return Problem.from_system(_system(params["model"]), goal=params["goal"], T=params["T"],
-                               harmonics=params["harmonics"])
+                               harmonics=params["harmonics"], global_route=route)
 
 
 def options_of(params: dict) -> PlannerOptions:
