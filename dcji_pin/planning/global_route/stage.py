@@ -109,13 +109,12 @@ def plan_global(problem, options, progress, plan):
                           f"route from OMPL's {opts.search_planner}")
         else:
             result.strategy["global"] = {"planner": AUTO, "used": False}
-            result.problem = problem
-            return result
+            return replace(result, problem=problem)
     try:
         route = search_route(local, opts)
     except NoRoute as exc:
         if events:
-            exc.args = (f"{exc}; the local plan had failed before it",)
+            exc.extend("; the local plan had failed before it")
         raise
     events.append(f"global route: OMPL's {route.planner} in {route.space}, "
                   f"{len(route.states)} states, {route.length:.4g} m, {route.seconds:.3g} s, "
@@ -130,12 +129,11 @@ def plan_global(problem, options, progress, plan):
     try:
         result = plan(local, options, progress, route=follow)
     except PlanningError as exc:
-        exc.args = (f"{exc} (along the global route of {len(ys)} waypoints)",)
+        exc.extend(f" (along the global route of {len(ys)} waypoints)")
         raise
     result.events[:0] = events
     result.strategy["global"] = {**route.to_dict(), "time": opts.time, "seed": opts.seed,
                                  "requested": opts.planner}
     result.strategy["waypoints"] = [y.tolist() for y in ys]
-    result.seconds = time.perf_counter() - t0  # the local plan and the search included
-    result.problem = problem
-    return result
+    # the seconds include the local plan and the search
+    return replace(result, problem=problem, seconds=time.perf_counter() - t0)

@@ -67,21 +67,15 @@ def follow_route(waypoints: list[np.ndarray], tracking: RouteTracking | None):
     iterations) with K(λ) = y_d, by steps 1 and 2 of the module (2 only with ``tracking``).
     """
     def route(ctx, scheme):
-        problem = ctx.problem
-        try:
-            ctx.lam0 = problem.lam0
-            start = None
-            for y_m in waypoints:
-                ctx.goal = y_m
+        start, lam_m = None, ctx.problem.lam0
+        for y_m in waypoints:
+            with ctx.leg(goal=y_m, lam0=lam_m):
                 lam_m, _, _ = scheme(ctx)
                 start = ctx.lam0_used if start is None else start
-                ctx.lam0 = lam_m
-            ctx.goal = problem.goal
+        with ctx.leg(lam0=lam_m):
             lam, E, iterations = scheme(ctx)
             start = ctx.lam0_used if start is None else start
-        finally:
-            ctx.goal, ctx.lam0 = problem.goal, problem.lam0
-        ctx.lam0_used = start
+        ctx.keep_start(start)
         if tracking is not None:
             lam, E, report = minimize(ctx, lam, E, tracking, options=TRACKING)
             ctx.events.append(f"route tracking: ∫‖p − r‖² dt {report['before']:.4g} -> "
