@@ -62,6 +62,15 @@ class Basis:
         """f(t): values of the k functions, (k,) for scalar t or (N, k) for t (N,)."""
         raise NotImplementedError
 
+    def rates(self, t: np.ndarray | float) -> np.ndarray:
+        """ḟ(t) [1/s]: the functions' time derivatives, shaped as :meth:`functions`."""
+        raise NotImplementedError
+
+    def u_rate(self, lam: np.ndarray, t: np.ndarray | float) -> np.ndarray:
+        """u̇(t) = Ṗ(t) λ: (m,) for scalar t, (N, m) for t (N,)."""
+        Lam = np.asarray(lam, dtype=float).reshape(self.m, self.k)
+        return self.rates(t) @ Lam.T
+
     def P(self, t: float) -> np.ndarray:
         """P(t), (m, s), block diagonal."""
         f = self.functions(float(t))
@@ -112,6 +121,15 @@ class TrigBasis(Basis):
         out[..., 2::2] = np.cos(ph[..., 1::2])
         return out * self._scale
 
+    def rates(self, t):
+        t_arr = np.asarray(t, dtype=float)
+        w = self._n * self.omega  # (2h,): nω for each sin, cos pair
+        ph = np.multiply.outer(t_arr, w)
+        out = np.zeros((*t_arr.shape, self.k))
+        out[..., 1::2] = w[0::2] * np.cos(ph[..., 0::2])
+        out[..., 2::2] = -w[1::2] * np.sin(ph[..., 1::2])
+        return out * self._scale
+
     def describe(self) -> dict:
         return {**super().describe(), "harmonics": self.harmonics}
 
@@ -134,6 +152,15 @@ class LegendreBasis(Basis):
         x = 2.0 * t_arr / self.T - 1.0
         out = npleg.legvander(x.ravel(), self.degree).reshape(*x.shape, self.k)  # (..., k)
         return out * self._scale
+
+    def rates(self, t):
+        t_arr = np.asarray(t, dtype=float)
+        x = 2.0 * t_arr / self.T - 1.0
+        # d/dt P_n(x) = (2/T) P_n'(x): the derivative's Legendre coefficients, column by column
+        d = npleg.legder(np.eye(self.k), axis=0) if self.k > 1 else np.zeros((1, 1))
+        d = np.vstack([d, np.zeros((self.k - d.shape[0], self.k))])
+        V = npleg.legvander(x.ravel(), self.degree) @ d
+        return V.reshape(*x.shape, self.k) * (2.0 / self.T) * self._scale
 
     def describe(self) -> dict:
         return {**super().describe(), "degree": self.degree}

@@ -19,7 +19,8 @@ what went wrong without parsing a message.
     ├── NonholonomicSystemError    the non-holonomic system cannot be formed at q
     │   ├── ConstraintRankError    rank of A(q) differs from the rank at load (q, rank, expected)
     │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
-    │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
+    │   ├── SingularInputError     [A; S] singular at q (q, sigma_min)
+    │   └── SingularActuation      S = GᵀB has rank < m at q (q, sigma_min, actuators)
     ├── ProblemError               bad planning problem (field, value, reason)
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     ├── ResultError                a result folder/file is unusable (path, reason)
@@ -64,6 +65,7 @@ __all__ = [
     "ResultError",
     "RobotDataMissing",
     "RolloutBudget",
+    "SingularActuation",
     "SingularInputError",
     "SingularJacobian",
     "SingularMatrixError",
@@ -314,6 +316,24 @@ class SingularInputError(NonholonomicSystemError):
             f"the input choice is singular at q = {_fmt_q(q)}: [A; S] has "
             f"sigma_min = {self.sigma_min:.3e}{extra}"
         )
+
+
+class SingularActuation(NonholonomicSystemError):
+    """S(q) = Gᵀ(q) B(q) (m × n_a) has rank < m: the actuators cannot drive every input at q.
+
+    Attributes:
+        q: the configuration (nq,).
+        sigma_min: the m-th singular value of S(q).
+        actuators: the actuators' names.
+    """
+
+    def __init__(self, q: np.ndarray, sigma_min: float, actuators: Sequence[str]):
+        self.q = np.array(q, dtype=float)
+        self.sigma_min = float(sigma_min)
+        self.actuators = list(actuators)
+        super().__init__(
+            f"the actuators ({', '.join(self.actuators)}) cannot drive the inputs at q = "
+            f"{_fmt_q(q)}: S = G^T B has sigma_min = {self.sigma_min:.3e} (rank < m)")
 
 
 class ProblemError(DcjiError):

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .actuator_spec import ActuatorSpec, read_actuators
 from .errors import ModelFileError, ProblemError
 from .fields import FieldReader, parse_number
 from .obstacles import OBSTACLE_TYPES, Circle, ClearanceFrame, Polygon, obstacle_from_dict
@@ -186,6 +187,7 @@ class ModelSpec:
     inputs: tuple[InputSpec, ...]
     output: OutputSpec
     problem: ProblemSpec
+    actuators: tuple[ActuatorSpec, ...] = ()
 
 
 class _Reader(FieldReader):
@@ -290,7 +292,7 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
         raise ModelFileError(str(path), "", f"cannot be read: {exc.strerror}") from None
     rd = _Reader(path)
     top = rd.table(data, "", {"name", "description", "robot", "constraints", "inputs", "output",
-                              "problem"}, {"robot", "constraints", "inputs", "output"})
+                              "problem", "actuators"}, {"robot", "constraints", "inputs", "output"})
     name = rd.typed(top, "", "name", str, path.stem)
     description = rd.typed(top, "", "description", str, "")
     robot = _read_robot(rd, top["robot"])
@@ -310,7 +312,9 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
                           f"two inputs are called {label!r}: give them different names")
     output = _read_output(rd, top["output"])
     problem = _read_problem(rd, top.get("problem", {}))
-    return ModelSpec(path, name, description, robot, constraints, inputs, output, problem)
+    actuators = read_actuators(rd, top.get("actuators", []))
+    return ModelSpec(path, name, description, robot, constraints, inputs, output, problem,
+                     actuators)
 
 
 def _read_robot(rd: _Reader, data: Any) -> RobotSpec:

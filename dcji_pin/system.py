@@ -261,4 +261,7 @@ def load(path) -> System:
     output = Output(robot, spec.output)
     system = System(robot, constraints, spec.inputs, output, spec)
     system.G(q0)  # a singular input choice at q0 is an error at load
+    from .actuators import actuators_of
+
+    actuators_of(system)  # an actuator naming no joint or frame is an error at load
     return system

@@ -1,0 +1,282 @@
+"""The reduced dynamics (eq. 23): actuators in model files, B, F, P, S, τ and λ_c.
+
+τ is checked against the tests' own closed forms of the trident snake (the paper's eqs. 43
+and 44 and the inertia matrix of the corrected table, written out here, with the Coriolis
+terms from central differences of that M), P against central differences of G, and the
+whole against the energy balance uᵀ S τ = d(½ uᵀ F u)/dt + (gravity power) along a motion
+integrated by scipy, independently of the planner.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from toml_writer import write_model
+
+import dcji_pin
+from dcji_pin.actuators import actuators_of
+from dcji_pin.basis import TrigBasis
+from dcji_pin.continuous import integrate
+from dcji_pin.dynamics import ReducedDynamics
+from dcji_pin.errors import FrameNotFound, JointNotFound, ModelFileError, SingularActuation
+
+ROOT = Path(__file__).resolve().parents[1]
+DIFF_DRIVE = ROOT / "urdf" / "diff_drive.urdf"
+SHIPPED = ("trident_snake_joint", "trident_snake_body", "diff_drive", "diff_drive_unicycle",
+           "car", "tiago")
+
+# ------------------------------------------------------------------ the paper's closed forms
+R, L = 0.12, 0.12
+M0, MW, RW, D, ML, MM = 0.52, 0.03, 0.02, 0.01, 0.07, 0.055
+ALPHA = np.array([-2 * math.pi / 3, 0.0, 2 * math.pi / 3])
+I0, I0W = M0 * R**2 / 4, MW * (3 * RW**2 + D**2) / 12
+MC = M0 + 3 * (MW + MM + ML)
+
+
+def M_table(q):
+    """M(q) of the corrected table (paper section 5; the errata of docs/paper.md), (6, 6)."""
+    th, phi = q[2], q[3:]
+    beta, gamma = th + ALPHA, th + ALPHA + phi
+    k, mu = L * (MW + ML / 2), MW + ML + MM
+    M = np.zeros((6, 6))
+    M[0, 0] = M[1, 1] = MC
+    M[0, 2] = -k * np.sin(gamma).sum() - R * mu * np.sin(beta).sum()
+    M[1, 2] = k * np.cos(gamma).sum() + R * mu * np.cos(beta).sum()
+    M[0, 3:] = -k * np.sin(gamma)
+    M[1, 3:] = k * np.cos(gamma)
+    c = np.cos(phi)
+    M[2, 2] = (I0 + 3 * I0W + 3 * MW * (R**2 + L**2) + 2 * MW * R * L * c.sum()
+               + ML * (L**2 + 3 * R**2 + R * L * c.sum()) + 3 * MM * R**2)
+    M[2, 3:] = I0W + MW * L * (L + R * c) + ML * L * (2 * L + 3 * R * c) / 6
+    M[3:, 3:] = np.eye(3) * (I0W + MW * L**2 + ML * L**2 / 3)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def G43(q):
+    """Eq. (43): u = body velocities (vx, vy, ω), (6, 3)."""
+    th, phi = q[2], q[3:]
+    G = np.zeros((6, 3))
+    G[:3] = [[math.cos(th), -math.sin(th), 0], [math.sin(th), math.cos(th), 0], [0, 0, 1]]
+    G[3:, 0] = np.sin(phi + ALPHA) / L
+    G[3:, 1] = -np.cos(phi + ALPHA) / L
+    G[3:, 2] = -(L + R * np.cos(phi)) / L
+    return G
+
+
+def G44(q):
+    """Eq. (44): u = joint velocities, (6, 3)."""
+    th, phi = q[2], q[3:]
+    w = L + R * np.cos(phi)
+    s3 = 2 * math.pi / 3
+    a = (w[0] * math.sin(phi[2] - phi[1] + s3) + w[1] * math.sin(phi[0] - phi[2] + s3)
+         + w[2] * math.sin(phi[1] - phi[0] + s3)) / L**3
+    f, g, h = np.zeros(3), np.zeros(3), np.zeros(3)
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        cj, ck = phi[j] + ALPHA[j] + th, phi[k] + ALPHA[k] + th
+        f[i] = (w[k] * math.cos(cj) - w[j] * math.cos(ck)) / L**2
+        g[i] = (w[k] * math.sin(cj) - w[j] * math.sin(ck)) / L**2
+        h[i] = -math.sin(phi[j] - phi[k] + ALPHA[j] - ALPHA[k]) / L**2
+    return np.vstack([-np.vstack([f, g, h]) / a, np.eye(3)])
+
+
+def tau_closed_form(G_of, q, u, udot, eps=1e-6):
+    """τ of eq. 23 from the closed forms: q̇ = G u, q̈ = G u̇ + Ġ u, Gᵀ(M q̈ + C q̇) = S τ,
+    S = Gᵀ B with B = [0; I3] (the joint motors), C q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q (no gravity
+    in the plane), the derivatives by central differences of the closed forms."""
+    G = G_of(q)
+    qd = G @ u
+    Gdot = (G_of(q + eps * qd) - G_of(q - eps * qd)) / (2 * eps)
+    qdd = G @ udot + Gdot @ u
+    Mdot = (M_table(q + eps * qd) - M_table(q - eps * qd)) / (2 * eps)
+    grad = np.array([(qd @ M_table(q + eps * e) @ qd - qd @ M_table(q - eps * e) @ qd)
+                     / (2 * eps) for e in np.eye(6)])
+    h = M_table(q) @ qdd + Mdot @ qd - 0.5 * grad
+    B = np.vstack([np.zeros((3, 3)), np.eye(3)])
+    return np.linalg.solve(G.T @ B, G.T @ h)
+
+
+# ------------------------------------------------------------------ model files
+def _diff_drive(**extra) -> dict:
+    data = {
+        "robot": {"urdf": str(DIFF_DRIVE)},
+        "constraints": [{"type": "rolling", "joint": j, "radius": 0.05}
+                        for j in ("left_wheel_joint", "right_wheel_joint")],
+        "inputs": [{"joint": "left_wheel_joint"}, {"joint": "right_wheel_joint"}],
+        "output": {"type": "base_pose"},
+        "problem": {"goal": [0.0, 0.3, 0.0], "T": 10.0},
+    }
+    data.update(extra)
+    return data
+
+
+@pytest.mark.parametrize("actuators, key, needle", [
+    ([{"joint": "left_wheel_joint", "component": "fx"}], "actuators[0]", "unknown key"),
+    ([{"frame": "base_link", "component": "vx"}], "actuators[0].component", "fx, fy, fz"),
+    ([{"frame": "base_link"}], "actuators[0]", "missing required key(s) component"),
+    ([{"joint": "left_wheel_joint", "frame": "base_link"}], "actuators[0]", "exactly one"),
+    ([{"name": "a b", "joint": "left_wheel_joint"}], "actuators[0].name", "letters"),
+    ([{"joint": 3}], "actuators[0].joint", "expected"),
+    ([{"joint": "left_wheel_joint"}, {"joint": "left_wheel_joint"}], "actuators[1]",
+     "two actuators"),
+    ({"joint": "left_wheel_joint"}, "actuators", "array of tables"),
+])
+def test_bad_actuators_name_the_file_the_key_and_the_valid_values(tmp_path, actuators, key,
+                                                                    needle):
+    path = write_model(tmp_path, _diff_drive(actuators=actuators))
+    with pytest.raises(ModelFileError) as info:
+        dcji_pin.load(path)
+    assert info.value.key == key and str(path) in str(info.value)
+    assert needle in str(info.value)
+
+
+def test_actuators_naming_no_joint_or_frame(tmp_path):
+    path = write_model(tmp_path, _diff_drive(actuators=[{"joint": "nowhere"}]))
+    with pytest.raises(JointNotFound) as info:
+        dcji_pin.load(path)
+    assert info.value.key == "actuators[0].joint" and "left_wheel_joint" in info.value.joints
+    path = write_model(tmp_path, _diff_drive(actuators=[{"frame": "nowhere",
+                                                          "component": "tz"}]))
+    with pytest.raises(FrameNotFound) as info:
+        dcji_pin.load(path)
+    assert info.value.key == "actuators[0].frame" and "base_link" in info.value.frames
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_model_has_actuators_that_drive_its_inputs(name):
+    system = dcji_pin.load(name)
+    act = actuators_of(system)
+    assert act.n >= system.m
+    dyn = ReducedDynamics(system)
+    S = dyn.S(system.q0())
+    assert np.linalg.matrix_rank(S) == system.m
+
+
+def test_frame_actuator_column_is_the_local_jacobian_row():
+    car = dcji_pin.load("car")
+    act = actuators_of(car)
+    rng = np.random.default_rng(1)
+    c = rng.uniform(-1, 1, car.nv)
+    q = car.robot.q_from_coordinates(c)
+    model, data = car.robot.model, car.robot.data
+    pin.computeJointJacobians(model, data, q)
+    J = pin.getFrameJacobian(model, data, model.getFrameId("base_link"), pin.LOCAL)
+    B = act.B(q)
+    assert np.allclose(B[:, 0], J[0], atol=1e-14)  # drive: fx along base_link's x
+    e = np.zeros(car.nv)
+    e[car.robot.coordinate_index("steering")] = 1.0
+    assert np.array_equal(B[:, 1], e)
+    assert act.names == ["drive", "steer"] and act.units == ["N", "N·m"]
+    assert act.columns == ["tau_drive", "tau_steer"]
+    assert act.effort_limits[0] == math.inf and act.effort_limits[1] == 1.0  # car.urdf
+
+
+# ------------------------------------------------------------------ F, P, S, τ
+def _random_state(system, seed):
+    rng = np.random.default_rng(seed)
+    c = system.c0() + rng.uniform(-0.5, 0.5, system.nv)
+    return (system.robot.q_from_coordinates(c), rng.standard_normal(system.m),
+            rng.standard_normal(system.m))
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_P_against_central_differences_of_G(name):
+    """P = Gᵀ(M (d/dε G(q + ε G u) u) + N(q, G u)), the derivative by central differences."""
+    system = dcji_pin.load(name)
+    dyn = ReducedDynamics(system)
+    q, u, _ = _random_state(system, 3)
+    robot = system.robot
+    G = system.G(q)
+    v = G @ u
+    eps = 1e-6
+    dGu = (system.G(pin.integrate(robot.model, q, eps * v)) @ u
+           - system.G(pin.integrate(robot.model, q, -eps * v)) @ u) / (2 * eps)
+    N = pin.rnea(robot.model, robot.data, q, v, np.zeros(system.nv))
+    expected = G.T @ (robot.M(q) @ dGu + N)
+    assert np.allclose(dyn.P(q, u), expected, rtol=1e-6, atol=1e-7 * (1 + abs(expected).max()))
+    assert np.allclose(dyn.F(q), G.T @ robot.M(q) @ G, atol=1e-12)
+
+
+@pytest.mark.parametrize("name, G_of", [("trident_snake_joint", G44),
+                                        ("trident_snake_body", G43)])
+def test_tau_equals_the_paper_closed_forms(name, G_of):
+    system = dcji_pin.load(name)
+    dyn = ReducedDynamics(system)
+    for seed in range(4):
+        q, u, udot = _random_state(system, seed)
+        qp = system.robot.coordinates_from_q(q)  # the paper's q: x, y, θ, φ1..3
+        assert np.allclose(system.G(q), G_of(qp), atol=1e-12)
+        assert np.allclose(dyn.M(q), M_table(qp), atol=1e-14)
+        expected = tau_closed_form(G_of, qp, u, udot)
+        tau = dyn.torques(q, u, udot)
+        assert np.allclose(tau, expected, rtol=1e-7, atol=1e-9 * abs(expected).max())
+        F = G_of(qp).T @ M_table(qp) @ G_of(qp)
+        assert np.allclose(dyn.F(q), F, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_traction_forces_close_the_equations_of_motion(name):
+    """M q̈ + N = B τ + A_rawᵀ λ_c, and A_raw(q) q̇ = 0."""
+    system = dcji_pin.load(name)
+    dyn = ReducedDynamics(system)
+    q, u, udot = _random_state(system, 5)
+    h, _ = dyn.generalized(q, u, udot)
+    d = dyn.along(np.zeros(1), q[None], u[None], udot[None])
+    A_raw = system.constraints.raw_matrix(q)
+    residual = h - dyn.B(q) @ d.tau[0] - A_raw.T @ d.traction[0]
+    assert abs(residual).max() <= 1e-10 * (1 + abs(h).max())
+    assert d.traction.shape == (1, system.constraints.raw.n)
+
+
+def test_singular_S_is_a_typed_error_naming_the_configuration(tmp_path):
+    path = write_model(tmp_path, _diff_drive(actuators=[{"joint": "left_wheel_joint"}]))
+    system = dcji_pin.load(path)
+    q = system.q0()
+    with pytest.raises(SingularActuation) as info:
+        ReducedDynamics(system).torques(q, np.ones(2), np.zeros(2))
+    assert np.array_equal(info.value.q, q) and info.value.actuators == ["left_wheel_joint"]
+    assert "q = " in str(info.value)
+
+
+def test_more_actuators_than_inputs_give_the_least_norm_tau(tmp_path):
+    acts = [{"joint": "left_wheel_joint"}, {"joint": "right_wheel_joint"},
+            {"name": "push", "frame": "base_link", "component": "fx"}]
+    system = dcji_pin.load(write_model(tmp_path, _diff_drive(actuators=acts)))
+    dyn = ReducedDynamics(system)
+    q, u, udot = _random_state(system, 7)
+    tau = dyn.torques(q, u, udot)
+    S = dyn.S(q)
+    _, Gh = dyn.generalized(q, u, udot)
+    assert np.allclose(S @ tau, Gh, atol=1e-12)
+    assert np.allclose(tau, np.linalg.pinv(S) @ Gh, atol=1e-12)  # in the row space of S
+
+
+# ------------------------------------------------------------------ the energy balance
+@pytest.mark.parametrize("name", ["tiago", "trident_snake_body", "car"])
+def test_energy_balance_along_a_motion(name):
+    """∫ Σ τ_i ω_i dt = Δ(½ vᵀ M v) + Δ(potential) on the accurate motion of a λ: the power
+    at Gauss–Legendre nodes (scipy's DOP853 dense output), the energies by Pinocchio."""
+    system = dcji_pin.load(name)
+    dyn = ReducedDynamics(system)
+    T = 2.0
+    basis = TrigBasis(T, system.m, 2)
+    lam = 0.3 * np.random.default_rng(11).standard_normal(basis.s)
+    motion = integrate(system, basis, system.c0(), lam)
+    x, w = np.polynomial.legendre.leggauss(200)
+    t = 0.5 * T * (x + 1)
+    c = np.asarray(motion.dense(t)).T
+    Q = np.array([system.robot.q_from_coordinates(ci) for ci in c])
+    d = dyn.along(t, Q, basis.u(lam, t), basis.u_rate(lam, t))
+    work = 0.5 * T * w @ d.power
+    ends = [system.robot.q_from_coordinates(ci) for ci in (system.c0(), motion.c_T)]
+    model, data = system.robot.model, system.robot.data
+    energy = []
+    for q, u in zip(ends, (basis.u(lam, 0.0), basis.u(lam, T)), strict=True):
+        v = system.G(q) @ u
+        energy.append(0.5 * v @ system.robot.M(q) @ v + pin.computePotentialEnergy(model, data, q))
+    scale = 0.5 * T * w @ np.abs(d.power)  # the work of the motors, forward and back
+    assert abs(work - (energy[1] - energy[0])) <= 1e-8 * scale
