@@ -25,7 +25,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -194,7 +194,9 @@ class PaperReport:
         out_dir = Path(out_dir)
         with atomic_directory(out_dir) as tmp:
             for c in [*self.cases, *self.variants]:
-                c.result.trajectory.to_csv(tmp / f"{c.name}.csv", PAPER_CSV_COLUMNS)
+                # the paper's columns: its motion, without the torques of dcji_pin.dynamics
+                replace(c.result.trajectory, tau=None).to_csv(tmp / f"{c.name}.csv",
+                                                              PAPER_CSV_COLUMNS)
             (tmp / "results.json").write_text(json.dumps(self.to_json(), indent=2) + "\n")
             (tmp / "table.txt").write_text(self.table() + "\n")
             if figures:

@@ -76,6 +76,8 @@ class PlanResult:
             ``"constraints"`` (:func:`dcji_pin.state_constraints.enforce`) and
             ``"objective"`` (:func:`dcji_pin.optimize.minimize`: the cost ``before`` and
             ``after``), each present when its stage ran.
+        dynamics: the torques along the motion when the model has actuators
+            (:meth:`Dynamics.record <dcji_pin.dynamics.Dynamics.record>`), else empty.
     """
 
     problem: Problem
@@ -95,6 +97,7 @@ class PlanResult:
     limit_violations: list[LimitViolation] = field(default_factory=list)
     constraints: list[dict] = field(default_factory=list)
     stages: dict = field(default_factory=dict)
+    dynamics: dict = field(default_factory=dict)
 
     @property
     def continuous_error(self) -> float:
@@ -123,7 +126,7 @@ class PlanResult:
         spec = system.spec
         from . import __version__
 
-        return {
+        out = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "dcji_pin_version": __version__,
@@ -168,6 +171,9 @@ class PlanResult:
             "history": [asdict(h) for h in self.history],
             "trajectory": "trajectory.csv",
         }
+        if self.dynamics:
+            out["dynamics"] = dict(self.dynamics)
+        return out
 
     @property
     def success(self) -> bool:
@@ -290,7 +296,8 @@ class PlanResult:
                       for k in conditioning},
                      dict(rd.typed(data, "", "strategy", dict, {})), violations,
                      list(rd.typed(data, "", "constraints", list, [])),
-                     dict(rd.typed(data, "", "stages", dict, {})))
+                     dict(rd.typed(data, "", "stages", dict, {})),
+                     dict(rd.typed(data, "", "dynamics", dict, {})))
         success = rd.typed(data, "", "success", bool, required=True)
         if success != result.success:
             raise rd.fail("success", f"is {success}, but the saved errors say {result.success}")

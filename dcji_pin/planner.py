@@ -48,6 +48,7 @@ from .inverses import make_inverse
 from .limits import limit_violations
 from .metrics import metrics as path_metrics
 from .options import SCHEMES, PlannerOptions, with_options
+from .plan_dynamics import torques_along
 from .plan_result import FORMAT, FORMAT_VERSION, PlanResult
 from .problem import Problem
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
@@ -342,6 +343,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
     strategy["lam0"] = ctx.lam0_used.tolist()
     violations = limit_violations(problem.system.robot, traj)
+    traj, dynamics = torques_along(problem, lam, traj, ctx.events)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
                       seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
-                      violations, constraints, stages)
+                      violations, constraints, stages, dynamics)

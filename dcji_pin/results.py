@@ -5,12 +5,14 @@ A result folder holds::
     results.json        the summary: model, goal, inverse, scheme, final error, λ, λ0, q0,
                         T, basis, options, metrics, events, history (one entry per iteration)
     trajectory.csv      t, the model's named coordinates (x, y, theta, ... — θ continuous),
-                        u1..um (:meth:`Trajectory.to_csv <dcji_pin.trajectory.Trajectory.to_csv>`)
+                        u1..um (:meth:`Trajectory.to_csv <dcji_pin.trajectory.Trajectory.to_csv>`),
+                        tau_<actuator> when the model has actuators
     xy.png              the base's XY path with the robot drawn along it (planar base only),
                         the obstacles, their margin and the least clearance
     error.png           ‖e‖ and σ_min of the mobility matrix per iteration (log scale)
     controls.png        u(t)
     coordinates.png     the joint coordinates and θ against t
+    torques.png         the actuators' τ(t), when the model has actuators
     (each figure also as .svg with ``svg=True``, ``dcji-pin plan --svg``)
 
 :func:`save_plan` builds the folder under a temporary name and renames it into place
@@ -62,7 +64,7 @@ __all__ = [
 
 RESULTS_FILE = "results.json"
 TRAJECTORY_FILE = "trajectory.csv"
-PLOTS = ("xy", "error", "controls", "coordinates")
+PLOTS = ("xy", "error", "controls", "coordinates", "torques")
 """The plot stems a result folder may hold (each as .png and .svg)."""
 LABELS = {"dc": "DCJI", "mp": "MPJI", "damped": "damped"}
 """Legend labels of the inverses in the plots."""
@@ -140,6 +142,12 @@ def _write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> 
     plots.plot_controls(traj, folder / "controls", formats=formats)
     plots.plot_coordinates(traj, folder / "coordinates", formats=formats)
     stems += ["error", "controls", "coordinates"]
+    if traj.tau is not None:
+        from .plots_dynamics import plot_torques
+
+        units = [a["unit"] for a in result.dynamics.get("actuators", [])]
+        plot_torques(traj, folder / "torques", formats=formats, units=units)
+        stems.append("torques")
     return [f"{stem}.{ext}" for stem in stems for ext in formats]
 
 

@@ -33,6 +33,7 @@ def _result_inputs(path: Path) -> int | None:
 
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _U_COLUMN = re.compile(r"u\d+")
+_TAU_COLUMN = re.compile(r"tau_\w+")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,9 @@ class Trajectory:
         input_names: names of the columns of u, (m,).
         cdot: velocities ċ(t) = G(q(t)) u(t), (N, nv), when known (the rollout knows them;
             a trajectory read back from CSV does not).
+        tau: the actuators' forces and torques τ(t) [N, N·m], (N, n_a), when the model has
+            actuators (:mod:`dcji_pin.dynamics`), else None.
+        tau_names: their CSV columns ``tau_<actuator>`` (n_a,), written after the inputs.
     """
 
     t: np.ndarray
@@ -56,6 +60,8 @@ class Trajectory:
     coordinate_names: tuple[str, ...]
     input_names: tuple[str, ...]
     cdot: np.ndarray | None = None
+    tau: np.ndarray | None = None
+    tau_names: tuple[str, ...] = ()
 
     @property
     def xy(self) -> np.ndarray:
@@ -75,7 +81,7 @@ class Trajectory:
 
         An input without a name is labelled by its joint (a coordinate's name too) or by
         ``frame.component``: those columns stay u1, u2, ... as do names that are missing,
-        repeated or a coordinate's.
+        repeated, a coordinate's or a torque column's (``tau_...``).
         """
         m = self.u.shape[1]
         names = list(self.input_names)[:m]
@@ -83,20 +89,27 @@ class Trajectory:
         taken = {"t", *self.coordinate_names}
         out: list[str] = []
         for i, n in enumerate(names):
-            ok = _IDENTIFIER.fullmatch(n) and n not in taken and n not in out
+            ok = (_IDENTIFIER.fullmatch(n) and n not in taken and n not in out
+                  and not _TAU_COLUMN.fullmatch(n))
             out.append(n if ok and not _U_COLUMN.fullmatch(n) else f"u{i + 1}")
         return out
 
     @property
     def header(self) -> list[str]:
-        """CSV header: t, coordinate names, input names (:attr:`input_labels`)."""
-        return ["t", *self.coordinate_names, *self.input_labels]
+        """CSV header: t, coordinate names, input names (:attr:`input_labels`), then the
+        torque columns (:attr:`tau_names`) when there are torques."""
+        return ["t", *self.coordinate_names, *self.input_labels, *self._tau_columns]
+
+    @property
+    def _tau_columns(self) -> list[str]:
+        return list(self.tau_names) if self.tau is not None else []
 
     def to_csv(self, path: str | Path, coordinate_names: list[str] | None = None) -> None:
         """Write the CSV (``coordinate_names`` renames the coordinate columns)."""
         names = list(coordinate_names or self.coordinate_names)
-        header = ["t", *names, *self.input_labels]
-        table = np.column_stack([self.t, self.c, self.u])
+        header = ["t", *names, *self.input_labels, *self._tau_columns]
+        parts = [self.t, self.c, self.u] + ([self.tau] if self.tau is not None else [])
+        table = np.column_stack(parts)
         np.savetxt(path, table, delimiter=",", header=",".join(header), comments="",
                    fmt="%.17g")
 
@@ -108,7 +121,8 @@ class Trajectory:
         The last m columns are the inputs: m = len(input_names) or ``n_inputs`` when given;
         else, for the CSV of a result folder (a ``results.json`` beside it whose
         ``"trajectory"`` names this file), the number of its ``"inputs"``; else the trailing
-        columns named u1, u2, ... (a CSV with named input columns needs one of these).
+        columns named u1, u2, ... (a CSV with named input columns needs one of these). The
+        trailing columns named ``tau_...`` (after the inputs) are the torques.
 
         Raises:
             ValueError: the file is not such a CSV, or has fewer columns than t and m inputs.
@@ -117,6 +131,13 @@ class Trajectory:
         with path.open() as fh:
             header = fh.readline().strip().split(",")
         table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        n_tau = 0  # the torque columns, last
+        while (table.shape[1] == len(header) and n_tau < len(header) - 1
+               and _TAU_COLUMN.fullmatch(header[len(header) - 1 - n_tau])):
+            n_tau += 1
+        keep = len(header) - n_tau
+        tau_names, tau = tuple(header[keep:]), (table[:, keep:] if n_tau else None)
+        header, table = header[:keep], table[:, :keep]
         if input_names is not None:
             nu = len(input_names)
         elif n_inputs is not None:
@@ -134,4 +155,4 @@ class Trajectory:
         t, c, u = table[:, 0], table[:, 1:1 + len(names)], table[:, 1 + len(names):]
         inputs = tuple(input_names) if input_names is not None else tuple(
             header[len(header) - nu:])
-        return cls(t, c, u, names, inputs)
+        return cls(t, c, u, names, inputs, tau=tau, tau_names=tau_names if n_tau else ())

@@ -156,7 +156,7 @@ def test_the_example_parks_and_reports_the_limits(tmp_path):
     assert any(line.startswith("dc: joint limits: steering > upper limit 0.5 rad")
                for line in lines)
     header = (tmp_path / "plan_mp" / "trajectory.csv").read_text().splitlines()[0]
-    assert header == "t,x,y,theta,steering,v,omega"
+    assert header == "t,x,y,theta,steering,v,omega,tau_drive,tau_steer"  # + the actuators
     last = np.loadtxt(tmp_path / "plan_mp" / "trajectory.csv", delimiter=",", skiprows=1)[-1]
     np.testing.assert_allclose(last[1:5], [0.6, 0.35, 0.0, 0.0], atol=1e-6)
     for name in ("xy.png", "xy.svg", "controls.png", "view.html"):

@@ -30,8 +30,8 @@ from dcji_pin.viewer import ResultError as ViewerResultError
 ROOT = Path(__file__).resolve().parents[1]
 TOL = 1e-8
 OPTIONS = PlannerOptions(steps=60, tol=TOL)
-PLOT_FILES = {f"{s}.png" for s in ("xy", "error", "controls", "coordinates")}
-"""A result folder's figures: PNG unless SVG is asked for (``save_plan(svg=True)``)."""
+PLOT_FILES = {f"{s}.png" for s in ("xy", "error", "controls", "coordinates", "torques")}
+"""A result folder's figures (torques: the model has actuators): PNG unless SVG is asked for."""
 
 
 @pytest.fixture(scope="module")
@@ -94,9 +94,10 @@ def test_folder_holds_json_csv_and_plots(saved, planned):
 
 def test_csv_reaches_the_goal(saved):
     header = (saved / TRAJECTORY_FILE).read_text().splitlines()[0].split(",")
-    assert header == ["t", "x", "y", "theta", "joint_1", "joint_2", "joint_3", "u1", "u2", "u3"]
+    assert header == ["t", "x", "y", "theta", "joint_1", "joint_2", "joint_3", "u1", "u2", "u3",
+                      "tau_joint_1", "tau_joint_2", "tau_joint_3"]  # the model's actuators
     table = np.loadtxt(saved / TRAJECTORY_FILE, delimiter=",", skiprows=1)
-    assert table.shape == (61, 10)
+    assert table.shape == (61, 13)
     assert table[0, 0] == 0.0 and table[-1, 0] == 2.0
     np.testing.assert_allclose(table[-1, 1:4], [0.5, 0.5, np.pi], atol=1e-6)
     np.testing.assert_array_equal(table[0, 1:7], 0.0)

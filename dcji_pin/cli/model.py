@@ -214,6 +214,30 @@ def _system_report(system: System) -> list[str]:
     out.append(format_matrix(system.G(q0), names, labels))
     out.append(f"F(q0) = Gᵀ M G, (m × m) = ({system.m} × {system.m}):")
     out.append(format_matrix(system.F(q0), labels, labels))
+    out.extend(_actuator_report(system, q0, labels))
+    return out
+
+
+def _actuator_report(system: System, q0: np.ndarray, labels: list[str]) -> list[str]:
+    """The actuators, B(q0) and eq. 23's S(q0) = Gᵀ B (none without ``[[actuators]]``)."""
+    from ..actuators import actuators_of
+
+    act = actuators_of(system)
+    if act.n == 0:
+        return ["Actuators: none ([[actuators]] of the model file): no torques"]
+    out = [f"Actuators tau (n_a = {act.n}), columns of B(q):"]
+    for k, (s, unit) in enumerate(zip(act.specs, act.units, strict=True)):
+        what = s.joint if s.joint is not None else f"{s.frame} {s.component} (LOCAL)"
+        limit = act.effort_limits[k]
+        out.append(f"  {s.column} [{unit}]: {what}"
+                   + (f", effort limit {limit:.6g}" if math.isfinite(limit) else ""))
+    B = act.B(q0)
+    G = system.G(q0)
+    out.append(f"B(q0), (nv × n_a) = ({system.nv} × {act.n}):")
+    out.append(format_matrix(B, list(system.robot.coordinate_names), act.columns))
+    out.append(f"S(q0) = Gᵀ B of eq. 23 (F u' + P = S tau), (m × n_a) = ({system.m} × "
+               f"{act.n}):")
+    out.append(format_matrix(G.T @ B, labels, act.columns))
     return out
 
 

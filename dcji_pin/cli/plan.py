@@ -32,6 +32,7 @@ from ..errors import (
 from ..limits import format_violations
 from ..obstacles import Circle, Polygon
 from ..options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
+from ..plan_dynamics import summary_line
 from ..planner import IterationRecord, PlannerOptions, Problem, plan
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
@@ -330,6 +331,8 @@ def format_summary(result, model_name: str) -> str:
                      f"{start} -> {objective['after']:.6g} "
                      f"({objective['rollouts']} rollouts{grids})")
     lines.extend(_constraint_lines(result))
+    if getattr(result, "dynamics", None):
+        lines.append(f"dynamics     {summary_line(result.dynamics)}")
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
                  f"{cond['rows_sigma_min_t']:.3g} s, max |G(q)u| = {cond['speed_max']:.3g} at "

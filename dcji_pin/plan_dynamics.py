@@ -1,0 +1,63 @@
+"""The torques along a plan: τ(t) of the reduced dynamics (eq. 23) on the plan's accurate motion.
+
+q(t) and u(t) are the plan's trajectory (the accurate, continuous motion of λ sampled at the
+final grid's nodes), u̇(t) = Ṗ(t) λ the basis's derivative; :class:`~dcji_pin.dynamics.
+ReducedDynamics` gives τ, the actuators' velocities and the traction forces at every sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .actuators import actuators_of
+from .dynamics import Dynamics, ReducedDynamics
+from .errors import SingularActuation
+from .trajectory import Trajectory
+
+__all__ = ["dynamics_of_motion", "summary_line", "torques_along"]
+
+
+def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory) -> Dynamics:
+    """The :class:`~dcji_pin.dynamics.Dynamics` at the samples of ``traj`` (a motion of λ).
+
+    Raises:
+        ProblemError: the system has no actuators.
+        SingularActuation: S(q) loses rank at a sample.
+    """
+    system, basis = problem.system, problem.basis
+    robot = system.robot
+    Q = np.array([robot.q_from_coordinates(c) for c in traj.c])
+    return ReducedDynamics(system).along(traj.t, Q, traj.u, basis.u_rate(lam, traj.t))
+
+
+def torques_along(problem, lam: np.ndarray, traj: Trajectory,
+                  events: list[str]) -> tuple[Trajectory, dict]:
+    """The trajectory with its τ columns and results.json's ``dynamics`` record.
+
+    A system without actuators, or with its own M(q) (``System.inertia``, as ``dcji-pin
+    paper`` runs the paper's printed M: the URDF's RNEA would not be its dynamics), gets
+    (traj, {}); where S(q) loses rank the plan keeps no torques and ``events`` says why.
+    """
+    act = actuators_of(problem.system)
+    if act.n == 0 or problem.system.inertia is not None:
+        return traj, {}
+    try:
+        dyn = dynamics_of_motion(problem, lam, traj)
+    except SingularActuation as exc:
+        events.append(f"no torques: {exc}")
+        return traj, {}
+    return replace(traj, tau=dyn.tau, tau_names=tuple(act.columns)), dyn.record()
+
+
+def summary_line(record: dict) -> str:
+    """The plan summary's line on the torques (a ``dynamics`` record)."""
+    worst = max(record["actuators"], key=lambda a: a["peak"])
+    line = (f"peak |tau| {worst['peak']:.4g} {worst['unit']} ({worst['name']} at t = "
+            f"{worst['peak_t']:.3g} s), peak power {record['power_peak']:.4g} W, energy drawn "
+            f"{record['energy_drawn']:.4g} J")
+    if record["traction"]:
+        row = max(record["traction"], key=lambda r: r["peak"])
+        line += f", peak traction {row['peak']:.4g} N ({row['constraint']})"
+    return line
