@@ -58,6 +58,9 @@ class Dynamics:
         actuators: the actuators' names (n_a,).
         units: each τ_i's unit, "N" or "N·m" (n_a,).
         rows: the constraint rows' labels (l_raw,).
+        sigma_S: the m-th singular value of S(q) = Gᵀ B at each sample, (n,).
+        det_S: det S(q) at each sample when n_a = m (its sign change between two samples
+            says the motion crosses a configuration the actuators cannot drive), else None.
     """
 
     t: np.ndarray
@@ -69,6 +72,19 @@ class Dynamics:
     actuators: tuple[str, ...]
     units: tuple[str, ...]
     rows: tuple[str, ...]
+    sigma_S: np.ndarray | None = None
+    det_S: np.ndarray | None = None
+
+    def singular_crossing(self) -> tuple[float, float] | None:
+        """(t_a, t_b): the first two neighbouring samples between which det S changes sign
+        (S is singular in between: no finite τ drives the motion there), or None."""
+        if self.det_S is None:
+            return None
+        flips = np.nonzero(np.sign(self.det_S[1:]) != np.sign(self.det_S[:-1]))[0]
+        if not flips.size:
+            return None
+        i = int(flips[0])
+        return float(self.t[i]), float(self.t[i + 1])
 
     @property
     def power(self) -> np.ndarray:
@@ -100,7 +116,12 @@ class Dynamics:
             k_j = int(np.argmax(a)) if a.size else 0
             rows.setdefault(label, []).append({"row": j, "peak": float(a[k_j]),
                                                "peak_t": float(t[k_j])})
-        return {"actuators": actuators,
+        k_s = int(np.argmin(self.sigma_S)) if self.sigma_S is not None else 0
+        crossing = self.singular_crossing()
+        actuation = ({"sigma_min": float(self.sigma_S[k_s]), "sigma_min_t": float(t[k_s]),
+                      "singular_between": None if crossing is None else list(crossing)}
+                     if self.sigma_S is not None else {})
+        return {"actuators": actuators, "actuation": actuation,
                 "power_peak": float(abs(p[k])), "power_peak_t": float(t[k]),
                 "energy_drawn": float(np.trapezoid(drawn, t)),
                 "traction": [{"constraint": label, **r} for label, rs in rows.items()
@@ -166,6 +187,33 @@ class ReducedDynamics:
         return self.along(np.array([0.0]), q[None], np.atleast_2d(u),
                           np.atleast_2d(udot)).tau[0]
 
+    def tau_function(self):
+        """``tau(q, u, udot) -> τ (n_a,)``: :meth:`torques` without the traction forces and
+        energies, on one kept tape (for a simulation's every step).
+
+        Raises (when called):
+            SingularActuation: rank S(q) < m.
+        """
+        system, act = self.system, self.actuators
+        model, data = self.robot.model, self.robot.data
+        tape = StageTape(system, 1)
+        m, rnea, jacobians = system.m, pin.rnea, pin.computeJointJacobians
+
+        def tau(q, u, udot):
+            tape.n = 0
+            v = tape.velocity(q, u).copy()
+            _, G, D = tape.finish()
+            G, D = G[0], D[0]
+            h = rnea(model, data, q, v, G @ udot + D @ v)
+            jacobians(model, data, q)
+            S = G.T @ act.B(q, jacobians_ready=True)
+            U_s, sigma, Vt = np.linalg.svd(S, full_matrices=False)
+            if sigma.size < m or not sigma[m - 1] > S_RTOL * max(float(sigma[0]), 1.0):
+                raise SingularActuation(q, float(sigma[-1]) if sigma.size else 0.0, act.names)
+            return Vt[:m].T @ ((U_s[:, :m].T @ (G.T @ h)) / sigma[:m])
+
+        return tau
+
     # ------------------------------------------------------------------ along a motion
     def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray):
         """h = M q̈ + N (n, nv) and G (n, nv, m) at the samples (the tape's G and ∂(G u)/∂q)."""
@@ -203,6 +251,8 @@ class ReducedDynamics:
         traction = np.empty((n, system.constraints.raw.n))
         kinetic = np.empty(n)
         potential = np.empty(n)
+        sigma_S = np.empty(n)
+        det_S = np.empty(n) if act.n == m else None
         for i in range(n):
             q = Q[i]
             A_raw = system.constraints.raw_matrix(q)  # computeJointJacobians at q
@@ -211,6 +261,9 @@ class ReducedDynamics:
             U_s, sigma, Vt = np.linalg.svd(S, full_matrices=False)
             if sigma.size < m or not sigma[m - 1] > S_RTOL * max(float(sigma[0]), 1.0):
                 raise SingularActuation(q, float(sigma[-1]) if sigma.size else 0.0, act.names)
+            sigma_S[i] = sigma[m - 1]
+            if det_S is not None:
+                det_S[i] = np.linalg.det(S)
             tau[i] = Vt[:m].T @ ((U_s[:, :m].T @ (G[i].T @ h[i])) / sigma[:m])
             v = G[i] @ U[i]
             omega[i] = B.T @ v
@@ -219,7 +272,7 @@ class ReducedDynamics:
             potential[i] = pin.computePotentialEnergy(model, data, q)
         return Dynamics(np.asarray(t, dtype=float), tau, omega, traction, kinetic, potential,
                         tuple(act.names), tuple(act.units),
-                        tuple(system.constraints.labels))
+                        tuple(system.constraints.labels), sigma_S, det_S)
 
 
 def reduced_dynamics(system: System) -> ReducedDynamics | None:

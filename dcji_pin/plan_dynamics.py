@@ -48,6 +48,11 @@ def torques_along(problem, lam: np.ndarray, traj: Trajectory,
     except SingularActuation as exc:
         events.append(f"no torques: {exc}")
         return traj, {}
+    crossing = dyn.singular_crossing()
+    if crossing is not None:
+        events.append(f"the actuators cannot drive this motion: S = G^T B is singular between "
+                      f"t = {crossing[0]:.4g} and {crossing[1]:.4g} s (det S changes sign), "
+                      f"where the torques are unbounded; the torques are those at the samples")
     return replace(traj, tau=dyn.tau, tau_names=tuple(act.columns)), dyn.record()
 
 
@@ -57,6 +62,9 @@ def summary_line(record: dict) -> str:
     line = (f"peak |tau| {worst['peak']:.4g} {worst['unit']} ({worst['name']} at t = "
             f"{worst['peak_t']:.3g} s), peak power {record['power_peak']:.4g} W, energy drawn "
             f"{record['energy_drawn']:.4g} J")
+    crossing = record.get("actuation", {}).get("singular_between")
+    if crossing:
+        line += f"; S singular between t = {crossing[0]:.3g} and {crossing[1]:.3g} s"
     if record["traction"]:
         row = max(record["traction"], key=lambda r: r["peak"])
         line += f", peak traction {row['peak']:.4g} N ({row['constraint']})"

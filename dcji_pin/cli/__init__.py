@@ -14,7 +14,7 @@ from ..errors import DcjiError
 
 __all__ = ["main"]
 
-COMMANDS = ("paper", "plan", "model", "view", "sweep")
+COMMANDS = ("paper", "plan", "model", "view", "sweep", "simulate")
 EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
 
