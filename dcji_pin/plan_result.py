@@ -281,7 +281,7 @@ class PlanResult:
                                                                 list),
                                       margin=rd.number(data, "", "margin"),
                                       joint_limits=rd.typed(data, "", "joint_limits", bool),
-                                      u_max=u_max)
+                                      u_max=u_max, rest=basis.get("rest", "none"))
         rebuilt = problem.basis.describe()
         if any(rebuilt.get(k) != basis.get(k) for k in ("family", "m", "k", "s")):
             raise ResultError(path, f"the saved basis {basis} does not fit the model "

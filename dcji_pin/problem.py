@@ -13,6 +13,7 @@ from .basis import Basis, make_basis
 from .errors import FrameNotFound, ProblemError
 from .limits import joint_limits as urdf_joint_limits
 from .obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
+from .rest import rest_basis
 from .spec import BasisSpec, bundled_models
 from .system import System
 
@@ -67,7 +68,7 @@ class Problem:
                     normalized: bool | None = None, c0: dict | np.ndarray | None = None,
                     lam0=None, obstacles=None, clearance_frames=None,
                     margin: float | None = None, joint_limits: bool | None = None,
-                    u_max=None) -> Problem:
+                    u_max=None, rest: str | None = None) -> Problem:
         """The model file's default problem, with any field overridden.
 
         Args:
@@ -90,6 +91,9 @@ class Problem:
             joint_limits: plan within the URDF's joint limits (default: the model file's).
             u_max: input bounds (m,) (a number: the same for every input; None: the model
                 file's, if any).
+            rest: "none", "start", "end" or "both": plan with u(0) = 0 and/or u(T) = 0 in
+                the subspace of λ that keeps them (:class:`~dcji_pin.rest.RestBasis`; λ0 and
+                the saved λ are then its μ); default: the model file's, else "none".
 
         Raises:
             ProblemError: a wrong dimension, a non-finite value, T <= 0, s < r, ...
@@ -116,7 +120,9 @@ class Problem:
         bspec = BasisSpec(family or bspec.family,
                           bspec.harmonics if harmonics is None else int(harmonics),
                           bspec.normalized if normalized is None else bool(normalized))
-        basis = make_basis(bspec, T, system.m)
+        if rest is None:
+            rest = spec.rest if spec is not None else "none"
+        basis = rest_basis(make_basis(bspec, T, system.m), rest)
         if basis.s < system.r:
             raise ProblemError("basis", basis.s, f"s = {basis.s} < r = {system.r}: the basis is "
                                                  f"too small for the output")

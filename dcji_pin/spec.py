@@ -161,6 +161,8 @@ class ProblemSpec:
         margin: the constraints' margin (None: the default, 0.02).
         joint_limits: plan within the URDF's joint limits.
         u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
+        rest: "none", "start", "end" or "both": u(0) = 0 and/or u(T) = 0
+            (:mod:`dcji_pin.rest`).
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -173,6 +175,7 @@ class ProblemSpec:
     margin: float | None = None
     joint_limits: bool = False
     u_max: tuple[float, ...] | None = None
+    rest: str = "none"
 
 
 @dataclass(frozen=True)
@@ -411,7 +414,8 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
-                                   "clearance_frames", "margin", "joint_limits", "u_max"})
+                                   "clearance_frames", "margin", "joint_limits", "u_max",
+                                   "rest"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -444,7 +448,9 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                          for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
-    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t))
+    rest = rd.choice(t, "problem", "rest", ("none", "start", "end", "both"), "none")
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
+                       rest=rest)
 
 
 def _read_state_constraints(rd: _Reader, t: dict):

@@ -34,6 +34,7 @@ from ..obstacles import Circle, Polygon
 from ..options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
 from ..plan_dynamics import summary_line
 from ..planner import IterationRecord, PlannerOptions, Problem, plan
+from ..rest import REST
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
 from ..state_constraints import check_feasible
@@ -142,6 +143,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--u-max", nargs="+", metavar="U",
                    help="input bounds |u_i| <= U_i, one per input or one for all "
                         "(default: problem.u_max)")
+    p.add_argument("--rest", metavar="{" + ",".join(REST) + "}",
+                   help="rest-to-rest: plan with u(0) = 0 (start), u(T) = 0 (end) or both, "
+                        "exactly (with the trig basis all three are the same); default: "
+                        "problem.rest or none")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -247,6 +252,9 @@ def problem_from_args(args: argparse.Namespace):
         constraints["margin"] = _number(args.margin, "margin")
     if getattr(args, "joint_limits", False):
         constraints["joint_limits"] = True
+    rest = _choice(getattr(args, "rest", None), "rest", REST)
+    if rest is not None:
+        constraints["rest"] = rest
     if getattr(args, "u_max", None):
         constraints["u_max"] = [_number(u, f"u_max[{i}]") for i, u in enumerate(args.u_max)]
     try:
@@ -293,7 +301,9 @@ def format_summary(result, model_name: str) -> str:
         f"model        {model_name}",
         f"goal         {goal}",
         f"inverse      {result.options.inverse}, scheme {result.options.scheme}, "
-        f"basis {problem.basis.family} (s = {problem.basis.s}), T = {problem.basis.T:g} s, "
+        f"basis {problem.basis.family} (s = {problem.basis.s}"
+        + (f", at rest: {problem.basis.rest}" if hasattr(problem.basis, "rest") else "")
+        + f"), T = {problem.basis.T:g} s, "
         f"{result.steps} RK4 steps" + (f" (refined from {result.options.steps})"
                                        if result.steps != result.options.steps else ""),
         f"final error  {result.final_error:.3e} (tol {result.options.tol:.1e}): {reached}",
