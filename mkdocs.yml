@@ -22,6 +22,7 @@ nav:
   - Robustness: robustness.md
   - Constraints: constraints.md
   - Minimum-energy plans: optimization.md
+  - Dynamics: dynamics.md
   - Viewer: viewer.md
   - Sweeps: sweep.md
   - Design: design.md
