@@ -61,6 +61,7 @@ class Dynamics:
         sigma_S: the m-th singular value of S(q) = Gᵀ B at each sample, (n,).
         det_S: det S(q) at each sample when n_a = m (its sign change between two samples
             says the motion crosses a configuration the actuators cannot drive), else None.
+        effort_limits: the actuators' effort limits (n_a,) (inf: none), or None.
     """
 
     t: np.ndarray
@@ -74,6 +75,7 @@ class Dynamics:
     rows: tuple[str, ...]
     sigma_S: np.ndarray | None = None
     det_S: np.ndarray | None = None
+    effort_limits: np.ndarray | None = None
 
     def singular_crossing(self) -> tuple[float, float] | None:
         """(t_a, t_b): the first two neighbouring samples between which det S changes sign
@@ -92,9 +94,11 @@ class Dynamics:
         return np.einsum("ij,ij->i", self.tau, self.omega)
 
     def record(self) -> dict:
-        """results.json's ``dynamics`` record: per actuator the peak |τ|, its time and the
-        RMS over [0, T]; the peak |power| and its time; the energy drawn ∫ Σ|τ_i ω_i| dt
-        (trapezoids on the samples); the peak |λ_c| of every constraint row."""
+        """results.json's ``dynamics`` record: per actuator the peak |τ|, its time, the
+        RMS over [0, T] and the effort limit (None: none) with whether the peak is within
+        it; the peak |power| and its time; the energy drawn ∫ Σ|τ_i ω_i| dt (trapezoids on
+        the samples); the peak |λ_c| of every constraint row; ``actuation``: the smallest
+        σ_min(S) and where det S changes sign."""
         t = self.t
         T = float(t[-1] - t[0]) if t.size > 1 else 0.0
 
@@ -105,8 +109,12 @@ class Dynamics:
         for i, name in enumerate(self.actuators):
             a = np.abs(self.tau[:, i])
             k = int(np.argmax(a))
+            limit = (float(self.effort_limits[i]) if self.effort_limits is not None
+                     else float("inf"))
             actuators.append({"name": name, "unit": self.units[i], "peak": float(a[k]),
-                              "peak_t": float(t[k]), "rms": rms(self.tau[:, i])})
+                              "peak_t": float(t[k]), "rms": rms(self.tau[:, i]),
+                              "effort_limit": limit if np.isfinite(limit) else None,
+                              "within_limit": bool(a[k] <= limit)})
         p = self.power
         k = int(np.argmax(np.abs(p)))
         drawn = np.abs(self.tau * self.omega).sum(axis=1)
@@ -272,7 +280,8 @@ class ReducedDynamics:
             potential[i] = pin.computePotentialEnergy(model, data, q)
         return Dynamics(np.asarray(t, dtype=float), tau, omega, traction, kinetic, potential,
                         tuple(act.names), tuple(act.units),
-                        tuple(system.constraints.labels), sigma_S, det_S)
+                        tuple(system.constraints.labels), sigma_S, det_S,
+                        act.effort_limits)
 
 
 def reduced_dynamics(system: System) -> ReducedDynamics | None:

@@ -62,10 +62,14 @@ def summary_line(record: dict) -> str:
     line = (f"peak |tau| {worst['peak']:.4g} {worst['unit']} ({worst['name']} at t = "
             f"{worst['peak_t']:.3g} s), peak power {record['power_peak']:.4g} W, energy drawn "
             f"{record['energy_drawn']:.4g} J")
-    crossing = record.get("actuation", {}).get("singular_between")
-    if crossing:
-        line += f"; S singular between t = {crossing[0]:.3g} and {crossing[1]:.3g} s"
     if record["traction"]:
         row = max(record["traction"], key=lambda r: r["peak"])
         line += f", peak traction {row['peak']:.4g} N ({row['constraint']})"
+    over = [a for a in record["actuators"] if not a.get("within_limit", True)]
+    if over:
+        line += "; beyond the effort limit: " + ", ".join(
+            f"{a['name']} ({a['peak']:.3g} > {a['effort_limit']:.3g} {a['unit']})" for a in over)
+    crossing = record.get("actuation", {}).get("singular_between")
+    if crossing:
+        line += f"; S singular between t = {crossing[0]:.3g} and {crossing[1]:.3g} s"
     return line

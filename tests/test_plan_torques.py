@@ -60,6 +60,13 @@ def test_results_json_csv_and_round_trip(trident_plan, tmp_path):
     assert (again / "trajectory.csv").read_bytes() == (folder / "trajectory.csv").read_bytes()
     line = next(x for x in format_summary(result, "t").splitlines() if x.startswith("dynamics"))
     assert "peak |tau|" in line and "energy drawn" in line and "traction" in line
+    # the URDF's <limit effort="1.0"> of the joints, compared on the accurate motion
+    limits = {a["name"]: (a["effort_limit"], a["within_limit"]) for a in rec["actuators"]}
+    assert all(lim == 1.0 for lim, _ in limits.values())
+    for i, a in enumerate(rec["actuators"]):
+        assert limits[a["name"]][1] == bool(np.abs(tau[:, i]).max() <= 1.0)
+    if not all(ok for _, ok in limits.values()):
+        assert "beyond the effort limit" in line
 
 
 def test_the_car_reports_its_drive_force_and_steering_torque():
