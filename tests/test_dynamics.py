@@ -210,3 +210,29 @@ def test_energy_balance_along_a_motion(name):
         energy.append(0.5 * v @ system.robot.M(q) @ v + pin.computePotentialEnergy(model, data, q))
     scale = 0.5 * T * w @ np.abs(d.power)  # the work of the motors, forward and back
     assert abs(work - (energy[1] - energy[0])) <= 1e-8 * scale
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_torque_derivatives_against_central_differences(name):
+    """∂τ/∂c, ∂τ/∂u, ∂τ/∂u̇ of dcji_pin.dynamics_derivatives (exact, no second derivatives
+    of G) against central differences of ReducedDynamics.torques."""
+    from dcji_pin.dynamics_derivatives import TorqueDerivatives
+
+    system = dcji_pin.load(name)
+    dyn, exact = ReducedDynamics(system), TorqueDerivatives(system)
+    q, u, udot = _random_state(system, 9)
+    c = system.robot.coordinates_from_q(q)
+    tau, tau_c, tau_u, tau_ud = exact.at(q, u, udot)
+    assert np.allclose(tau, dyn.torques(q, u, udot), rtol=1e-12, atol=1e-14)
+    eps = 1e-6
+
+    def central(f, x, n):
+        return np.array([(f(x + eps * e) - f(x - eps * e)) / (2 * eps) for e in np.eye(n)]).T
+
+    robot = system.robot
+    for got, num in (
+            (tau_c, central(lambda x: dyn.torques(robot.q_from_coordinates(x), u, udot), c,
+                            system.nv)),
+            (tau_u, central(lambda x: dyn.torques(q, x, udot), u, system.m)),
+            (tau_ud, central(lambda x: dyn.torques(q, u, x), udot, system.m))):
+        assert np.abs(got - num).max() <= 1e-7 * (1 + np.abs(num).max())
