@@ -10,7 +10,9 @@ and its gradient is the exact derivative of that discrete definition,
 
     ∇C(λ) = Σ_n w_n (∂ℓ/∂c|_n Ξ_n + ∂ℓ/∂u|_n P(t_n))    (s,),
 
-with Ξ_n = ∂c_n/∂λ (nv, s) propagated through the *same* RK4 steps as J
+(plus Σ_n w_n ∂ℓ/∂u̇|_n Ṗ(t_n) for a cost of u̇ too, ``uses_rates``: the torques of
+:mod:`dcji_pin.torque_terms`), with Ξ_n = ∂c_n/∂λ (nv, s) propagated through the *same* RK4
+steps as J
 (:meth:`Rollout.evaluate(sensitivities=True) <dcji_pin.rollout.Rollout.evaluate>`). The
 derivatives in c are tangent derivatives: every joint is abelian (:mod:`dcji_pin.model`).
 
@@ -114,7 +116,11 @@ def values_of(rollout: Rollout, E: Endogenous, costs: Sequence[RunningCost]) -> 
     values = np.empty(n_cost)
     grad = np.empty((n_cost, s)) if E.Xi is not None else None
     for i, cost in enumerate(costs):
-        if nodes is None:
+        l_ud = None
+        if getattr(cost, "uses_rates", False):  # ℓ(t, c, u, u̇): the torques' terms
+            ell, l_c, l_u, l_ud = cost.rate_terms(system, t, c, q if nodes is None else nodes.q,
+                                                  u, basis.u_rate(E.lam, t))
+        elif nodes is None:
             ell, l_c, l_u = cost.terms(system, t, c, q, u)
         else:
             ell, l_c, l_u = cost.node_terms(system, t, c, u, nodes)
@@ -123,6 +129,8 @@ def values_of(rollout: Rollout, E: Endogenous, costs: Sequence[RunningCost]) -> 
             wc = w[:, None] * l_c  # (N+1, nv)
             g = np.einsum("na,nas->s", wc, E.Xi)
             g += ((w[:, None] * l_u).T @ f).reshape(s)  # Σ w ∂ℓ/∂u P: λ laid out (m, k)
+            if l_ud is not None:  # Σ w ∂ℓ/∂u̇ Ṗ
+                g += ((w[:, None] * l_ud).T @ basis.rates(t)).reshape(s)
             grad[i] = g
     return CostValues(tuple(cost.name for cost in costs), values, grad, E)
 

@@ -19,7 +19,7 @@ SCHEMES = ("homotopy", "flow", "euler")
 """The continuation schemes (:mod:`dcji_pin.schemes`)."""
 REFINE = ("auto", "newton", "replan")
 """How the certification finds λ on a refined grid (:mod:`dcji_pin.certify`)."""
-OBJECTIVES = ("energy",)
+OBJECTIVES = ("energy", "torque")
 """The running costs ``optimize`` may name (:mod:`dcji_pin.functional`)."""
 OPTIMIZE_STARTS = ("plan", "lam0")
 """Where ``PlannerOptions.optimize_start`` starts the optimisation."""

@@ -48,6 +48,8 @@ def torques_along(problem, lam: np.ndarray, traj: Trajectory,
     except SingularActuation as exc:
         events.append(f"no torques: {exc}")
         return traj, {}
+    if getattr(problem, "effort_max", None) is not None:  # the problem's bounds, not the URDF's
+        dyn = replace(dyn, effort_limits=np.asarray(problem.effort_max, dtype=float))
     crossing = dyn.singular_crossing()
     if crossing is not None:
         events.append(f"the actuators cannot drive this motion: S = G^T B is singular between "

@@ -166,6 +166,8 @@ class PlanResult:
             "margin": problem.margin,
             "joint_limits": problem.joint_limits,
             "u_max": None if problem.u_max is None else problem.u_max.tolist(),
+            "effort_limits": problem.effort_limits,
+            "effort_max": None if problem.effort_max is None else problem.effort_max.tolist(),
             "constraints": [dict(c) for c in self.constraints],
             "stages": dict(self.stages),
             "history": [asdict(h) for h in self.history],
@@ -281,7 +283,10 @@ class PlanResult:
                                                                 list),
                                       margin=rd.number(data, "", "margin"),
                                       joint_limits=rd.typed(data, "", "joint_limits", bool),
-                                      u_max=u_max, rest=basis.get("rest", "none"))
+                                      u_max=u_max, rest=basis.get("rest", "none"),
+                                      effort_limits=rd.typed(data, "", "effort_limits", bool,
+                                                             False),
+                                      effort_max=_bounds(rd, data, "effort_max"))
         rebuilt = problem.basis.describe()
         if any(rebuilt.get(k) != basis.get(k) for k in ("family", "m", "k", "s")):
             raise ResultError(path, f"the saved basis {basis} does not fit the model "
@@ -339,3 +344,12 @@ def _certificate(rd: FieldReader, c: dict) -> Certificate:
                        rd.typed(c, key, "integrator", str, "DOP853"),
                        rd.number(c, key, "rtol", float("nan"), finite=False),
                        rd.number(c, key, "atol", float("nan"), finite=False))
+
+
+def _bounds(rd: FieldReader, data: dict, key: str) -> list[float] | None:
+    """A list of bounds (JSON null: inf, no bound), or None when absent or null."""
+    raw = rd.typed(data, "", key, (list, type(None)))
+    if raw is None:
+        return None
+    values = dict(enumerate(raw))
+    return [math.inf if v is None else rd.number(values, key, i) for i, v in values.items()]

@@ -43,6 +43,9 @@ class Problem:
             limit [rad or m] and, as a fraction of u_max,i, below an input bound.
         joint_limits: whether the URDF's joint limits are planning constraints.
         u_max: input bounds |u_i(t)| ≤ u_max,i (m,) (inf: unbounded), or None.
+        effort_limits: whether |τ_i(t)| ≤ τ_max,i are planning constraints.
+        effort_max: the effort bounds τ_max,i (n_a,) (inf: none): the URDF's, or the model
+            file's / caller's ``effort_max``.
     """
 
     system: System
@@ -56,11 +59,15 @@ class Problem:
     margin: float = DEFAULT_MARGIN
     joint_limits: bool = False
     u_max: np.ndarray | None = None
+    effort_limits: bool = False
+    effort_max: np.ndarray | None = None
 
     @property
     def has_state_constraints(self) -> bool:
-        """Whether the problem has obstacles, joint limits or input bounds to plan for."""
-        return bool(self.obstacles) or self.joint_limits or self.u_max is not None
+        """Whether the problem has obstacles, joint limits, input or effort bounds to plan
+        for."""
+        return (bool(self.obstacles) or self.joint_limits or self.u_max is not None
+                or self.effort_limits)
 
     @classmethod
     def from_system(cls, system: System, goal=None, T: float | None = None,
@@ -68,7 +75,8 @@ class Problem:
                     normalized: bool | None = None, c0: dict | np.ndarray | None = None,
                     lam0=None, obstacles=None, clearance_frames=None,
                     margin: float | None = None, joint_limits: bool | None = None,
-                    u_max=None, rest: str | None = None) -> Problem:
+                    u_max=None, rest: str | None = None, effort_limits: bool | None = None,
+                    effort_max=None) -> Problem:
         """The model file's default problem, with any field overridden.
 
         Args:
@@ -94,6 +102,9 @@ class Problem:
             rest: "none", "start", "end" or "both": plan with u(0) = 0 and/or u(T) = 0 in
                 the subspace of λ that keeps them (:class:`~dcji_pin.rest.RestBasis`; λ0 and
                 the saved λ are then its μ); default: the model file's, else "none".
+            effort_limits: plan within |τ_i| ≤ τ_max,i (default: the model file's).
+            effort_max: the bounds τ_max,i (n_a,) in place of the URDF's effort limits
+                (default: the model file's, else the URDF's).
 
         Raises:
             ProblemError: a wrong dimension, a non-finite value, T <= 0, s < r, ...
@@ -155,7 +166,10 @@ class Problem:
         model = str(system.spec.path) if system.spec is not None else ""
         constraints = _constraint_data(system, spec, obstacles, clearance_frames, margin,
                                        joint_limits, u_max)
-        return cls(system, goal, basis, c0, lam0, model, *constraints)
+        from .torque_terms import effort_bounds
+
+        efforts = effort_bounds(system, spec, effort_limits, effort_max)
+        return cls(system, goal, basis, c0, lam0, model, *constraints, *efforts)
 
 
 def _constraint_data(system: System, spec, obstacles, frames, margin, joint_limits, u_max):

@@ -163,6 +163,8 @@ class ProblemSpec:
         u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
         rest: "none", "start", "end" or "both": u(0) = 0 and/or u(T) = 0
             (:mod:`dcji_pin.rest`).
+        effort_limits: plan within the actuators' effort limits |τ_i| ≤ τ_max,i.
+        effort_max: the bounds τ_max,i (n_a,) in place of the URDF's, or None.
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -176,6 +178,8 @@ class ProblemSpec:
     joint_limits: bool = False
     u_max: tuple[float, ...] | None = None
     rest: str = "none"
+    effort_limits: bool = False
+    effort_max: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -415,7 +419,7 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
                                    "clearance_frames", "margin", "joint_limits", "u_max",
-                                   "rest"})
+                                   "rest", "effort_limits", "effort_max"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -449,8 +453,18 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
     rest = rd.choice(t, "problem", "rest", ("none", "start", "end", "both"), "none")
+    effort_limits = rd.typed(t, "problem", "effort_limits", bool, False)
+    effort_max = None
+    if "effort_max" in t:
+        raw = t["effort_max"] if isinstance(t["effort_max"], list) else [t["effort_max"]]
+        effort_max = tuple(rd.number({f"effort_max[{i}]": x}, "problem", f"effort_max[{i}]",
+                                     finite=False) for i, x in enumerate(raw))
+        for i, x in enumerate(effort_max):
+            if not x > 0:
+                raise rd.fail(f"problem.effort_max[{i}]", f"must be > 0 (inf: no bound), "
+                                                          f"got {x}")
     return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
-                       rest=rest)
+                       rest=rest, effort_limits=effort_limits, effort_max=effort_max)
 
 
 def _read_state_constraints(rd: _Reader, t: dict):

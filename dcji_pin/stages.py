@@ -46,11 +46,13 @@ from .rollout import Endogenous
 from .schemes import Continuation
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
+from .torque_terms import TorqueCost
 
 __all__ = ["OBJECTIVE_COSTS", "check_constraints", "coarse_steps", "objective",
            "optimize_from_start", "optimize_on_grids", "run_stages"]
 
-OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy}
+OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy,
+                                                         "torque": TorqueCost}
 """The running cost of each ``PlannerOptions.optimize`` name."""
 
 

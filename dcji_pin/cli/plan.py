@@ -143,6 +143,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--u-max", nargs="+", metavar="U",
                    help="input bounds |u_i| <= U_i, one per input or one for all "
                         "(default: problem.u_max)")
+    p.add_argument("--effort-limits", action="store_true",
+                   help="plan within the actuators' effort limits |tau_i| <= the URDF's "
+                        "<limit effort> (or --effort-max)")
+    p.add_argument("--effort-max", nargs="+", metavar="TAU",
+                   help="effort bounds, one per actuator, in place of the URDF's "
+                        "(default: problem.effort_max)")
     p.add_argument("--rest", metavar="{" + ",".join(REST) + "}",
                    help="rest-to-rest: plan with u(0) = 0 (start), u(T) = 0 (end) or both, "
                         "exactly (with the trig basis all three are the same); default: "
@@ -252,6 +258,11 @@ def problem_from_args(args: argparse.Namespace):
         constraints["margin"] = _number(args.margin, "margin")
     if getattr(args, "joint_limits", False):
         constraints["joint_limits"] = True
+    if getattr(args, "effort_limits", False):
+        constraints["effort_limits"] = True
+    if getattr(args, "effort_max", None):
+        constraints["effort_max"] = [_number(x, f"effort_max[{i}]")
+                                     for i, x in enumerate(args.effort_max)]
     rest = _choice(getattr(args, "rest", None), "rest", REST)
     if rest is not None:
         constraints["rest"] = rest
@@ -361,7 +372,7 @@ def _constraint_lines(result) -> list[str]:
         entries = state_report(problem, result.trajectory, result.certificate.motion)
     lines = []
     for kind, label in (("clearance", "min clearance"), ("joint_limit", "joint limits"),
-                        ("input_bound", "input bounds")):
+                        ("input_bound", "input bounds"), ("effort", "effort limits")):
         group = [e for e in entries if e["kind"] == kind]
         if not group:
             continue

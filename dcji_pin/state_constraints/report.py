@@ -120,6 +120,8 @@ def report(problem, trajectory: Trajectory | None, motion=None,
             entry["worst_value"] = con.limit - con.sign * s
         elif isinstance(con, InputBound):
             entry["max_abs_u"] = con.u_max - s
+        elif con.kind == "effort":
+            entry["max_abs_tau"] = con.limit - s
         out.append(entry)
     return out
 
@@ -154,7 +156,7 @@ def check_feasible(problem, samples: int = 32) -> None:
     t0 = np.zeros(1)
     u0 = np.zeros((1, system.m))
     for con in constraints:
-        if isinstance(con, InputBound):
+        if isinstance(con, InputBound) or getattr(con, "uses_rates", False):
             continue
         s = float(con.slack(system, t0, c0, q0, u0, derivatives=False)[0][0])
         if s < 0:

@@ -272,7 +272,8 @@ def enforce(ctx, lam: np.ndarray, E, options: EnforceOptions | None = None):
     penalties = []
     for con in constraints:
         factor = opt.factor
-        if con.required > 0 and con.kind != "input_bound":
+        if (con.required > 0 and con.kind != "input_bound"
+                and not getattr(con, "uses_rates", False)):  # τ(0) moves with λ
             s0 = float(con.slack(problem.system, np.zeros(1), c0, q0,
                                  np.zeros((1, problem.system.m)), derivatives=False)[0][0])
             factor = max(1.0, min(opt.factor, s0 / con.required))

@@ -230,7 +230,8 @@ def _input_unit(system: System, index: int) -> str:
 
 def build(problem) -> list[Constraint]:
     """The constraints of a problem (empty when it has none): one per obstacle and clearance
-    frame, per side of each URDF joint limit (when ``joint_limits``), per bounded input."""
+    frame, per side of each URDF joint limit (when ``joint_limits``), per bounded input, per
+    actuator with an effort bound (when ``effort_limits``)."""
     system = problem.system
     out: list[Constraint] = []
     for obstacle in problem.obstacles:
@@ -245,6 +246,10 @@ def build(problem) -> list[Constraint]:
         for i, bound in enumerate(problem.u_max):
             if np.isfinite(bound):
                 out.append(InputBound(system, i, bound, problem.margin))
+    if getattr(problem, "effort_limits", False):
+        from ..torque_terms import effort_constraints  # the torques' own module
+
+        out.extend(effort_constraints(problem))
     return out
 
 
@@ -269,6 +274,20 @@ class Penalty(RunningCost):
     @property
     def name(self) -> str:  # RunningCost's name
         return self.constraint.name
+
+    @property
+    def uses_rates(self) -> bool:
+        """Whether the constraint depends on u̇ too (an effort bound)."""
+        return bool(getattr(self.constraint, "uses_rates", False))
+
+    def rate_terms(self, system, t, c, q, u, udot):
+        """(ℓ, ∂ℓ/∂c, ∂ℓ/∂u, ∂ℓ/∂u̇) at the nodes of a constraint of u̇ too."""
+        con = self.constraint
+        s, s_c, s_u, s_ud = con.slack_rates(system, t, c, q, u, udot)
+        g = (self.factor * con.required - s) / con.scale
+        value, slope = phi(g)
+        d = -slope / con.scale
+        return value, d[:, None] * s_c, d[:, None] * s_u, d[:, None] * s_ud
 
     def terms(self, system, t, c, q, u):
         """(ℓ (N+1,), ∂ℓ/∂c (N+1, nv), ∂ℓ/∂u (N+1, m)) at the nodes."""
