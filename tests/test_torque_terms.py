@@ -97,22 +97,42 @@ def test_an_effort_bound_that_cannot_be_met_is_a_violation(paper_plan):
     assert "tau_joint" in info.value.constraint and info.value.worst < 0
 
 
-def test_optimize_torque_lowers_the_torques_and_keeps_the_end_point(paper_plan):
+def test_the_torque_objective_lowers_the_torques_and_keeps_the_end_point(paper_plan):
+    """minimize with TorqueCost from the paper's plan (10 SQP steps, the optimiser of
+    --optimize): ∫ τᵀ τ dt drops on the tests' own evaluation of the accurate motions, and
+    the end point stays certified on the continuous system."""
+    from dcji_pin.continuous import continuous_error, integrate
+    from dcji_pin.dynamics import ReducedDynamics
+    from dcji_pin.optimize import OptimizeOptions, minimize
+    from dcji_pin.schemes import Continuation
+
     system = dcji_pin.load("trident_snake_joint")
-    result = plan(Problem.from_system(system), PlannerOptions(optimize="torque"))
-    assert result.success and result.continuous_error <= result.options.tol_continuous
-    objective = result.stages["objective"]
-    assert objective["objective"] == "torque" and objective["after"] < objective["before"]
-    # the tests' own ∫ τᵀτ dt on the accurate motions of both plans
-    t = np.linspace(0.0, 2.0, 2001)
+    problem = paper_plan.problem
+    ctx = Continuation(problem, paper_plan.options, None)
+    ctx.use_grid(paper_plan.steps)
+    E = ctx.rollout.evaluate(paper_plan.lam, jacobian=True, metric=True)
+    lam, _, record = minimize(ctx, paper_plan.lam, E, TorqueCost(),
+                              options=OptimizeOptions(max_iterations=10))
+    assert record["after"] < 0.1 * record["before"]
+    basis = problem.basis
+    t = np.linspace(0.0, basis.T, 2001)
 
-    def integral(r):
-        c = np.asarray(r.certificate.motion.dense(t)).T
+    def integral(x):
+        motion = integrate(system, basis, problem.c0, x)
+        c = np.asarray(motion.dense(t)).T
         q = np.array([system.robot.q_from_coordinates(ci) for ci in c])
-        basis = r.problem.basis
-        from dcji_pin.dynamics import ReducedDynamics
+        tau = ReducedDynamics(system).along(t, q, basis.u(x, t), basis.u_rate(x, t)).tau
+        return float(np.trapezoid((tau * tau).sum(axis=1), t)), motion
 
-        tau = ReducedDynamics(system).along(t, q, basis.u(r.lam, t), basis.u_rate(r.lam, t)).tau
-        return float(np.trapezoid((tau * tau).sum(axis=1), t))
+    before, _ = integral(paper_plan.lam)
+    after, motion = integral(lam)
+    assert after < 0.1 * before
+    assert continuous_error(motion, problem.goal) <= 1e-6
 
-    assert integral(result) < integral(paper_plan)
+
+def test_torque_is_an_objective_name():
+    from dcji_pin.options import OBJECTIVES
+    from dcji_pin.stages import objective
+
+    assert "torque" in OBJECTIVES and isinstance(objective("torque"), TorqueCost)
+    assert PlannerOptions(optimize="torque").validate().optimize == "torque"
