@@ -37,13 +37,13 @@ from pathlib import Path
 import numpy as np
 
 import dcji_pin
-from dcji_pin.continuous import continuous_error, integrate
-from dcji_pin.dynamics import ReducedDynamics
-from dcji_pin.functional import Energy
-from dcji_pin.optimize import OptimizeOptions, minimize
-from dcji_pin.planner import Problem, plan
-from dcji_pin.schemes import Continuation
-from dcji_pin.torque_terms import TorqueCost
+from dcji_pin.motion.continuous import continuous_error, integrate
+from dcji_pin.motion.costs import Energy
+from dcji_pin.motion.dynamics import ReducedDynamics
+from dcji_pin.motion.torque_cost import TorqueCost
+from dcji_pin.planning.optimize import OptimizeOptions, minimize
+from dcji_pin.planning.planner import Problem, plan
+from dcji_pin.planning.schemes import Continuation
 
 
 def grade(system, problem, lam) -> dict:

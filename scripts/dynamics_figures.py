@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 import dcji_pin
-from dcji_pin.planner import Problem, plan
-from dcji_pin.plots_dynamics import plot_simulated_path, plot_torques
-from dcji_pin.simulate import simulate_result
+from dcji_pin.display.plots_dynamics import plot_simulated_path, plot_torques
+from dcji_pin.motion.simulate import simulate_result
+from dcji_pin.planning.planner import Problem, plan
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..limits import joint_limits
-from ..model import BASE_JOINTS, RobotModel, load_robot
-from ..system import System, load
+from ..robot.limits import joint_limits
+from ..robot.model import BASE_JOINTS, RobotModel, load_robot
+from ..robot.system import System, load
 
 __all__ = ["format_matrix", "frame_report", "register", "report", "run"]
 
@@ -220,7 +220,7 @@ def _system_report(system: System) -> list[str]:
 
 def _actuator_report(system: System, q0: np.ndarray, labels: list[str]) -> list[str]:
     """The actuators, B(q0) and eq. 23's S(q0) = Gᵀ B (none without ``[[actuators]]``)."""
-    from ..actuators import actuators_of
+    from ..robot.actuators import actuators_of
 
     act = actuators_of(system)
     if act.n == 0:

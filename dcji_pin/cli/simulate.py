@@ -13,8 +13,8 @@ import argparse
 import sys
 
 from ..errors import NonholonomicSystemError, PlanningError
-from ..results import load_result
-from ..simulate import BAUMGARTE, simulate_result
+from ..motion.simulate import BAUMGARTE, simulate_result
+from ..results.folder import load_result
 
 __all__ = ["register", "run"]
 
