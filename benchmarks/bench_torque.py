@@ -2,11 +2,11 @@
 
 The problem: the trident snake with joint inputs (eq. 44), the paper's goal and basis
 (``models/trident_snake_joint.toml``), and the same at rest at both ends (``rest = "both"``).
-From the DCJI plan, :func:`dcji_pin.optimize.minimize` (the SQP of ``--optimize``) lowers
-the energy (:class:`~dcji_pin.functional.Energy`) or ∫ τᵀ τ dt
-(:class:`~dcji_pin.torque_terms.TorqueCost`), both with the same ``--iterations`` budget,
+From the DCJI plan, :func:`dcji_pin.planning.optimize.minimize` (the SQP of ``--optimize``) lowers
+the energy (:class:`~dcji_pin.motion.costs.Energy`) or ∫ τᵀ τ dt
+(:class:`~dcji_pin.motion.torque_cost.TorqueCost`), both with the same ``--iterations`` budget,
 timed side by side in turn (the least of ``--repeats`` rounds). Each result is graded the
-same way on its accurate motion (:func:`dcji_pin.continuous.integrate`, 2001 samples,
+same way on its accurate motion (:func:`dcji_pin.motion.continuous.integrate`, 2001 samples,
 trapezoids): the continuous end-point error, E = ∫ uᵀ F u dt, ∫ τᵀ τ dt and the peak |τ|.
 
     python -m benchmarks.bench_torque [--iterations 40] [--repeats 1] [--json out.json]

@@ -4,7 +4,7 @@
 
 Plans the paper's problem with joint inputs (``models/trident_snake_joint.toml``) at rest at
 both ends (``rest = "both"``), then drives the full constrained dynamics with the plan's
-torques, open loop (:func:`dcji_pin.simulate.simulate_result`), and writes
+torques, open loop (:func:`dcji_pin.motion.simulate.simulate_result`), and writes
 ``dynamics_torques.png`` (τ_i(t) of the three joint motors) and ``dynamics_simulated.png``
 (the planned and the simulated XY path of the body). It prints the numbers the docs quote.
 """

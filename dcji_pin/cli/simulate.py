@@ -1,7 +1,7 @@
 """``dcji-pin simulate RESULT_DIR``: drive the full constrained dynamics with a plan's torques.
 
 Loads the result folder, applies its τ(t) open loop to M q̈ + N = B τ + Aᵀ λ_c, A q̇ = 0
-(:func:`dcji_pin.simulate.simulate`) and prints how far the simulated motion strays from the
+(:func:`dcji_pin.motion.simulate.simulate`) and prints how far the simulated motion strays from the
 planned one: the largest ‖c_sim − c_plan‖ over [0, T], the end-point error and the
 constraint residual. Exit codes: 0 done; 2 bad input (no such folder, a model without
 actuators); 1 the simulation failed.

@@ -5,14 +5,14 @@ The Lagrangian dynamics of a robot under Pfaffian constraints A(q) q̇ = 0 are
     M(q) q̈ + N(q, q̇) = B(q) τ + Aᵀ(q) λ_c,
 
 M by CRBA, N (Coriolis, centrifugal and gravity) by RNEA at q̈ = 0, B(q) the actuators'
-control matrix (:mod:`dcji_pin.actuators`) and λ_c the traction forces that keep the
+control matrix (:mod:`dcji_pin.robot.actuators`) and λ_c the traction forces that keep the
 constraints. On the motions q̇ = G(q) u (A G = 0) the acceleration is
 q̈ = G u̇ + (∂(G u)/∂q) G u, and Gᵀ removes the traction forces (d'Alembert):
 
     F(q) u̇ + P(q, u) = S(q) τ                                              (eq. 23)
     F = Gᵀ M G (m, m),   P = Gᵀ (M (∂(G u)/∂q) G u + N(q, G u)) (m,),   S = Gᵀ B (m, n_a).
 
-Built so: the stage tape (:class:`~dcji_pin.tape.StageTape`) gives G and the exact
+Built so: the stage tape (:class:`~dcji_pin.motion.tape.StageTape`) gives G and the exact
 ∂(G u)/∂q at every sample; one RNEA at (q, v = G u, a = G u̇ + (∂(G u)/∂q) v) gives
 h = M q̈ + N, whose projection Gᵀ h is F u̇ + P. Then
 
@@ -144,7 +144,7 @@ class ReducedDynamics:
 
     Args:
         system: the system; its model file's ``[[actuators]]`` give B (or ``actuators``).
-        actuators: the :class:`~dcji_pin.actuators.Actuators` (default: the model file's).
+        actuators: the :class:`~dcji_pin.robot.actuators.Actuators` (default: the model file's).
 
     Raises:
         ProblemError: the system has no actuators.

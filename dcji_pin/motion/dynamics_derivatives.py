@@ -3,8 +3,10 @@ r"""Exact derivatives of the torques τ(q, u, u̇) of eq. 23 in c, u and u̇ (sq
 τ = S⁻¹ Gᵀ h,  S = Gᵀ B,  h = rnea(q, v, a),  v = G u. The acceleration is written without
 second derivatives of G: from N(q) G(q) = [0; I] along q̇ = v, (∂(G u)/∂q) v = −N⁻¹ Ṅ v, so
 
-    a = G u̇ − N⁻¹ γ_N(q, v),     γ_N = Ṅ(q, v) v (the rows' drift: frame accelerations at
-                                             q̈ = 0, as :func:`dcji_pin.simulate.constraint_drift`)
+    a = G u̇ − N⁻¹ γ_N(q, v),     γ_N = Ṅ(q, v) v
+
+(the rows' drift: the frames' accelerations at q̈ = 0, as
+:func:`dcji_pin.motion.simulate.constraint_drift` forms them)
 
 and every derivative is a first derivative that Pinocchio gives exactly:
 
@@ -18,7 +20,8 @@ and every derivative is a first derivative that Pinocchio gives exactly:
   placement's inverse action), so ∂J_f/∂q = X ∂J_joint/∂q (``getJointKinematicHessian``).
 
 Then dτ = S⁻¹ (dy − dS τ) with y = Gᵀ h, dy = dGᵀ h + Gᵀ dh and dS = dGᵀ B + Gᵀ dB.
-Rows written in Python (:class:`~dcji_pin.constraints.PfaffianRows`) and n_a ≠ m are refused.
+Rows written in Python (:class:`~dcji_pin.robot.wheel_constraints.PfaffianRows`) and n_a ≠ m
+are refused.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Rest-to-rest plans: u(0) = 0 and/or u(T) = 0 exactly, by planning in a subspace of λ.
 
-u(t) = P(t) λ with P(t) = blockdiag(f(t)ᵀ, ..., f(t)ᵀ) (:mod:`dcji_pin.basis`). The rest
+u(t) = P(t) λ with P(t) = blockdiag(f(t)ᵀ, ..., f(t)ᵀ) (:mod:`dcji_pin.motion.basis`). The rest
 conditions P(0) λ = 0 ("start"), P(T) λ = 0 ("end") or both are, input by input, c λ_i = 0
 with the rows c = f(0)ᵀ, f(T)ᵀ (k,). Their null space has an orthonormal basis Z_f
 (k × (k − rank c)), and every λ of the subspace is λ = Z μ with Z = blockdiag(Z_f, ..., Z_f)

@@ -1,6 +1,6 @@
 r"""The check that a plan's torques drive the robot: the full constrained Lagrangian dynamics.
 
-The plan's τ(t) (:mod:`dcji_pin.dynamics`, from its accurate motion) is applied open loop to
+The plan's τ(t) (:mod:`dcji_pin.motion.dynamics`, from its accurate motion) is applied open loop to
 
     M(q) q̈ + N(q, q̇) = B(q) τ(t) + Aᵀ(q) λ_c,     A(q) q̇ = 0,
 
@@ -16,7 +16,7 @@ in LOCAL (the derivative of its LOCAL twist), for a LOCAL_WORLD_ALIGNED row its 
 acceleration in LOCAL_WORLD_ALIGNED.
 
 The state is the named coordinates and their rates (c, ċ) (every joint abelian,
-:mod:`dcji_pin.model`); the report compares c_sim(t) with the plan's accurate motion c(t).
+:mod:`dcji_pin.robot.model`); the report compares c_sim(t) with the plan's accurate motion c(t).
 """
 
 from __future__ import annotations
@@ -105,9 +105,9 @@ def simulate(problem, lam: np.ndarray, motion=None, baumgarte: float = BAUMGARTE
     a short segment the amplification stays bounded and a wrong τ still shows.
 
     Args:
-        problem: the :class:`~dcji_pin.problem.Problem` (its system needs actuators).
+        problem: the :class:`~dcji_pin.planning.problem.Problem` (its system needs actuators).
         lam: the plan's λ (s,).
-        motion: its accurate motion (:class:`~dcji_pin.continuous.ContinuousMotion`;
+        motion: its accurate motion (:class:`~dcji_pin.motion.continuous.ContinuousMotion`;
             default: integrated here).
         baumgarte: β [1/s] of the stabilisation.
         samples: the times compared, evenly over [0, T].
@@ -183,8 +183,8 @@ def simulate(problem, lam: np.ndarray, motion=None, baumgarte: float = BAUMGARTE
 
 
 def simulate_result(result, baumgarte: float = BAUMGARTE, segments: int = 1) -> Simulation:
-    """:func:`simulate` of a :class:`~dcji_pin.plan_result.PlanResult` (planned, or loaded
-    by :func:`~dcji_pin.results.load_result`)."""
+    """:func:`simulate` of a :class:`~dcji_pin.planning.result.PlanResult` (planned, or loaded
+    by :func:`~dcji_pin.results.folder.load_result`)."""
     cert = result.certificate
     motion = cert.motion if cert is not None else None
     return simulate(result.problem, result.lam, motion, baumgarte, segments=segments)

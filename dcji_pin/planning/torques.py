@@ -1,7 +1,7 @@
 """The torques along a plan: τ(t) of the reduced dynamics (eq. 23) on the plan's accurate motion.
 
 q(t) and u(t) are the plan's trajectory (the accurate, continuous motion of λ sampled at the
-final grid's nodes), u̇(t) = Ṗ(t) λ the basis's derivative; :class:`~dcji_pin.dynamics.
+final grid's nodes), u̇(t) = Ṗ(t) λ the basis's derivative; :class:`~dcji_pin.motion.dynamics.
 ReducedDynamics` gives τ, the actuators' velocities and the traction forces at every sample.
 """
 
@@ -20,7 +20,7 @@ __all__ = ["dynamics_of_motion", "summary_line", "torques_along"]
 
 
 def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory) -> Dynamics:
-    """The :class:`~dcji_pin.dynamics.Dynamics` at the samples of ``traj`` (a motion of λ).
+    """The :class:`~dcji_pin.motion.dynamics.Dynamics` at the samples of ``traj`` (a motion of λ).
 
     Raises:
         ProblemError: the system has no actuators.

@@ -25,7 +25,7 @@ class Actuators:
     """The actuators of a robot: B(q) (nv, n_a), their names and effort limits.
 
     Args:
-        robot: the :class:`~dcji_pin.model.RobotModel`.
+        robot: the :class:`~dcji_pin.robot.model.RobotModel`.
         specs: the actuators (n_a,).
         path: the model file that names them (for the errors), or None.
 
