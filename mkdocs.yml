@@ -23,6 +23,7 @@ nav:
   - Constraints: constraints.md
   - Cluttered scenes: global.md
   - Minimum-energy plans: optimization.md
+  - Dynamics: dynamics.md
   - Viewer: viewer.md
   - Sweeps: sweep.md
   - Design: design.md

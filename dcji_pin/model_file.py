@@ -25,6 +25,8 @@ from .spec import (
     AXES,
     FRAME_COMPONENTS,
     GLOBAL_KEYS,
+    WRENCH_COMPONENTS,
+    ActuatorSpec,
     BasisSpec,
     ConstraintSpec,
     GlobalOptions,
@@ -154,7 +156,8 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
         raise ModelFileError(str(path), "", f"cannot be read: {exc.strerror}") from None
     rd = _Reader(path)
     top = rd.table(data, "", {"name", "description", "robot", "constraints", "inputs", "output",
-                              "problem"}, {"robot", "constraints", "inputs", "output"})
+                              "problem", "actuators"},
+                   {"robot", "constraints", "inputs", "output"})
     name = rd.typed(top, "", "name", str, path.stem)
     description = rd.typed(top, "", "description", str, "")
     robot = _read_robot(rd, top["robot"])
@@ -174,7 +177,9 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
                           f"two inputs are called {label!r}: give them different names")
     output = _read_output(rd, top["output"])
     problem = _read_problem(rd, top.get("problem", {}))
-    return ModelSpec(path, name, description, robot, constraints, inputs, output, problem)
+    actuators = read_actuators(rd, top.get("actuators", []))
+    return ModelSpec(path, name, description, robot, constraints, inputs, output, problem,
+                     actuators)
 
 
 def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
@@ -227,6 +232,45 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
     return ConstraintSpec("rolling", joint=rd.typed(t, key, "joint", str), radius=radius)
 
 
+def read_actuators(rd: Any, raw: Any) -> tuple[ActuatorSpec, ...]:
+    """The ``[[actuators]]`` array of a model file (``rd``: the file's field reader).
+
+    Raises:
+        ModelFileError: not an array of tables, an unknown key, a missing or mistyped field,
+            a component not in :data:`WRENCH_COMPONENTS`, a bad or repeated name.
+    """
+    if not isinstance(raw, list):
+        raise rd.fail("actuators", f"expected an array of tables ([[actuators]]), got "
+                                   f"{type(raw).__name__}")
+    out: list[ActuatorSpec] = []
+    for i, data in enumerate(raw):
+        key = f"actuators[{i}]"
+        t = rd.table(data, key, {"joint", "frame", "component", "name"})
+        name = rd.typed(t, key, "name", str)
+        if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            raise rd.fail(f"{key}.name", f"must be a name of letters, digits and _ not starting "
+                                         f"with a digit (it heads the CSV column tau_<name>), "
+                                         f"got {name!r}")
+        if ("joint" in t) == ("frame" in t):
+            raise rd.fail(key, "give exactly one of 'joint' (a 1-dof joint's force or torque) "
+                               "or 'frame' with 'component' (one of "
+                               f"{', '.join(WRENCH_COMPONENTS)}, in the frame's LOCAL axes)")
+        if "joint" in t:
+            rd.table(t, key, {"joint", "name"})
+            spec = ActuatorSpec(joint=rd.typed(t, key, "joint", str), name=name)
+        else:
+            rd.table(t, key, {"frame", "component", "name"}, {"frame", "component"})
+            spec = ActuatorSpec(frame=rd.typed(t, key, "frame", str),
+                                component=rd.choice(t, key, "component", WRENCH_COMPONENTS),
+                                name=name)
+        if spec.column in [a.column for a in out]:
+            raise rd.fail(f"{key}.name" if name else key,
+                          f"two actuators are called {spec.label!r} (CSV column "
+                          f"{spec.column}): give them different names")
+        out.append(spec)
+    return tuple(out)
+
+
 def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
     t = rd.table(data, key, {"joint", "frame", "component", "name"})
     name = rd.typed(t, key, "name", str)
@@ -272,7 +316,7 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
                                    "clearance_frames", "margin", "joint_limits", "u_max",
-                                   "global"})
+                                   "rest", "effort_limits", "effort_max", "global"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -305,9 +349,21 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                          for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
+    rest = rd.choice(t, "problem", "rest", ("none", "start", "end", "both"), "none")
+    effort_limits = rd.typed(t, "problem", "effort_limits", bool, False)
+    effort_max = None
+    if "effort_max" in t:
+        raw = t["effort_max"] if isinstance(t["effort_max"], list) else [t["effort_max"]]
+        effort_max = tuple(rd.number({f"effort_max[{i}]": x}, "problem", f"effort_max[{i}]",
+                                     finite=False) for i, x in enumerate(raw))
+        for i, x in enumerate(effort_max):
+            if not x > 0:
+                raise rd.fail(f"problem.effort_max[{i}]", f"must be > 0 (inf: no bound), "
+                                                          f"got {x}")
     global_route = (read_global(t["global"], "problem.global", rd.fail) if "global" in t
                     else None)
     return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
+                       rest=rest, effort_limits=effort_limits, effort_max=effort_max,
                        global_route=global_route)
 
 

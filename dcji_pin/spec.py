@@ -9,6 +9,7 @@ These are plain values: they know nothing of Pinocchio. :mod:`dcji_pin.robot.mod
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -28,6 +29,8 @@ __all__ = [
     "PLANNERS",
     "SPACES",
     "UNAVAILABLE",
+    "WRENCH_COMPONENTS",
+    "ActuatorSpec",
     "BasisSpec",
     "ConstraintSpec",
     "GlobalOptions",
@@ -39,6 +42,8 @@ __all__ = [
 ]
 
 FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
+WRENCH_COMPONENTS = ("fx", "fy", "fz", "tx", "ty", "tz")
+"""A frame actuator's components: force [N] along, torque [N·m] about the LOCAL x, y, z axes."""
 AXES = ("x", "y", "z")
 
 
@@ -256,6 +261,10 @@ class ProblemSpec:
         margin: the constraints' margin (None: the default, 0.02).
         joint_limits: plan within the URDF's joint limits.
         u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
+        rest: "none", "start", "end" or "both": u(0) = 0 and/or u(T) = 0
+            (:mod:`dcji_pin.motion.rest`).
+        effort_limits: plan within the actuators' effort limits |τ_i| ≤ τ_max,i.
+        effort_max: the bounds τ_max,i (n_a,) in place of the URDF's, or None.
         global_route: ``[problem.global]``: the global stage's options
             (:class:`GlobalOptions`), or None.
     """
@@ -270,7 +279,41 @@ class ProblemSpec:
     margin: float | None = None
     joint_limits: bool = False
     u_max: tuple[float, ...] | None = None
+    rest: str = "none"
+    effort_limits: bool = False
+    effort_max: tuple[float, ...] | None = None
     global_route: GlobalOptions | None = None
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """One actuator: a joint's force/torque, or a component of a wrench at a frame.
+
+    Attributes:
+        joint: the 1-dof joint it drives, or None.
+        frame: the frame the wrench acts at, or None.
+        component: the wrench component (:data:`WRENCH_COMPONENTS`) for a frame actuator.
+        name: its name in the CSV, the results and the plots (None: the joint, or
+            ``frame_component``).
+    """
+
+    joint: str | None = None
+    frame: str | None = None
+    component: str | None = None
+    name: str | None = None
+
+    @property
+    def label(self) -> str:
+        """The actuator's name: ``name`` if given, else the joint or ``frame_component``."""
+        if self.name is not None:
+            return self.name
+        return self.joint if self.joint is not None else f"{self.frame}_{self.component}"
+
+    @property
+    def column(self) -> str:
+        """Its trajectory.csv column: ``tau_<label>`` (characters other than letters, digits
+        and _ replaced by _)."""
+        return "tau_" + re.sub(r"[^A-Za-z0-9_]", "_", self.label)
 
 
 @dataclass(frozen=True)
@@ -285,3 +328,4 @@ class ModelSpec:
     inputs: tuple[InputSpec, ...]
     output: OutputSpec
     problem: ProblemSpec
+    actuators: tuple[ActuatorSpec, ...] = ()

@@ -33,10 +33,12 @@ from ..errors import (
 )
 from ..model_file import parse_number
 from ..motion.limit_violations import format_violations
+from ..motion.rest import REST
 from ..obstacles import Circle, Polygon
 from ..planning.options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
 from ..planning.planner import IterationRecord, PlannerOptions, Problem, plan
 from ..planning.state_constraints import report as state_report
+from ..planning.torques import summary_line
 from ..results.folder import check_output_folder
 from ..robot.system import load
 from .route import add_global_arguments, global_from_args, strategy_line
@@ -144,6 +146,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="input bounds |u_i| <= U_i, one per input or one for all "
                         "(default: problem.u_max)")
     add_global_arguments(p)
+    p.add_argument("--effort-limits", action="store_true",
+                   help="plan within the actuators' effort limits |tau_i| <= the URDF's "
+                        "<limit effort> (or --effort-max)")
+    p.add_argument("--effort-max", nargs="+", metavar="TAU",
+                   help="effort bounds, one per actuator, in place of the URDF's "
+                        "(default: problem.effort_max)")
+    p.add_argument("--rest", metavar="{" + ",".join(REST) + "}",
+                   help="rest-to-rest: plan with u(0) = 0 (start), u(T) = 0 (end) or both, "
+                        "exactly (with the trig basis all three are the same); default: "
+                        "problem.rest or none")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -249,6 +261,14 @@ def problem_from_args(args: argparse.Namespace):
         constraints["margin"] = _number(args.margin, "margin")
     if getattr(args, "joint_limits", False):
         constraints["joint_limits"] = True
+    if getattr(args, "effort_limits", False):
+        constraints["effort_limits"] = True
+    if getattr(args, "effort_max", None):
+        constraints["effort_max"] = [_number(x, f"effort_max[{i}]")
+                                     for i, x in enumerate(args.effort_max)]
+    rest = _choice(getattr(args, "rest", None), "rest", REST)
+    if rest is not None:
+        constraints["rest"] = rest
     if getattr(args, "u_max", None):
         constraints["u_max"] = [_number(u, f"u_max[{i}]") for i, u in enumerate(args.u_max)]
     constraints["global_route"] = global_from_args(args, system)
@@ -296,7 +316,9 @@ def format_summary(result, model_name: str) -> str:
         f"model        {model_name}",
         f"goal         {goal}",
         f"inverse      {result.options.inverse}, scheme {result.options.scheme}, "
-        f"basis {problem.basis.family} (s = {problem.basis.s}), T = {problem.basis.T:g} s, "
+        f"basis {problem.basis.family} (s = {problem.basis.s}"
+        + (f", at rest: {problem.basis.rest}" if hasattr(problem.basis, "rest") else "")
+        + f"), T = {problem.basis.T:g} s, "
         f"{result.steps} RK4 steps" + (f" (refined from {result.options.steps})"
                                        if result.steps != result.options.steps else ""),
         f"final error  {result.final_error:.3e} (tol {result.options.tol:.1e}): {reached}",
@@ -336,6 +358,8 @@ def format_summary(result, model_name: str) -> str:
                      f"{start} -> {objective['after']:.6g} "
                      f"({objective['rollouts']} rollouts{grids})")
     lines.extend(_constraint_lines(result))
+    if getattr(result, "dynamics", None):
+        lines.append(f"dynamics     {summary_line(result.dynamics)}")
     cond = result.conditioning
     lines.append(f"conditioning min sigma of [A; S] = {cond['rows_sigma_min']:.3g} at t = "
                  f"{cond['rows_sigma_min_t']:.3g} s, max |G(q)u| = {cond['speed_max']:.3g} at "
@@ -354,7 +378,7 @@ def _constraint_lines(result) -> list[str]:
         entries = state_report(problem, result.trajectory, result.certificate.motion)
     lines = []
     for kind, label in (("clearance", "min clearance"), ("joint_limit", "joint limits"),
-                        ("input_bound", "input bounds")):
+                        ("input_bound", "input bounds"), ("effort", "effort limits")):
         group = [e for e in entries if e["kind"] == kind]
         if not group:
             continue

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["LABELS", "PLOTS", "save_plan", "write_plots"]
 
-PLOTS = ("xy", "error", "controls", "coordinates")
+PLOTS = ("xy", "error", "controls", "coordinates", "torques")
 """The plot stems a result folder may hold (each as .png and .svg)."""
 LABELS = {"dc": "DCJI", "mp": "MPJI", "damped": "damped"}
 """Legend labels of the inverses in the plots."""
@@ -55,6 +55,12 @@ def write_plots(result: PlanResult, folder: Path, formats: tuple[str, ...]) -> l
     plots.plot_controls(traj, folder / "controls", formats=formats)
     plots.plot_coordinates(traj, folder / "coordinates", formats=formats)
     stems += ["error", "controls", "coordinates"]
+    if traj.tau is not None:
+        from .plots_dynamics import plot_torques
+
+        units = [a["unit"] for a in result.dynamics.get("actuators", [])]
+        plot_torques(traj, folder / "torques", formats=formats, units=units)
+        stems.append("torques")
     return [f"{stem}.{ext}" for stem in stems for ext in formats]
 
 

@@ -19,7 +19,8 @@ what went wrong without parsing a message.
     ├── NonholonomicSystemError    the non-holonomic system cannot be formed at q
     │   ├── ConstraintRankError    rank of A(q) differs from the rank at load (q, rank, expected)
     │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
-    │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
+    │   ├── SingularInputError     [A; S] singular at q (q, sigma_min)
+    │   └── SingularActuation      S = GᵀB has rank < m at q (q, sigma_min, actuators)
     ├── ProblemError               bad planning problem (field, value, reason)
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     ├── ResultError                a result folder/file is unusable (path, reason)
@@ -54,6 +55,7 @@ from .inputs import (
     OptionFrameNotFound,
     ProblemError,
     RobotDataMissing,
+    SingularActuation,
     SingularInputError,
     UnsupportedJoint,
     URDFError,
@@ -97,6 +99,7 @@ __all__ = [
     "ResultError",
     "RobotDataMissing",
     "RolloutBudget",
+    "SingularActuation",
     "SingularInputError",
     "SingularJacobian",
     "SingularMatrixError",

@@ -21,6 +21,7 @@ __all__ = [
     "OptionFrameNotFound",
     "ProblemError",
     "RobotDataMissing",
+    "SingularActuation",
     "SingularInputError",
     "URDFError",
     "UnsupportedJoint",
@@ -270,6 +271,24 @@ class SingularInputError(NonholonomicSystemError):
             f"the input choice is singular at q = {_fmt_q(q)}: [A; S] has "
             f"sigma_min = {self.sigma_min:.3e}{extra}"
         )
+
+
+class SingularActuation(NonholonomicSystemError):
+    """S(q) = Gᵀ(q) B(q) (m × n_a) has rank < m: the actuators cannot drive every input at q.
+
+    Attributes:
+        q: the configuration (nq,).
+        sigma_min: the m-th singular value of S(q).
+        actuators: the actuators' names.
+    """
+
+    def __init__(self, q: np.ndarray, sigma_min: float, actuators: Sequence[str]):
+        self.q = np.array(q, dtype=float)
+        self.sigma_min = float(sigma_min)
+        self.actuators = list(actuators)
+        super().__init__(
+            f"the actuators ({', '.join(self.actuators)}) cannot drive the inputs at q = "
+            f"{_fmt_q(q)}: S = G^T B has sigma_min = {self.sigma_min:.3e} (rank < m)")
 
 
 class ProblemError(DcjiError):

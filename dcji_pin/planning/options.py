@@ -20,8 +20,9 @@ SCHEMES = ("homotopy", "flow", "euler")
 """The continuation schemes (:mod:`dcji_pin.planning.schemes`)."""
 REFINE = ("auto", "newton", "replan")
 """How the certification finds λ on a refined grid (:mod:`dcji_pin.planning.certify`)."""
-OBJECTIVES = ("energy",)
-"""The running costs ``optimize`` may name (:mod:`dcji_pin.motion.costs`)."""
+OBJECTIVES = ("energy", "torque")
+"""The running costs ``optimize`` may name (:mod:`dcji_pin.motion.costs`,
+:mod:`dcji_pin.motion.torque_cost`)."""
 OPTIMIZE_STARTS = ("plan", "lam0")
 """Where ``PlannerOptions.optimize_start`` starts the optimisation."""
 

@@ -41,6 +41,7 @@ import numpy as np
 
 from ..errors import Diverged, ProblemError
 from ..motion.costs import Energy, RunningCost, SavedCost
+from ..motion.torque_cost import TorqueCost
 from .certify import Certificate, certify
 from .optimize import Curvature, minimize
 from .state_constraints import Penalty, build, enforce, report
@@ -53,7 +54,8 @@ if TYPE_CHECKING:
 __all__ = ["OBJECTIVE_COSTS", "check_constraints", "coarse_steps", "objective",
            "optimize_from_start", "optimize_on_grids", "run_stages"]
 
-OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy}
+OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy,
+                                                         "torque": TorqueCost}
 """The running cost of each ``PlannerOptions.optimize`` name."""
 
 

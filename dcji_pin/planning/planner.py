@@ -60,6 +60,7 @@ from .problem import Problem
 from .result import FORMAT, FORMAT_VERSION, PlanResult
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
 from .state_constraints import check_feasible
+from .torques import torques_along
 
 if TYPE_CHECKING:
     from ..motion.trajectory import Trajectory
@@ -349,6 +350,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
     strategy["lam0"] = ctx.lam0_used.tolist()
     violations = limit_violations(problem.system.robot, traj)
+    traj, dynamics = torques_along(problem, lam, traj, ctx.events)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
                       seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
-                      violations, constraints, stages)
+                      violations, constraints, stages, dynamics)

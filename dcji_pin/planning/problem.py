@@ -13,6 +13,7 @@ import numpy as np
 from ..errors import FrameNotFound, ProblemError
 from ..model_file import bundled_models
 from ..motion.basis import Basis, make_basis
+from ..motion.rest import rest_basis
 from ..obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
 from ..robot.limits import joint_limits as urdf_joint_limits
 from ..spec import BasisSpec, GlobalOptions
@@ -46,6 +47,9 @@ class Problem:
             limit [rad or m] and, as a fraction of u_max,i, below an input bound.
         joint_limits: whether the URDF's joint limits are planning constraints.
         u_max: input bounds |u_i(t)| ≤ u_max,i (m,) (inf: unbounded), or None.
+        effort_limits: whether |τ_i(t)| ≤ τ_max,i are planning constraints.
+        effort_max: the effort bounds τ_max,i (n_a,) (inf: none): the URDF's, or the model
+            file's / caller's ``effort_max``.
         global_route: the global stage's options
             (:class:`~dcji_pin.spec.GlobalOptions`: OMPL's route first), or
             None (the local planner alone).
@@ -62,12 +66,16 @@ class Problem:
     margin: float = DEFAULT_MARGIN
     joint_limits: bool = False
     u_max: np.ndarray | None = None
+    effort_limits: bool = False
+    effort_max: np.ndarray | None = None
     global_route: GlobalOptions | None = None
 
     @property
     def has_state_constraints(self) -> bool:
-        """Whether the problem has obstacles, joint limits or input bounds to plan for."""
-        return bool(self.obstacles) or self.joint_limits or self.u_max is not None
+        """Whether the problem has obstacles, joint limits, input or effort bounds to plan
+        for."""
+        return (bool(self.obstacles) or self.joint_limits or self.u_max is not None
+                or self.effort_limits)
 
     @classmethod
     def from_system(cls, system: System, goal=None, T: float | None = None,
@@ -75,7 +83,8 @@ class Problem:
                     normalized: bool | None = None, c0: dict | np.ndarray | None = None,
                     lam0=None, obstacles=None, clearance_frames=None,
                     margin: float | None = None, joint_limits: bool | None = None,
-                    u_max=None, global_route: GlobalOptions | bool | None = None) -> Problem:
+                    u_max=None, rest: str | None = None, effort_limits: bool | None = None,
+                    effort_max=None, global_route: GlobalOptions | bool | None = None) -> Problem:
         """The model file's default problem, with any field overridden.
 
         Args:
@@ -98,6 +107,12 @@ class Problem:
             joint_limits: plan within the URDF's joint limits (default: the model file's).
             u_max: input bounds (m,) (a number: the same for every input; None: the model
                 file's, if any).
+            rest: "none", "start", "end" or "both": plan with u(0) = 0 and/or u(T) = 0 in
+                the subspace of λ that keeps them (:class:`~dcji_pin.rest.RestBasis`; λ0 and
+                the saved λ are then its μ); default: the model file's, else "none".
+            effort_limits: plan within |τ_i| ≤ τ_max,i (default: the model file's).
+            effort_max: the bounds τ_max,i (n_a,) in place of the URDF's effort limits
+                (default: the model file's, else the URDF's).
             global_route: the global stage (:class:`~dcji_pin.spec.
                 GlobalOptions`; None: the model file's ``[problem.global]``, if any; False:
                 none).
@@ -127,7 +142,9 @@ class Problem:
         bspec = BasisSpec(family or bspec.family,
                           bspec.harmonics if harmonics is None else int(harmonics),
                           bspec.normalized if normalized is None else bool(normalized))
-        basis = make_basis(bspec, T, system.m)
+        if rest is None:
+            rest = spec.rest if spec is not None else "none"
+        basis = rest_basis(make_basis(bspec, T, system.m), rest)
         if basis.s < system.r:
             raise ProblemError("basis", basis.s, f"s = {basis.s} < r = {system.r}: the basis is "
                                                  f"too small for the output")
@@ -164,7 +181,10 @@ class Problem:
             global_route = spec.global_route if spec is not None else None
         if global_route is not None and not isinstance(global_route, (GlobalOptions, bool)):
             raise ProblemError("global", global_route, "expected GlobalOptions, None or False")
-        return cls(system, goal, basis, c0, lam0, model, *constraints,
+        from ..robot.actuators import effort_bounds
+
+        efforts = effort_bounds(system, spec, effort_limits, effort_max)
+        return cls(system, goal, basis, c0, lam0, model, *constraints, *efforts,
                    global_route=global_route or None)
 
 

@@ -76,6 +76,8 @@ class PlanResult:
             ``"constraints"`` (:func:`dcji_pin.planning.state_constraints.enforce`) and
             ``"objective"`` (:func:`dcji_pin.planning.optimize.minimize`: the cost ``before`` and
             ``after``), each present when its stage ran.
+        dynamics: the torques along the motion when the model has actuators
+            (:meth:`Dynamics.record <dcji_pin.dynamics.Dynamics.record>`), else empty.
     """
 
     problem: Problem
@@ -95,6 +97,7 @@ class PlanResult:
     limit_violations: list[LimitViolation] = field(default_factory=list)
     constraints: list[dict] = field(default_factory=list)
     stages: dict = field(default_factory=dict)
+    dynamics: dict = field(default_factory=dict)
 
     @property
     def continuous_error(self) -> float:
@@ -123,7 +126,7 @@ class PlanResult:
         spec = system.spec
         from .._version import __version__
 
-        return {
+        out = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
             "dcji_pin_version": __version__,
@@ -163,11 +166,16 @@ class PlanResult:
             "margin": problem.margin,
             "joint_limits": problem.joint_limits,
             "u_max": None if problem.u_max is None else problem.u_max.tolist(),
+            "effort_limits": problem.effort_limits,
+            "effort_max": None if problem.effort_max is None else problem.effort_max.tolist(),
             "constraints": [dict(c) for c in self.constraints],
             "stages": dict(self.stages),
             "history": [asdict(h) for h in self.history],
             "trajectory": "trajectory.csv",
         }
+        if self.dynamics:
+            out["dynamics"] = dict(self.dynamics)
+        return out
 
     @property
     def success(self) -> bool:
@@ -276,7 +284,10 @@ class PlanResult:
                                                                 list),
                                       margin=rd.number(data, "", "margin"),
                                       joint_limits=rd.typed(data, "", "joint_limits", bool),
-                                      u_max=u_max)
+                                      u_max=u_max, rest=basis.get("rest", "none"),
+                                      effort_limits=rd.typed(data, "", "effort_limits", bool,
+                                                             False),
+                                      effort_max=_bounds(rd, data, "effort_max"))
         rebuilt = problem.basis.describe()
         if any(rebuilt.get(k) != basis.get(k) for k in ("family", "m", "k", "s")):
             raise ResultError(path, f"the saved basis {basis} does not fit the model "
@@ -291,7 +302,8 @@ class PlanResult:
                       for k in conditioning},
                      dict(rd.typed(data, "", "strategy", dict, {})), violations,
                      list(rd.typed(data, "", "constraints", list, [])),
-                     dict(rd.typed(data, "", "stages", dict, {})))
+                     dict(rd.typed(data, "", "stages", dict, {})),
+                     dict(rd.typed(data, "", "dynamics", dict, {})))
         success = rd.typed(data, "", "success", bool, required=True)
         if success != result.success:
             raise rd.fail("success", f"is {success}, but the saved errors say {result.success}")
@@ -333,3 +345,12 @@ def _certificate(rd: FieldReader, c: dict) -> Certificate:
                        rd.typed(c, key, "integrator", str, "DOP853"),
                        rd.number(c, key, "rtol", float("nan"), finite=False),
                        rd.number(c, key, "atol", float("nan"), finite=False))
+
+
+def _bounds(rd: FieldReader, data: dict, key: str) -> list[float] | None:
+    """A list of bounds (JSON null: inf, no bound), or None when absent or null."""
+    raw = rd.typed(data, "", key, (list, type(None)))
+    if raw is None:
+        return None
+    values = dict(enumerate(raw))
+    return [math.inf if v is None else rd.number(values, key, i) for i, v in values.items()]

@@ -6,12 +6,14 @@ A result folder holds::
                         T, basis, options, metrics, events, history (one entry per iteration)
     trajectory.csv      t, the model's named coordinates (x, y, theta, ... — θ continuous),
                         u1..um (:meth:`Trajectory.to_csv
-                        <dcji_pin.motion.trajectory.Trajectory.to_csv>`)
+                        <dcji_pin.motion.trajectory.Trajectory.to_csv>`), tau_<actuator>
+                        when the model has actuators
     xy.png              the base's XY path with the robot drawn along it (planar base only),
                         the obstacles, their margin and the least clearance
     error.png           ‖e‖ and σ_min of the mobility matrix per iteration (log scale)
     controls.png        u(t)
     coordinates.png     the joint coordinates and θ against t
+    torques.png         the actuators' τ(t), when the model has actuators
     (each figure also as .svg with ``svg=True``, ``dcji-pin plan --svg``)
 
 :func:`save_plan` builds the folder under a temporary name and renames it into place

@@ -36,8 +36,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ...errors import ProblemError
 from ...motion.costs import RunningCost
+from ...motion.dynamics import ReducedDynamics
+from ...motion.dynamics_derivatives import torques_and_derivatives
 from ...obstacles import BASE_FRAME, ClearanceFrame, Obstacle
+from ...robot.actuators import actuators_of
 from ...robot.limits import joint_limits
 
 if TYPE_CHECKING:
@@ -233,7 +237,8 @@ def _input_unit(system: System, index: int) -> str:
 
 def build(problem) -> list[Constraint]:
     """The constraints of a problem (empty when it has none): one per obstacle and clearance
-    frame, per side of each URDF joint limit (when ``joint_limits``), per bounded input."""
+    frame, per side of each URDF joint limit (when ``joint_limits``), per bounded input, per
+    actuator with an effort bound (when ``effort_limits``)."""
     system = problem.system
     out: list[Constraint] = []
     for obstacle in problem.obstacles:
@@ -248,7 +253,70 @@ def build(problem) -> list[Constraint]:
         for i, bound in enumerate(problem.u_max):
             if np.isfinite(bound):
                 out.append(InputBound(system, i, bound, problem.margin))
+    out.extend(effort_constraints(problem))
     return out
+
+
+class EffortBound(Constraint):
+    """s = τ_max,i − |τ_i(t)| [N or N·m]: actuator i within its effort limit.
+
+    Args:
+        system: the system.
+        basis: the problem's control basis (for u̇ where only u is given).
+        index: the actuator's index.
+        limit: τ_max,i > 0.
+        margin: the required slack, as a fraction of τ_max,i.
+    """
+
+    kind = "effort"
+    uses_rates = True
+
+    def __init__(self, system, basis, index: int, limit: float, margin: float):
+        act = actuators_of(system)
+        self.basis, self.index, self.limit = basis, int(index), float(limit)
+        self.label = act.names[index]
+        self.unit = act.units[index]
+        self.scale = self.limit
+        self.required = float(margin) * self.limit
+        self.name = f"|tau_{self.label}| <= {self.limit:g} {self.unit}"
+
+    def _rates(self, t: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """u̇ at samples where only u = f(t) Λᵀ is given: Λ from the samples (exact when they
+        number at least k and f(t) has full column rank), then Ṗ(t) λ."""
+        f = self.basis.functions(t)
+        if len(t) < self.basis.k or np.linalg.matrix_rank(f) < self.basis.k:
+            raise ProblemError("effort_limits", len(t), f"the torques need u' = dP/dt lam, "
+                                                        f"at least {self.basis.k} samples")
+        Lam_T = np.linalg.lstsq(f, u, rcond=None)[0]  # (k, m)
+        return self.basis.rates(t) @ Lam_T
+
+    def slack(self, system, t, c, q, u, derivatives=True):
+        s, s_c, s_u, _ = self.slack_rates(system, t, c, q, u, self._rates(t, u), derivatives)
+        return s, s_c, s_u
+
+    def slack_rates(self, system, t, c, q, u, udot, derivatives=True):
+        """(s, ∂s/∂c, ∂s/∂u, ∂s/∂u̇) at the samples (derivatives: None if not asked)."""
+        i = self.index
+        if not derivatives:
+            dyn = ReducedDynamics(system)
+            tau = dyn.along(np.asarray(t), np.asarray(q), u, udot).tau[:, i]
+            return self.limit - np.abs(tau), None, None, None
+        tau, tau_c, tau_u, tau_ud = torques_and_derivatives(system, q, u, udot)
+        sign = -np.sign(tau[:, i])[:, None]
+        return (self.limit - np.abs(tau[:, i]), sign * tau_c[:, i], sign * tau_u[:, i],
+                sign * tau_ud[:, i])
+
+    def describe(self) -> dict:
+        return {**super().describe(), "actuator": self.label, "effort_max": self.limit}
+
+
+def effort_constraints(problem) -> list[EffortBound]:
+    """One :class:`EffortBound` per actuator with a finite bound (none without
+    ``effort_limits``)."""
+    if not getattr(problem, "effort_limits", False):
+        return []
+    return [EffortBound(problem.system, problem.basis, i, b, problem.margin)
+            for i, b in enumerate(problem.effort_max) if np.isfinite(b)]
 
 
 @dataclass
@@ -272,6 +340,20 @@ class Penalty(RunningCost):
     @property
     def name(self) -> str:  # RunningCost's name
         return self.constraint.name
+
+    @property
+    def uses_rates(self) -> bool:
+        """Whether the constraint depends on u̇ too (an effort bound)."""
+        return bool(getattr(self.constraint, "uses_rates", False))
+
+    def rate_terms(self, system, t, c, q, u, udot):
+        """(ℓ, ∂ℓ/∂c, ∂ℓ/∂u, ∂ℓ/∂u̇) at the nodes of a constraint of u̇ too."""
+        con = self.constraint
+        s, s_c, s_u, s_ud = con.slack_rates(system, t, c, q, u, udot)
+        g = (self.factor * con.required - s) / con.scale
+        value, slope = phi(g)
+        d = -slope / con.scale
+        return value, d[:, None] * s_c, d[:, None] * s_u, d[:, None] * s_ud
 
     def terms(self, system, t, c, q, u):
         """(ℓ (N+1,), ∂ℓ/∂c (N+1, nv), ∂ℓ/∂u (N+1, m)) at the nodes."""
