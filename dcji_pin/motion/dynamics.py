@@ -211,7 +211,7 @@ class ReducedDynamics:
         m, rnea, jacobians = system.m, pin.rnea, pin.computeJointJacobians
 
         def tau(q, u, udot):
-            tape.n = 0
+            tape.reset()
             v = tape.velocity(q, u).copy()
             _, G, D = tape.finish()
             G, D = G[0], D[0]
