@@ -44,6 +44,7 @@ import pinocchio as pin
 
 from .errors import ConstraintRankError, DerivativeMismatch, JointNotFound, ProblemError
 from .model import RobotModel, check_jacobian
+from .python_objects import constraint_rows
 from .spec import AXES, FRAME_COMPONENTS, ConstraintSpec
 
 __all__ = ["RANK_RTOL", "Constraints", "PfaffianRows", "VelocityRows", "finite_configuration"]
@@ -225,15 +226,23 @@ def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
     return rows, f"rolling({spec.joint})"
 
 
+def _python_rows(robot: RobotModel, specs, path: str | None) -> tuple:
+    """The rows objects of the model file's ``type = "python"`` constraints, in order."""
+    return tuple(constraint_rows(robot, s, path or "", f"constraints[{i}]")
+                 for i, s in enumerate(specs) if s.type == "python")
+
+
 class Constraints:
     """The Pfaffian constraints A(q) v = 0 of a robot.
 
     Args:
         robot: the robot.
-        specs: the model file's constraints (wheel frames).
+        specs: the model file's constraints (wheel frames; ``type = "python"`` ones are made
+            by :mod:`dcji_pin.python_objects` and stacked with ``rows``).
         q_ref: the reference configuration (nq,) of the rank (default: neutral).
         rows: constraints written in Python (:class:`PfaffianRows`), stacked under ``specs``'
             rows; each is checked against central differences here.
+        path: the model file of ``specs`` (for the errors of its Python objects).
 
     Attributes:
         specs: the constraint specifications.
@@ -248,14 +257,17 @@ class Constraints:
     """
 
     def __init__(self, robot: RobotModel, specs: tuple[ConstraintSpec, ...] = (),
-                 q_ref: np.ndarray | None = None, rows: Sequence[PfaffianRows] = ()):
+                 q_ref: np.ndarray | None = None, rows: Sequence[PfaffianRows] = (),
+                 path: str | None = None):
         self.robot = robot
         self.specs = tuple(specs)
-        self.python = tuple(rows)
+        self.python = _python_rows(robot, self.specs, path) + tuple(rows)
         q_ref = robot.q_neutral if q_ref is None else np.asarray(q_ref, dtype=float)
         raw: list = []
         self.labels: list[str] = []
         for s in self.specs:
+            if s.type == "python":
+                continue
             r, label = _constraint_rows(robot, s)
             raw.extend(r)
             self.labels.extend([label] * len(r))

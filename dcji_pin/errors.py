@@ -10,6 +10,7 @@ what went wrong without parsing a message.
     ├── ModelError                 URDF / model file / robot-data problems
     │   ├── URDFError              missing or malformed URDF (path, reason)
     │   ├── ModelFileError         bad TOML model file (path, key, reason)
+    │   │   └── PythonObjectError  ... its `object = "module:attribute"` is unusable (reference)
     │   ├── FrameNotFound          unknown frame (name, valid frames)
     │   │   └── OptionFrameNotFound  ... named by a CLI option (option, words, occurrence)
     │   ├── JointNotFound          unknown joint (name, valid joints)
@@ -61,6 +62,7 @@ __all__ = [
     "OptionFrameNotFound",
     "PlanningError",
     "ProblemError",
+    "PythonObjectError",
     "ResultError",
     "RobotDataMissing",
     "RolloutBudget",
@@ -125,6 +127,22 @@ class ModelFileError(ModelError):
         self.reason = reason
         where = f" [{key}]" if key else ""
         super().__init__(f"model file {self.path}{where}: {reason}")
+
+
+class PythonObjectError(ModelFileError):
+    """A model file's ``object = "module:attribute"`` cannot be used.
+
+    The module is missing, importing it failed, it has no such attribute, calling the
+    attribute failed, or what it returned is not the kind of object the key needs.
+
+    Attributes:
+        path, key, reason: as :class:`ModelFileError` (the key ends in ``.object``).
+        reference: the ``"module:attribute"`` as written.
+    """
+
+    def __init__(self, path: str, key: str, reference: str, reason: str):
+        self.reference = reference
+        super().__init__(path, key, f"{reference!r}: {reason}")
 
 
 class FrameNotFound(ModelError):

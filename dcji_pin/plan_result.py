@@ -20,6 +20,7 @@ from .functional import objective_from_json, objective_to_json
 from .limits import LimitViolation
 from .options import PlannerOptions
 from .problem import Problem, model_reference
+from .python_objects import code_record
 from .schemes import IterationRecord
 from .trajectory import Trajectory
 
@@ -121,6 +122,7 @@ class PlanResult:
             model = model_reference(problem.model) if problem.model else ""
         c_names = list(system.robot.coordinate_names)
         spec = system.spec
+        code = code_record(spec)
         from . import __version__
 
         return {
@@ -158,6 +160,7 @@ class PlanResult:
             "conditioning": dict(self.conditioning),
             "strategy": dict(self.strategy),
             "limit_violations": [v.as_dict() for v in self.limit_violations],
+            **({"python_code": code} if code else {}),   # the model file's Python objects
             "obstacles": [o.to_dict() for o in problem.obstacles],
             "clearance_frames": [f.to_dict() for f in problem.clearance_frames],
             "margin": problem.margin,

@@ -78,6 +78,10 @@ class ConstraintSpec:
         axis: the local axis of no slip, "x" | "y" | "z" (no_slip).
         joint: the wheel's spin joint (rolling).
         radius: the wheel radius [m] (rolling).
+        object: "python": the ``"module:attribute"`` that makes the rows
+            (:mod:`dcji_pin.python_objects`), else None.
+        params: "python": keyword arguments of that call, as (name, value) pairs.
+        folder: "python": the folder the module is looked up in (the model file's).
     """
 
     type: str
@@ -85,6 +89,9 @@ class ConstraintSpec:
     axis: str | None = None
     joint: str | None = None
     radius: float | None = None
+    object: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+    folder: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -117,14 +124,21 @@ class OutputSpec:
         type: "base_pose" (x [m], y [m], θ [rad], θ continuous), "frame_position" (a frame's
             world position [m], r = 3), "frame_pose" (a frame's planar pose: world x [m],
             y [m] and yaw [rad], r = 3) or "coordinates" (named coordinates, r = len(names)).
-            "python" marks an output defined in Python (:class:`~dcji_pin.outputs.PythonOutput`).
+            "python" marks an output defined in Python (:class:`~dcji_pin.outputs.PythonOutput`,
+            or a model file's ``object = "module:attribute"``: :mod:`dcji_pin.python_objects`).
         frame: the frame for "frame_position" and "frame_pose".
-        names: the coordinate names for "coordinates".
+        names: the coordinate names for "coordinates" (the component names for "python").
+        object: "python" from a model file: the ``"module:attribute"`` that makes the output.
+        params: keyword arguments of that call, as (name, value) pairs.
+        folder: the folder the module is looked up in (the model file's).
     """
 
     type: str = "base_pose"
     frame: str | None = None
     names: tuple[str, ...] = ()
+    object: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+    folder: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -342,7 +356,20 @@ def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
     return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values)
 
 
-_CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"}}
+_CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"},
+                    "python": {"type", "object", "params"}}
+_REFERENCE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*"
+                        r":[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def _read_python(rd: _Reader, t: dict, key: str) -> tuple[str, tuple[tuple[str, Any], ...]]:
+    """The ``object = "module:attribute"`` and ``params`` table of a ``type = "python"`` table."""
+    ref = rd.typed(t, key, "object", str)
+    if not _REFERENCE.fullmatch(ref):
+        raise rd.fail(f"{key}.object", f"expected \"module:attribute\" (a module beside the model "
+                                       f"file, e.g. \"my_rows:NoSpin\"), got {ref!r}")
+    params = rd.typed(t, key, "params", dict, {})
+    return ref, tuple(params.items())
 
 
 def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
@@ -356,6 +383,10 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
         rd.table(t, key, {"type", "frame", "axis"}, {"frame"})
         return ConstraintSpec("no_slip", frame=rd.typed(t, key, "frame", str),
                               axis=rd.choice(t, key, "axis", AXES, "y"))
+    if kind == "python":
+        rd.table(t, key, _CONSTRAINT_KEYS["python"], {"type", "object"})
+        ref, params = _read_python(rd, t, key)
+        return ConstraintSpec("python", object=ref, params=params, folder=rd.path.parent)
     rd.table(t, key, {"type", "joint", "radius"}, {"joint", "radius"})
     radius = rd.number(t, key, "radius")
     if radius <= 0:
@@ -377,11 +408,12 @@ def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
                      component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name)
 
 
-OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates")
+OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates", "python")
 _OUTPUT_KEYS = {"base_pose": ({"type"}, {"type"}),
                 "frame_position": ({"type", "frame"}, {"type", "frame"}),
                 "frame_pose": ({"type", "frame"}, {"type", "frame"}),
-                "coordinates": ({"type", "names"}, {"type", "names"})}
+                "coordinates": ({"type", "names"}, {"type", "names"}),
+                "python": ({"type", "object", "params"}, {"type", "object"})}
 
 
 def _read_output(rd: _Reader, data: Any) -> OutputSpec:
@@ -402,6 +434,9 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
         if len(set(names)) != len(names):
             raise rd.fail("output.names", f"names a coordinate twice: {names}")
         return OutputSpec(kind, names=tuple(names))
+    if kind == "python":
+        ref, params = _read_python(rd, t, "output")
+        return OutputSpec(kind, object=ref, params=params, folder=rd.path.parent)
     return OutputSpec(kind, rd.typed(t, "output", "frame", str))
 
 

@@ -37,6 +37,7 @@ from .constraints import (
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
 from .model import RobotModel, check_names, load_robot
 from .outputs import Output, PythonOutput
+from .python_objects import output_object
 from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, read_model_file
 
 __all__ = ["COND_MAX", "Output", "PythonOutput", "System", "load"]
@@ -257,8 +258,11 @@ def load(path) -> System:
     check_names(robot, spec)  # errors that name the file and the key
     c0 = robot.coordinates_from_dict(spec.problem.q0)
     q0 = robot.q_from_coordinates(c0)
-    constraints = Constraints(robot, spec.constraints, q0)
-    output = Output(robot, spec.output)
+    constraints = Constraints(robot, spec.constraints, q0, path=str(spec.path))
+    if spec.output.type == "python":
+        output = output_object(robot, spec.output, spec.path)
+    else:
+        output = Output(robot, spec.output)
     system = System(robot, constraints, spec.inputs, output, spec)
     system.G(q0)  # a singular input choice at q0 is an error at load
     return system
