@@ -15,6 +15,9 @@ Constraint kinds
 ----------------
 * ``no_slip`` (frame f, local axis k): [J_f^LOCAL v]_k = 0 — a passive wheel that cannot
   slide along its axle (the trident snake's wheels; their spin is not a joint). One row.
+* ``angular`` (frame f, axis k, local or world axes): [J_f v]_{3+k} = 0 with J_f in LOCAL or
+  LOCAL_WORLD_ALIGNED — a component of the frame's angular velocity is zero (a ball that
+  does not spin about the vertical: ω_z = 0 in world axes). One row.
 * ``rolling`` (spin joint j, radius ρ): the contact point, ρ below the wheel centre along
   the world z, is at rest in the ground plane: with (v, ω) the LOCAL_WORLD_ALIGNED velocity
   of the joint frame, v_x − ρ ω_y = 0 and v_y + ρ ω_x = 0. Two rows.
@@ -203,10 +206,19 @@ def finite_configuration(q) -> np.ndarray:
     return q
 
 
+REFERENCE_OF_AXES = {"local": "LOCAL", "world": "LOCAL_WORLD_ALIGNED"}
+"""The reference frame of a frame's velocity in its own axes or in the world's."""
+
+
 def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
     if spec.type == "no_slip":
         fid = robot.frame_id(spec.frame)
         return [([Term(fid, "LOCAL", AXES.index(spec.axis), 1.0)], None)], f"no_slip({spec.frame})"
+    if spec.type == "angular":
+        fid = robot.frame_id(spec.frame)
+        axes = spec.axes or "local"
+        term = Term(fid, REFERENCE_OF_AXES[axes], 3 + AXES.index(spec.axis), 1.0)
+        return [([term], None)], f"angular({spec.frame}.w{spec.axis}, {axes})"
     jid = robot.joint_id(spec.joint)
     joint = robot.model.joints[jid]
     if joint.nv != 1:

@@ -535,7 +535,7 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
             raise JointNotFound(name, one_dof, why, path, key)
 
     for i, c in enumerate(spec.constraints):
-        if c.type == "no_slip":
+        if c.type in ("no_slip", "angular"):
             frame(c.frame, f"constraints[{i}].frame")
         elif c.type == "rolling":
             joint(c.joint, f"constraints[{i}].joint")

@@ -44,6 +44,8 @@ __all__ = [
 
 FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
 AXES = ("x", "y", "z")
+FRAME_AXES = ("local", "world")
+"""The axes a frame's velocity is written in: its own (LOCAL) or the world's (LWA)."""
 
 
 @dataclass(frozen=True)
@@ -72,10 +74,14 @@ class ConstraintSpec:
 
     Attributes:
         type: "no_slip" (a frame's velocity along one of its axes is zero: a passive wheel
-            that cannot slide sideways) or "rolling" (a wheel spinning on a joint rolls
-            without slipping: its contact point with the ground is at rest, two rows).
-        frame: the wheel frame (no_slip) or None.
-        axis: the local axis of no slip, "x" | "y" | "z" (no_slip).
+            that cannot slide sideways), "rolling" (a wheel spinning on a joint rolls
+            without slipping: its contact point with the ground is at rest, two rows),
+            "angular" (a component of a frame's angular velocity is zero: a ball that does
+            not spin about the vertical) or "python" (rows written in Python).
+        frame: the wheel frame (no_slip), the frame (angular), or None.
+        axis: the axis of no slip (no_slip: a local axis) or of zero angular velocity
+            (angular, in ``axes``), "x" | "y" | "z".
+        axes: angular: "local" (the frame's own axes) or "world" (the world's axes).
         joint: the wheel's spin joint (rolling).
         radius: the wheel radius [m] (rolling).
         object: "python": the ``"module:attribute"`` that makes the rows
@@ -89,6 +95,7 @@ class ConstraintSpec:
     axis: str | None = None
     joint: str | None = None
     radius: float | None = None
+    axes: str | None = None
     object: str | None = None
     params: tuple[tuple[str, Any], ...] = ()
     folder: Path | None = None
@@ -98,15 +105,19 @@ class ConstraintSpec:
 class InputSpec:
     """One input u_i: a linear functional of the velocity, a row of S(q).
 
-    Either a joint velocity (``joint``), or a component of a frame's body-frame (LOCAL)
-    spatial velocity (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]).
-    ``name`` (optional) names it in the CSV, the results, the plots and the viewer.
+    Either a joint velocity (``joint``), or a component of a frame's velocity
+    (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]) in the frame's own
+    axes (``axes = "local"``, the default: its body-frame LOCAL velocity) or in the world's
+    axes (``axes = "world"``: the velocity of the frame's origin and its angular velocity,
+    LOCAL_WORLD_ALIGNED). ``name`` (optional) names it in the CSV, the results, the plots
+    and the viewer.
     """
 
     joint: str | None = None
     frame: str | None = None
     component: str | None = None
     name: str | None = None
+    axes: str = "local"
 
     @property
     def label(self) -> str:
@@ -357,6 +368,7 @@ def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
 
 
 _CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"},
+                    "angular": {"type", "frame", "axis", "axes"},
                     "python": {"type", "object", "params"}}
 _REFERENCE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*"
                         r":[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
@@ -383,6 +395,11 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
         rd.table(t, key, {"type", "frame", "axis"}, {"frame"})
         return ConstraintSpec("no_slip", frame=rd.typed(t, key, "frame", str),
                               axis=rd.choice(t, key, "axis", AXES, "y"))
+    if kind == "angular":
+        rd.table(t, key, _CONSTRAINT_KEYS["angular"], {"type", "frame", "axis"})
+        return ConstraintSpec("angular", frame=rd.typed(t, key, "frame", str),
+                              axis=rd.choice(t, key, "axis", AXES),
+                              axes=rd.choice(t, key, "axes", FRAME_AXES, "local"))
     if kind == "python":
         rd.table(t, key, _CONSTRAINT_KEYS["python"], {"type", "object"})
         ref, params = _read_python(rd, t, key)
@@ -395,7 +412,7 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
 
 
 def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
-    t = rd.table(data, key, {"joint", "frame", "component", "name"})
+    t = rd.table(data, key, {"joint", "frame", "component", "name", "axes"})
     name = rd.typed(t, key, "name", str)
     if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
         raise rd.fail(f"{key}.name", f"must be a name of letters, digits and _ not starting "
@@ -403,9 +420,10 @@ def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
     if "joint" in t:
         rd.table(t, key, {"joint", "name"})
         return InputSpec(joint=rd.typed(t, key, "joint", str), name=name)
-    rd.table(t, key, {"frame", "component", "name"}, {"frame", "component"})
+    rd.table(t, key, {"frame", "component", "name", "axes"}, {"frame", "component"})
     return InputSpec(frame=rd.typed(t, key, "frame", str),
-                     component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name)
+                     component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name,
+                     axes=rd.choice(t, key, "axes", FRAME_AXES, "local"))
 
 
 OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates", "python")

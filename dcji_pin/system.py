@@ -1,7 +1,7 @@
 """The driftless control system q̇ = G(q) u with output y = k(q) (paper, eq. 2).
 
 The inputs are m linear functionals of the velocity, u = S(q) v (a joint velocity, or a
-component of a frame's body-frame velocity). With the Pfaffian rows A(q) (l × nv) the input
+component of a frame's velocity in its own axes or in the world's). With the Pfaffian rows A(q) (l × nv) the input
 matrix is
 
     G(q) = N(q)⁻¹ [0; I_m],     N(q) = [A(q); S(q)]  (nv × nv),
@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .constraints import (
+    REFERENCE_OF_AXES,
     Constraints,
     Term,
     VelocityRows,
@@ -59,7 +60,8 @@ def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
             rows.append(([], e))
         else:
             fid = robot.frame_id(s.frame)
-            rows.append(([Term(fid, "LOCAL", FRAME_COMPONENTS.index(s.component), 1.0)], None))
+            ref = REFERENCE_OF_AXES[s.axes]
+            rows.append(([Term(fid, ref, FRAME_COMPONENTS.index(s.component), 1.0)], None))
     return rows
 
 

@@ -187,7 +187,8 @@ def _system_report(system: System) -> list[str]:
     out.extend(f"  {k + 1}. {label}" for k, label in enumerate(cons.labels))
     out.append(f"Inputs u (m = nv - l = {system.nv} - {system.l} = {system.m}):")
     for k, (label, spec_) in enumerate(zip(system.input_labels, system.inputs, strict=True)):
-        what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}"
+        what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}" \
+            + (" in world axes" if spec_.axes == "world" else "")
         out.append(f"  u{k + 1} = {label}" + (f" ({what})" if label != what else ""))
     spec = system.output_map.spec
     kind = spec.type + (f" of {spec.frame}" if spec.frame else "")
