@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .chart import SPHERICAL
 from .errors import ConstraintRankError, DerivativeMismatch, JointNotFound, ProblemError
 from .model import RobotModel, check_jacobian
 from .python_objects import constraint_rows
@@ -221,8 +222,9 @@ def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
         return [([term], None)], f"angular({spec.frame}.w{spec.axis}, {axes})"
     jid = robot.joint_id(spec.joint)
     joint = robot.model.joints[jid]
-    if joint.nv != 1:
-        raise JointNotFound(spec.joint, robot.joint_names, "is not a 1-dof (wheel spin) joint")
+    if joint.nv != 1 and joint.shortname() != SPHERICAL:
+        raise JointNotFound(spec.joint, robot.joint_names,
+                            "is not a 1-dof (wheel spin) joint or a spherical (ball) joint")
     name = spec.joint
     fid = robot.model.getFrameId(name) if robot.model.existFrame(name) else None
     if fid is None:  # pragma: no cover - Pinocchio adds a frame per joint

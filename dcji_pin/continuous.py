@@ -98,7 +98,8 @@ def _q_of(system: System):
 def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
               rtol: float = RTOL, atol: float = ATOL,
               max_evaluations: int = MAX_EVALUATIONS) -> ContinuousMotion:
-    """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853.
+    """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853 (ċ = T(c) G u with
+    spherical joints: :mod:`dcji_pin.chart`).
 
     Args:
         system: the driftless system.
@@ -122,6 +123,7 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
     q_of = _q_of(system)
     tape = StageTape(system, 1)  # v = G(q)u by one LU of N(q), as a rollout's stage
     velocity, functions = tape.velocity, basis.functions
+    chart = system.robot.chart
 
     count = [0]
 
@@ -130,7 +132,8 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         if count[0] > max_evaluations:
             raise _Budget
         tape.n = 0
-        return velocity(q_of(c), functions(t) @ Lam.T)
+        v = velocity(q_of(c), functions(t) @ Lam.T)
+        return v if chart is None else chart.rate(c, v)   # ċ = T(c) v (dcji_pin.chart)
 
     try:
         with np.errstate(over="ignore", invalid="ignore"):

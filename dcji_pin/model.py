@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .chart import SPHERICAL, chart_of
 from .errors import FrameNotFound, JointNotFound, ModelError, UnsupportedJoint, URDFError
 from .spec import ModelSpec, RobotSpec
 
@@ -65,6 +66,10 @@ __all__ = ["BASE_JOINTS", "JACOBIAN_CHECK_STEP", "RobotModel", "check_jacobian",
 BASE_JOINTS = ("base_x", "base_y", "base_theta")
 """Names of the planar base's joints; their coordinates are named x, y, theta."""
 _BASE_COORDS = dict(zip(BASE_JOINTS, ("x", "y", "theta"), strict=True))
+SPHERICAL_BASE_JOINTS = ("base_x", "base_y", "base_rotation")
+"""Names of the joints of ``root = "xy_spherical"``: x, y, then a spherical joint whose
+coordinates are its rotation vector rx, ry, rz (:mod:`dcji_pin.chart`)."""
+_SPHERICAL_COORDS = ("rx", "ry", "rz")
 _ABELIAN_1DOF = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
                  "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
@@ -85,6 +90,27 @@ def planar_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]
         where = placement if (k == 0 and placement is not None) else pin.SE3.Identity()
         parent = base.addJoint(parent, joint, where, name)
         base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+    mount = base.addFrame(pin.Frame("base_mount", parent, 0, pin.SE3.Identity(),
+                                    pin.FrameType.OP_FRAME))
+    return base, mount
+
+
+def xy_spherical_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]:
+    """The base of ``root = "xy_spherical"``: PX → PY → spherical; returns (model, mount frame).
+
+    Coordinates (x [m], y [m], then the rotation vector (rx, ry, rz) [rad] of the spherical
+    joint), nq = 2 + 4 (the orientation as a unit quaternion), nv = 2 + 3 (the angular
+    velocity in the mounted link's own axes). The URDF's root link is attached at
+    ``base_mount``, so its origin is the centre of rotation; ``placement`` places the plane.
+    """
+    base = pin.Model()
+    parent = 0
+    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelSpherical())
+    for k, (name, joint) in enumerate(zip(SPHERICAL_BASE_JOINTS, joints, strict=True)):
+        where = placement if (k == 0 and placement is not None) else pin.SE3.Identity()
+        parent = base.addJoint(parent, joint, where, name)
+        base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        base.addJointFrame(parent)
     mount = base.addFrame(pin.Frame("base_mount", parent, 0, pin.SE3.Identity(),
                                     pin.FrameType.OP_FRAME))
     return base, mount
@@ -115,8 +141,11 @@ class RobotModel:
 
     def __init__(self, model: pin.Model, urdf: Path, package_dirs: tuple[Path, ...] = (),
                  has_planar_base: bool = True, locked: tuple[str, ...] = (),
-                 q_locked: np.ndarray | None = None, root_joint: str | None = None):
+                 q_locked: np.ndarray | None = None, root_joint: str | None = None,
+                 root: str | None = None, root_height: float = 0.0):
         self.root_joint = root_joint
+        self.root_height = float(root_height)
+        self.root = root if root is not None else ("planar" if has_planar_base else "fixed")
         self.model = model
         self.data = model.createData()
         self.urdf = Path(urdf)
@@ -127,6 +156,7 @@ class RobotModel:
         self.coordinates = tuple(self._make_coordinates())
         self.q_neutral = pin.neutral(model)
         self._geom: dict[str, pin.GeometryModel] = {}
+        self.chart = chart_of(model)
 
     # ----------------------------------------------------------------- sizes and names
     @property
@@ -138,6 +168,11 @@ class RobotModel:
     def nv(self) -> int:
         """Dimension of the velocity v (= number of named coordinates)."""
         return self.model.nv
+
+    @property
+    def abelian(self) -> bool:
+        """Whether every joint is abelian (ċ = v; else :attr:`chart` maps them)."""
+        return self.chart is None
 
     @property
     def coordinate_names(self) -> list[str]:
@@ -166,14 +201,19 @@ class RobotModel:
             kind = joint.shortname()
             if self.has_planar_base and name in _BASE_COORDS:
                 yield Coordinate(_BASE_COORDS[name], joint.idx_v, name)
+            elif self.root == "xy_spherical" and name in SPHERICAL_BASE_JOINTS[:2]:
+                yield Coordinate(name[-1], joint.idx_v, name)
+            elif self.root == "xy_spherical" and name == SPHERICAL_BASE_JOINTS[2]:
+                for k, axis in enumerate(_SPHERICAL_COORDS):
+                    yield Coordinate(axis, joint.idx_v + k, name)
             elif kind in _ABELIAN_1DOF or kind in _CONTINUOUS:
                 yield Coordinate(name, joint.idx_v, name)
             else:
                 raise UnsupportedJoint(
                     name, kind, "dcji-pin supports prismatic, revolute and continuous joints "
                     "and a planar base (a planar root joint of the URDF, or its own: "
-                    "robot.root = \"planar\"); lock it with robot.lock_joints or change the "
-                    "URDF")
+                    "robot.root = \"planar\") or a spherical one (robot.root = "
+                    "\"xy_spherical\"); lock it with robot.lock_joints or change the URDF")
 
     # ------------------------------------------------------------------ lookups
     def frame_id(self, name: str) -> int:
@@ -275,8 +315,9 @@ class RobotModel:
         """The visual (or collision) geometry of the URDF, for this (reduced) model."""
         if kind not in self._geom:
             gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-            full, geom = _build_model(self.urdf, self.has_planar_base, gtype,
-                                      [str(p) for p in self.package_dirs], self.locked)[:2]
+            full, geom = _build_model(self.urdf, self.root, gtype,
+                                      [str(p) for p in self.package_dirs], self.locked,
+                                      self.root_height)[:2]
             if self.locked:
                 ids = [full.getJointId(n) for n in self.locked]
                 _, geom = pin.buildReducedModel(full, geom, ids, self._q_locked_full)
@@ -414,13 +455,16 @@ def _root_joint(model: pin.Model, urdf: Path, planar: bool, locked) -> str | Non
     return mapped
 
 
-def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=(), locked=()):
-    """The Pinocchio model of a URDF on the planar base (if asked), and its geometry if asked.
+def _build_model(urdf: Path, root_kind: str, geometry_type=None, package_dirs=(), locked=(),
+                 root_height: float = 0.0):
+    """The Pinocchio model of a URDF on its base (``root_kind``: "planar", "xy_spherical" or
+    "fixed"), and its geometry if asked.
 
-    The base is the URDF's planar root joint if it has one (not in ``locked``), else
+    The planar base is the URDF's planar root joint if it has one (not in ``locked``), else
     dcji-pin's own (module docstring). Returns (model, geometry model or None, the URDF root
     joint mapped onto the base or None).
     """
+    planar = root_kind == "planar"
     if not urdf.is_file():
         raise URDFError(str(urdf), "no such file")
     model, geom = _parse(urdf, None, geometry_type, package_dirs)
@@ -433,8 +477,9 @@ def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=(), 
             raise URDFError(str(urdf), f"cannot map its planar root joint '{root}': "
                                        f"{exc}") from None
         model, geom = _parse(urdf, xml, geometry_type, package_dirs)
-    if planar:
-        base, mount = planar_base_model(placement)
+    if root_kind != "fixed":
+        base, mount = (planar_base_model(placement) if planar else xy_spherical_base_model(
+            pin.SE3(np.eye(3), np.array([0.0, 0.0, root_height]))))
         if geom is None:
             model = pin.appendModel(base, model, mount, pin.SE3.Identity())
         else:
@@ -454,7 +499,8 @@ def load_robot(spec: RobotSpec | str | Path) -> RobotModel:
         path = Path(spec).resolve()
         spec = RobotSpec(urdf=path, package_dirs=(path.parent,))
     planar = spec.root == "planar"
-    model, _, root_joint = _build_model(spec.urdf, planar, locked=tuple(spec.lock_joints))
+    model, _, root_joint = _build_model(spec.urdf, spec.root, locked=tuple(spec.lock_joints),
+                                        root_height=spec.root_height)
     q_ref = None
     if spec.lock_joints or spec.lock_values:  # lock_values alone is an error below
         names = list(model.names)[1:]
@@ -473,7 +519,7 @@ def load_robot(spec: RobotSpec | str | Path) -> RobotModel:
             q_ref[joint.idx_q] = value
         model = pin.buildReducedModel(model, ids, q_ref)
     return RobotModel(model, spec.urdf, spec.package_dirs, planar, tuple(spec.lock_joints), q_ref,
-                      root_joint)
+                      root_joint, spec.root, spec.root_height)
 
 
 JACOBIAN_CHECK_STEP = 1e-6
@@ -524,6 +570,8 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
     frames = robot.frame_names
     one_dof = [n for n in robot.joint_names
                if robot.model.joints[robot.model.getJointId(n)].nv == 1]
+    balls = [n for n in robot.joint_names
+             if robot.model.joints[robot.model.getJointId(n)].shortname() == SPHERICAL]
 
     def frame(name: str, key: str) -> None:
         if not robot.model.existFrame(name):
@@ -537,7 +585,7 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
     for i, c in enumerate(spec.constraints):
         if c.type in ("no_slip", "angular"):
             frame(c.frame, f"constraints[{i}].frame")
-        elif c.type == "rolling":
+        elif c.type == "rolling" and c.joint not in balls:
             joint(c.joint, f"constraints[{i}].joint")
     for i, u in enumerate(spec.inputs):
         if u.joint is not None:
@@ -549,12 +597,17 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
                                  f"{u.name!r} is the name of a coordinate (or t): the CSV has "
                                  f"a column of each; choose another name")
     out = spec.output
-    if out.frame is not None:
+    if out.frame is not None:  # every output type with a frame
         frame(out.frame, "output.frame")
     coords = robot.coordinate_names
-    for i, n in enumerate(out.names):
+    plain = [c.name for c in robot.coordinates if c.joint not in balls]
+    for i, n in enumerate(out.names if out.type == "coordinates" else ()):
         if n not in coords:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"output.names[{i}]")
+        if n not in plain:
+            raise JointNotFound(n, plain, "is a coordinate of a spherical joint (a component "
+                                          "of its rotation vector): use a frame_orientation "
+                                          "output", path, f"output.names[{i}]")
     for n in spec.problem.q0:
         if n not in coords:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"problem.q0.{n}")

@@ -1,8 +1,10 @@
 """One rollout of ċ = G(q(c)) P(t) λ over [0, T]: K(λ), J(λ), R(λ) together (paper, sec. 4).
 
-The state is the vector of named coordinates c ∈ R^nv (see :mod:`dcji_pin.model`: every joint
-is abelian, so q(c) = integrate(q_neutral, c) and tangent derivatives are derivatives in c).
-The scheme is the classical fixed-step Runge–Kutta 4 with ``steps`` steps of h = T/steps.
+The state is the vector of named coordinates c ∈ R^nv, q(c) = integrate(q_neutral, c) (see
+:mod:`dcji_pin.model`): with abelian joints ċ = v and tangent derivatives are derivatives in
+c; a spherical joint's coordinates are its rotation vector, ċ = T(c) v, and Ξ is carried in c
+and handed out in the tangent space (:mod:`dcji_pin.chart`). The scheme is the classical
+fixed-step Runge–Kutta 4 with ``steps`` steps of h = T/steps.
 
 What one :meth:`Rollout.evaluate` returns (an :class:`Endogenous`):
 
@@ -84,9 +86,10 @@ class Endogenous:
         trajectory: the motion on the step nodes, or None.
         c_T: final named coordinates (nv,).
         speed_max: max over the RK4 stages of ‖G(q)u‖ (nan if the motion diverged).
-        Xi: Ξ_n = ∂c_n/∂λ at every step node, (N+1, nv, s), Ξ_0 = 0, or None when not asked
-            for (``evaluate(sensitivities=True)``; the running costs of
-            :mod:`dcji_pin.functional` use it).
+        Xi: Ξ_n = ∂c_n/∂λ at every step node, (N+1, nv, s), Ξ_0 = 0 (∂q_n/∂λ in the tangent
+            space, J_r(c_n) Ξ_n, with spherical joints), or None when not asked for
+            (``evaluate(sensitivities=True)``; the running costs of :mod:`dcji_pin.functional`
+            use it).
         nodes: the stages at the step nodes (:class:`NodeStages`), with the trajectory.
     """
 
@@ -276,8 +279,11 @@ class Rollout:
 
         c = self.c0.copy()
         C_hist = np.empty((N + 1, nv)) if trajectory else None
+        chart = robot.chart
         done = 0
-        for n in range(N):
+        if chart is not None:  # spherical joints: ċ = T(c) v (dcji_pin.chart)
+            c, done, C_stage = self._chart_steps(chart, c, U_node, U_mid, C_hist)
+        for n in range(N if chart is None else 0):
             k1 = stage(q_of(c), U_node[n])
             k2 = stage(q_of(c + hh * k1), U_mid[n])
             k3 = stage(q_of(c + hh * k2), U_mid[n])
@@ -302,10 +308,17 @@ class Rollout:
         Xi_nodes = None
         if jacobian:
             if finite:
-                Xi = self._xi(G_all[:4 * N].reshape(N, 4, nv, m),
-                              D_all[:4 * N].reshape(N, 4, nv, nv), s, sensitivities)
+                G_c, D_c = G_all[:4 * N], D_all[:4 * N]
+                if chart is not None:  # ∂ċ/∂u and ∂ċ/∂c at every stage
+                    G_c, D_c = chart.in_coordinates(C_stage[:4 * N], tape.v[:4 * N], G_c, D_c)
+                Xi = self._xi(G_c.reshape(N, 4, nv, m), D_c.reshape(N, 4, nv, nv), s,
+                              sensitivities)
                 if sensitivities:
                     Xi, Xi_nodes = Xi
+                if chart is not None:  # ∂c/∂λ → ∂q/∂λ in the tangent space
+                    Xi = chart.Jr(c)[0] @ Xi
+                    if sensitivities:
+                        Xi_nodes = chart.Jr(C_stage[0:4 * N + 1:4]) @ Xi_nodes
                 J = sysm.output_map.jacobian(q_T) @ Xi
             else:
                 J = np.full((sysm.r, s), np.nan)
@@ -333,6 +346,32 @@ class Rollout:
                 R = 0.5 * (R + R.T)
         speed = float(np.sqrt((tape.v ** 2).sum(axis=1)).max()) if finite else float("nan")
         return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed, Xi_nodes, at_nodes)
+
+    def _chart_steps(self, chart, c, U_node, U_mid, C_hist):
+        """The RK4 loop of ċ = T(c) G(q(c)) u: (c_N, steps done, c at every stage (4N+1, nv)).
+
+        The same steps as the abelian loop, with each stage's v = G(q)u turned into ċ by the
+        chart; the stages' c are kept for their derivatives.
+        """
+        N, h = self.steps, self.h
+        hh, h6 = 0.5 * h, h / 6.0
+        stage, q_of, rate = self._tape.velocity, self._q_of, chart.rate
+        C_stage = np.full((4 * N + 1, self.system.nv), np.nan)
+        done = 0
+        for n in range(N):
+            c2 = c + hh * (k1 := rate(c, stage(q_of(c), U_node[n])))
+            c3 = c + hh * (k2 := rate(c2, stage(q_of(c2), U_mid[n])))
+            c4 = c + h * (k3 := rate(c3, stage(q_of(c3), U_mid[n])))
+            k4 = rate(c4, stage(q_of(c4), U_node[n + 1]))
+            C_stage[4 * n:4 * n + 4] = (c, c2, c3, c4)
+            if C_hist is not None:
+                C_hist[n] = c
+            c = c + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if not math.isfinite(float(np.add.reduce(c))):
+                break
+            done = n + 1
+        C_stage[4 * N] = c
+        return c, done, C_stage
 
     def _xi(self, G: np.ndarray, D: np.ndarray, s: int, nodes: bool = False):
         """Ξ_N = ∂c_N/∂λ (nv, s) from the stages' G (N, 4, nv, m) and ∂(G u)/∂q (N, 4, nv, nv).

@@ -44,6 +44,8 @@ __all__ = [
 
 FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
 AXES = ("x", "y", "z")
+ROOTS = ("planar", "fixed", "xy_spherical")
+"""``robot.root``: the planar base (x, y, θ), none, or x, y and a spherical joint."""
 FRAME_AXES = ("local", "world")
 """The axes a frame's velocity is written in: its own (LOCAL) or the world's (LWA)."""
 
@@ -55,10 +57,14 @@ class RobotSpec:
     Attributes:
         urdf: absolute path of the URDF.
         package_dirs: directories searched for ``package://`` meshes.
-        root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain) or "fixed".
+        root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain), "fixed", or
+            "xy_spherical" (x, y and a free orientation: prismatic-prismatic-spherical; the
+            orientation's coordinates are its rotation vector rx, ry, rz).
         lock_joints: joints locked at their neutral value (``pin.buildReducedModel``).
         lock_values: values of locked joints other than neutral (joint name → value, in the
             joint's own coordinate: rad or m).
+        root_height: "xy_spherical": the height [m] of the centre of rotation (the URDF root
+            link's origin) above the plane z = 0.
     """
 
     urdf: Path
@@ -66,6 +72,7 @@ class RobotSpec:
     root: str = "planar"
     lock_joints: tuple[str, ...] = ()
     lock_values: dict[str, float] = field(default_factory=dict)
+    root_height: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -134,14 +141,20 @@ class OutputSpec:
     Attributes:
         type: "base_pose" (x [m], y [m], θ [rad], θ continuous), "frame_position" (a frame's
             world position [m], r = 3), "frame_pose" (a frame's planar pose: world x [m],
-            y [m] and yaw [rad], r = 3) or "coordinates" (named coordinates, r = len(names)).
+            y [m] and yaw [rad], r = 3), "coordinates" (named coordinates, r = len(names)),
+            "frame_orientation" (a frame's rotation vector [rad], r = 3) or
+            "frame_placement" (its position [m] and rotation vector [rad], r = 6).
             "python" marks an output defined in Python (:class:`~dcji_pin.outputs.PythonOutput`,
             or a model file's ``object = "module:attribute"``: :mod:`dcji_pin.python_objects`).
         frame: the frame for "frame_position" and "frame_pose".
-        names: the coordinate names for "coordinates" (the component names for "python").
+        names: the coordinate names for "coordinates" (the component names for "python"; the
+            world position axes, "x", "y", "z", for "frame_placement").
         object: "python" from a model file: the ``"module:attribute"`` that makes the output.
         params: keyword arguments of that call, as (name, value) pairs.
         folder: the folder the module is looked up in (the model file's).
+        reference: "frame_orientation" and "frame_placement": the rotation vector [rad] of
+            the reference rotation the orientation is measured from (None: the identity;
+            :mod:`dcji_pin.orientation`).
     """
 
     type: str = "base_pose"
@@ -150,6 +163,7 @@ class OutputSpec:
     object: str | None = None
     params: tuple[tuple[str, Any], ...] = ()
     folder: Path | None = None
+    reference: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -340,7 +354,7 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
 
 def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
     t = rd.table(data, "robot", {"urdf", "example_robot_data", "root", "lock_joints",
-                                 "lock_values", "package_dirs"})
+                                 "lock_values", "package_dirs", "root_height"})
     has_urdf, has_erd = "urdf" in t, "example_robot_data" in t
     if has_urdf == has_erd:
         raise rd.fail("robot", "give exactly one of 'urdf' (a path relative to the model file) "
@@ -357,14 +371,18 @@ def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
         if not isinstance(p, str):
             raise rd.fail(f"robot.package_dirs[{i}]", "expected a string path")
         package_dirs.append((rd.path.parent / p).resolve())
-    root = rd.choice(t, "robot", "root", ("planar", "fixed"), "planar")
+    root = rd.choice(t, "robot", "root", ROOTS, "planar")
     locks = rd.typed(t, "robot", "lock_joints", list, [])
     for i, j in enumerate(locks):
         if not isinstance(j, str):
             raise rd.fail(f"robot.lock_joints[{i}]", f"expected a joint name, got {j!r}")
     values_raw = rd.typed(t, "robot", "lock_values", dict, {})
     values = {k: rd.number(values_raw, "robot.lock_values", k) for k in values_raw}
-    return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values)
+    height = rd.number(t, "robot", "root_height", 0.0)
+    if height != 0.0 and root != "xy_spherical":
+        raise rd.fail("robot.root_height", "only with root = \"xy_spherical\" (a planar root "
+                                           "joint's <origin> places the planar base)")
+    return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values, height)
 
 
 _CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"},
@@ -426,11 +444,15 @@ def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
                      axes=rd.choice(t, key, "axes", FRAME_AXES, "local"))
 
 
-OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates", "python")
+OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates", "frame_orientation",
+                "frame_placement", "python")
 _OUTPUT_KEYS = {"base_pose": ({"type"}, {"type"}),
                 "frame_position": ({"type", "frame"}, {"type", "frame"}),
                 "frame_pose": ({"type", "frame"}, {"type", "frame"}),
                 "coordinates": ({"type", "names"}, {"type", "names"}),
+                "frame_orientation": ({"type", "frame", "reference"}, {"type", "frame"}),
+                "frame_placement": ({"type", "frame", "reference", "position"},
+                                    {"type", "frame"}),
                 "python": ({"type", "object", "params"}, {"type", "object"})}
 
 
@@ -452,6 +474,16 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
         if len(set(names)) != len(names):
             raise rd.fail("output.names", f"names a coordinate twice: {names}")
         return OutputSpec(kind, names=tuple(names))
+    if kind in ("frame_orientation", "frame_placement"):
+        reference = rd.vector(t, "output", "reference", 3, required=False)
+        position = rd.typed(t, "output", "position", list, list(AXES))
+        if not position or any(a not in AXES for a in position) \
+                or len(set(position)) != len(position):
+            raise rd.fail("output.position", f"expected distinct world axes of {list(AXES)}, "
+                                             f"got {position!r}")
+        return OutputSpec(kind, rd.typed(t, "output", "frame", str),
+                          names=tuple(position) if kind == "frame_placement" else (),
+                          reference=None if reference is None else tuple(reference.tolist()))
     if kind == "python":
         ref, params = _read_python(rd, t, "output")
         return OutputSpec(kind, object=ref, params=params, folder=rd.path.parent)

@@ -1,8 +1,8 @@
 """The driftless control system q̇ = G(q) u with output y = k(q) (paper, eq. 2).
 
 The inputs are m linear functionals of the velocity, u = S(q) v (a joint velocity, or a
-component of a frame's velocity in its own axes or in the world's). With the Pfaffian rows A(q) (l × nv) the input
-matrix is
+component of a frame's velocity in its own axes or in the world's). With the Pfaffian rows
+A(q) (l × nv) the input matrix is
 
     G(q) = N(q)⁻¹ [0; I_m],     N(q) = [A(q); S(q)]  (nv × nv),
 
@@ -37,6 +37,7 @@ from .constraints import (
 )
 from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
 from .model import RobotModel, check_names, load_robot
+from .orientation import ORIENTATION_TYPES, OrientationOutput
 from .outputs import Output, PythonOutput
 from .python_objects import output_object
 from .spec import FRAME_COMPONENTS, InputSpec, ModelSpec, read_model_file
@@ -263,6 +264,8 @@ def load(path) -> System:
     constraints = Constraints(robot, spec.constraints, q0, path=str(spec.path))
     if spec.output.type == "python":
         output = output_object(robot, spec.output, spec.path)
+    elif spec.output.type in ORIENTATION_TYPES:
+        output = OrientationOutput(robot, spec.output)
     else:
         output = Output(robot, spec.output)
     system = System(robot, constraints, spec.inputs, output, spec)

@@ -130,15 +130,15 @@ class StageTape:
         self._l, self._l_raw = l, system.constraints.raw.n
         self._redundant = system.constraints.redundant
         rows = system.rows
-        for j in range(1, model.njoints):
-            if model.joints[j].nv != 1:  # pragma: no cover - model.py refuses such joints
-                raise ValueError(f"joint {model.names[j]!r} has {model.joints[j].nv} dofs")
-        # M_v = parent_support * v: dof i moves the body that carries the joint of dof k
+        # M_v = parent_support * v: dof i moves the body that carries the joint of dof k (a
+        # dof of a joint before it on the path from the root; not another dof of its joint)
         parent_support = np.zeros((nv, nv))
         for j in range(1, model.njoints):
+            kj = slice(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)
             for i in model.supports[model.parents[j]]:
                 if i:
-                    parent_support[model.joints[i].idx_v, model.joints[j].idx_v] = 1.0
+                    ki = slice(model.joints[i].idx_v, model.joints[i].idx_v + model.joints[i].nv)
+                    parent_support[ki, kj] = 1.0
         self._parent_support = parent_support
         # the rows' products: (J M_v)[a] (J)[b] for the motion cross product of every frame,
         # ν[a] (J)[b] for the turning of the LOCAL_WORLD_ALIGNED ones

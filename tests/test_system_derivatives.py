@@ -67,6 +67,13 @@ def random_state(sys_: System, seed: int) -> tuple[np.ndarray, np.ndarray, np.nd
     return c, sys_.robot.q_from_coordinates(c), u
 
 
+def in_tangent(sys_: System, c: np.ndarray, D_c: np.ndarray) -> np.ndarray:
+    """A derivative in the named coordinates c as one in the tangent space at q(c): D_c T(c)
+    (T = ∂c/∂v: the identity but for a spherical joint's block, dcji_pin.chart)."""
+    chart = sys_.robot.chart
+    return D_c if chart is None else D_c @ chart.T(c)[0]
+
+
 def central_difference(f, c: np.ndarray, h: float = H) -> np.ndarray:
     """(f(c + h e_i) − f(c − h e_i)) / 2h, column by column: (len f, nv)."""
     cols = []
@@ -94,12 +101,14 @@ def sys_(request) -> System:
 
 
 def test_continuous_joints_keep_nq_and_nv_apart():
-    """Sanity of the fixture: models with continuous wheels have nq = nv + #wheels."""
+    """Sanity of the fixture: models with continuous wheels have nq = nv + #wheels (and a
+    spherical joint, a unit quaternion in q, adds one more)."""
     for path in MODEL_FILES:
         s = system(str(path))
         model = s.robot.model
         n_continuous = sum(1 for j in model.joints[1:] if j.nq == 2 and j.nv == 1)
-        assert s.nq == s.nv + n_continuous
+        n_spherical = sum(1 for j in model.joints[1:] if j.shortname() == "JointModelSpherical")
+        assert s.nq == s.nv + n_continuous + n_spherical
         assert s.m == s.nv - s.l == len(s.inputs)
 
 
@@ -123,7 +132,8 @@ def test_dGu_matches_central_differences(sys_: System, seed: int):
     c, q, u = random_state(sys_, seed)
     D = stage(sys_, q, u).dGu
     assert D.shape == (sys_.nv, sys_.nv)
-    D_fd = central_difference(lambda cc: sys_.G(sys_.robot.q_from_coordinates(cc)) @ u, c)
+    D_fd = in_tangent(sys_, c, central_difference(
+        lambda cc: sys_.G(sys_.robot.q_from_coordinates(cc)) @ u, c))
     assert np.abs(D_fd).max() > 1e-6  # the check is not vacuous: G(q)u does depend on q
     assert_close_relative(D, D_fd)
 
@@ -219,7 +229,8 @@ def test_output_jacobian_matches_central_differences(sys_: System, seed: int):
     c, q, _ = random_state(sys_, seed)
     C = sys_.output_jacobian(q)
     assert C.shape == (sys_.r, sys_.nv)
-    C_fd = central_difference(lambda cc: sys_.output(sys_.robot.q_from_coordinates(cc)), c)
+    C_fd = in_tangent(sys_, c, central_difference(
+        lambda cc: sys_.output(sys_.robot.q_from_coordinates(cc)), c))
     assert_close_relative(C, C_fd)
 
 
@@ -392,7 +403,7 @@ def test_frame_velocity_derivative_matches_central_differences(sys_: System, ref
             pin.computeJointJacobians(model, data, sys_.robot.q_from_coordinates(cc))
             return pin.getFrameJacobian(model, data, fid, rf) @ v
 
-        assert_close_relative(D, central_difference(Jv, c))
+        assert_close_relative(D, in_tangent(sys_, c, central_difference(Jv, c)))
 
 
 def test_motion_cross_tensor_is_pinocchios_motion_cross():
