@@ -309,7 +309,10 @@ class InputCountError(NonholonomicSystemError):
         else:
             d = abs(count - expected)
             fix = (f"add {d} input(s), or add {d} independent constraint(s) (a wheel or axle "
-                   f"that cannot slide: each raises rank A by one)" if count < expected else
+                   f"that cannot slide, an [[constraints]] type = \"angular\" row — a "
+                   f"frame's angular velocity component held at zero —, or rows written in "
+                   f"Python: type = \"python\", a PfaffianRows; each raises rank A by one)"
+                   if count < expected else
                    f"remove {d} input(s), or remove {d} constraint(s) if rank A is too small")
             msg = (f"{count} inputs named, but nv - rank A = {nv} - {rank} = {expected} "
                    f"inputs are needed: {fix}")
@@ -431,18 +434,23 @@ class SingularJacobian(PlanningError):
     Attributes:
         iteration: the iteration at which it happened.
         sigma_min: smallest singular value of the mobility matrix.
-        threshold: the threshold it fell below.
+        threshold: the threshold it fell below (singular_rtol × sigma_max).
+        sigma_max: the largest singular value (nan when not known).
     """
 
     def __init__(self, iteration: int, sigma_min: float, threshold: float, result: object = None,
-                 hint: str = ""):
+                 hint: str = "", sigma_max: float = float("nan")):
         self.iteration = iteration
         self.sigma_min = float(sigma_min)
         self.threshold = float(threshold)
+        self.sigma_max = float(sigma_max)
         self.hint = hint
+        relative = (f" (singular_rtol × sigma_max, sigma_max = {self.sigma_max:.3g})"
+                    if np.isfinite(self.sigma_max) else "")
         super().__init__(
             f"singular Jacobian at iteration {iteration}: sigma_min of the mobility matrix "
-            f"= {self.sigma_min:.3e} <= {self.threshold:.1e}" + (f"; {hint}" if hint else ""),
+            f"= {self.sigma_min:.3g} <= {self.threshold:.3g}{relative}"
+            + (f"; {hint}" if hint else ""),
             result,
         )
 

@@ -124,16 +124,18 @@ def corner_subsets(r: int) -> list[tuple[int, ...]]:
     return out
 
 
-def moving_start(lam0: np.ndarray, delta: float, seed: int, k: int) -> np.ndarray:
+def moving_start(lam0: np.ndarray, delta: float, seed: int, k: int,
+                 scale: np.ndarray | None = None) -> np.ndarray:
     """The k-th other start (k = 1, 2, …) of a restart, (s,): λ0 + δ ξ_k, ξ_k ~ N(0, I_s)
     from ``numpy.random.default_rng([seed, 100 + k])`` (a stream apart from the start-at-rest
-    rule's), δ = ``restart_perturbation``: the robot starts with another motion."""
+    rule's), δ = ``restart_perturbation``: the robot starts with another motion. ``scale``
+    (s,): ξ_k scaled entry by entry (:attr:`Problem.lam_scale`; None: 1)."""
     xi = np.random.default_rng([seed, 100 + k]).standard_normal(lam0.size)
-    return lam0 + delta * xi
+    return lam0 + delta * (xi if scale is None else scale * xi)
 
 
 def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, delta: float,
-                 count: int) -> list[dict]:
+                 count: int, scale: np.ndarray | None = None) -> list[dict]:
     """The first ``count`` alternatives to the straight path, in the order tried.
 
     Each is a dict with ``label`` and either ``waypoint`` (a bent path through y_m) or
@@ -153,7 +155,7 @@ def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, 
             label, y_m = f"waypoint {k - len(corners)}", waypoint(y0, goal, seed,
                                                                    k - len(corners))
         out.append({"label": label, "waypoint": y_m})
-        out.append({"label": f"start {k}", "lam0": moving_start(lam0, delta, seed, k)})
+        out.append({"label": f"start {k}", "lam0": moving_start(lam0, delta, seed, k, scale)})
     return out[:count]
 
 
@@ -216,7 +218,8 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
     label, before = "straight", 0
     try:
         for alt in alternatives(ctx.y0, problem.goal, problem.lam0, options.seed,
-                                options.restart_perturbation, options.restarts):
+                                options.restart_perturbation, options.restarts,
+                                problem.lam_scale):
             label = alt["label"]
             what = (f"bent path through the {label} "
                     f"{np.array2string(alt['waypoint'], precision=4)}" if "waypoint" in alt

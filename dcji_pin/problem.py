@@ -57,6 +57,13 @@ class Problem:
     u_max: np.ndarray | None = None
 
     @property
+    def lam_scale(self) -> np.ndarray:
+        """The scale (s,) of a random perturbation of λ: each input's ``input_scale``
+        (:attr:`System.input_scale <dcji_pin.system.System.input_scale>`, 1 unless the model
+        file says) on each of its basis functions."""
+        return np.repeat(self.system.input_scale, self.basis.k)
+
+    @property
     def has_state_constraints(self) -> bool:
         """Whether the problem has obstacles, joint limits or input bounds to plan for."""
         return bool(self.obstacles) or self.joint_limits or self.u_max is not None

@@ -199,6 +199,9 @@ class ProblemSpec:
         margin: the constraints' margin (None: the default, 0.02).
         joint_limits: plan within the URDF's joint limits.
         u_max: input bounds |u_i| ≤ u_max,i (m,), or None.
+        input_scale: the inputs' typical sizes (m,) [input units], or None (1 each): the
+            planner's random perturbations of λ (the start-at-rest rule, other starts) are
+            scaled by them, input by input.
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -211,6 +214,7 @@ class ProblemSpec:
     margin: float | None = None
     joint_limits: bool = False
     u_max: tuple[float, ...] | None = None
+    input_scale: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -492,7 +496,8 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
-                                   "clearance_frames", "margin", "joint_limits", "u_max"})
+                                   "clearance_frames", "margin", "joint_limits", "u_max",
+                                   "input_scale"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -525,7 +530,16 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                          for i, x in enumerate(raw))
         else:
             raise rd.fail("problem.lam0", f"expected \"zero\" or a list of numbers, got {raw!r}")
-    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t))
+    scale = None
+    if "input_scale" in t:
+        raw = t["input_scale"] if isinstance(t["input_scale"], list) else [t["input_scale"]]
+        scale = tuple(rd.number({f"input_scale[{i}]": x}, "problem", f"input_scale[{i}]")
+                      for i, x in enumerate(raw))
+        for i, x in enumerate(scale):
+            if not x > 0:
+                raise rd.fail(f"problem.input_scale[{i}]", f"must be > 0, got {x}")
+    return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
+                       input_scale=scale)
 
 
 def _read_state_constraints(rd: _Reader, t: dict):

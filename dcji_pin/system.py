@@ -35,7 +35,13 @@ from .constraints import (
     VelocityRows,
     finite_configuration,
 )
-from .errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
+from .errors import (
+    ConstraintRankError,
+    InputCountError,
+    JointNotFound,
+    ModelFileError,
+    SingularInputError,
+)
 from .model import RobotModel, check_names, load_robot
 from .orientation import ORIENTATION_TYPES, OrientationOutput
 from .outputs import Output, PythonOutput
@@ -240,6 +246,22 @@ class System:
         """The model file's default initial configuration q0 (nq,)."""
         c0 = self.c0()
         return self.robot.q_from_coordinates(c0)
+
+    @property
+    def input_scale(self) -> np.ndarray:
+        """The inputs' typical sizes (m,) [input units]: the model file's
+        ``problem.input_scale`` (one number: every input), else 1 each.
+
+        Raises:
+            InputCountError: the model file gives neither 1 nor m numbers.
+        """
+        given = self.spec.problem.input_scale if self.spec is not None else None
+        if given is None:
+            return np.ones(self.m)
+        if len(given) not in (1, self.m):
+            raise ModelFileError(str(self.spec.path), "problem.input_scale",
+                                 f"expected 1 or m = {self.m} numbers, got {len(given)}")
+        return np.broadcast_to(np.asarray(given, dtype=float), (self.m,)).copy()
 
     def c0(self) -> np.ndarray:
         """The model file's default initial named coordinates c0 (nv,)."""

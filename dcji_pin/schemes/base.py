@@ -175,14 +175,21 @@ class Continuation:
                                    f"inverse (mu = {self.options.damping:g})")
                 res = self.inverse.inverse(E.J, E.R)
             elif singular or not isinstance(self.inverse, Damped):
-                hint = ("J(λ0) is singular — a robot at rest (λ0 = 0) is one such start: give a "
-                        "λ0 that moves it (lam0 in the model file's [problem], "
-                        "Problem.from_system(lam0=...)), set PlannerOptions.rest_perturbation "
-                        "> 0 (the start-at-rest rule), or on_singular='damp' "
-                        "(--on-singular damp)") if iteration == 0 else ""
+                hint = ""
+                if iteration == 0 and not np.any(E.lam):
+                    hint = ("J(λ0) is singular — the robot is at rest (λ0 = 0): give a λ0 "
+                            "that moves it (lam0 in the model file's [problem], "
+                            "Problem.from_system(lam0=...)), set PlannerOptions."
+                            "rest_perturbation > 0 (the start-at-rest rule), or "
+                            "on_singular='damp' (--on-singular damp)")
+                elif iteration == 0:
+                    hint = ("J(λ0) is singular at this λ0, which moves the robot: start from "
+                            "another λ0 (lam0 in the model file's [problem], "
+                            "Problem.from_system(lam0=...)) or use on_singular='damp' "
+                            "(--on-singular damp)")
                 raise SingularJacobian(iteration, res.sigma_min,
                                        self.options.singular_rtol * res.sigma_max, self.partial(),
-                                       hint)
+                                       hint, res.sigma_max)
         return res
 
     def record(self, iteration: int, err: float, lam: np.ndarray, step: float,
@@ -236,15 +243,17 @@ class Continuation:
         The start-at-rest rule: when the mobility matrix at λ0 is singular (a robot at rest,
         λ0 = 0, for one) and ``rest_perturbation`` δ > 0, λ0 is replaced by λ0 + δ ξ_k with
         ξ_k ~ N(0, I_s) drawn from ``numpy.random.default_rng([seed, k])``, k = 1, 2, …, 8,
-        the first that is regular (an event says which; :attr:`lam0_used` holds it).
+        the first that is regular (an event says which; :attr:`lam0_used` holds it); ξ_k is
+        scaled input by input by the model's ``input_scale`` (1 unless its model file says).
         """
         lam = self.lam0.copy()
         E = self.evaluate(lam, 0)
         delta = self.options.rest_perturbation
         if delta > 0 and not self.regular(E):
+            scale = self.problem.lam_scale
             for k in range(1, 9):
                 xi = np.random.default_rng([self.options.seed, k]).standard_normal(lam.size)
-                trial = self.lam0 + delta * xi
+                trial = self.lam0 + delta * (scale * xi)
                 E_trial = self.evaluate(trial, 0)
                 if self.regular(E_trial):
                     self.events.append(f"J(lam0) singular: started from lam0 + {delta:g} xi_{k} "
