@@ -141,7 +141,7 @@ def test_the_derivative_of_G_u_is_exact(folder, variant):
     for q in _configurations(system, seed=7):
         u = rng.normal(size=2)
         ev = stage(system, q, u)
-        num = robot.central_difference(lambda q_: system.G(q_) @ u, q)
+        num = robot.central_difference(lambda q_, u=u: system.G(q_) @ u, q)
         np.testing.assert_allclose(ev.dGu, num, atol=1e-7 * (1 + np.abs(num).max()))
         np.testing.assert_allclose(system.A(q) @ ev.v, 0.0, atol=1e-12)
         np.testing.assert_allclose(system.S(q) @ ev.v, u, atol=1e-12)

@@ -120,7 +120,7 @@ def test_dGu_and_the_output_jacobian_in_the_tangent_space(system):
     robot = system.robot
     for q, u in _states(system):
         ev = stage(system, q, u)
-        num = robot.central_difference(lambda q_: system.G(q_) @ u, q)
+        num = robot.central_difference(lambda q_, u=u: system.G(q_) @ u, q)
         np.testing.assert_allclose(ev.dGu, num, atol=1e-7 * (1 + np.abs(num).max()))
         C = system.output_jacobian(q)
         num = robot.central_difference(system.output, q)
