@@ -50,13 +50,15 @@ from dcji_pin.errors import DcjiError
 from dcji_pin.planner import PlannerOptions, Problem, plan
 
 MODELS = ("trident_snake_body", "trident_snake_joint", "diff_drive", "diff_drive_unicycle",
-          "tiago", "car")
+          "tiago", "car", "rolling_ball")
 REGIONS = {"trident_snake_body": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose)",
            "trident_snake_joint": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose)",
            "diff_drive": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose), the model file's λ0",
            "diff_drive_unicycle": "|x|, |y| ≤ 0.6 m, |θ| ≤ π (base pose), the model file's λ0",
            "tiago": "tool position: its start ± 0.3 m per axis",
-           "car": "x, y, θ, steering: the start ± 0.3 (m, rad) per output"}
+           "car": "x, y, θ, steering: the start ± 0.3 (m, rad) per output",
+           "rolling_ball": "x, y and rotation vector: the start ± 0.3 (m, rad) per output, "
+                           "the model file's λ0"}
 TARGET_SUCCESS = 29
 """Of 30 goals."""
 TARGET_TIAGO_DC_ROLLOUTS = 60

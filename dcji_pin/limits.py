@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .model import BASE_JOINTS, RobotModel
+from .model import BASE_JOINTS, SPHERICAL_BASE_JOINTS, RobotModel
 from .trajectory import Trajectory
 
 __all__ = ["JointLimit", "LimitViolation", "format_violations", "joint_limits",
@@ -87,7 +87,8 @@ def joint_limits(robot: RobotModel) -> dict[str, JointLimit]:
     model = robot.model
     out: dict[str, JointLimit] = {}
     for coord in robot.coordinates:
-        if coord.joint in BASE_JOINTS and robot.has_planar_base:
+        if coord.joint in BASE_JOINTS and robot.has_planar_base \
+                or coord.joint in SPHERICAL_BASE_JOINTS and robot.root == "xy_spherical":
             continue
         jid = model.getJointId(coord.joint)
         joint = model.joints[jid]

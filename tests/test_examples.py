@@ -69,3 +69,13 @@ def test_tiago(tmp_path):
     assert "tool at [1.05 0.18 0.88] m" in out          # the script's own forward kinematics
     check_figure(tmp_path / "coordinates")
     check_page(tmp_path / "view.html")
+
+
+def test_rolling_ball(tmp_path):
+    out = run_example("rolling_ball", tmp_path)
+    assert "move: |e|" in out and "turn: |e|" in out
+    check_result_folder(tmp_path / "move", "dc", [0.3, 0.2, 0.0])  # x, y, rx
+    check_result_folder(tmp_path / "turn", "dc")
+    check_figure(tmp_path / "xy")
+    check_page(tmp_path / "move.html")
+    check_page(tmp_path / "turn.html")

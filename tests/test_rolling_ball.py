@@ -151,3 +151,31 @@ def test_the_shipped_sweep_of_20_ball_goals(tmp_path):
     table = sweep_table(out)
     assert len(table) == 20 and table["success"].all()
     assert (table["continuous_error"] <= 1e-6).all()
+
+
+@pytest.mark.parametrize("goal", list(GOALS))
+def test_from_rest_on_five_seeds(ball, goal):
+    """λ0 = 0 and the start-at-rest rule, seeds 0-4: at least 4 of 5 certified (the docs'
+    numbers: the move fails on seed 0 within 300 rollouts, the turn plans on all five)."""
+    from dcji_pin.errors import DcjiError
+
+    p = dcji_pin.Problem.from_system(ball, goal=GOALS[goal], lam0=np.zeros(10))
+    planned = []
+    for seed in range(5):
+        try:
+            r = dcji_pin.plan(p, dcji_pin.PlannerOptions(inverse="dc", seed=seed,
+                                                         max_rollouts=300))
+            planned.append(seed if r.success and r.continuous_error <= 1e-6 else None)
+        except DcjiError:
+            planned.append(None)
+    ok = [s for s in planned if s is not None]
+    assert len(ok) >= 4, planned
+    assert ok == ([1, 2, 3, 4] if goal == "move" else [0, 1, 2, 3, 4])
+
+
+def test_every_seed_plans_both_goals_from_the_model_files_lam0(ball):
+    for goal in GOALS.values():
+        p = dcji_pin.Problem.from_system(ball, goal=goal)
+        for seed in range(5):
+            r = dcji_pin.plan(p, dcji_pin.PlannerOptions(inverse="dc", seed=seed))
+            assert r.success and r.strategy.get("path") == "straight"

@@ -151,6 +151,10 @@ def report(robot: RobotModel, system: System | None = None) -> str:
     elif robot.has_planar_base:
         base = ("planar (joints " + ", ".join(BASE_JOINTS) + " added by dcji-pin, coordinates "
                 "x [m], y [m], theta [rad])")
+    elif robot.root == "xy_spherical":
+        base = ("xy_spherical (joints base_x, base_y, base_rotation added by dcji-pin, "
+                "coordinates x [m], y [m] and the rotation vector rx, ry, rz [rad]; the "
+                "orientation a unit quaternion in q)")
     else:
         base = "fixed"
     out.append(f"base        {base}")
