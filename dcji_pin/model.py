@@ -83,13 +83,22 @@ def planar_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]
     frame ``base_mount`` of the last joint. ``placement`` (default identity) places the
     plane: the base pose is placement · (x, y, θ).
     """
+    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRZ())
+    return _chain_base(BASE_JOINTS, joints, placement, joint_frames=False)
+
+
+def _chain_base(names, joints, placement: pin.SE3 | None, joint_frames: bool):
+    """A chain of ``joints`` with massless links and the frame ``base_mount`` on the last:
+    (model, mount frame); ``placement`` places the first joint, ``joint_frames`` adds a frame
+    per joint."""
     base = pin.Model()
     parent = 0
-    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRZ())
-    for k, (name, joint) in enumerate(zip(BASE_JOINTS, joints, strict=True)):
+    for k, (name, joint) in enumerate(zip(names, joints, strict=True)):
         where = placement if (k == 0 and placement is not None) else pin.SE3.Identity()
         parent = base.addJoint(parent, joint, where, name)
         base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        if joint_frames:
+            base.addJointFrame(parent)
     mount = base.addFrame(pin.Frame("base_mount", parent, 0, pin.SE3.Identity(),
                                     pin.FrameType.OP_FRAME))
     return base, mount
@@ -103,17 +112,8 @@ def xy_spherical_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model
     velocity in the mounted link's own axes). The URDF's root link is attached at
     ``base_mount``, so its origin is the centre of rotation; ``placement`` places the plane.
     """
-    base = pin.Model()
-    parent = 0
     joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelSpherical())
-    for k, (name, joint) in enumerate(zip(SPHERICAL_BASE_JOINTS, joints, strict=True)):
-        where = placement if (k == 0 and placement is not None) else pin.SE3.Identity()
-        parent = base.addJoint(parent, joint, where, name)
-        base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
-        base.addJointFrame(parent)
-    mount = base.addFrame(pin.Frame("base_mount", parent, 0, pin.SE3.Identity(),
-                                    pin.FrameType.OP_FRAME))
-    return base, mount
+    return _chain_base(SPHERICAL_BASE_JOINTS, joints, placement, joint_frames=True)
 
 
 @dataclass(frozen=True)

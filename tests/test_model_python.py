@@ -11,6 +11,7 @@ folder back.
 
 from __future__ import annotations
 
+import inspect
 import json
 import subprocess
 import sys
@@ -18,6 +19,7 @@ import sys
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from test_python_constraints import A_, ALPHA, B_, SLED, KnifeEdge, closed_form
 from toml_writer import write_model
 
 import dcji_pin
@@ -26,46 +28,14 @@ from dcji_pin.errors import DerivativeMismatch, ModelFileError, PythonObjectErro
 from dcji_pin.results import load_result
 from dcji_pin.sweep.store import load as sweep_table
 
-A_, B_, ALPHA = 0.3, 0.1, 0.4
-
-SLED = """<robot name="sled">
-  <link name="base_link">
-    <inertial><mass value="4.0"/>
-      <inertia ixx="0.05" iyy="0.08" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><geometry><box size="0.4 0.25 0.05"/></geometry></visual>
-  </link>
-</robot>
-"""
-
-KNIFE = '''"""The sled's knife edge and its point, for a model file (type = "python")."""
+KNIFE_TEMPLATE = '''"""The sled's knife edge and its point, for a model file (type = "python")."""
 import numpy as np
 
 from dcji_pin.constraints import PfaffianRows
 from dcji_pin.outputs import PythonOutput
 
 
-class KnifeEdge(PfaffianRows):
-    n = 1
-    labels = ("knife_edge",)
-
-    def __init__(self, robot, a, b, alpha, wrong=False):
-        self.i, self.iq = robot.base_v_indices, int(robot.base_q_indices[2])
-        self.nv, self.a, self.b, self.alpha, self.wrong = robot.nv, a, b, alpha, wrong
-
-    def A(self, q):
-        phi = q[self.iq] + self.alpha
-        row = np.zeros((1, self.nv))
-        row[0, self.i] = (-np.sin(phi), np.cos(phi),
-                          self.a * np.cos(self.alpha) + self.b * np.sin(self.alpha))
-        return row
-
-    def dAv(self, q, v):
-        phi = q[self.iq] + self.alpha
-        d = np.zeros((1, self.nv))
-        sign = -1.0 if self.wrong else 1.0
-        d[0, self.i[2]] = sign * (-np.cos(phi) * v[self.i[0]] - np.sin(phi) * v[self.i[1]])
-        return d
-
+{knife_edge}
 
 def knife_point(robot, a, b):
     iq, iv = robot.base_q_indices, robot.base_v_indices
@@ -95,6 +65,8 @@ def not_a_function_result(robot):
 def raises(robot):
     raise RuntimeError("no knife today")
 '''
+# the knife edge of test_python_constraints.py, as a user's module would hold it
+KNIFE = KNIFE_TEMPLATE.replace("{knife_edge}", inspect.getsource(KnifeEdge))
 
 LAM0 = [0.1, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0]
 GOAL = [0.0, 0.5, 0.0]
@@ -122,14 +94,6 @@ def folder(tmp_path_factory):
     (d / "knife.py").write_text(KNIFE)
     _model(d)
     return d
-
-
-def closed_form(c, u):
-    theta = c[2]
-    v, w = u
-    vy = np.tan(ALPHA) * (v - w * B_) - w * A_
-    return np.array([v * np.cos(theta) - vy * np.sin(theta),
-                     v * np.sin(theta) + vy * np.cos(theta), w])
 
 
 def _integrate(result):
