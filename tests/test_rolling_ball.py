@@ -103,12 +103,13 @@ def test_the_plans_agree_with_the_closed_form(plans, goal, inverse):
     assert np.linalg.norm(pin.log3(pin.exp3(y_d[2:]).T @ R_T)) < 1e-6   # the goal's rotation
     assert abs(result.continuous_error - np.linalg.norm(e)) <= 1e-4 * result.continuous_error \
         + 1e-12
-    # the CSV path: the centre and the orientation at every row, against the closed form
+    # the CSV path (the certified, accurate motion's samples): the centre and the orientation
+    # at every row, against the closed form
     traj = result.trajectory
     ref = sol.sol(traj.t)
-    np.testing.assert_allclose(traj.c[:, :2], ref[:2].T, atol=1e-6)
+    np.testing.assert_allclose(traj.c[:, :2], ref[:2].T, rtol=0, atol=1e-9)
     for row, z in zip(traj.c, ref.T, strict=True):
-        np.testing.assert_allclose(pin.exp3(row[2:]), z[2:].reshape(3, 3), atol=1e-6)
+        np.testing.assert_allclose(pin.exp3(row[2:]), z[2:].reshape(3, 3), rtol=0, atol=1e-8)
     if goal == "turn":   # it came back to the start, turned by 90° about the vertical
         np.testing.assert_allclose(R_T, pin.exp3(np.array([0.0, 0.0, np.pi / 2])), atol=1e-6)
         assert np.abs(traj.c[:, :2]).max() > 0.05   # by rolling around, not in place
