@@ -27,8 +27,8 @@ from pathlib import Path
 
 import dcji_pin
 from dcji_pin import plots, viewer
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.rollout import DEFAULT_STEPS
+from dcji_pin.motion.rollout import DEFAULT_STEPS
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 
 GOALS = {"move": [0.3, 0.2, 0.0, 0.0, 0.0], "turn": [0.0, 0.0, 0.0, 0.0, math.pi / 2]}
 

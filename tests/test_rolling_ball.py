@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 
 import dcji_pin
 from dcji_pin.cli import main
-from dcji_pin.results import load_result
+from dcji_pin.results.folder import load_result
 
 RHO, MASS = 0.1, 1.0
 GOALS = {"move": [0.3, 0.2, 0.0, 0.0, 0.0], "turn": [0.0, 0.0, 0.0, 0.0, np.pi / 2]}
@@ -141,7 +141,7 @@ def test_the_shipped_sweep_of_20_ball_goals(tmp_path):
     import sys
     from pathlib import Path
 
-    from dcji_pin.sweep.store import load as sweep_table
+    from dcji_pin.studies.sweep.store import load as sweep_table
 
     sweep = Path(__file__).resolve().parents[1] / "sweeps" / "rolling_ball.toml"
     out = tmp_path / "sweep"
