@@ -95,6 +95,12 @@ def central_difference(f, x: np.ndarray, h: float = H) -> np.ndarray:
     return np.column_stack(cols)
 
 
+def in_tangent(s: System, c: np.ndarray, D_c: np.ndarray) -> np.ndarray:
+    """A derivative in the named coordinates c as one in the tangent space at q(c): D_c T(c)
+    (the identity but for a spherical joint's block, dcji_pin.robot.chart)."""
+    return D_c if s.robot.chart is None else D_c @ s.robot.chart.T(c)[0]
+
+
 def relative_error(a: np.ndarray, b: np.ndarray, floor: float = 1e-3) -> float:
     return float(np.abs(a - b).max()) / max(float(np.abs(b).max()), floor)
 
@@ -127,7 +133,8 @@ def test_reduced_inertia_is_symmetric_positive_definite(state):
 def test_dGu_against_central_differences(state):
     _, s, c, q, u = state
     D = stage(s, q, u).dGu
-    D_fd = central_difference(lambda cc: s.G(s.robot.q_from_coordinates(cc)) @ u, c)
+    D_fd = in_tangent(s, c, central_difference(
+        lambda cc: s.G(s.robot.q_from_coordinates(cc)) @ u, c))
     assert relative_error(D, D_fd) <= 1e-6
 
 
@@ -136,7 +143,8 @@ def test_dGu_against_central_differences(state):
 def test_output_jacobian_against_central_differences(state):
     _, s, c, q, _ = state
     C = s.output_jacobian(q)
-    C_fd = central_difference(lambda cc: s.output(s.robot.q_from_coordinates(cc)), c)
+    C_fd = in_tangent(s, c, central_difference(
+        lambda cc: s.output(s.robot.q_from_coordinates(cc)), c))
     assert relative_error(C, C_fd) <= 1e-6
 
 

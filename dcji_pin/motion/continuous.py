@@ -140,8 +140,11 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
 
     try:
         with np.errstate(over="ignore", invalid="ignore"):
-            sol = solve_ivp(rhs, (0.0, basis.T), np.asarray(c0, dtype=float), method="DOP853",
-                            rtol=rtol, atol=atol, dense_output=True)
+            if chart is None:
+                sol = solve_ivp(rhs, (0.0, basis.T), np.asarray(c0, dtype=float),
+                                method="DOP853", rtol=rtol, atol=atol, dense_output=True)
+            else:
+                sol = _recentred(rhs, chart, basis.T, np.asarray(c0, dtype=float), rtol, atol)
     except _Budget:
         raise IntegrationError(float("nan"), float("nan"), 0,
                                f"the continuous integration used up its {max_evaluations} "
@@ -153,6 +156,59 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
                                f"the continuous integration failed: {sol.message}")
     y_T = system.output(q_of(c_T))
     return ContinuousMotion(lam.copy(), c_T, y_T, int(sol.nfev), rtol, atol, sol.sol)
+
+
+class _Pieces:
+    """The dense output of an integration in pieces: c(t) from the piece that holds t."""
+
+    def __init__(self, pieces: list):
+        self.pieces = pieces  # (t_end, OdeSolution), in order
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        ends = np.array([end for end, _ in self.pieces])
+        which = np.minimum(np.searchsorted(ends, t, side="left"), len(ends) - 1)
+        if t.ndim == 0:
+            return self.pieces[int(which)][1](t)
+        out = np.empty((self.pieces[0][1](t[:1]).shape[0], t.size))
+        for k in np.unique(which):
+            sel = which == k
+            out[:, sel] = self.pieces[int(k)][1](t[sel])
+        return out
+
+
+class _Solution:
+    """What :func:`integrate` reads of solve_ivp's result, over the pieces."""
+
+    def __init__(self, y_T, nfev, success, message, pieces):
+        self.y = y_T[:, None]
+        self.nfev, self.success, self.message = nfev, success, message
+        self.sol = _Pieces(pieces)
+
+
+def _recentred(rhs, chart, T: float, c0: np.ndarray, rtol: float, atol: float) -> _Solution:
+    """DOP853 on ċ = T(c) v, stopped (an event) where a rotation vector reaches
+    :data:`~dcji_pin.robot.chart.RECENTRE` and started again from the same rotation re-centred
+    (:meth:`~dcji_pin.robot.chart.Chart.recentre`), as the rollout re-centres between steps."""
+    from ..robot.chart import RECENTRE
+
+    def far(t, c):
+        return max(float(np.linalg.norm(c[b:b + 3])) for b in chart.blocks) - RECENTRE
+
+    far.terminal, far.direction = True, 1.0
+    t0, c, nfev, pieces = 0.0, c0, 0, []
+    while True:
+        sol = solve_ivp(rhs, (t0, T), c, method="DOP853", rtol=rtol, atol=atol,
+                        dense_output=True, events=far)
+        nfev += int(sol.nfev)
+        pieces.append((float(sol.t[-1]), sol.sol))
+        if sol.status != 1 or not sol.success:
+            return _Solution(sol.y[:, -1], nfev, sol.success, sol.message, pieces)
+        t0 = float(sol.t[-1])
+        moved = chart.recentre(sol.y[:, -1] * (1.0 + 1e-12))  # just beyond: it re-centres
+        c = moved[0] if moved is not None else sol.y[:, -1]
+        if t0 >= T:
+            return _Solution(c, nfev, True, sol.message, pieces)
 
 
 def continuous_error(motion: ContinuousMotion, goal: np.ndarray) -> float:

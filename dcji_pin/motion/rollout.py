@@ -264,7 +264,7 @@ class Rollout:
         chart = robot.chart
         done = 0
         if chart is not None:  # spherical joints: ċ = T(c) v (dcji_pin.robot.chart)
-            c, done, C_stage = self._chart_steps(chart, c, U_node, U_mid, C_hist)
+            c, done, C_stage, wraps = self._chart_steps(chart, c, U_node, U_mid, C_hist)
         for n in range(N if chart is None else 0):
             k1 = stage(q_of(c), U_node[n])
             k2 = stage(q_of(c + hh * k1), U_mid[n])
@@ -294,7 +294,7 @@ class Rollout:
                 if chart is not None:  # ∂ċ/∂u and ∂ċ/∂c at every stage
                     G_c, D_c = chart.in_coordinates(C_stage[:4 * N], tape.v[:4 * N], G_c, D_c)
                 Xi = self._xi(G_c.reshape(N, 4, nv, m), D_c.reshape(N, 4, nv, nv), s,
-                              sensitivities)
+                              sensitivities, wraps if chart is not None else None)
                 if sensitivities:
                     Xi, Xi_nodes = Xi
                 if chart is not None:  # ∂c/∂λ → ∂q/∂λ in the tangent space
@@ -330,15 +330,19 @@ class Rollout:
         return Endogenous(lam.copy(), K, J, R, traj, c.copy(), speed, Xi_nodes, at_nodes)
 
     def _chart_steps(self, chart, c, U_node, U_mid, C_hist):
-        """The RK4 loop of ċ = T(c) G(q(c)) u: (c_N, steps done, c at every stage (4N+1, nv)).
+        """The RK4 loop of ċ = T(c) G(q(c)) u: (c_N, steps done, c at every stage (4N+1, nv),
+        the steps' re-centrings {step n: ∂c'/∂c (nv, nv)}).
 
         The same steps as the abelian loop, with each stage's v = G(q)u turned into ċ by the
-        chart; the stages' c are kept for their derivatives.
+        chart; the stages' c are kept for their derivatives. After a step whose rotation
+        vector left |φ| ≤ 3π/2 it is re-centred (:meth:`~dcji_pin.robot.chart.Chart.recentre`:
+        the same rotation, away from the chart's singularity at 2π).
         """
         N, h = self.steps, self.h
         hh, h6 = 0.5 * h, h / 6.0
         stage, q_of, rate = self._tape.velocity, self._q_of, chart.rate
         C_stage = np.full((4 * N + 1, self.system.nv), np.nan)
+        wraps: dict[int, np.ndarray] = {}
         done = 0
         for n in range(N):
             c2 = c + hh * (k1 := rate(c, stage(q_of(c), U_node[n])))
@@ -351,11 +355,15 @@ class Rollout:
             c = c + h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not math.isfinite(float(np.add.reduce(c))):
                 break
+            moved = chart.recentre(c)
+            if moved is not None:
+                c, wraps[n] = moved
             done = n + 1
         C_stage[4 * N] = c
-        return c, done, C_stage
+        return c, done, C_stage, wraps
 
-    def _xi(self, G: np.ndarray, D: np.ndarray, s: int, nodes: bool = False):
+    def _xi(self, G: np.ndarray, D: np.ndarray, s: int, nodes: bool = False,
+            wraps: dict | None = None):
         """Ξ_N = ∂c_N/∂λ (nv, s) from the stages' G (N, 4, nv, m) and ∂(G u)/∂q (N, 4, nv, nv).
 
         With d_i = D_i (Ξ + a_i h d_{i−1}) + G_i P(t_i) (a = 0, ½, ½, 1) and
@@ -373,6 +381,8 @@ class Rollout:
         P4, Q4 = A4 + h * (A4 @ P3), B[:, 3] + h * (A4 @ Q3)
         Phi = np.eye(nv) + (h / 6.0) * (P1 + 2.0 * P2 + 2.0 * P3 + P4)
         Gam = (h / 6.0) * (Q1 + 2.0 * Q2 + 2.0 * Q3 + Q4)
+        for n, W in (wraps or {}).items():  # a re-centred chart: Ξ_{n+1} in the new chart
+            Phi[n], Gam[n] = W @ Phi[n], W @ Gam[n]
         if nodes:
             return _compose_steps(Phi, Gam), _prefix_steps(Phi, Gam)
         return _compose_steps(Phi, Gam)

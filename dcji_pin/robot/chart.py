@@ -22,6 +22,11 @@ rollout (:mod:`dcji_pin.motion.rollout`) and the accurate integration
 their sensitivities Ξ = ∂c/∂λ become tangent vectors by J_r (∂q/∂λ = J_r(c) Ξ in the tangent
 space at q(c)).
 
+The chart's singularity at |φ| = 2π is kept away by re-centring: between steps, a rotation
+vector beyond |φ| = 3π/2 is replaced by the same rotation's φ (1 − 2π/|φ|), and the
+sensitivities by its Jacobian (:meth:`Chart.recentre`); the coordinates then jump, as an
+angle wrapped by 2π does, while q and every output move on continuously.
+
 For a model whose joints are all abelian, :func:`chart_of` returns None and no code path
 changes.
 """
@@ -33,9 +38,13 @@ import math
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Chart", "chart_of", "jr", "jr_inv", "jr_inv_derivative"]
+__all__ = ["RECENTRE", "Chart", "chart_of", "jr", "jr_inv", "jr_inv_derivative"]
 
 SPHERICAL = "JointModelSpherical"
+
+RECENTRE = 1.5 * math.pi
+"""Beyond this |φ| [rad] a rotation vector is re-centred to the same rotation's 2π − |φ|
+(:meth:`Chart.recentre`), between integration steps: J_r⁻¹ grows as |φ| → 2π."""
 
 _SMALL = 1e-3
 """Below this θ [rad] the coefficients are their Taylor series (their closed forms cancel)."""
@@ -128,6 +137,23 @@ class Chart:
             out[b + 1] = q + 0.5 * cy + beta * (z * cx - x * cz)
             out[b + 2] = r + 0.5 * cz + beta * (x * cy - y * cx)
         return out
+
+    def recentre(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """c with every rotation vector beyond |φ| > :data:`RECENTRE` replaced by the same
+        rotation's φ' = φ (1 − 2π/|φ|) (|φ'| = 2π − |φ|), and ∂c'/∂c (nv, nv); None when no
+        block is that far. ∂φ'/∂φ = I − 2π (I − n nᵀ)/|φ|, n = φ/|φ|."""
+        out, W = None, None
+        for b in self.blocks:
+            phi = c[b:b + 3]
+            theta = float(np.linalg.norm(phi))
+            if theta <= RECENTRE:
+                continue
+            if out is None:
+                out, W = np.array(c, dtype=float), np.eye(self.nv)
+            n = phi / theta
+            out[b:b + 3] = phi - 2.0 * math.pi * n
+            W[b:b + 3, b:b + 3] = np.eye(3) - 2.0 * math.pi * (np.eye(3) - np.outer(n, n)) / theta
+        return None if out is None else (out, W)
 
     def _blocks(self, C: np.ndarray, fn) -> np.ndarray:
         """The (n, nv, nv) matrices with fn's blocks (n, 3, 3) at the spherical joints."""

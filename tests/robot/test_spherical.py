@@ -193,3 +193,31 @@ def test_spherical_coordinates_are_not_outputs(folder):
         data_path.write_text(text)
         dcji_pin.load(data_path)
     assert info.value.key == "robot.root_height"
+
+
+def test_a_long_roll_recentres_the_rotation_vector():
+    """The ball rolled several turns: its rotation vector is re-centred (|φ| ≤ 3π/2 on every
+    node) while the rotation moves on continuously; J stays the derivative of K, and RK4
+    converges to the accurate integration, which re-centres too."""
+    from dcji_pin.robot.chart import RECENTRE
+
+    ball = dcji_pin.load("rolling_ball")
+    p = dcji_pin.Problem.from_system(ball)
+    lam = np.random.default_rng(0).normal(size=p.basis.s)
+    rollout = Rollout(ball, p.basis, p.c0, 400)
+    E = rollout.evaluate(lam, metric=False, trajectory=True)
+    phi = E.trajectory.c[:, 2:]
+    norms = np.linalg.norm(phi, axis=1)
+    assert norms.max() <= RECENTRE + 0.2 and np.any(np.abs(np.diff(norms)) > 1.0)  # a jump
+    R = [pin.exp3(r) for r in phi]
+    steps = [np.linalg.norm(pin.log3(a.T @ b)) for a, b in zip(R, R[1:], strict=False)]
+    assert max(steps) < 0.5  # the rotation has no jump (a bad re-centring would turn it)
+    h = 1e-6
+    num = np.column_stack([(rollout.K(lam + h * e) - rollout.K(lam - h * e)) / (2 * h)
+                           for e in np.eye(p.basis.s)])
+    np.testing.assert_allclose(E.J, num, atol=1e-6 * np.abs(num).max())
+    motion = integrate(ball, p.basis, p.c0, lam, rtol=1e-12, atol=1e-12)
+    assert np.abs(motion.y_T - E.K).max() < 1e-4
+    assert np.abs(Rollout(ball, p.basis, p.c0, 800).K(lam) - motion.y_T).max() < 1e-5
+    samples = motion.sample(ball, p.basis, np.linspace(0.0, p.basis.T, 51))
+    assert np.linalg.norm(samples.c[:, 2:], axis=1).max() <= RECENTRE + 1e-6
