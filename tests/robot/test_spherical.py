@@ -10,6 +10,8 @@ own chart.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -210,7 +212,7 @@ def test_a_long_roll_recentres_the_rotation_vector():
     norms = np.linalg.norm(phi, axis=1)
     assert norms.max() <= RECENTRE + 0.2 and np.any(np.abs(np.diff(norms)) > 1.0)  # a jump
     R = [pin.exp3(r) for r in phi]
-    steps = [np.linalg.norm(pin.log3(a.T @ b)) for a, b in zip(R, R[1:], strict=False)]
+    steps = [np.linalg.norm(pin.log3(a.T @ b)) for a, b in itertools.pairwise(R)]
     assert max(steps) < 0.5  # the rotation has no jump (a bad re-centring would turn it)
     h = 1e-6
     num = np.column_stack([(rollout.K(lam + h * e) - rollout.K(lam - h * e)) / (2 * h)
