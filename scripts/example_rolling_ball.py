@@ -26,7 +26,7 @@ import tempfile
 from pathlib import Path
 
 import dcji_pin
-from dcji_pin import plots, viewer
+from dcji_pin.display import plots, viewer
 from dcji_pin.motion.rollout import DEFAULT_STEPS
 from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 

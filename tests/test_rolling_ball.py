@@ -156,8 +156,8 @@ def test_the_shipped_sweep_of_20_ball_goals(tmp_path):
 
 @pytest.mark.parametrize("goal", list(GOALS))
 def test_from_rest_on_five_seeds(ball, goal):
-    """λ0 = 0 and the start-at-rest rule, seeds 0-4: at least 4 of 5 certified (the docs'
-    numbers: the move fails on seed 0 within 300 rollouts, the turn plans on all five)."""
+    """λ0 = 0 and the start-at-rest rule, seeds 0-4, within 300 rollouts each: at least 4 of
+    5 certified (the docs' numbers: both goals plan on all five)."""
     from dcji_pin.errors import DcjiError
 
     p = dcji_pin.Problem.from_system(ball, goal=GOALS[goal], lam0=np.zeros(10))
@@ -171,7 +171,7 @@ def test_from_rest_on_five_seeds(ball, goal):
             planned.append(None)
     ok = [s for s in planned if s is not None]
     assert len(ok) >= 4, planned
-    assert ok == ([1, 2, 3, 4] if goal == "move" else [0, 1, 2, 3, 4])
+    assert ok == [0, 1, 2, 3, 4]
 
 
 def test_every_seed_plans_both_goals_from_the_model_files_lam0(ball):
