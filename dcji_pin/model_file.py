@@ -23,8 +23,10 @@ from .fields import FieldReader, parse_number
 from .obstacles import OBSTACLE_TYPES, ClearanceFrame, obstacle_from_dict
 from .spec import (
     AXES,
+    FRAME_AXES,
     FRAME_COMPONENTS,
     GLOBAL_KEYS,
+    ROOTS,
     WRENCH_COMPONENTS,
     ActuatorSpec,
     BasisSpec,
@@ -184,7 +186,7 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
 
 def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
     t = rd.table(data, "robot", {"urdf", "example_robot_data", "root", "lock_joints",
-                                 "lock_values", "package_dirs"})
+                                 "lock_values", "package_dirs", "root_height"})
     has_urdf, has_erd = "urdf" in t, "example_robot_data" in t
     if has_urdf == has_erd:
         raise rd.fail("robot", "give exactly one of 'urdf' (a path relative to the model file) "
@@ -201,17 +203,35 @@ def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
         if not isinstance(p, str):
             raise rd.fail(f"robot.package_dirs[{i}]", "expected a string path")
         package_dirs.append((rd.path.parent / p).resolve())
-    root = rd.choice(t, "robot", "root", ("planar", "fixed"), "planar")
+    root = rd.choice(t, "robot", "root", ROOTS, "planar")
     locks = rd.typed(t, "robot", "lock_joints", list, [])
     for i, j in enumerate(locks):
         if not isinstance(j, str):
             raise rd.fail(f"robot.lock_joints[{i}]", f"expected a joint name, got {j!r}")
     values_raw = rd.typed(t, "robot", "lock_values", dict, {})
     values = {k: rd.number(values_raw, "robot.lock_values", k) for k in values_raw}
-    return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values)
+    height = rd.number(t, "robot", "root_height", 0.0)
+    if height != 0.0 and root != "xy_spherical":
+        raise rd.fail("robot.root_height", "only with root = \"xy_spherical\" (a planar root "
+                                           "joint's <origin> places the planar base)")
+    return RobotSpec(urdf, tuple(package_dirs), root, tuple(locks), values, height)
 
 
-_CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"}}
+_CONSTRAINT_KEYS = {"no_slip": {"type", "frame", "axis"}, "rolling": {"type", "joint", "radius"},
+                    "angular": {"type", "frame", "axis", "axes"},
+                    "python": {"type", "object", "params"}}
+_REFERENCE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*"
+                        r":[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def _read_python(rd: _Reader, t: dict, key: str) -> tuple[str, tuple[tuple[str, Any], ...]]:
+    """The ``object = "module:attribute"`` and ``params`` table of a ``type = "python"`` table."""
+    ref = rd.typed(t, key, "object", str)
+    if not _REFERENCE.fullmatch(ref):
+        raise rd.fail(f"{key}.object", f"expected \"module:attribute\" (a module beside the "
+                                       f"model file, e.g. \"my_rows:NoSpin\"), got {ref!r}")
+    params = rd.typed(t, key, "params", dict, {})
+    return ref, tuple(params.items())
 
 
 def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
@@ -225,6 +245,15 @@ def _read_constraint(rd: _Reader, data: Any, key: str) -> ConstraintSpec:
         rd.table(t, key, {"type", "frame", "axis"}, {"frame"})
         return ConstraintSpec("no_slip", frame=rd.typed(t, key, "frame", str),
                               axis=rd.choice(t, key, "axis", AXES, "y"))
+    if kind == "angular":
+        rd.table(t, key, _CONSTRAINT_KEYS["angular"], {"type", "frame", "axis"})
+        return ConstraintSpec("angular", frame=rd.typed(t, key, "frame", str),
+                              axis=rd.choice(t, key, "axis", AXES),
+                              axes=rd.choice(t, key, "axes", FRAME_AXES, "local"))
+    if kind == "python":
+        rd.table(t, key, _CONSTRAINT_KEYS["python"], {"type", "object"})
+        ref, params = _read_python(rd, t, key)
+        return ConstraintSpec("python", object=ref, params=params, folder=rd.path.parent)
     rd.table(t, key, {"type", "joint", "radius"}, {"joint", "radius"})
     radius = rd.number(t, key, "radius")
     if radius <= 0:
@@ -272,7 +301,7 @@ def read_actuators(rd: Any, raw: Any) -> tuple[ActuatorSpec, ...]:
 
 
 def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
-    t = rd.table(data, key, {"joint", "frame", "component", "name"})
+    t = rd.table(data, key, {"joint", "frame", "component", "name", "axes"})
     name = rd.typed(t, key, "name", str)
     if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
         raise rd.fail(f"{key}.name", f"must be a name of letters, digits and _ not starting "
@@ -280,16 +309,22 @@ def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
     if "joint" in t:
         rd.table(t, key, {"joint", "name"})
         return InputSpec(joint=rd.typed(t, key, "joint", str), name=name)
-    rd.table(t, key, {"frame", "component", "name"}, {"frame", "component"})
+    rd.table(t, key, {"frame", "component", "name", "axes"}, {"frame", "component"})
     return InputSpec(frame=rd.typed(t, key, "frame", str),
-                     component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name)
+                     component=rd.choice(t, key, "component", FRAME_COMPONENTS), name=name,
+                     axes=rd.choice(t, key, "axes", FRAME_AXES, "local"))
 
 
-OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates")
+OUTPUT_TYPES = ("base_pose", "frame_position", "frame_pose", "coordinates", "frame_orientation",
+                "frame_placement", "python")
 _OUTPUT_KEYS = {"base_pose": ({"type"}, {"type"}),
                 "frame_position": ({"type", "frame"}, {"type", "frame"}),
                 "frame_pose": ({"type", "frame"}, {"type", "frame"}),
-                "coordinates": ({"type", "names"}, {"type", "names"})}
+                "coordinates": ({"type", "names"}, {"type", "names"}),
+                "frame_orientation": ({"type", "frame", "reference"}, {"type", "frame"}),
+                "frame_placement": ({"type", "frame", "reference", "position"},
+                                    {"type", "frame"}),
+                "python": ({"type", "object", "params"}, {"type", "object"})}
 
 
 def _read_output(rd: _Reader, data: Any) -> OutputSpec:
@@ -310,13 +345,27 @@ def _read_output(rd: _Reader, data: Any) -> OutputSpec:
         if len(set(names)) != len(names):
             raise rd.fail("output.names", f"names a coordinate twice: {names}")
         return OutputSpec(kind, names=tuple(names))
+    if kind in ("frame_orientation", "frame_placement"):
+        reference = rd.vector(t, "output", "reference", 3, required=False)
+        position = rd.typed(t, "output", "position", list, list(AXES))
+        if not position or any(a not in AXES for a in position) \
+                or len(set(position)) != len(position):
+            raise rd.fail("output.position", f"expected distinct world axes of {list(AXES)}, "
+                                             f"got {position!r}")
+        return OutputSpec(kind, rd.typed(t, "output", "frame", str),
+                          names=tuple(position) if kind == "frame_placement" else (),
+                          reference=None if reference is None else tuple(reference.tolist()))
+    if kind == "python":
+        ref, params = _read_python(rd, t, "output")
+        return OutputSpec(kind, object=ref, params=params, folder=rd.path.parent)
     return OutputSpec(kind, rd.typed(t, "output", "frame", str))
 
 
 def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
     t = rd.table(data, "problem", {"q0", "goal", "T", "basis", "lam0", "obstacles",
                                    "clearance_frames", "margin", "joint_limits", "u_max",
-                                   "rest", "effort_limits", "effort_max", "global"})
+                                   "rest", "effort_limits", "effort_max", "global",
+                                   "input_scale"})
     q0_raw = rd.typed(t, "problem", "q0", dict, {})
     q0 = {k: rd.number(q0_raw, "problem.q0", k) for k in q0_raw}
     goal_raw = rd.typed(t, "problem", "goal", list, [])
@@ -362,9 +411,18 @@ def _read_problem(rd: _Reader, data: Any) -> ProblemSpec:
                                                           f"got {x}")
     global_route = (read_global(t["global"], "problem.global", rd.fail) if "global" in t
                     else None)
+
+    scale = None
+    if "input_scale" in t:
+        raw = t["input_scale"] if isinstance(t["input_scale"], list) else [t["input_scale"]]
+        scale = tuple(rd.number({f"input_scale[{i}]": x}, "problem", f"input_scale[{i}]")
+                      for i, x in enumerate(raw))
+        for i, x in enumerate(scale):
+            if not x > 0:
+                raise rd.fail(f"problem.input_scale[{i}]", f"must be > 0, got {x}")
     return ProblemSpec(q0, tuple(goal), T, basis, lam0, *_read_state_constraints(rd, t),
                        rest=rest, effort_limits=effort_limits, effort_max=effort_max,
-                       global_route=global_route)
+                       global_route=global_route, input_scale=scale)
 
 
 def _read_state_constraints(rd: _Reader, t: dict):

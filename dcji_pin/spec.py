@@ -12,7 +12,7 @@ import math
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from .errors.inputs import ProblemError
 
@@ -24,9 +24,11 @@ __all__ = [
     "AUTO_PLANNER",
     "AXES",
     "DUBINS_PLANNERS",
+    "FRAME_AXES",
     "FRAME_COMPONENTS",
     "GLOBAL_KEYS",
     "PLANNERS",
+    "ROOTS",
     "SPACES",
     "UNAVAILABLE",
     "WRENCH_COMPONENTS",
@@ -45,6 +47,10 @@ FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
 WRENCH_COMPONENTS = ("fx", "fy", "fz", "tx", "ty", "tz")
 """A frame actuator's components: force [N] along, torque [N·m] about the LOCAL x, y, z axes."""
 AXES = ("x", "y", "z")
+ROOTS = ("planar", "fixed", "xy_spherical")
+"""``robot.root``: the planar base (x, y, θ), none, or x, y and a spherical joint."""
+FRAME_AXES = ("local", "world")
+"""The axes a frame's velocity is written in: its own (LOCAL) or the world's (LWA)."""
 
 
 @dataclass(frozen=True)
@@ -54,10 +60,14 @@ class RobotSpec:
     Attributes:
         urdf: absolute path of the URDF.
         package_dirs: directories searched for ``package://`` meshes.
-        root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain) or "fixed".
+        root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain), "fixed", or
+            "xy_spherical" (x, y and a free orientation: prismatic-prismatic-spherical; the
+            orientation's coordinates are its rotation vector rx, ry, rz).
         lock_joints: joints locked at their neutral value (``pin.buildReducedModel``).
         lock_values: values of locked joints other than neutral (joint name → value, in the
             joint's own coordinate: rad or m).
+        root_height: "xy_spherical": the height [m] of the centre of rotation (the URDF root
+            link's origin) above the plane z = 0.
     """
 
     urdf: Path
@@ -65,6 +75,7 @@ class RobotSpec:
     root: str = "planar"
     lock_joints: tuple[str, ...] = ()
     lock_values: dict[str, float] = field(default_factory=dict)
+    root_height: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -73,12 +84,20 @@ class ConstraintSpec:
 
     Attributes:
         type: "no_slip" (a frame's velocity along one of its axes is zero: a passive wheel
-            that cannot slide sideways) or "rolling" (a wheel spinning on a joint rolls
-            without slipping: its contact point with the ground is at rest, two rows).
-        frame: the wheel frame (no_slip) or None.
-        axis: the local axis of no slip, "x" | "y" | "z" (no_slip).
+            that cannot slide sideways), "rolling" (a wheel spinning on a joint rolls
+            without slipping: its contact point with the ground is at rest, two rows),
+            "angular" (a component of a frame's angular velocity is zero: a ball that does
+            not spin about the vertical) or "python" (rows written in Python).
+        frame: the wheel frame (no_slip), the frame (angular), or None.
+        axis: the axis of no slip (no_slip: a local axis) or of zero angular velocity
+            (angular, in ``axes``), "x" | "y" | "z".
+        axes: angular: "local" (the frame's own axes) or "world" (the world's axes).
         joint: the wheel's spin joint (rolling).
         radius: the wheel radius [m] (rolling).
+        object: "python": the ``"module:attribute"`` that makes the rows
+            (:mod:`dcji_pin.robot.python_objects`), else None.
+        params: "python": keyword arguments of that call, as (name, value) pairs.
+        folder: "python": the folder the module is looked up in (the model file's).
     """
 
     type: str
@@ -86,21 +105,29 @@ class ConstraintSpec:
     axis: str | None = None
     joint: str | None = None
     radius: float | None = None
+    axes: str | None = None
+    object: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+    folder: Path | None = None
 
 
 @dataclass(frozen=True)
 class InputSpec:
     """One input u_i: a linear functional of the velocity, a row of S(q).
 
-    Either a joint velocity (``joint``), or a component of a frame's body-frame (LOCAL)
-    spatial velocity (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]).
-    ``name`` (optional) names it in the CSV, the results, the plots and the viewer.
+    Either a joint velocity (``joint``), or a component of a frame's velocity
+    (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]) in the frame's own
+    axes (``axes = "local"``, the default: its body-frame LOCAL velocity) or in the world's
+    axes (``axes = "world"``: the velocity of the frame's origin and its angular velocity,
+    LOCAL_WORLD_ALIGNED). ``name`` (optional) names it in the CSV, the results, the plots
+    and the viewer.
     """
 
     joint: str | None = None
     frame: str | None = None
     component: str | None = None
     name: str | None = None
+    axes: str = "local"
 
     @property
     def label(self) -> str:
@@ -117,16 +144,31 @@ class OutputSpec:
     Attributes:
         type: "base_pose" (x [m], y [m], θ [rad], θ continuous), "frame_position" (a frame's
             world position [m], r = 3), "frame_pose" (a frame's planar pose: world x [m],
-            y [m] and yaw [rad], r = 3) or "coordinates" (named coordinates, r = len(names)).
+            y [m] and yaw [rad], r = 3), "coordinates" (named coordinates, r = len(names)),
+            "frame_orientation" (a frame's rotation vector [rad], r = 3) or
+            "frame_placement" (its position [m] and rotation vector [rad], r = 6).
             "python" marks an output defined in Python
-            (:class:`~dcji_pin.robot.outputs.PythonOutput`).
-        frame: the frame for "frame_position" and "frame_pose".
-        names: the coordinate names for "coordinates".
+            (:class:`~dcji_pin.robot.outputs.PythonOutput`, or a model file's
+            ``object = "module:attribute"``:
+            :mod:`dcji_pin.robot.python_objects`).
+        frame: the frame for "frame_position", "frame_pose" and the orientation outputs.
+        names: the coordinate names for "coordinates" (the component names for "python"; the
+            world position axes, "x", "y", "z", for "frame_placement").
+        object: "python" from a model file: the ``"module:attribute"`` that makes the output.
+        params: keyword arguments of that call, as (name, value) pairs.
+        folder: the folder the module is looked up in (the model file's).
+        reference: "frame_orientation" and "frame_placement": the rotation vector [rad] of
+            the reference rotation the orientation is measured from (None: the identity;
+            :mod:`dcji_pin.robot.orientation`).
     """
 
     type: str = "base_pose"
     frame: str | None = None
     names: tuple[str, ...] = ()
+    object: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+    folder: Path | None = None
+    reference: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -267,6 +309,9 @@ class ProblemSpec:
         effort_max: the bounds τ_max,i (n_a,) in place of the URDF's, or None.
         global_route: ``[problem.global]``: the global stage's options
             (:class:`GlobalOptions`), or None.
+        input_scale: the inputs' typical sizes (m,) [input units], or None (1 each): the
+            planner's random perturbations of λ (the start-at-rest rule, other starts) are
+            scaled by them, input by input.
     """
 
     q0: dict[str, float] = field(default_factory=dict)
@@ -283,6 +328,7 @@ class ProblemSpec:
     effort_limits: bool = False
     effort_max: tuple[float, ...] | None = None
     global_route: GlobalOptions | None = None
+    input_scale: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -151,6 +151,10 @@ def report(robot: RobotModel, system: System | None = None) -> str:
     elif robot.has_planar_base:
         base = ("planar (joints " + ", ".join(BASE_JOINTS) + " added by dcji-pin, coordinates "
                 "x [m], y [m], theta [rad])")
+    elif robot.root == "xy_spherical":
+        base = ("xy_spherical (joints base_x, base_y, base_rotation added by dcji-pin, "
+                "coordinates x [m], y [m] and the rotation vector rx, ry, rz [rad]; the "
+                "orientation a unit quaternion in q)")
     else:
         base = "fixed"
     out.append(f"base        {base}")
@@ -187,7 +191,8 @@ def _system_report(system: System) -> list[str]:
     out.extend(f"  {k + 1}. {label}" for k, label in enumerate(cons.labels))
     out.append(f"Inputs u (m = nv - l = {system.nv} - {system.l} = {system.m}):")
     for k, (label, spec_) in enumerate(zip(system.input_labels, system.inputs, strict=True)):
-        what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}"
+        what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}" \
+            + (" in world axes" if spec_.axes == "world" else "")
         out.append(f"  u{k + 1} = {label}" + (f" ({what})" if label != what else ""))
     spec = system.output_map.spec
     kind = spec.type + (f" of {spec.frame}" if spec.frame else "")

@@ -10,6 +10,7 @@ what went wrong without parsing a message.
     ├── ModelError                 URDF / model file / robot-data problems
     │   ├── URDFError              missing or malformed URDF (path, reason)
     │   ├── ModelFileError         bad TOML model file (path, key, reason)
+    │   │   └── PythonObjectError  ... its `object = "module:attribute"` is unusable (reference)
     │   ├── FrameNotFound          unknown frame (name, valid frames)
     │   │   └── OptionFrameNotFound  ... named by a CLI option (option, words, occurrence)
     │   ├── JointNotFound          unknown joint (name, valid joints)
@@ -54,6 +55,7 @@ from .inputs import (
     NonholonomicSystemError,
     OptionFrameNotFound,
     ProblemError,
+    PythonObjectError,
     RobotDataMissing,
     SingularActuation,
     SingularInputError,
@@ -96,6 +98,7 @@ __all__ = [
     "OptionFrameNotFound",
     "PlanningError",
     "ProblemError",
+    "PythonObjectError",
     "ResultError",
     "RobotDataMissing",
     "RolloutBudget",

@@ -84,6 +84,22 @@ class ModelFileError(ModelError):
         super().__init__(f"model file {self.path}{where}: {reason}")
 
 
+class PythonObjectError(ModelFileError):
+    """A model file's ``object = "module:attribute"`` cannot be used.
+
+    The module is missing, importing it failed, it has no such attribute, calling the
+    attribute failed, or what it returned is not the kind of object the key needs.
+
+    Attributes:
+        path, key, reason: as :class:`ModelFileError` (the key ends in ``.object``).
+        reference: the ``"module:attribute"`` as written.
+    """
+
+    def __init__(self, path: str, key: str, reference: str, reason: str):
+        self.reference = reference
+        super().__init__(path, key, f"{reference!r}: {reason}")
+
+
 class FrameNotFound(ModelError):
     """A frame name is not in the model.
 
@@ -248,7 +264,10 @@ class InputCountError(NonholonomicSystemError):
         else:
             d = abs(count - expected)
             fix = (f"add {d} input(s), or add {d} independent constraint(s) (a wheel or axle "
-                   f"that cannot slide: each raises rank A by one)" if count < expected else
+                   f"that cannot slide, an [[constraints]] type = \"angular\" row — a "
+                   f"frame's angular velocity component held at zero —, or rows written in "
+                   f"Python: type = \"python\", a PfaffianRows; each raises rank A by one)"
+                   if count < expected else
                    f"remove {d} input(s), or remove {d} constraint(s) if rank A is too small")
             msg = (f"{count} inputs named, but nv - rank A = {nv} - {rank} = {expected} "
                    f"inputs are needed: {fix}")

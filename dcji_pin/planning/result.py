@@ -18,6 +18,7 @@ from ..errors import ResultError
 from ..fields import FieldReader
 from ..motion.costs import objective_from_json, objective_to_json
 from ..motion.limit_violations import LimitViolation
+from ..robot.python_objects import code_record
 from .certify import Certificate, GridCheck
 from .options import PlannerOptions
 from .problem import Problem, model_reference
@@ -124,6 +125,7 @@ class PlanResult:
             model = model_reference(problem.model) if problem.model else ""
         c_names = list(system.robot.coordinate_names)
         spec = system.spec
+        code = code_record(spec)
         from .._version import __version__
 
         out = {
@@ -161,6 +163,7 @@ class PlanResult:
             "conditioning": dict(self.conditioning),
             "strategy": dict(self.strategy),
             "limit_violations": [v.as_dict() for v in self.limit_violations],
+            **({"python_code": code} if code else {}),   # the model file's Python objects
             "obstacles": [o.to_dict() for o in problem.obstacles],
             "clearance_frames": [f.to_dict() for f in problem.clearance_frames],
             "margin": problem.margin,

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .urdf import BASE_JOINTS
+from .urdf import BASE_JOINTS, SPHERICAL_BASE_JOINTS
 
 if TYPE_CHECKING:
     from .model import RobotModel
@@ -48,7 +48,8 @@ def joint_limits(robot: RobotModel) -> dict[str, JointLimit]:
     model = robot.model
     out: dict[str, JointLimit] = {}
     for coord in robot.coordinates:
-        if coord.joint in BASE_JOINTS and robot.has_planar_base:
+        if (coord.joint in BASE_JOINTS and robot.has_planar_base) \
+                or (coord.joint in SPHERICAL_BASE_JOINTS and robot.root == "xy_spherical"):
             continue
         jid = model.getJointId(coord.joint)
         joint = model.joints[jid]

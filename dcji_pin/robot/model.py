@@ -36,12 +36,14 @@ import pinocchio as pin
 
 from ..errors import FrameNotFound, JointNotFound, ModelError, UnsupportedJoint
 from ..spec import ModelSpec, RobotSpec
-from .urdf import BASE_JOINTS, build_model, planar_base_model
+from .chart import SPHERICAL, chart_of
+from .urdf import BASE_JOINTS, SPHERICAL_BASE_JOINTS, build_model, planar_base_model
 
 __all__ = ["BASE_JOINTS", "JACOBIAN_CHECK_STEP", "RobotModel", "check_jacobian", "check_names",
            "load_robot", "planar_base_model"]
 
 _BASE_COORDS = dict(zip(BASE_JOINTS, ("x", "y", "theta"), strict=True))
+_SPHERICAL_COORDS = ("rx", "ry", "rz")
 _ABELIAN_1DOF = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
                  "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
@@ -73,8 +75,11 @@ class RobotModel:
 
     def __init__(self, model: pin.Model, urdf: Path, package_dirs: tuple[Path, ...] = (),
                  has_planar_base: bool = True, locked: tuple[str, ...] = (),
-                 q_locked: np.ndarray | None = None, root_joint: str | None = None):
+                 q_locked: np.ndarray | None = None, root_joint: str | None = None,
+                 root: str | None = None, root_height: float = 0.0):
         self.root_joint = root_joint
+        self.root = root if root is not None else ("planar" if has_planar_base else "fixed")
+        self.root_height = float(root_height)
         self.model = model
         self.data = model.createData()
         self.urdf = Path(urdf)
@@ -85,6 +90,7 @@ class RobotModel:
         self.coordinates = tuple(self._make_coordinates())
         self.q_neutral = pin.neutral(model)
         self._geom: dict[str, pin.GeometryModel] = {}
+        self.chart = chart_of(model)
 
     # ----------------------------------------------------------------- sizes and names
     @property
@@ -96,6 +102,11 @@ class RobotModel:
     def nv(self) -> int:
         """Dimension of the velocity v (= number of named coordinates)."""
         return self.model.nv
+
+    @property
+    def abelian(self) -> bool:
+        """Whether every joint is abelian (ċ = v; else :attr:`chart` maps them)."""
+        return self.chart is None
 
     @property
     def coordinate_names(self) -> list[str]:
@@ -124,14 +135,19 @@ class RobotModel:
             kind = joint.shortname()
             if self.has_planar_base and name in _BASE_COORDS:
                 yield Coordinate(_BASE_COORDS[name], joint.idx_v, name)
+            elif self.root == "xy_spherical" and name in SPHERICAL_BASE_JOINTS[:2]:
+                yield Coordinate(name[-1], joint.idx_v, name)
+            elif self.root == "xy_spherical" and name == SPHERICAL_BASE_JOINTS[2]:
+                for k, axis in enumerate(_SPHERICAL_COORDS):
+                    yield Coordinate(axis, joint.idx_v + k, name)
             elif kind in _ABELIAN_1DOF or kind in _CONTINUOUS:
                 yield Coordinate(name, joint.idx_v, name)
             else:
                 raise UnsupportedJoint(
                     name, kind, "dcji-pin supports prismatic, revolute and continuous joints "
                     "and a planar base (a planar root joint of the URDF, or its own: "
-                    "robot.root = \"planar\"); lock it with robot.lock_joints or change the "
-                    "URDF")
+                    "robot.root = \"planar\") or a spherical one (robot.root = "
+                    "\"xy_spherical\"); lock it with robot.lock_joints or change the URDF")
 
     # ------------------------------------------------------------------ lookups
     def frame_id(self, name: str) -> int:
@@ -233,8 +249,9 @@ class RobotModel:
         """The visual (or collision) geometry of the URDF, for this (reduced) model."""
         if kind not in self._geom:
             gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-            full, geom = build_model(self.urdf, self.has_planar_base, gtype,
-                                      [str(p) for p in self.package_dirs], self.locked)[:2]
+            full, geom = build_model(self.urdf, self.root, gtype,
+                                     [str(p) for p in self.package_dirs], self.locked,
+                                     self.root_height)[:2]
             if self.locked:
                 ids = [full.getJointId(n) for n in self.locked]
                 _, geom = pin.buildReducedModel(full, geom, ids, self._q_locked_full)
@@ -253,7 +270,8 @@ def load_robot(spec: RobotSpec | str | Path) -> RobotModel:
         path = Path(spec).resolve()
         spec = RobotSpec(urdf=path, package_dirs=(path.parent,))
     planar = spec.root == "planar"
-    model, _, root_joint = build_model(spec.urdf, planar, locked=tuple(spec.lock_joints))
+    model, _, root_joint = build_model(spec.urdf, spec.root, locked=tuple(spec.lock_joints),
+                                       root_height=spec.root_height)
     q_ref = None
     if spec.lock_joints or spec.lock_values:  # lock_values alone is an error below
         names = list(model.names)[1:]
@@ -272,7 +290,7 @@ def load_robot(spec: RobotSpec | str | Path) -> RobotModel:
             q_ref[joint.idx_q] = value
         model = pin.buildReducedModel(model, ids, q_ref)
     return RobotModel(model, spec.urdf, spec.package_dirs, planar, tuple(spec.lock_joints), q_ref,
-                      root_joint)
+                      root_joint, spec.root, spec.root_height)
 
 
 JACOBIAN_CHECK_STEP = 1e-6
@@ -323,6 +341,8 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
     frames = robot.frame_names
     one_dof = [n for n in robot.joint_names
                if robot.model.joints[robot.model.getJointId(n)].nv == 1]
+    balls = [n for n in robot.joint_names
+             if robot.model.joints[robot.model.getJointId(n)].shortname() == SPHERICAL]
 
     def frame(name: str, key: str) -> None:
         if not robot.model.existFrame(name):
@@ -334,9 +354,9 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
             raise JointNotFound(name, one_dof, why, path, key)
 
     for i, c in enumerate(spec.constraints):
-        if c.type == "no_slip":
+        if c.type in ("no_slip", "angular"):
             frame(c.frame, f"constraints[{i}].frame")
-        elif c.type == "rolling":
+        elif c.type == "rolling" and c.joint not in balls:
             joint(c.joint, f"constraints[{i}].joint")
     for i, u in enumerate(spec.inputs):
         if u.joint is not None:
@@ -348,12 +368,17 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
                                  f"{u.name!r} is the name of a coordinate (or t): the CSV has "
                                  f"a column of each; choose another name")
     out = spec.output
-    if out.frame is not None:
+    if out.frame is not None:  # every output type with a frame
         frame(out.frame, "output.frame")
     coords = robot.coordinate_names
-    for i, n in enumerate(out.names):
+    plain = [c.name for c in robot.coordinates if c.joint not in balls]
+    for i, n in enumerate(out.names if out.type == "coordinates" else ()):
         if n not in coords:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"output.names[{i}]")
+        if n not in plain:
+            raise JointNotFound(n, plain, "is a coordinate of a spherical joint (a component "
+                                          "of its rotation vector): use a frame_orientation "
+                                          "output", path, f"output.names[{i}]")
     for n in spec.problem.q0:
         if n not in coords:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"problem.q0.{n}")

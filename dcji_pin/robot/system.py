@@ -1,8 +1,8 @@
 """The driftless control system q̇ = G(q) u with output y = k(q) (paper, eq. 2).
 
 The inputs are m linear functionals of the velocity, u = S(q) v (a joint velocity, or a
-component of a frame's body-frame velocity). With the Pfaffian rows A(q) (l × nv) the input
-matrix is
+component of a frame's velocity in its own axes or in the world's). With the Pfaffian rows
+A(q) (l × nv) the input matrix is
 
     G(q) = N(q)⁻¹ [0; I_m],     N(q) = [A(q); S(q)]  (nv × nv),
 
@@ -29,13 +29,22 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConstraintRankError, InputCountError, JointNotFound, SingularInputError
+from ..errors import (
+    ConstraintRankError,
+    InputCountError,
+    JointNotFound,
+    ModelFileError,
+    SingularInputError,
+)
 from ..model_file import read_model_file
 from ..spec import FRAME_COMPONENTS, InputSpec, ModelSpec
 from .model import RobotModel, check_names, load_robot
+from .orientation import ORIENTATION_TYPES, OrientationOutput
 from .outputs import Output, PythonOutput
+from .python_objects import constraint_rows, output_object
 from .tolerances import COND_MAX
 from .wheel_constraints import (
+    REFERENCE_OF_AXES,
     Constraints,
     Term,
     VelocityRows,
@@ -59,7 +68,8 @@ def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
             rows.append(([], e))
         else:
             fid = robot.frame_id(s.frame)
-            rows.append(([Term(fid, "LOCAL", FRAME_COMPONENTS.index(s.component), 1.0)], None))
+            ref = REFERENCE_OF_AXES[s.axes]
+            rows.append(([Term(fid, ref, FRAME_COMPONENTS.index(s.component), 1.0)], None))
     return rows
 
 
@@ -238,6 +248,22 @@ class System:
         c0 = self.c0()
         return self.robot.q_from_coordinates(c0)
 
+    @property
+    def input_scale(self) -> np.ndarray:
+        """The inputs' typical sizes (m,) [input units]: the model file's
+        ``problem.input_scale`` (one number: every input), else 1 each.
+
+        Raises:
+            InputCountError: the model file gives neither 1 nor m numbers.
+        """
+        given = self.spec.problem.input_scale if self.spec is not None else None
+        if given is None:
+            return np.ones(self.m)
+        if len(given) not in (1, self.m):
+            raise ModelFileError(str(self.spec.path), "problem.input_scale",
+                                 f"expected 1 or m = {self.m} numbers, got {len(given)}")
+        return np.broadcast_to(np.asarray(given, dtype=float), (self.m,)).copy()
+
     def c0(self) -> np.ndarray:
         """The model file's default initial named coordinates c0 (nv,)."""
         values = self.spec.problem.q0 if self.spec is not None else {}
@@ -258,8 +284,15 @@ def load(path) -> System:
     check_names(robot, spec)  # errors that name the file and the key
     c0 = robot.coordinates_from_dict(spec.problem.q0)
     q0 = robot.q_from_coordinates(c0)
-    constraints = Constraints(robot, spec.constraints, q0)
-    output = Output(robot, spec.output)
+    python = [constraint_rows(robot, c, spec.path, f"constraints[{i}]")
+              for i, c in enumerate(spec.constraints) if c.type == "python"]
+    constraints = Constraints(robot, spec.constraints, q0, rows=python)
+    if spec.output.type == "python":
+        output = output_object(robot, spec.output, spec.path)
+    elif spec.output.type in ORIENTATION_TYPES:
+        output = OrientationOutput(robot, spec.output)
+    else:
+        output = Output(robot, spec.output)
     system = System(robot, constraints, spec.inputs, output, spec)
     system.G(q0)  # a singular input choice at q0 is an error at load
     from .actuators import actuators_of

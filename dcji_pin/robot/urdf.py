@@ -34,10 +34,14 @@ import pinocchio as pin
 
 from ..errors import UnsupportedJoint, URDFError
 
-__all__ = ["BASE_JOINTS", "build_model", "planar_base_model"]
+__all__ = ["BASE_JOINTS", "SPHERICAL_BASE_JOINTS", "build_model", "planar_base_model",
+           "xy_spherical_base_model"]
 
 BASE_JOINTS = ("base_x", "base_y", "base_theta")
 """Names of the planar base's joints; their coordinates are named x, y, theta."""
+SPHERICAL_BASE_JOINTS = ("base_x", "base_y", "base_rotation")
+"""Names of the joints of ``root = "xy_spherical"``: x, y, then a spherical joint whose
+coordinates are its rotation vector rx, ry, rz (:mod:`dcji_pin.robot.chart`)."""
 
 
 def planar_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]:
@@ -47,13 +51,34 @@ def planar_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]
     frame ``base_mount`` of the last joint. ``placement`` (default identity) places the
     plane: the base pose is placement · (x, y, θ).
     """
+    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRZ())
+    return _chain_base(BASE_JOINTS, joints, placement, joint_frames=False)
+
+
+def xy_spherical_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model, int]:
+    """The base of ``root = "xy_spherical"``: PX → PY → spherical; returns (model, mount frame).
+
+    Coordinates (x [m], y [m], then the rotation vector (rx, ry, rz) [rad] of the spherical
+    joint), nq = 2 + 4 (the orientation as a unit quaternion), nv = 2 + 3 (the angular
+    velocity in the mounted link's own axes). The URDF's root link is attached at
+    ``base_mount``, so its origin is the centre of rotation; ``placement`` places the plane.
+    """
+    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelSpherical())
+    return _chain_base(SPHERICAL_BASE_JOINTS, joints, placement, joint_frames=True)
+
+
+def _chain_base(names, joints, placement: pin.SE3 | None, joint_frames: bool):
+    """A chain of ``joints`` with massless links and the frame ``base_mount`` on the last:
+    (model, mount frame); ``placement`` places the first joint, ``joint_frames`` adds a frame
+    per joint."""
     base = pin.Model()
     parent = 0
-    joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRZ())
-    for k, (name, joint) in enumerate(zip(BASE_JOINTS, joints, strict=True)):
+    for k, (name, joint) in enumerate(zip(names, joints, strict=True)):
         where = placement if (k == 0 and placement is not None) else pin.SE3.Identity()
         parent = base.addJoint(parent, joint, where, name)
         base.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        if joint_frames:
+            base.addJointFrame(parent)
     mount = base.addFrame(pin.Frame("base_mount", parent, 0, pin.SE3.Identity(),
                                     pin.FrameType.OP_FRAME))
     return base, mount
@@ -189,13 +214,17 @@ def _root_joint(model: pin.Model, urdf: Path, planar: bool, locked) -> str | Non
     return mapped
 
 
-def build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=(), locked=()):
-    """The Pinocchio model of a URDF on the planar base (if asked), and its geometry if asked.
+def build_model(urdf: Path, root_kind: str, geometry_type=None, package_dirs=(), locked=(),
+                root_height: float = 0.0):
+    """The Pinocchio model of a URDF on its base (``root_kind``: "planar", "xy_spherical" or
+    "fixed"), and its geometry if asked.
 
-    The base is the URDF's planar root joint if it has one (not in ``locked``), else
-    dcji-pin's own (module docstring). Returns (model, geometry model or None, the URDF root
-    joint mapped onto the base or None).
+    The planar base is the URDF's planar root joint if it has one (not in ``locked``), else
+    dcji-pin's own (module docstring); the "xy_spherical" base is placed ``root_height`` [m]
+    above the plane. Returns (model, geometry model or None, the URDF root joint mapped onto
+    the base or None).
     """
+    planar = root_kind == "planar"
     if not urdf.is_file():
         raise URDFError(str(urdf), "no such file")
     model, geom = _parse(urdf, None, geometry_type, package_dirs)
@@ -208,8 +237,9 @@ def build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=(), l
             raise URDFError(str(urdf), f"cannot map its planar root joint '{root}': "
                                        f"{exc}") from None
         model, geom = _parse(urdf, xml, geometry_type, package_dirs)
-    if planar:
-        base, mount = planar_base_model(placement)
+    if root_kind != "fixed":
+        base, mount = (planar_base_model(placement) if planar else xy_spherical_base_model(
+            pin.SE3(np.eye(3), np.array([0.0, 0.0, root_height]))))
         if geom is None:
             model = pin.appendModel(base, model, mount, pin.SE3.Identity())
         else:

@@ -15,6 +15,9 @@ Constraint kinds
 ----------------
 * ``no_slip`` (frame f, local axis k): [J_f^LOCAL v]_k = 0 — a passive wheel that cannot
   slide along its axle (the trident snake's wheels; their spin is not a joint). One row.
+* ``angular`` (frame f, axis k, local or world axes): [J_f v]_{3+k} = 0 with J_f in LOCAL or
+  LOCAL_WORLD_ALIGNED — a component of the frame's angular velocity is zero (a ball that
+  does not spin about the vertical: ω_z = 0 in world axes). One row.
 * ``rolling`` (spin joint j, radius ρ): the contact point, ρ below the wheel centre along
   the world z, is at rest in the ground plane: with (v, ω) the LOCAL_WORLD_ALIGNED velocity
   of the joint frame, v_x − ρ ω_y = 0 and v_y + ρ ω_x = 0. Two rows.
@@ -44,6 +47,7 @@ import pinocchio as pin
 
 from ..errors import ConstraintRankError, DerivativeMismatch, JointNotFound
 from ..spec import AXES, FRAME_COMPONENTS, ConstraintSpec
+from .chart import SPHERICAL
 from .model import RobotModel, check_jacobian
 from .tolerances import RANK_RTOL, finite_configuration
 
@@ -190,14 +194,24 @@ class VelocityRows:
         return out
 
 
+REFERENCE_OF_AXES = {"local": "LOCAL", "world": "LOCAL_WORLD_ALIGNED"}
+"""The reference frame of a frame's velocity in its own axes or in the world's."""
+
+
 def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
     if spec.type == "no_slip":
         fid = robot.frame_id(spec.frame)
         return [([Term(fid, "LOCAL", AXES.index(spec.axis), 1.0)], None)], f"no_slip({spec.frame})"
+    if spec.type == "angular":
+        fid = robot.frame_id(spec.frame)
+        axes = spec.axes or "local"
+        term = Term(fid, REFERENCE_OF_AXES[axes], 3 + AXES.index(spec.axis), 1.0)
+        return [([term], None)], f"angular({spec.frame}.w{spec.axis}, {axes})"
     jid = robot.joint_id(spec.joint)
     joint = robot.model.joints[jid]
-    if joint.nv != 1:
-        raise JointNotFound(spec.joint, robot.joint_names, "is not a 1-dof (wheel spin) joint")
+    if joint.nv != 1 and joint.shortname() != SPHERICAL:
+        raise JointNotFound(spec.joint, robot.joint_names,
+                            "is not a 1-dof (wheel spin) joint or a spherical (ball) joint")
     name = spec.joint
     fid = robot.model.getFrameId(name) if robot.model.existFrame(name) else None
     if fid is None:  # pragma: no cover - Pinocchio adds a frame per joint
@@ -218,7 +232,9 @@ class Constraints:
 
     Args:
         robot: the robot.
-        specs: the model file's constraints (wheel frames).
+        specs: the model file's constraints (wheel frames; a ``type = "python"`` one gives
+            no rows here: :func:`dcji_pin.robot.system.load` makes its object, by
+            :mod:`dcji_pin.robot.python_objects`, and passes it in ``rows``).
         q_ref: the reference configuration (nq,) of the rank (default: neutral).
         rows: constraints written in Python (:class:`PfaffianRows`), stacked under ``specs``'
             rows; each is checked against central differences here.
@@ -244,6 +260,8 @@ class Constraints:
         raw: list = []
         self.labels: list[str] = []
         for s in self.specs:
+            if s.type == "python":
+                continue
             r, label = _constraint_rows(robot, s)
             raw.extend(r)
             self.labels.extend([label] * len(r))
