@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .continuous import ContinuousMotion, continuous_error, integrate
-from .errors import IntegrationError, NonholonomicSystemError, PlanningError
+from .errors import IntegrationError, NonholonomicSystemError, PlanningError, TimeLimit
 from .rollout import Endogenous
 from .schemes.base import Continuation
 
@@ -129,7 +129,10 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
     while True:
         steps = ctx.rollout.steps
         try:
-            motion = integrate(p.system, p.basis, p.c0, lam, rtol=rtol, atol=atol)
+            motion = integrate(p.system, p.basis, p.c0, lam, rtol=rtol, atol=atol,
+                               deadline=ctx.deadline)
+        except TimeLimit:
+            ctx.time_limit("in the certification's accurate integration")
         except IntegrationError as exc:
             raise IntegrationError(exc.error, opt.tol_continuous, steps,
                                    str(exc).split(" (")[0], ctx.partial()) from None
@@ -164,6 +167,8 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                 E = ctx.evaluate(lam, iterations)
                 lam, E, iterations = ctx.newton(lam, E, iterations, iterations + NEWTON_BUDGET)
                 continue
+            except TimeLimit:
+                raise
             except (PlanningError, NonholonomicSystemError) as exc:
                 ctx.events.append(f"Newton on {refined} steps failed ({exc}); replanned "
                                   f"from lam0")

@@ -26,7 +26,8 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from .basis import Basis
-from .errors import IntegrationError
+from .deadline import CHECK_EVERY, Deadline
+from .errors import IntegrationError, TimeLimit
 from .system import System
 from .tape import StageTape
 from .trajectory import Trajectory
@@ -44,6 +45,10 @@ nears a singular configuration makes DOP853's steps shrink without end)."""
 
 class _Budget(Exception):
     """The integration ran out of evaluations."""
+
+
+class _Late(Exception):
+    """The integration's deadline passed."""
 
 
 @dataclass(frozen=True)
@@ -97,7 +102,8 @@ def _q_of(system: System):
 
 def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
               rtol: float = RTOL, atol: float = ATOL,
-              max_evaluations: int = MAX_EVALUATIONS) -> ContinuousMotion:
+              max_evaluations: int = MAX_EVALUATIONS,
+              deadline: Deadline | None = None) -> ContinuousMotion:
     """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853.
 
     Args:
@@ -109,12 +115,15 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
             defaults the end point is accurate to ~1e-10 on the shipped models, far below the
             planner's default ``tol_continuous`` = 1e-6).
         max_evaluations: the evaluation budget (:data:`MAX_EVALUATIONS`).
+        deadline: a :class:`~dcji_pin.deadline.Deadline` looked at every
+            :data:`~dcji_pin.deadline.CHECK_EVERY` evaluations, or None.
 
     Raises:
         IntegrationError: the integrator failed (its step fell below the machine's
             resolution, it used up ``max_evaluations``, or the motion became non-finite).
         SingularInputError / ConstraintRankError: the motion reaches a singular
             configuration of the system.
+        TimeLimit: the deadline passed.
     """
     lam = np.asarray(lam, dtype=float)
     m, k = system.m, basis.k
@@ -129,6 +138,8 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         count[0] += 1
         if count[0] > max_evaluations:
             raise _Budget
+        if deadline is not None and count[0] % CHECK_EVERY == 0 and deadline.expired():
+            raise _Late
         tape.n = 0
         return velocity(q_of(c), functions(t) @ Lam.T)
 
@@ -136,6 +147,9 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         with np.errstate(over="ignore", invalid="ignore"):
             sol = solve_ivp(rhs, (0.0, basis.T), np.asarray(c0, dtype=float), method="DOP853",
                             rtol=rtol, atol=atol, dense_output=True)
+    except _Late:
+        raise TimeLimit(deadline.elapsed, deadline.limit, float("nan"),
+                        "in the accurate integration") from None
     except _Budget:
         raise IntegrationError(float("nan"), float("nan"), 0,
                                f"the continuous integration used up its {max_evaluations} "

@@ -21,6 +21,8 @@ what went wrong without parsing a message.
     │   ├── InputCountError        number of inputs != nv - rank A (count, expected)
     │   └── SingularInputError     [A; S] singular at q (q, sigma_min)
     ├── ProblemError               bad planning problem (field, value, reason)
+    │   ├── MemoryLimit            the estimated memory exceeds the limit (estimate, limit)
+    │   └── OutOfRange             a goal or horizon no plan can come of (field, rule)
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     ├── ResultError                a result folder/file is unusable (path, reason)
     ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
@@ -33,8 +35,9 @@ what went wrong without parsing a message.
         ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
         ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
         │                          (constraint, worst, t)
-        └── RolloutBudget          the plan used up its rollouts, or an alternative its work
-                                   (rollouts, budget, error, work)
+        ├── RolloutBudget          the plan used up its rollouts, or an alternative its work
+        │                          (rollouts, budget, error, work)
+        └── TimeLimit              the plan ran past its time limit (seconds, limit, error)
 """
 
 from __future__ import annotations
@@ -55,10 +58,12 @@ __all__ = [
     "IntegrationError",
     "IterationLimit",
     "JointNotFound",
+    "MemoryLimit",
     "ModelError",
     "ModelFileError",
     "NonholonomicSystemError",
     "OptionFrameNotFound",
+    "OutOfRange",
     "PlanningError",
     "ProblemError",
     "ResultError",
@@ -69,6 +74,7 @@ __all__ = [
     "SingularMatrixError",
     "Stalled",
     "SweepError",
+    "TimeLimit",
     "URDFError",
     "UnsupportedJoint",
     "ViewerError",
@@ -78,6 +84,16 @@ __all__ = [
 def _fmt_q(q: np.ndarray) -> str:
     return np.array2string(np.asarray(q, dtype=float), precision=4, separator=", ",
                            max_line_width=10_000)
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes as B, KiB, MiB, GiB, TiB, PiB or EiB (4 significant digits)."""
+    n = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024.0:
+            return f"{n:.4g} {unit}"
+        n /= 1024.0
+    return f"{n:.4g} EiB"
 
 
 def _where(path: str | None, key: str | None) -> str:
@@ -541,18 +557,90 @@ class RolloutBudget(PlanningError):
         error: ‖e‖ of the last iterate (nan when none was made).
         work, work_budget: for an alternative's share: the work reached and its budget, in
             rollouts of the first grid's step count (nan for the plan's budget).
+        plan_work: for the plan's budget: its work when it stopped (rollouts weighted by
+            their grids' steps relative to ``steps``).
     """
 
     def __init__(self, rollouts: int, budget: int, error: float, result: object = None,
-                 work: float = float("nan"), work_budget: float = float("nan")):
+                 work: float = float("nan"), work_budget: float = float("nan"),
+                 plan_work: float = float("nan")):
         self.rollouts = rollouts
         self.budget = budget
         self.error = float(error)
         self.work = float(work)
         self.work_budget = float(work_budget)
+        self.plan_work = float(plan_work)
         if self.work == self.work:
             what = (f"an alternative's work budget used up: {self.work:.0f} rollouts' worth "
                     f"(of {self.work_budget:g} allowed; {rollouts} rollouts in all)")
+        elif self.plan_work > rollouts:
+            what = (f"rollout budget used up: {self.plan_work:.0f} rollouts' worth of work "
+                    f"on refined grids ({rollouts} rollouts; max_rollouts = {budget})")
         else:
             what = f"rollout budget used up: {rollouts} rollouts (max_rollouts = {budget})"
         super().__init__(f"{what} with ‖e‖ = {self.error:.3e}", result)
+
+
+class MemoryLimit(ProblemError):
+    """The memory a plan (or a figure of a result) would need, estimated from its sizes before
+    anything is allocated (:mod:`dcji_pin.resources`), exceeds the limit.
+
+    Attributes:
+        what: what was estimated ("the plan", "sweep task 3", "the result's figures").
+        estimate: the estimate [bytes].
+        limit: the limit [bytes].
+        option: the setting that holds the limit (``memory_limit``, ``--memory-limit``).
+        detail: the estimate's parts.
+        default: whether the limit is the default (half of the available memory).
+    """
+
+    def __init__(self, what: str, estimate: float, limit: float, option: str, detail: str,
+                 default: bool = False):
+        self.what = what
+        self.estimate = float(estimate)
+        self.limit = float(limit)
+        self.option = option
+        self.detail = detail
+        self.default = bool(default)
+        bound = format_bytes(self.limit) + (" (half of the available memory)" if default
+                                            else "")
+        reason = (f"{what} needs an estimated {detail}, more than the limit of {bound}; "
+                  f"use fewer steps, harmonics or steps_max, or raise {option}")
+        super().__init__(option, format_bytes(self.estimate), reason)
+        self.args = (f"{option}: {reason}",)
+
+
+class OutOfRange(ProblemError):
+    """A goal or horizon outside what the model's numbers allow: no plan can come of it
+    (:mod:`dcji_pin.scales`).
+
+    Attributes:
+        field, value: the input at fault.
+        rule: the documented rule it breaks.
+    """
+
+    def __init__(self, field: str, value: object, rule: str):
+        self.rule = rule
+        super().__init__(field, value, rule)
+
+
+class TimeLimit(PlanningError):
+    """The plan ran past ``PlannerOptions.time_limit`` (checked before every rollout and in
+    the long loops, :mod:`dcji_pin.deadline`).
+
+    Attributes:
+        seconds: the time used when it stopped [s].
+        limit: the limit [s].
+        error: ‖e‖ of the last iterate (nan when none was made).
+        where: where it stopped ("before a rollout", "in the accurate integration").
+    """
+
+    def __init__(self, seconds: float, limit: float, error: float, where: str = "",
+                 result: object = None):
+        self.seconds = float(seconds)
+        self.limit = float(limit)
+        self.error = float(error)
+        self.where = where
+        at = f" {where}" if where else ""
+        super().__init__(f"time limit reached{at}: {self.seconds:.2f} s (time_limit = "
+                         f"{self.limit:g} s) with ‖e‖ = {self.error:.3e}", result)

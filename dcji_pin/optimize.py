@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DcjiError, ProblemError, RolloutBudget
+from .errors import DcjiError, ProblemError, RolloutBudget, TimeLimit
 from .functional import CostValues, RunningCost, evaluate
 from .rollout import Endogenous
 
@@ -214,7 +214,7 @@ class _Search:
         or is not finite."""
         try:
             p = self.point(lam, metric)
-        except RolloutBudget:
+        except (RolloutBudget, TimeLimit):
             raise
         except DcjiError:
             return None

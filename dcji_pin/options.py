@@ -94,9 +94,11 @@ class PlannerOptions:
             ``seed``, :func:`dcji_pin.planner.moving_start`), one of the alternatives.
         seed: the seed of the start-at-rest rule, of the waypoints and of the other starts
             (reproducible).
-        max_rollouts: the plan's budget of rollouts, over every path, grid and replan:
-            beyond it the plan stops with :class:`~dcji_pin.errors.RolloutBudget`
-            (deterministic, unlike a time limit).
+        max_rollouts: the plan's budget of rollouts, over every path, grid and replan, as
+            work: a rollout on a grid of N > ``steps`` steps counts N / ``steps`` (as in
+            ``attempt_work``), one on a coarser grid counts 1; beyond it the plan stops with
+            :class:`~dcji_pin.errors.RolloutBudget` (deterministic, unlike a time limit).
+            The reported ``rollouts`` stay a plain count.
         attempt_work: the work one alternative to the straight path may use, in rollouts of
             ``steps`` RK4 steps (a rollout on a grid of N steps counts N / steps, so the
             budget bounds the time too); an alternative that needs more fails with
@@ -120,6 +122,19 @@ class PlannerOptions:
             None (default): ⌈steps / 4⌉, at least twice the basis functions per input,
             even (:func:`dcji_pin.stages.coarse_steps`); 0: everything on ``steps``. After a
             typed failure on the coarse grid the one-grid way runs (an event says so).
+        memory_limit: the most memory the plan may need [bytes], estimated from its sizes
+            before anything is allocated (:mod:`dcji_pin.resources`); a plan above it is
+            refused with :class:`~dcji_pin.errors.MemoryLimit`. None (default): half of the
+            machine's available memory.
+        time_limit: the most wall-clock seconds the plan may run; checked before every
+            rollout (a rollout that would end past it is not started) and in the
+            certification's accurate integration (:class:`~dcji_pin.errors.TimeLimit`).
+            None (default): no limit (``max_rollouts`` still bounds the work).
+        flag_speed: a successful plan whose peak coordinate speed max ‖G(q)u‖ on the
+            accurate motion exceeds it [m/s and rad/s together] is flagged
+            (``PlanResult.flags``): a robot may not follow it; ``u_max`` forbids it.
+        flag_grid: a successful plan whose final RK4 grid has at least flag_grid · steps
+            steps is flagged likewise (the certification needed a very fine grid).
     """
 
     inverse: str = "dc"
@@ -157,6 +172,10 @@ class PlannerOptions:
     optimize: str | RunningCost | None = None
     optimize_start: str = "plan"
     coarse_steps: int | None = None
+    memory_limit: float | None = None
+    time_limit: float | None = None
+    flag_speed: float = 100.0
+    flag_grid: float = 32.0
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -177,6 +196,15 @@ class PlannerOptions:
                               or not (isinstance(n, (int, np.integer)) and n >= 0)):
             raise ProblemError("coarse_steps", self.coarse_steps,
                                "must be None (the default grid) or an integer >= 0 (0: none)")
+        for name in ("memory_limit", "time_limit"):
+            x = getattr(self, name)
+            if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float))
+                                  or not x > 0 or math.isnan(x)):
+                raise ProblemError(name, x, "must be None (the default) or a number > 0")
+        for name in ("flag_speed", "flag_grid"):
+            x = getattr(self, name)
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not x > 0:
+                raise ProblemError(name, x, "must be a number > 0 (inf: never flag)")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",

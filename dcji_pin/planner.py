@@ -50,6 +50,8 @@ from .metrics import metrics as path_metrics
 from .options import SCHEMES, PlannerOptions, with_options
 from .plan_result import FORMAT, FORMAT_VERSION, PlanResult
 from .problem import Problem
+from .resources import check_memory, estimate_plan
+from .scales import check_scales
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
 from .stages import (
     check_constraints,
@@ -62,8 +64,8 @@ from .state_constraints import check_feasible
 from .trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
-           "PlannerOptions", "PlanningError", "Problem", "alternatives", "corner",
-           "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
+           "PlannerOptions", "PlanningError", "Problem", "alternatives", "check_bounds",
+           "corner", "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
 
 
 def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[str, float]:
@@ -279,6 +281,18 @@ def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
         ctx.budget = None
 
 
+def check_bounds(problem: Problem, options: PlannerOptions, memory_option: str = "memory_limit",
+                 tol_option: str = "tol") -> None:
+    """Refuse a plan before anything is allocated: a goal, start or horizon outside the
+    rules of :mod:`dcji_pin.scales` (OutOfRange), or an estimated memory above
+    ``options.memory_limit`` (MemoryLimit, :mod:`dcji_pin.resources`); the options are named
+    ``memory_option`` and ``tol_option`` in the messages."""
+    check_scales(problem.goal, problem.c0, problem.basis.T, options.tol, tol_option)
+    check_memory(estimate_plan(problem.system, problem.basis.k, options.steps,
+                               options.steps_max, options.optimize is not None),
+                 options.memory_limit, memory_option)
+
+
 def plan(problem: Problem, options: PlannerOptions | None = None,
          progress: ProgressFn | None = None) -> PlanResult:
     """Plan a motion: find λ with k(q(T)) = y_d on the continuous system, by continuation.
@@ -296,8 +310,11 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         SingularInputError, ConstraintRankError: the system is singular along the motion.
         ConstraintViolation: an obstacle, joint limit or input bound of the problem cannot be
             met, up front or on the accurate motion (:mod:`dcji_pin.stages`).
+        TimeLimit: the plan ran past ``options.time_limit``.
+        OutOfRange, MemoryLimit: refused up front (:func:`check_bounds`).
     """
     options = (options or PlannerOptions()).validate()
+    check_bounds(problem, options)
     if problem.has_state_constraints:
         check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)

@@ -47,6 +47,7 @@ from .errors import ResultError
 from .io import atomic_directory, atomic_write_text
 from .plan_result import FORMAT, PlanResult
 from .problem import model_reference
+from .resources import check_trajectory_file
 from .trajectory import Trajectory
 
 __all__ = [
@@ -232,6 +233,7 @@ def load_result(folder: str | os.PathLike, system=None) -> PlanResult:
     if not csv.is_file():
         raise ResultError(csv, f"no such trajectory file (named by {path})")
     inputs = data.get("inputs")
+    check_trajectory_file(csv)  # a huge CSV is refused before it is read
     try:
         traj = Trajectory.from_csv(csv, input_names=tuple(inputs) if isinstance(inputs, list)
                                    else None)

@@ -32,7 +32,8 @@ from ..errors import (
 from ..limits import format_violations
 from ..obstacles import Circle, Polygon
 from ..options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
-from ..planner import IterationRecord, PlannerOptions, Problem, plan
+from ..planner import IterationRecord, PlannerOptions, Problem, check_bounds, plan
+from ..resources import parse_bytes
 from ..results import check_output_folder, save_plan
 from ..spec import parse_number
 from ..state_constraints import check_feasible
@@ -141,6 +142,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--u-max", nargs="+", metavar="U",
                    help="input bounds |u_i| <= U_i, one per input or one for all "
                         "(default: problem.u_max)")
+    p.add_argument("--memory-limit", metavar="BYTES",
+                   help="refuse a plan whose memory, estimated from its sizes before "
+                        "anything is allocated, exceeds BYTES (e.g. 4GiB, 512MB, 2e9) "
+                        "(default: half of the available memory)")
+    p.add_argument("--time-limit", metavar="SECONDS",
+                   help="stop the plan with TimeLimit after SECONDS of wall-clock time, "
+                        "nothing written (default: none)")
+    p.add_argument("--flag-speed", metavar="V",
+                   help="flag a plan whose peak coordinate speed exceeds V (m/s and rad/s "
+                        f"together) (default: {PlannerOptions.flag_speed:g})")
+    p.add_argument("--flag-grid", metavar="X",
+                   help="flag a plan whose final RK4 grid has at least X * steps steps "
+                        f"(default: {PlannerOptions.flag_grid:g})")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -207,6 +221,14 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
         n = _integer(getattr(args, name, None), name, low)
         if n is not None:
             changes[name] = n
+    if getattr(args, "memory_limit", None) is not None:
+        changes["memory_limit"] = parse_bytes(args.memory_limit, "memory_limit")
+    for name in ("time_limit", "flag_speed", "flag_grid"):
+        x = _number(getattr(args, name, None), name)
+        if x is not None:
+            if not x > 0:
+                raise ProblemError(name, x, "must be a number > 0")
+            changes[name] = x
     rest = _number(args.rest_perturbation, "rest_perturbation")
     if rest is not None:
         if not (math.isfinite(rest) and rest >= 0):
@@ -369,6 +391,7 @@ def run(args: argparse.Namespace) -> int:
     def progress(rec: IterationRecord) -> None:
         print(_progress_line(rec), file=sys.stderr, flush=True)
 
+    check_bounds(problem, options, "--memory-limit", "--tol")  # before any allocation
     try:
         check_feasible(problem)  # an infeasible problem fails before planning
         result = plan(problem, options, None if args.quiet else progress)

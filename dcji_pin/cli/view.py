@@ -28,11 +28,15 @@ from pathlib import Path
 from .. import viewer
 from ..errors import ResultError
 from ..io import atomic_write_text
+from ..resources import check_trajectory_file
 from ..results import read_results_json
 from ..system import System, load
 from ..trajectory import Trajectory
 
-__all__ = ["ViewTarget", "read_result", "read_targets", "register", "run"]
+__all__ = ["MAX_KEYFRAMES", "ViewTarget", "read_result", "read_targets", "register", "run"]
+
+MAX_KEYFRAMES = 100_000
+"""The most keyframes a scene may hold (an hour at 30 fps): each is a message to meshcat."""
 
 
 @dataclass(frozen=True)
@@ -175,6 +179,7 @@ def _read_trajectory(target: ViewTarget, coordinate_names: list[str],
     Columns are matched by name; when only the names differ (same count), by position, with a
     note on stderr (once per pair of name lists in ``noted``).
     """
+    check_trajectory_file(target.trajectory)  # a huge CSV is refused before it is read
     try:
         traj = Trajectory.from_csv(target.trajectory)
     except (ValueError, OSError, IndexError) as exc:
@@ -251,6 +256,13 @@ def run(args: argparse.Namespace) -> int:
     noted: set = set()
     motions = [_motion(t, systems[t.model], label, noted)
                for t, label in zip(targets, labels, strict=True)]
+    for t, motion in zip(targets, motions, strict=True):
+        duration = float(motion.trajectory.t[-1] - motion.trajectory.t[0])
+        if not duration * args.fps <= MAX_KEYFRAMES:
+            raise ResultError(t.trajectory, f"the motion lasts {duration:.4g} s: "
+                                            f"{duration * args.fps:.4g} keyframes at --fps "
+                                            f"{args.fps:g}, more than {MAX_KEYFRAMES}; lower "
+                                            f"--fps")
     if args.html:
         out = Path(args.html)
         _write_atomically(out, viewer.scene_html(motions, fps=args.fps,

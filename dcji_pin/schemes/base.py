@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..deadline import Deadline
 from ..errors import (
     Diverged,
     IterationLimit,
@@ -16,6 +17,7 @@ from ..errors import (
     SingularJacobian,
     SingularMatrixError,
     Stalled,
+    TimeLimit,
 )
 from ..inverses import Damped, JacobianInverse, make_inverse
 from ..options import PlannerOptions
@@ -89,6 +91,7 @@ class Continuation:
         self.history: list[IterationRecord] = []
         self.events: list[str] = []
         self.t0 = time.perf_counter()
+        self.deadline = Deadline(options.time_limit, self.t0)
         self.e0_norm = float("nan")
         self.goal = problem.goal
         self.lam0 = problem.lam0
@@ -117,19 +120,29 @@ class Continuation:
         self.rollout = Rollout(p.system, p.basis, p.c0, steps)
 
     def charge(self) -> None:
-        """Before a rollout: RolloutBudget when the rollouts have reached the plan's
-        ``max_rollouts`` or the work has reached :attr:`budget`. :meth:`evaluate` calls it;
-        so do the stages after the plan (:mod:`dcji_pin.optimize`,
-        :mod:`dcji_pin.state_constraints`), whose rollouts count too."""
-        if self.rollouts >= self.options.max_rollouts:
+        """Before a rollout: RolloutBudget when the rollouts, or their :attr:`work`, have
+        reached the plan's ``max_rollouts``, or the work has reached :attr:`budget`;
+        TimeLimit when ``time_limit`` has passed or the rollout would end past it
+        (:class:`~dcji_pin.deadline.Deadline`). :meth:`evaluate` calls it; so do the stages
+        after the plan (:mod:`dcji_pin.optimize`, :mod:`dcji_pin.state_constraints`), whose
+        rollouts count too."""
+        if self.deadline.late(self.rollout.steps):
+            self.time_limit("before a rollout")
+        if max(self.rollouts, self.work) >= self.options.max_rollouts:
             raise RolloutBudget(self.rollouts, self.options.max_rollouts,
                                 self.history[-1].error if self.history else float("nan"),
-                                self.partial())
+                                self.partial(), plan_work=self.work)
         if self.budget is not None and self.work - self.budget[0] >= self.budget[1]:
             raise RolloutBudget(self.rollouts, self.options.max_rollouts,
                                 self.history[-1].error if self.history else float("nan"),
                                 self.partial(), work=self.work - self.budget[0],
                                 work_budget=self.budget[1])
+
+    def time_limit(self, where: str) -> None:
+        """Raise TimeLimit (``where``: what was about to run) with the history so far."""
+        raise TimeLimit(self.deadline.elapsed, self.options.time_limit,
+                        self.history[-1].error if self.history else float("nan"), where,
+                        self.partial())
 
     def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
         """The rollout at λ (K, J and, for the DC inverses, R); Diverged on non-finite values,

@@ -42,8 +42,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DcjiError, ProblemError, SweepError
-from ..planner import PlannerOptions, Problem
+from ..errors import DcjiError, MemoryLimit, ProblemError, SweepError
+from ..planner import PlannerOptions, Problem, check_bounds
+from ..scales import check_scales
 from ..spec import parse_number
 from ..system import load
 
@@ -52,9 +53,13 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["AXES", "DEFAULT_BATCH", "Sweep", "Task", "parse_sweep", "read_sweep", "task_id"]
+__all__ = ["AXES", "DEFAULT_BATCH", "MAX_TASKS", "Sweep", "Task", "parse_sweep", "read_sweep",
+           "task_id"]
 
 DEFAULT_BATCH = 100
+MAX_TASKS = 1_000_000
+"""The most tasks a sweep file may enumerate (goals x models x T x harmonics x options x
+inverses): its task list is built in memory before anything runs."""
 AXES = ("model", "inverse", "T", "harmonics")
 """The top-level axes; ``[goals]`` and ``[options]`` are tables."""
 _TOP_KEYS = ("name", "batch", "goals", "options", *AXES)
@@ -148,6 +153,9 @@ def _grid_axis(path, key: str, value) -> np.ndarray:
     low, high = _number(path, f"{key}[0]", value[0]), _number(path, f"{key}[1]", value[1])
     if value[2] < 1:
         raise SweepError(path, key, f"empty grid: count = {value[2]} (must be >= 1)")
+    if value[2] > MAX_TASKS:
+        raise SweepError(path, key, f"a grid of {value[2]} values: more than a sweep may hold "
+                                    f"(MAX_TASKS = {MAX_TASKS})")
     if value[2] > 1 and not high > low:
         raise SweepError(path, key, f"expected low < high, got {value!r}")
     return np.linspace(low, high, value[2])
@@ -167,6 +175,9 @@ def _goals(path, table, names: tuple[str, ...]) -> np.ndarray:
         n = table["random"]
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise SweepError(path, "goals.random", f"expected a number of goals >= 1, got {n!r}")
+        if n > MAX_TASKS:
+            raise SweepError(path, "goals.random", f"{n} goals: more than a sweep may hold "
+                                                   f"(MAX_TASKS = {MAX_TASKS})")
         seed = table.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise SweepError(path, "goals.seed", f"expected an integer >= 0, got {seed!r}")
@@ -190,6 +201,10 @@ def _goals(path, table, names: tuple[str, ...]) -> np.ndarray:
         raise SweepError(path, f"goals.{missing[0]}",
                          f"missing: a grid names every coordinate ({', '.join(names)})")
     axes = [_grid_axis(path, f"goals.{n}", table[n]) for n in names]
+    count = math.prod(len(a) for a in axes)
+    if count > MAX_TASKS:
+        raise SweepError(path, "goals", f"a grid of {count} goals: more than a sweep may hold "
+                                        f"(MAX_TASKS = {MAX_TASKS})")
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel() for m in mesh], axis=1)
 
@@ -232,6 +247,10 @@ def _option_combos(path, table) -> list[dict]:
         if not values:
             raise SweepError(path, f"options.{key}", "the axis is empty")
         axes.append([(key, v) for v in values])
+    count = math.prod(len(a) for a in axes)
+    if count > MAX_TASKS:
+        raise SweepError(path, "options", f"{count} option combinations: more than a sweep "
+                                          f"may hold (MAX_TASKS = {MAX_TASKS})")
     return [dict(sorted(c)) for c in itertools.product(*axes)]
 
 
@@ -276,9 +295,23 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
         except (ProblemError, TypeError) as exc:
             key = "inverse" if getattr(exc, "field", "") == "inverse" else "options"
             raise SweepError(path, key, str(exc)) from None
+    count = (len(goals) * len(models) * len(Ts) * len(harmonics) * len(combos)
+             * len(inverses))
+    if count > MAX_TASKS:
+        raise SweepError(path, "", f"{count} tasks: more than a sweep may hold (MAX_TASKS = "
+                                   f"{MAX_TASKS}); split it into several sweep files")
+    widest = goals[int(np.argmax(np.abs(goals).max(axis=1)))] if len(goals) else None
     for model, T, h in itertools.product(models, Ts, harmonics):
         try:
-            Problem.from_system(systems[model], goal=goals[0], T=T, harmonics=h)
+            problem = Problem.from_system(systems[model], goal=goals[0], T=T, harmonics=h)
+            for inverse, combo in itertools.product(inverses, combos):
+                # every task's sizes and scales, before a cluster starts (dcji_pin.resources)
+                options = PlannerOptions(inverse=inverse, **combo)
+                check_bounds(problem, options, "options.memory_limit", "options.tol")
+                check_scales(widest, problem.c0, problem.basis.T, options.tol, "options.tol")
+        except MemoryLimit as exc:
+            raise SweepError(path, "options.memory_limit",
+                             f"{Path(model).stem}, T = {T}, harmonics = {h}: {exc}") from None
         except ProblemError as exc:
             raise SweepError(path, exc.field if exc.field in ("T", "harmonics") else "goals",
                              f"{Path(model).stem}: {exc}") from None
