@@ -26,6 +26,7 @@ what went wrong without parsing a message.
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     ├── ResultError                a result folder/file is unusable (path, reason)
     ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
+    ├── FolderLocked               another process writes the output folder (folder, pid)
     ├── ViewerError                meshcat missing or its server failed (missing, hint)
     └── PlanningError              the planner failed (keeps the partial history)
         ├── SingularJacobian       mobility matrix lost rank (iteration, sigma_min)
@@ -53,6 +54,7 @@ __all__ = [
     "DcjiError",
     "DerivativeMismatch",
     "Diverged",
+    "FolderLocked",
     "FrameNotFound",
     "InputCountError",
     "IntegrationError",
@@ -644,3 +646,23 @@ class TimeLimit(PlanningError):
         at = f" {where}" if where else ""
         super().__init__(f"time limit reached{at}: {self.seconds:.2f} s (time_limit = "
                          f"{self.limit:g} s) with ‖e‖ = {self.error:.3e}", result)
+
+
+class FolderLocked(DcjiError):
+    """Another process is writing the output folder (:mod:`dcji_pin.lock`).
+
+    Attributes:
+        folder: the output folder.
+        lock: its lock file.
+        pid: the holder's process id (None when the lock file does not say).
+        holder: who holds it ("pid 123 on host (dcji-pin plan ...)").
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], lock: str | os.PathLike[str],
+                 pid: int | None, holder: str):
+        self.folder = str(folder)
+        self.lock = str(lock)
+        self.pid = pid
+        self.holder = holder
+        super().__init__(f"{self.folder}: another dcji-pin run is writing it ({holder}; lock "
+                         f"{self.lock}); wait for it to finish or choose another folder")

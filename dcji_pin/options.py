@@ -132,9 +132,11 @@ class PlannerOptions:
             None (default): no limit (``max_rollouts`` still bounds the work).
         flag_speed: a successful plan whose peak coordinate speed max ‖G(q)u‖ on the
             accurate motion exceeds it [m/s and rad/s together] is flagged
-            (``PlanResult.flags``): a robot may not follow it; ``u_max`` forbids it.
+            (``PlanResult.flags``): a robot may not follow it; ``u_max`` forbids it. None
+            or inf: never flagged.
         flag_grid: a successful plan whose final RK4 grid has at least flag_grid · steps
-            steps is flagged likewise (the certification needed a very fine grid).
+            steps is flagged likewise (the certification needed a very fine grid: the
+            motion nears a singular configuration or turns fast).
     """
 
     inverse: str = "dc"
@@ -174,8 +176,8 @@ class PlannerOptions:
     coarse_steps: int | None = None
     memory_limit: float | None = None
     time_limit: float | None = None
-    flag_speed: float = 100.0
-    flag_grid: float = 32.0
+    flag_speed: float | None = 100.0
+    flag_grid: float | None = 32.0
 
     def validate(self) -> PlannerOptions:
         """Check every field; raises ProblemError naming the field."""
@@ -203,8 +205,9 @@ class PlannerOptions:
                 raise ProblemError(name, x, "must be None (the default) or a number > 0")
         for name in ("flag_speed", "flag_grid"):
             x = getattr(self, name)
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not x > 0:
-                raise ProblemError(name, x, "must be a number > 0 (inf: never flag)")
+            if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float))
+                                  or not x > 0):
+                raise ProblemError(name, x, "must be a number > 0 (None or inf: never flag)")
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
         for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",

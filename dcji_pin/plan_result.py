@@ -106,6 +106,27 @@ class PlanResult:
         """The RK4 step count of the final (certified) grid."""
         return self.certificate.steps
 
+    @property
+    def flags(self) -> list[str]:
+        """Why a robot may not follow this successful plan, one sentence each (empty when
+        nothing is extreme, or the plan failed): its peak coordinate speed
+        (``conditioning["speed_max"]``) above ``options.flag_speed``, or its final grid at
+        ``options.flag_grid`` · ``options.steps`` steps or more."""
+        if not self.success:
+            return []
+        out, opt = [], self.options
+        speed = self.conditioning.get("speed_max", math.nan)
+        if opt.flag_speed is not None and speed > opt.flag_speed:
+            out.append(f"peak coordinate speed {speed:.4g} at t = "
+                       f"{self.conditioning.get('speed_max_t', math.nan):.4g} s exceeds "
+                       f"flag_speed = {opt.flag_speed:g} (m/s and rad/s): a robot may not "
+                       f"follow it; bound the inputs with u_max to forbid it")
+        if opt.flag_grid is not None and self.steps >= opt.flag_grid * opt.steps:
+            out.append(f"the certification needed a grid of {self.steps} RK4 steps, at least "
+                       f"flag_grid = {opt.flag_grid:g} x steps = {opt.steps}: the motion nears "
+                       f"a singular configuration or turns fast")
+        return out
+
     def to_dict(self, model: str | None = None) -> dict:
         """The plan as results.json records it (numpy arrays included; see
         :func:`dcji_pin.results.save_plan`, which writes it, and
@@ -156,6 +177,7 @@ class PlanResult:
             "events": list(self.events),
             "certification": self.certificate.to_dict(),
             "conditioning": dict(self.conditioning),
+            "flags": self.flags,
             "strategy": dict(self.strategy),
             "limit_violations": [v.as_dict() for v in self.limit_violations],
             "obstacles": [o.to_dict() for o in problem.obstacles],

@@ -45,6 +45,7 @@ import numpy as np
 
 from .errors import ResultError
 from .io import atomic_directory, atomic_write_text
+from .lock import folder_lock
 from .plan_result import FORMAT, PlanResult
 from .problem import model_reference
 from .resources import check_trajectory_file
@@ -162,6 +163,7 @@ def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True
     Raises:
         ResultError: ``out_dir`` is not safe to replace (:func:`check_output_folder`), the
             problem names no model file, or the folder cannot be written.
+        FolderLocked: another process is writing the folder (:mod:`dcji_pin.lock`).
     """
     target = check_output_folder(out_dir)
     if model is None:
@@ -170,7 +172,7 @@ def save_plan(result: PlanResult, out_dir: str | os.PathLike, plots: bool = True
         model = model_reference(result.problem.model)
     summary = result.to_dict(model)
     try:
-        with atomic_directory(target) as tmp:
+        with folder_lock(target), atomic_directory(target) as tmp:
             result.trajectory.to_csv(tmp / TRAJECTORY_FILE)
             formats = ("png", "svg") if svg else ("png",)
             summary["plots"] = _write_plots(result, tmp, formats) if plots else []

@@ -271,3 +271,47 @@ def test_a_trajectory_too_big_for_memory_is_refused_before_it_is_read(capfd, tmp
         load_result(folder)
     line, _ = _one_line_error(capfd, ["view", str(folder), "--html", str(tmp_path / "p.html")])
     assert "memory_limit" in line and "half of the available memory" in line
+
+
+# ------------------------------------------------------------------ plans a robot cannot follow
+def test_a_plan_too_fast_to_follow_is_flagged_and_u_max_forbids_it(capfd, tmp_path):
+    import json
+
+    from dcji_pin.results import load_result
+
+    out = tmp_path / "fast"
+    assert main(["plan", "trident_snake_body", "--T", "0.01", "--out", str(out), "--quiet",
+                 "--no-plots"]) == 0
+    summary = capfd.readouterr().out
+    flag = [line for line in summary.splitlines() if line.startswith("flag ")]
+    assert len(flag) == 1 and "exceeds flag_speed = 100" in flag[0] and "u_max" in flag[0]
+    saved = json.loads((out / "results.json").read_text())
+    speed = saved["conditioning"]["speed_max"]
+    assert speed > 1000 and saved["flags"] and str(round(speed)) in saved["flags"][0]
+    # our own check of the speed: ‖G(q(c)) u‖ at the saved samples of the accurate motion
+    loaded = load_result(out)
+    system, traj = loaded.problem.system, loaded.trajectory
+    cdot = [system.G(system.robot.q_from_coordinates(c)) @ u
+            for c, u in zip(traj.c, traj.u, strict=True)]
+    assert np.linalg.norm(cdot, axis=1).max() == pytest.approx(speed, rel=1e-6)
+    assert load_result(out).flags == saved["flags"]
+    assert main(["plan", "trident_snake_body", "--T", "0.01", "--flag-speed", "inf",
+                 "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert "flag " not in capfd.readouterr().out
+    assert json.loads((out / "results.json").read_text())["flags"] == []
+    line, _ = _one_line_error(capfd, ["plan", "trident_snake_body", "--T", "0.01", "--u-max",
+                                      "30", "--out", str(tmp_path / "b"), "--quiet"],
+                              EXIT_PLANNING_FAILED)
+    assert "input bounds" in line and not (tmp_path / "b").exists()
+
+
+def test_a_plan_on_a_very_fine_grid_is_flagged():
+    from dataclasses import replace
+
+    problem = Problem.from_system(dcji_pin.load("trident_snake_body"))
+    result = plan(problem, PlannerOptions(steps=12))
+    assert result.success and result.steps > 12 and result.flags == []  # below 32 x 12
+    ratio = result.steps / 12
+    flagged = replace(result, options=replace(result.options, flag_grid=ratio))
+    assert len(flagged.flags) == 1 and f"grid of {result.steps} RK4 steps" in flagged.flags[0]
+    assert replace(result, options=replace(result.options, flag_grid=ratio * 1.01)).flags == []

@@ -12,7 +12,7 @@ import sys
 
 from ..errors import DcjiError
 
-__all__ = ["main"]
+__all__ = ["main", "one_line"]
 
 COMMANDS = ("paper", "plan", "model", "view", "sweep")
 EXIT_USER_ERROR = 2
@@ -43,6 +43,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def one_line(text: object) -> str:
+    """``str(text)`` with its line breaks and other control characters escaped (``\\n``,
+    ``\\x1e``): a message that quotes a user's key or value stays one line."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1]
+                   for c in str(text))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dcji-pin`` console script; returns the exit code."""
     parser = build_parser()
@@ -50,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except DcjiError as exc:
-        print(f"dcji-pin: error: {exc}", file=sys.stderr)
+        print(f"dcji-pin: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("dcji-pin: interrupted; no result written", file=sys.stderr)

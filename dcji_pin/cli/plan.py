@@ -22,6 +22,7 @@ import re
 import sys
 from pathlib import Path
 
+from . import one_line
 from ..errors import (
     FrameNotFound,
     NonholonomicSystemError,
@@ -30,6 +31,7 @@ from ..errors import (
     ProblemError,
 )
 from ..limits import format_violations
+from ..lock import folder_lock
 from ..obstacles import Circle, Polygon
 from ..options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
 from ..planner import IterationRecord, PlannerOptions, Problem, check_bounds, plan
@@ -332,6 +334,8 @@ def format_summary(result, model_name: str) -> str:
             for k, v in result.metrics.items()))
     for event in result.events:
         lines.append(f"event        {event}")
+    for flag in result.flags:
+        lines.append(f"flag         {flag}")
     for line in format_violations(result.limit_violations):
         lines.append(f"limits       {line}")
     path = result.strategy.get("path")
@@ -392,13 +396,15 @@ def run(args: argparse.Namespace) -> int:
         print(_progress_line(rec), file=sys.stderr, flush=True)
 
     check_bounds(problem, options, "--memory-limit", "--tol")  # before any allocation
-    try:
-        check_feasible(problem)  # an infeasible problem fails before planning
-        result = plan(problem, options, None if args.quiet else progress)
-    except (PlanningError, NonholonomicSystemError) as exc:
-        print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)
-        return EXIT_PLANNING_FAILED
-    folder = save_plan(result, out, plots=not args.no_plots, svg=args.svg)
+    with folder_lock(out):  # a second writer of the folder is refused (FolderLocked)
+        try:
+            check_feasible(problem)  # an infeasible problem fails before planning
+            result = plan(problem, options, None if args.quiet else progress)
+        except (PlanningError, NonholonomicSystemError) as exc:
+            print(f"dcji-pin: planning failed: {one_line(exc)}; no result written",
+                  file=sys.stderr)
+            return EXIT_PLANNING_FAILED
+        folder = save_plan(result, out, plots=not args.no_plots, svg=args.svg)
     print(format_summary(result, name))
     print(folder)
     return 0

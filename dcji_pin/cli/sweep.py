@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from ..errors import SweepError
+from ..lock import folder_lock
 
 __all__ = ["register", "run"]
 
@@ -92,19 +93,20 @@ def run(args: argparse.Namespace) -> int:
 
     sweep = read_sweep(args.sweep)
     out = Path(args.out) if args.out is not None else Path("results") / sweep.name
-    previous = signal.signal(signal.SIGTERM, _terminate)  # a batch system's stop: as Ctrl-C
-    try:
-        report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                           batch=args.batch, progress=not args.quiet,
-                           allow_code_change=args.allow_code_change)
-    except KeyboardInterrupt:
-        print(f"dcji-pin: interrupted; the finished tasks are in {out} (rerun the same "
-              f"command to resume)", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    if not args.no_summary:
-        _summary(out, None, not args.no_figures)
+    with folder_lock(out):  # the sweep and its summary: one writer of the folder at a time
+        previous = signal.signal(signal.SIGTERM, _terminate)  # a batch system's stop: Ctrl-C
+        try:
+            report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+                               batch=args.batch, progress=not args.quiet,
+                               allow_code_change=args.allow_code_change)
+        except KeyboardInterrupt:
+            print(f"dcji-pin: interrupted; the finished tasks are in {out} (rerun the same "
+                  f"command to resume)", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+        if not args.no_summary:
+            _summary(out, None, not args.no_figures)
     print(f"{report.ran} tasks run ({report.failed} failed plans), {report.skipped} found on "
           f"disk, {report.seconds:.1f} s on {report.workers} worker threads: {report.status}")
     print(out)

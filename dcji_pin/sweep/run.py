@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TextIO
 
 from ..errors import SweepError
+from ..lock import folder_lock
 from .spec import Sweep
 from .store import Store
 from .tasks import run_task
@@ -216,8 +217,17 @@ def run_sweep(sweep: Sweep, out: str | Path, scheduler: str | None = None,
         SweepError: the output folder holds something else (or rows of other code), or the
             scheduler is unreachable
             (both checked before anything is written).
+        FolderLocked: another sweep is writing the folder (:mod:`dcji_pin.lock`).
         KeyboardInterrupt: after writing the rows received and marking the run interrupted.
     """
+    with folder_lock(out):  # one sweep writes a folder at a time (FolderLocked)
+        return _run_locked(sweep, out, scheduler, workers, client, batch, flush_seconds,
+                           progress, on_result, task_fn, allow_code_change)
+
+
+def _run_locked(sweep, out, scheduler, workers, client, batch, flush_seconds, progress,
+                on_result, task_fn, allow_code_change) -> SweepReport:
+    """:func:`run_sweep` while it holds the folder's lock."""
     from distributed import as_completed
 
     store = Store(out, sweep, allow_code_change)  # checks the folder before anything is written
