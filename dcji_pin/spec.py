@@ -261,8 +261,11 @@ def resolve_model_path(name_or_path: str | Path) -> Path:
         ModelFileError: neither an existing file nor a bundled model name.
     """
     path = Path(name_or_path)
-    if path.is_file():
-        return path.resolve()
+    try:
+        if path.is_file():
+            return path.resolve()
+    except OSError as exc:  # a name too long, a folder we may not read
+        raise ModelFileError(str(name_or_path), "", f"cannot be read: {exc.strerror}") from None
     models = bundled_models()
     stem = path.name[:-5] if path.name.endswith(".toml") else path.name
     if stem in models and (len(path.parts) == 1 or path.parts[-2] == "models"):

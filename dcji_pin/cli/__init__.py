@@ -1,6 +1,7 @@
 """The ``dcji-pin`` command line: one module per subcommand, each with ``register``.
 
-Every user error (a :class:`~dcji_pin.errors.DcjiError`) ends as one line on stderr and a
+Every user error (a :class:`~dcji_pin.errors.DcjiError`, or an OSError on a path the user
+gave: a name too long, a folder without permission) ends as one line on stderr and a
 non-zero exit, never a traceback; Ctrl-C ends with a message and exit code 130.
 """
 
@@ -62,6 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("dcji-pin: interrupted; no result written", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except OSError as exc:  # a path the user gave that the system refuses (too long, denied)
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        print(f"dcji-pin: error: {one_line(where + (exc.strerror or str(exc)))}",
+              file=sys.stderr)
+        return EXIT_USER_ERROR
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -79,7 +79,26 @@ def read_manifest(folder: str | Path) -> dict:
         raise SweepError(path, "", f"unreadable manifest: {exc}") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise SweepError(path, "format", f"not a sweep manifest (expected format {FORMAT!r})")
+    for key, kind, required in _MANIFEST_FIELDS:
+        value = doc.get(key)
+        if (value is None and required) or (value is not None and (
+                not isinstance(value, kind) or isinstance(value, bool)
+                or (kind is list and key == "runs" and not all(isinstance(r, dict)
+                                                                for r in value))
+                or (kind is list and key == "output_names"
+                    and not all(isinstance(n, str) for n in value)))):
+            raise SweepError(path, key, f"expected {kind.__name__}"
+                                        f"{' of tables' if key == 'runs' else ''}"
+                                        f"{' of names' if key == 'output_names' else ''}, "
+                                        f"got {value!r:.80}")
     return doc
+
+
+_MANIFEST_FIELDS = (("name", str, True), ("sweep_id", str, True), ("tasks", int, True),
+                    ("runs", list, True), ("output_names", list, False),
+                    ("sweep_file", str, False), ("dcji_pin_version", str, False),
+                    ("code", str, False))
+"""The manifest's fields that the store and the summary read: (key, type, required)."""
 
 
 class Store:
@@ -181,13 +200,19 @@ def load(folder: str | Path):
     ``opt_<name>`` per planner option that the sweep sets.
 
     Raises:
-        SweepError: the folder is not a sweep folder.
+        SweepError: the folder is not a sweep folder, or a part cannot be read.
     """
 
     folder = Path(folder)
     manifest = read_manifest(folder)
     parts = sorted((folder / "parts").glob("part-*.parquet"))
-    tables = [pq.read_table(p, schema=SCHEMA) for p in parts]
+    tables = []
+    for p in parts:
+        try:
+            tables.append(pq.read_table(p, schema=SCHEMA))
+        except (pa.ArrowException, OSError) as exc:
+            raise SweepError(p, "", f"not a Parquet part of a sweep (truncated or corrupt): "
+                                    f"{exc}") from None
     table = pa.concat_tables(tables) if tables else SCHEMA.empty_table()
     df = table.to_pandas()
     # a task finished twice (a worker lost after reporting) keeps its first row
