@@ -26,7 +26,19 @@ from numpy.polynomial import legendre as npleg
 from .errors import ProblemError
 from .spec import BasisSpec
 
-__all__ = ["Basis", "LegendreBasis", "TrigBasis", "make_basis"]
+__all__ = ["MAX_FUNCTIONS", "Basis", "LegendreBasis", "TrigBasis", "make_basis"]
+
+
+MAX_FUNCTIONS = 1_000_000
+"""The most functions per input a basis may have: its metric holds k² numbers per grid node
+and the grid needs at least k nodes, so a larger basis fits in no machine's memory (the plan's
+estimate, :mod:`dcji_pin.resources`, refuses far smaller ones)."""
+
+
+def _check_size(k: int, field: str, value: int) -> None:
+    if k > MAX_FUNCTIONS:
+        raise ProblemError(field, value, f"k = {k} functions per input, more than any plan can "
+                                         f"hold (MAX_FUNCTIONS = {MAX_FUNCTIONS})")
 
 
 class Basis:
@@ -87,6 +99,7 @@ class TrigBasis(Basis):
     def __init__(self, T: float, m: int, harmonics: int = 2, normalized: bool = True):
         if harmonics < 0:
             raise ProblemError("harmonics", harmonics, "must be >= 0")
+        _check_size(2 * harmonics + 1, "harmonics", harmonics)
         self.harmonics = int(harmonics)
         super().__init__(T, m, 2 * harmonics + 1, normalized)
         self.omega = 2.0 * math.pi / self.T
@@ -124,6 +137,7 @@ class LegendreBasis(Basis):
     def __init__(self, T: float, m: int, degree: int = 4, normalized: bool = True):
         if degree < 0:
             raise ProblemError("degree", degree, "must be >= 0")
+        _check_size(degree + 1, "degree", degree)
         self.degree = int(degree)
         super().__init__(T, m, degree + 1, normalized)
         n = np.arange(self.k)

@@ -271,7 +271,14 @@ class PlanResult:
             options["optimize"] = objective_from_json(options["optimize"])
         options = PlannerOptions(**options).validate()
         conditioning = rd.typed(data, "", "conditioning", dict, {})
-        violations = [LimitViolation(**v) for v in rd.typed(data, "", "limit_violations", list, [])]
+        violations = []
+        for i, v in enumerate(rd.typed(data, "", "limit_violations", list, [])):
+            try:
+                violations.append(LimitViolation(**v))
+            except TypeError:  # not a table, or not the fields of a LimitViolation
+                raise rd.fail(f"limit_violations[{i}]", f"expected a table of the fields of "
+                                                        f"a joint-limit violation, got {v!r:.80}"
+                              ) from None
 
         if system is None:
             from .system import load

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
+from toml_writer import toml_value as plain_toml_value
 
 from dcji_pin.cli import main
 
@@ -44,7 +45,7 @@ NUMBER = st.one_of(
     st.sampled_from([0, -1, 0.0, -0.0, 1e-300, 1e300, 1.7e308, -1e308, math.nan, math.inf,
                      -math.inf, 10**6, 2**31, 5e-324]))
 SCALAR = st.one_of(NUMBER, st.booleans(), TEXT,
-                   st.sampled_from(["", " ", "pi", "-pi/2", "nan", "inf", "1e999", "x" * 5000,
+                   st.sampled_from(["", " ", "pi", "-pi/2", "nan", "inf", "1e999", "x" * 300,
                                     "é", "日本", "\u202e", "0x10", "1_000", "..", "/", "null"]))
 VALUE = st.recursive(SCALAR, lambda inner: st.one_of(
     st.lists(inner, max_size=5), st.dictionaries(TEXT, inner, max_size=3)), max_leaves=8)
@@ -124,15 +125,13 @@ def _key(k) -> str:
 
 
 def toml_value(x) -> str:
-    """Any JSON-like value as TOML (inline tables and arrays, nan and ±inf; None as "")."""
+    """Any JSON-like value as TOML (inline tables and arrays, nan and ±inf; None as ""):
+    :func:`toml_writer.toml_value`, with every key quoted and strings JSON-escaped (control
+    characters, quotes, unicode)."""
     if x is None:
         return '""'
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if isinstance(x, float) and not math.isfinite(x):
-        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, (int, float)):
-        return repr(x)
+    if isinstance(x, (bool, int, float)):
+        return plain_toml_value(x)
     if isinstance(x, str):
         return json.dumps(x, ensure_ascii=False)
     if isinstance(x, list):

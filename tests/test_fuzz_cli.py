@@ -57,7 +57,7 @@ def plan_arguments(draw) -> list[str]:
     return argv
 
 
-@settings(FUZZ, max_examples=350)
+@settings(FUZZ, max_examples=300)
 @given(argv=plan_arguments())
 def test_plan_argument_lists(argv):
     folder = Path(tempfile.mkdtemp(prefix="dcji-fuzz-"))

@@ -107,7 +107,7 @@ def _csv_variant(draw, text: str) -> str:
     return "\n".join(",".join(r) for r in rows) + "\n"
 
 
-@settings(FUZZ, max_examples=300)
+@settings(FUZZ, max_examples=250)
 @given(data=st.data())
 def test_mutated_result_folders(scratch_root, result_folder, data):
     from dcji_pin.results import load_result

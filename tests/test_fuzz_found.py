@@ -97,3 +97,39 @@ def test_a_trajectory_without_rows_is_one_line_without_a_warning(tmp_path, recwa
     with pytest.raises(ResultError):
         load_result(tmp_path)
     assert not [w for w in recwarn if issubclass(w.category, UserWarning)]
+
+
+@pytest.mark.parametrize("argv", [
+    ["plan", "trident_snake_body", "--harmonics", "99999999999999999999"],
+    ["plan", "trident_snake_body", "--harmonics", str(2**62), "--basis", "legendre"],
+])
+def test_a_basis_too_big_to_allocate_is_one_line(argv, tmp_path):
+    code, _, err = run_cli([*argv, "--out", str(tmp_path / "o"), "--quiet"])
+    assert code == 2 and "MAX_FUNCTIONS" in err
+
+
+def test_a_sweep_with_harmonics_too_big_to_allocate_is_a_sweep_error(tmp_path):
+    pytest.importorskip("distributed")
+    from dcji_pin.sweep import read_sweep
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'model = "trident_snake_body"\nharmonics = {2**63 - 1}\n[goals]\nx = 0.1\n'
+                    'y = 0.1\ntheta = 0.1\n')
+    with pytest.raises(SweepError, match="MAX_FUNCTIONS"):
+        read_sweep(path)
+
+
+@pytest.mark.parametrize("entry", [{}, {"joint": "joint_1"}, 3, "x", {"bogus": 1}])
+def test_a_bad_limit_violation_in_results_json_is_a_result_error(tmp_path, entry):
+    import json
+
+    import dcji_pin
+    from dcji_pin.errors import ResultError
+    from dcji_pin.results import load_result, save_plan
+
+    problem = dcji_pin.Problem.from_system(dcji_pin.load("trident_snake_body"))
+    folder = save_plan(dcji_pin.plan(problem), tmp_path / "r", plots=False)
+    data = json.loads((folder / "results.json").read_text())
+    (folder / "results.json").write_text(json.dumps({**data, "limit_violations": [entry]}))
+    with pytest.raises(ResultError, match=r"limit_violations\[0\]"):
+        load_result(folder)

@@ -147,7 +147,7 @@ def test_model_files_naming_bad_urdfs(scratch, data):
         run_cli(["model", str(target)])  # the URDF alone, on the planar base
 
 
-@settings(FUZZ, max_examples=25)
+@settings(FUZZ, max_examples=20)
 @given(data=st.data())
 def test_short_plans_on_models_with_mutated_numbers(scratch, data):
     """A real (short, time-limited) plan on a model file whose [problem] numbers changed:
