@@ -3,10 +3,12 @@
 Two rules, both from what double-precision numbers hold (ε = 2.2e-16, the largest double
 1.8e308):
 
-* **Outputs and coordinates resolvable to the tolerance**: every component of the goal y_d
-  and of the start c0 satisfies |x| · ε ≤ ``tol``. Doubles near x are |x| ε apart, so beyond
-  that ‖K(λ) − y_d‖ < tol cannot even be written down (with the default tol = 1e-9: |x| ≤
-  4.5e6 m or rad).
+* **Outputs and coordinates resolvable to the certified tolerance**: every component of the
+  goal y_d and of the start c0 satisfies |x| · ε ≤ ``tol_continuous``. Doubles near x are
+  |x| ε apart, so beyond that the certified end point ‖k(q(T)) − y_d‖ ≤ tol_continuous cannot
+  even be written down (with the default tol_continuous = 1e-6: |x| ≤ 4.5e9 m or rad). The
+  discrete ``tol`` is not used: a tol no double can meet (1e-300) is a way to run a scheme
+  to its iteration limit.
 * **A horizon whose powers stay finite**: :data:`T_MIN` ≤ T ≤ :data:`T_MAX`. With the
   normalised basis the inputs scale as 1/T, the sensitivities Ξ as √T to T, the mobility
   matrix J Jᵀ as T to T², and the inverses and condition checks form products of these up
@@ -31,8 +33,9 @@ T_MIN, T_MAX = 1e-100, 1e100
 
 
 def check_scales(goal: np.ndarray, c0: np.ndarray, T: float, tol: float,
-                 tol_option: str = "tol") -> None:
-    """Refuse a goal y_d (r,), start c0 (nv,) or horizon T [s] outside the rules of the module.
+                 tol_option: str = "tol_continuous") -> None:
+    """Refuse a goal y_d (r,), start c0 (nv,) or horizon T [s] outside the rules of the module
+    (``tol``: the certified tolerance, ``tol_continuous``, named ``tol_option``).
 
     Raises:
         OutOfRange: naming the field, the value and the rule.

@@ -118,7 +118,7 @@ def test_parse_bytes():
 @pytest.mark.parametrize("args, field, words", [
     (["--T", "1e300"], "T", "[1e-100, 1e+100]"),
     (["--T", "1e-101"], "T", "third power"),
-    (["--goal", "1e308", "0", "0"], "goal", "max |goal_i| * eps <= --tol"),
+    (["--goal", "1e308", "0", "0"], "goal", "max |goal_i| * eps <= --tol-continuous"),
 ])
 def test_what_no_plan_can_come_of_is_refused_at_once(capfd, tmp_path, args, field, words):
     line, seconds = _one_line_error(capfd, ["plan", "trident_snake_body", *args,
@@ -127,17 +127,28 @@ def test_what_no_plan_can_come_of_is_refused_at_once(capfd, tmp_path, args, fiel
     assert seconds < 3.0 and list(tmp_path.iterdir()) == []
 
 
-def test_the_scale_rules_follow_the_tolerance():
+def test_the_scale_rules_follow_the_certified_tolerance():
     c0 = np.zeros(3)
-    check_scales(np.array([4e6, 0, 0]), c0, 1.0, 1e-9)
+    check_scales(np.array([4e9, 0, 0]), c0, 1.0, 1e-6)
     with pytest.raises(OutOfRange, match="goal"):
-        check_scales(np.array([5e6, 0, 0]), c0, 1.0, 1e-9)
-    check_scales(np.array([5e6, 0, 0]), c0, 1.0, 1e-6)  # a looser tolerance allows it
+        check_scales(np.array([5e9, 0, 0]), c0, 1.0, 1e-6)
+    check_scales(np.array([5e9, 0, 0]), c0, 1.0, 1e-3)  # a looser tolerance allows it
     with pytest.raises(OutOfRange, match="q0"):
-        check_scales(np.zeros(3), np.array([0, 1e9, 0]), 1.0, 1e-9)
-    check_scales(np.zeros(3), c0, T_MAX, 1e-9)
+        check_scales(np.zeros(3), np.array([0, 1e12, 0]), 1.0, 1e-6)
+    check_scales(np.zeros(3), c0, T_MAX, 1e-6)
     with pytest.raises(OutOfRange, match="horizon"):
-        check_scales(np.zeros(3), c0, 10 * T_MAX, 1e-9)
+        check_scales(np.zeros(3), c0, 10 * T_MAX, 1e-6)
+
+
+def test_a_discrete_tol_no_double_meets_still_runs_to_the_iteration_limit():
+    """tol = 1e-300 runs a scheme to its iteration limit (tests/test_properties.py does):
+    the range rule uses tol_continuous only."""
+    from dcji_pin.errors import IterationLimit
+
+    problem = Problem.from_system(dcji_pin.load("trident_snake_body"))
+    with pytest.raises(IterationLimit):
+        plan(problem, PlannerOptions(scheme="euler", tol=1e-300, max_iterations=3,
+                                     restarts=0))
 
 
 # ------------------------------------------------------------------ time and work

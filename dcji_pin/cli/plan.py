@@ -395,7 +395,7 @@ def run(args: argparse.Namespace) -> int:
     def progress(rec: IterationRecord) -> None:
         print(_progress_line(rec), file=sys.stderr, flush=True)
 
-    check_bounds(problem, options, "--memory-limit", "--tol")  # before any allocation
+    check_bounds(problem, options, "--memory-limit", "--tol-continuous")  # before any allocation
     with folder_lock(out):  # a second writer of the folder is refused (FolderLocked)
         try:
             check_feasible(problem)  # an infeasible problem fails before planning

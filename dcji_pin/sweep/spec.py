@@ -302,15 +302,18 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
                                    f"{MAX_TASKS}); split it into several sweep files")
     widest = goals[int(np.argmax(np.abs(goals).max(axis=1)))] if len(goals) else None
     # the options that decide a task's sizes and scales, each combination checked once
-    bounds = {(o.steps, o.steps_max, o.optimize is not None, o.memory_limit, o.tol): o
+    bounds = {(o.steps, o.steps_max, o.optimize is not None, o.memory_limit,
+               o.tol_continuous): o
               for o in (PlannerOptions(**combo) for combo in combos)}
     for model, T, h in itertools.product(models, Ts, harmonics):
         try:
             problem = Problem.from_system(systems[model], goal=goals[0], T=T, harmonics=h)
             for options in bounds.values():
                 # every task's sizes and scales, before a cluster starts (dcji_pin.resources)
-                check_bounds(problem, options, "options.memory_limit", "options.tol")
-                check_scales(widest, problem.c0, problem.basis.T, options.tol, "options.tol")
+                check_bounds(problem, options, "options.memory_limit",
+                             "options.tol_continuous")
+                check_scales(widest, problem.c0, problem.basis.T, options.tol_continuous,
+                             "options.tol_continuous")
         except MemoryLimit as exc:
             raise SweepError(path, "options.memory_limit",
                              f"{Path(model).stem}, T = {T}, harmonics = {h}: {exc}") from None
