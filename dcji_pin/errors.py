@@ -594,10 +594,12 @@ class MemoryLimit(ProblemError):
         option: the setting that holds the limit (``memory_limit``, ``--memory-limit``).
         detail: the estimate's parts.
         default: whether the limit is the default (half of the available memory).
+        hint: what to do, before the option's name in the message.
     """
 
     def __init__(self, what: str, estimate: float, limit: float, option: str, detail: str,
-                 default: bool = False):
+                 default: bool = False,
+                 hint: str = "use fewer steps, harmonics or steps_max, or raise"):
         self.what = what
         self.estimate = float(estimate)
         self.limit = float(limit)
@@ -607,7 +609,7 @@ class MemoryLimit(ProblemError):
         bound = format_bytes(self.limit) + (" (half of the available memory)" if default
                                             else "")
         reason = (f"{what} needs an estimated {detail}, more than the limit of {bound}; "
-                  f"use fewer steps, harmonics or steps_max, or raise {option}")
+                  f"{hint} {option}")
         super().__init__(option, format_bytes(self.estimate), reason)
         self.args = (f"{option}: {reason}",)
 

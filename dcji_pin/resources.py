@@ -208,5 +208,6 @@ def check_trajectory_file(path, limit: float | None = None,
     if estimate > bound:
         raise MemoryLimit(f"the trajectory {path}", estimate, bound, option,
                           f"{format_bytes(estimate)} ({CSV_COPIES} x its "
-                          f"{format_bytes(size)})", default)
+                          f"{format_bytes(size)})", default,
+                          "read it on a machine with more memory, or raise")
     return estimate

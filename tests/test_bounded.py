@@ -281,7 +281,11 @@ def test_a_trajectory_too_big_for_memory_is_refused_before_it_is_read(capfd, tmp
     with pytest.raises(MemoryLimit, match="trajectory"):
         load_result(folder)
     line, _ = _one_line_error(capfd, ["view", str(folder), "--html", str(tmp_path / "p.html")])
-    assert "memory_limit" in line and "half of the available memory" in line
+    assert "--memory-limit" in line and "half of the available memory" in line
+    monkeypatch.undo()
+    line, _ = _one_line_error(capfd, ["view", str(folder), "--html", str(tmp_path / "p.html"),
+                                      "--memory-limit", "100"])
+    assert "more than the limit of 100 B; read it on a machine with more memory" in line
 
 
 # ------------------------------------------------------------------ plans a robot cannot follow

@@ -28,7 +28,7 @@ from pathlib import Path
 from .. import viewer
 from ..errors import ResultError
 from ..io import atomic_write_text
-from ..resources import check_trajectory_file
+from ..resources import check_trajectory_file, parse_bytes
 from ..results import read_results_json
 from ..system import System, load
 from ..trajectory import Trajectory
@@ -93,6 +93,9 @@ def register(subparsers) -> None:
                    help="animation keyframes per second (default: 30)")
     p.add_argument("--open", action="store_true",
                    help="open the live viewer in the default web browser")
+    p.add_argument("--memory-limit", metavar="BYTES",
+                   help="refuse a trajectory CSV whose reading is estimated to need more "
+                        "than BYTES (e.g. 4GiB) (default: half of the available memory)")
     p.set_defaults(func=run)
 
 
@@ -179,7 +182,6 @@ def _read_trajectory(target: ViewTarget, coordinate_names: list[str],
     Columns are matched by name; when only the names differ (same count), by position, with a
     note on stderr (once per pair of name lists in ``noted``).
     """
-    check_trajectory_file(target.trajectory)  # a huge CSV is refused before it is read
     try:
         traj = Trajectory.from_csv(target.trajectory)
     except (ValueError, OSError, IndexError) as exc:
@@ -253,6 +255,10 @@ def run(args: argparse.Namespace) -> int:
         if t.model not in systems:
             systems[t.model] = load(t.model)
     labels = _labels(targets, len(folders) > 1)
+    limit = (parse_bytes(args.memory_limit, "memory_limit")
+             if args.memory_limit is not None else None)
+    for t in targets:  # a huge CSV is refused before it is read
+        check_trajectory_file(t.trajectory, limit, "--memory-limit")
     noted: set = set()
     motions = [_motion(t, systems[t.model], label, noted)
                for t, label in zip(targets, labels, strict=True)]
