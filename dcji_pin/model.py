@@ -414,6 +414,40 @@ def _root_joint(model: pin.Model, urdf: Path, planar: bool, locked) -> str | Non
     return mapped
 
 
+def _check_inertias(model, urdf: Path) -> None:
+    """URDFError unless every body has a finite mass >= 0 and a finite, positive semidefinite
+    rotational inertia (a negative mass makes M(q) indefinite, and the DCJI's metric with it),
+    and every link of the URDF a mass >= 0 (a negative one hides in a merged body)."""
+    try:
+        links = ET.parse(urdf).getroot().iter("link")
+    except (ET.ParseError, OSError):
+        links = ()  # urdfdom read it; its messages name any problem
+    for link in links:
+        mass = link.find("inertial/mass")
+        try:
+            value = float(mass.get("value", "0")) if mass is not None else 0.0
+        except ValueError:
+            continue
+        if not value >= 0:
+            raise URDFError(str(urdf), f"link '{link.get('name')}' has mass {value:g}: masses "
+                                       f"must be >= 0 and inertias positive semidefinite")
+    for i in range(model.njoints):  # 0: the root link and what is fixed to it
+        Y = model.inertias[i]
+        inertia, lever = np.asarray(Y.inertia), np.asarray(Y.lever)
+        if not (np.isfinite(Y.mass) and np.all(np.isfinite(inertia))
+                and np.all(np.isfinite(lever))):
+            eig = "not finite"
+        else:
+            values = np.linalg.eigvalsh(inertia)
+            if Y.mass >= 0 and values.min() >= -1e-9 * max(1.0, float(np.abs(values).max())):
+                continue
+            eig = ", ".join(f"{v:.4g}" for v in values)
+        body = f"joint '{model.names[i]}'" if i else "the root link"
+        raise URDFError(str(urdf), f"the body of {body} has mass {Y.mass:g} "
+                                   f"and rotational inertia eigenvalues {eig}: masses must be "
+                                   f">= 0 and inertias positive semidefinite")
+
+
 def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=(), locked=()):
     """The Pinocchio model of a URDF on the planar base (if asked), and its geometry if asked.
 
@@ -424,6 +458,7 @@ def _build_model(urdf: Path, planar: bool, geometry_type=None, package_dirs=(), 
     if not urdf.is_file():
         raise URDFError(str(urdf), "no such file")
     model, geom = _parse(urdf, None, geometry_type, package_dirs)
+    _check_inertias(model, urdf)
     root = _root_joint(model, urdf, planar, locked)
     placement = None
     if root is not None:

@@ -133,3 +133,27 @@ def test_a_bad_limit_violation_in_results_json_is_a_result_error(tmp_path, entry
     (folder / "results.json").write_text(json.dumps({**data, "limit_violations": [entry]}))
     with pytest.raises(ResultError, match=r"limit_violations\[0\]"):
         load_result(folder)
+
+
+@pytest.mark.parametrize("old, new", [
+    ('<mass value="0.52"/>', '<mass value="-5.2"/>'),
+    ('ixx="0.0009359999999999999"', 'ixx="-1"'),
+    ('<mass value="0.055"/>', '<mass value="-0.055"/>'),
+])
+def test_a_urdf_with_a_negative_mass_or_inertia_is_a_urdf_error(tmp_path, old, new):
+    """Found by planning on a URDF whose numbers the fuzzing changed: a negative mass made
+    M(q) indefinite and the plan end in scipy's 'array must not contain infs or NaNs'."""
+    from fuzzing import ROOT
+
+    text = (ROOT / "urdf" / "trident_snake.urdf").read_text()
+    assert old in text
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(text.replace(old, new, 1))
+    doc = read_toml(MODELS[-2])  # trident_snake_body.toml
+    assert doc["name"] == "trident_snake_body"
+    path = tmp_path / "model.toml"
+    path.write_text(toml_text({**doc, "robot": {**doc["robot"], "urdf": str(urdf)}}))
+    code, _, err = run_cli(["plan", str(path), "--quiet", "--out", str(tmp_path / "o")])
+    assert code == 2 and "masses must be >= 0 and inertias positive semidefinite" in err
+    code, _, err = run_cli(["model", str(urdf)])
+    assert code == 2 and "positive semidefinite" in err
