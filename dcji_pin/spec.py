@@ -316,6 +316,13 @@ def read_model_file(name_or_path: str | Path) -> ModelSpec:
     return ModelSpec(path, name, description, robot, constraints, inputs, output, problem)
 
 
+def _path(rd: _Reader, key: str, text: str) -> str:
+    """``text`` as a path, or the key's error when no file system can hold it (a NUL)."""
+    if "\x00" in text:
+        raise rd.fail(key, f"a path cannot contain a NUL character, got {text!r}")
+    return text
+
+
 def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
     t = rd.table(data, "robot", {"urdf", "example_robot_data", "root", "lock_joints",
                                  "lock_values", "package_dirs"})
@@ -325,16 +332,19 @@ def _read_robot(rd: _Reader, data: Any) -> RobotSpec:
                                "or 'example_robot_data' (a path inside that package)")
     package_dirs: list[Path] = []
     if has_urdf:
-        urdf = (rd.path.parent / rd.typed(t, "robot", "urdf", str)).resolve()
+        urdf = (rd.path.parent / _path(rd, "robot.urdf",
+                                       rd.typed(t, "robot", "urdf", str))).resolve()
         package_dirs.append(urdf.parent)
     else:
-        rel = rd.typed(t, "robot", "example_robot_data", str)
+        rel = _path(rd, "robot.example_robot_data",
+                    rd.typed(t, "robot", "example_robot_data", str))
         urdf, dirs = find_robot_data(rel)
         package_dirs.extend(dirs)
     for i, p in enumerate(rd.typed(t, "robot", "package_dirs", list, [])):
         if not isinstance(p, str):
             raise rd.fail(f"robot.package_dirs[{i}]", "expected a string path")
-        package_dirs.append((rd.path.parent / p).resolve())
+        package_dirs.append((rd.path.parent / _path(rd, f"robot.package_dirs[{i}]", p))
+                            .resolve())
     root = rd.choice(t, "robot", "root", ("planar", "fixed"), "planar")
     locks = rd.typed(t, "robot", "lock_joints", list, [])
     for i, j in enumerate(locks):

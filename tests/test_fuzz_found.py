@@ -157,3 +157,23 @@ def test_a_urdf_with_a_negative_mass_or_inertia_is_a_urdf_error(tmp_path, old, n
     assert code == 2 and "masses must be >= 0 and inertias positive semidefinite" in err
     code, _, err = run_cli(["model", str(urdf)])
     assert code == 2 and "positive semidefinite" in err
+
+
+@pytest.mark.parametrize("key, value", [("urdf", "\u202e\x00x"),
+                                        ("example_robot_data", "a\x00b.urdf"),
+                                        ("package_dirs", ["\x00"])])
+def test_a_robot_path_with_a_nul_character_is_a_model_file_error(tmp_path, key, value):
+    """Found by the model-file fuzzing: Path.resolve raised ValueError (embedded null byte)."""
+    doc = read_toml(MODELS[0])  # car.toml
+    robot = dict(doc["robot"])
+    if key != "package_dirs":
+        robot.pop("urdf", None)
+    robot[key] = value
+    path = tmp_path / "model.toml"
+    path.write_text(toml_text({**doc, "robot": robot}), encoding="utf-8")
+    with pytest.raises(ModelFileError, match="NUL"):
+        from dcji_pin.spec import read_model_file
+
+        read_model_file(path)
+    code, _, err = run_cli(["model", str(path)])
+    assert code == 2 and "NUL" in err and err.count("\n") == 1
