@@ -19,11 +19,11 @@ from dcji_pin.errors import (
     SweepError,
     TimeLimit,
 )
-from dcji_pin.planner import PlannerOptions, Problem, plan
-from dcji_pin.resources import estimate_plan, parse_bytes, rollout_bytes
-from dcji_pin.rollout import Rollout
-from dcji_pin.scales import T_MAX, check_scales
-from dcji_pin.schemes.base import Continuation
+from dcji_pin.motion.resources import estimate_plan, parse_bytes, rollout_bytes
+from dcji_pin.motion.rollout import Rollout
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
+from dcji_pin.planning.scales import T_MAX, check_scales
+from dcji_pin.planning.schemes.base import Continuation
 
 JOINT_GOAL = [0.14613, -0.15716, 0.07168]
 """A joint-input trident snake goal that takes 850+ rollouts (27 s on a loaded 2-core
@@ -176,8 +176,8 @@ def test_time_limit_on_the_command_line_writes_nothing(capfd, tmp_path):
 
 
 def test_the_accurate_integration_looks_at_the_clock(monkeypatch):
-    from dcji_pin.continuous import integrate
-    from dcji_pin.deadline import Deadline
+    from dcji_pin.motion.continuous import integrate
+    from dcji_pin.motion.deadline import Deadline
 
     system = dcji_pin.load("trident_snake_body")
     problem = Problem.from_system(system)
@@ -203,7 +203,7 @@ def test_max_rollouts_counts_work_on_refined_grids():
 
 # ------------------------------------------------------------------ sweeps
 def _sweep_file(tmp_path, extra: str, harmonics: str = ""):
-    from dcji_pin.sweep import read_sweep
+    from dcji_pin.studies.sweep import read_sweep
 
     path = tmp_path / "s.toml"
     path.write_text(f'model = "trident_snake_body"\n{harmonics}\n[goals]\nx = 0.2\ny = 0.1\n'
@@ -228,7 +228,7 @@ def test_a_sweep_with_a_time_limit_records_the_failures_and_goes_on(tmp_path):
     pytest.importorskip("pyarrow")
     from distributed import Client, LocalCluster
 
-    from dcji_pin.sweep import load, read_sweep, run_sweep
+    from dcji_pin.studies.sweep import load, read_sweep, run_sweep
 
     path = tmp_path / "t.toml"
     path.write_text('model = "trident_snake_joint"\n[goals]\nx = [0.14613, 0.5, 2]\n'
@@ -249,7 +249,7 @@ def test_a_sweep_with_a_time_limit_records_the_failures_and_goes_on(tmp_path):
 def _view_folder(tmp_path, duration: float):
     import json
 
-    from dcji_pin.trajectory import Trajectory
+    from dcji_pin.motion.trajectory import Trajectory
 
     robot = dcji_pin.load("trident_snake_body").robot
     folder = tmp_path / "plan"
@@ -273,8 +273,8 @@ def test_the_viewer_refuses_a_motion_of_too_many_keyframes(capfd, tmp_path):
 
 def test_a_trajectory_too_big_for_memory_is_refused_before_it_is_read(capfd, tmp_path,
                                                                        monkeypatch):
-    from dcji_pin import resources
-    from dcji_pin.results import load_result
+    from dcji_pin import load_result
+    from dcji_pin.motion import resources
 
     folder = _view_folder(tmp_path, 1.0)
     monkeypatch.setattr(resources, "available_memory", lambda: 2000)
@@ -292,7 +292,7 @@ def test_a_trajectory_too_big_for_memory_is_refused_before_it_is_read(capfd, tmp
 def test_a_plan_too_fast_to_follow_is_flagged_and_u_max_forbids_it(capfd, tmp_path):
     import json
 
-    from dcji_pin.results import load_result
+    from dcji_pin import load_result
 
     out = tmp_path / "fast"
     assert main(["plan", "trident_snake_body", "--T", "0.01", "--out", str(out), "--quiet",

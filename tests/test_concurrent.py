@@ -1,5 +1,6 @@
 """Concurrent writers of one output folder: two ``dcji-pin plan --out DIR`` or two
-``dcji-pin sweep --out DIR`` at once, as real processes; the lock of :mod:`dcji_pin.lock`."""
+``dcji-pin sweep --out DIR`` at once, as real processes; the lock of
+:mod:`dcji_pin.results.lock`."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from dcji_pin.errors import FolderLocked
-from dcji_pin.lock import folder_lock, lock_path
+from dcji_pin.results.lock import folder_lock, lock_path
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -44,7 +45,7 @@ def test_the_lock_names_its_holder_and_is_reentrant(tmp_path):
             assert path.is_file()
         assert path.is_file()
         holder = subprocess.run(
-            [sys.executable, "-c", "from dcji_pin.lock import folder_lock\n"
+            [sys.executable, "-c", "from dcji_pin.results.lock import folder_lock\n"
              f"with folder_lock({str(folder)!r}): pass"],
             env=_env(), capture_output=True, text=True, timeout=120)
         assert holder.returncode != 0 and "FolderLocked" in holder.stderr
@@ -56,7 +57,7 @@ def test_a_stale_lock_file_of_a_killed_run_is_taken_over(tmp_path):
     """A writer killed with SIGKILL leaves its lock file; the kernel has released its lock,
     so the next writer takes it over."""
     folder = tmp_path / "out"
-    code = ("import sys, time\nfrom dcji_pin.lock import folder_lock\n"
+    code = ("import sys, time\nfrom dcji_pin.results.lock import folder_lock\n"
             f"with folder_lock({str(folder)!r}):\n    print('held', flush=True)\n"
             "    time.sleep(600)\n")
     proc = subprocess.Popen([sys.executable, "-c", code], env=_env(), stdout=subprocess.PIPE,
@@ -121,7 +122,7 @@ def test_two_sweeps_into_one_folder_at_once(tmp_path):
         assert code2 == 2 and "another dcji-pin run is writing it" in err2, err2
     manifest = json.loads((out / "sweep.json").read_text())
     assert manifest["status"] == "complete" and manifest["done"] == 4
-    from dcji_pin.sweep import load
+    from dcji_pin.studies.sweep import load
 
     table = load(out)
     assert len(table) == 4 and table["task_id"].is_unique

@@ -59,7 +59,7 @@ def _fresh(root: Path) -> Path:
 @given(data=st.data())
 def test_mutated_sweep_files(scratch_root, data):
     pytest.importorskip("distributed")
-    from dcji_pin.sweep import read_sweep
+    from dcji_pin.studies.sweep import read_sweep
 
     doc, _ = data.draw(mutated(data.draw(st.sampled_from(SWEEP_DOCS))))
     duplicate = data.draw(st.one_of(st.none(), st.sampled_from(sorted(doc) or ["model"])))
@@ -74,7 +74,7 @@ def test_mutated_sweep_files(scratch_root, data):
 # ------------------------------------------------------------------ plan result folders
 @pytest.fixture(scope="module")
 def result_folder(scratch_root):
-    from dcji_pin.results import save_plan
+    from dcji_pin import save_plan
 
     problem = dcji_pin.Problem.from_system(dcji_pin.load("trident_snake_body"))
     return save_plan(dcji_pin.plan(problem), scratch_root / "result", plots=False)
@@ -110,7 +110,7 @@ def _csv_variant(draw, text: str) -> str:
 @settings(FUZZ, max_examples=250)
 @given(data=st.data())
 def test_mutated_result_folders(scratch_root, result_folder, data):
-    from dcji_pin.results import load_result
+    from dcji_pin import load_result
 
     folder = _fresh(scratch_root) / "result"
     shutil.copytree(result_folder, folder)
@@ -146,7 +146,7 @@ def sweep_folder(scratch_root):
     pytest.importorskip("pyarrow")
     from distributed import Client, LocalCluster
 
-    from dcji_pin.sweep import parse_sweep, run_sweep
+    from dcji_pin.studies.sweep import parse_sweep, run_sweep
 
     sweep = parse_sweep({**TEST_SWEEP, "options": {"steps": 40}}, scratch_root / "s.toml")
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,

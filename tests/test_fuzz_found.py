@@ -22,7 +22,7 @@ def test_a_file_name_too_long_is_one_line(argv):
 
 
 def test_a_model_named_too_long_is_a_model_file_error():
-    from dcji_pin.spec import resolve_model_path
+    from dcji_pin.model_file import resolve_model_path
 
     with pytest.raises(ModelFileError, match="too long"):
         resolve_model_path(LONG)
@@ -30,7 +30,7 @@ def test_a_model_named_too_long_is_a_model_file_error():
 
 def test_a_sweep_naming_a_model_too_long_is_a_sweep_error(tmp_path):
     pytest.importorskip("distributed")
-    from dcji_pin.sweep import read_sweep
+    from dcji_pin.studies.sweep import read_sweep
 
     path = tmp_path / "s.toml"
     path.write_text(f'model = "{LONG}"\n[goals]\nx = 0.1\ny = 0.1\ntheta = 0.1\n')
@@ -53,7 +53,7 @@ def _tiny_sweep_folder(tmp_path):
     pytest.importorskip("pyarrow")
     from distributed import Client, LocalCluster
 
-    from dcji_pin.sweep import parse_sweep, run_sweep
+    from dcji_pin.studies.sweep import parse_sweep, run_sweep
 
     sweep = parse_sweep({"model": "trident_snake_body", "batch": 1, "options": {"steps": 40},
                          "goals": {"x": [0.2, 0.3, 2], "y": 0.1, "theta": 0.2}},
@@ -67,7 +67,7 @@ def _tiny_sweep_folder(tmp_path):
 def test_a_truncated_parquet_part_and_a_mistyped_manifest_are_sweep_errors(tmp_path):
     import json
 
-    from dcji_pin.sweep import load
+    from dcji_pin.studies.sweep import load
 
     folder = _tiny_sweep_folder(tmp_path)
     assert len(load(folder)) == 2
@@ -88,8 +88,8 @@ def test_a_truncated_parquet_part_and_a_mistyped_manifest_are_sweep_errors(tmp_p
 def test_a_trajectory_without_rows_is_one_line_without_a_warning(tmp_path, recwarn):
     import json
 
+    from dcji_pin import load_result
     from dcji_pin.errors import ResultError
-    from dcji_pin.results import load_result
 
     (tmp_path / "trajectory.csv").write_text("t,x,y,theta,joint_1,joint_2,joint_3,u1,u2,u3\n")
     (tmp_path / "results.json").write_text(json.dumps(
@@ -110,7 +110,7 @@ def test_a_basis_too_big_to_allocate_is_one_line(argv, tmp_path):
 
 def test_a_sweep_with_harmonics_too_big_to_allocate_is_a_sweep_error(tmp_path):
     pytest.importorskip("distributed")
-    from dcji_pin.sweep import read_sweep
+    from dcji_pin.studies.sweep import read_sweep
 
     path = tmp_path / "s.toml"
     path.write_text(f'model = "trident_snake_body"\nharmonics = {2**63 - 1}\n[goals]\nx = 0.1\n'
@@ -124,8 +124,8 @@ def test_a_bad_limit_violation_in_results_json_is_a_result_error(tmp_path, entry
     import json
 
     import dcji_pin
+    from dcji_pin import load_result, save_plan
     from dcji_pin.errors import ResultError
-    from dcji_pin.results import load_result, save_plan
 
     problem = dcji_pin.Problem.from_system(dcji_pin.load("trident_snake_body"))
     folder = save_plan(dcji_pin.plan(problem), tmp_path / "r", plots=False)
@@ -172,7 +172,7 @@ def test_a_robot_path_with_a_nul_character_is_a_model_file_error(tmp_path, key, 
     path = tmp_path / "model.toml"
     path.write_text(toml_text({**doc, "robot": robot}), encoding="utf-8")
     with pytest.raises(ModelFileError, match="NUL"):
-        from dcji_pin.spec import read_model_file
+        from dcji_pin.model_file import read_model_file
 
         read_model_file(path)
     code, _, err = run_cli(["model", str(path)])
