@@ -35,7 +35,7 @@ __all__ = ["MAX_FUNCTIONS", "Basis", "LegendreBasis", "TrigBasis", "make_basis"]
 MAX_FUNCTIONS = 1_000_000
 """The most functions per input a basis may have: its metric holds k² numbers per grid node
 and the grid needs at least k nodes, so a larger basis fits in no machine's memory (the plan's
-estimate, :mod:`dcji_pin.resources`, refuses far smaller ones)."""
+estimate, :mod:`dcji_pin.motion.resources`, refuses far smaller ones)."""
 
 
 def _check_size(k: int, field: str, value: int) -> None:

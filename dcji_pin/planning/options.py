@@ -123,7 +123,7 @@ class PlannerOptions:
             even (:func:`dcji_pin.planning.pipeline.coarse_steps`); 0: everything on ``steps``. After a
             typed failure on the coarse grid the one-grid way runs (an event says so).
         memory_limit: the most memory the plan may need [bytes], estimated from its sizes
-            before anything is allocated (:mod:`dcji_pin.resources`); a plan above it is
+            before anything is allocated (:mod:`dcji_pin.motion.resources`); a plan above it is
             refused with :class:`~dcji_pin.errors.MemoryLimit`. None (default): half of the
             machine's available memory.
         time_limit: the most wall-clock seconds the plan may run; checked before every

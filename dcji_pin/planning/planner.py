@@ -287,8 +287,8 @@ def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
 def check_bounds(problem: Problem, options: PlannerOptions, memory_option: str = "memory_limit",
                  tol_option: str = "tol_continuous") -> None:
     """Refuse a plan before anything is allocated: a goal, start or horizon outside the
-    rules of :mod:`dcji_pin.scales` (OutOfRange), or an estimated memory above
-    ``options.memory_limit`` (MemoryLimit, :mod:`dcji_pin.resources`); the options are named
+    rules of :mod:`dcji_pin.planning.scales` (OutOfRange), or an estimated memory above
+    ``options.memory_limit`` (MemoryLimit, :mod:`dcji_pin.motion.resources`); the options are named
     ``memory_option`` and ``tol_option`` in the messages."""
     check_scales(problem.goal, problem.c0, problem.basis.T, options.tol_continuous, tol_option)
     check_memory(estimate_plan(problem.system, problem.basis.k, options.steps,

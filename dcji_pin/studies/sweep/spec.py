@@ -311,7 +311,7 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
         try:
             problem = Problem.from_system(systems[model], goal=goals[0], T=T, harmonics=h)
             for options in bounds.values():
-                # every task's sizes and scales, before a cluster starts (dcji_pin.resources)
+                # every task's sizes and scales, before a cluster starts (dcji_pin.motion.resources)
                 check_bounds(problem, options, "options.memory_limit",
                              "options.tol_continuous")
                 check_scales(widest, problem.c0, problem.basis.T, options.tol_continuous,
