@@ -8,6 +8,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -31,10 +32,12 @@ CASE_SECONDS = 20.0
 """A case that runs longer hangs (each is bounded by a time limit or fails at once: a few
 tenths of a second on a quiet machine; the margin is for a loaded one)."""
 
-FUZZ = settings(deadline=None, database=None, suppress_health_check=[
-    HealthCheck.too_slow, HealthCheck.function_scoped_fixture, HealthCheck.data_too_large,
-    HealthCheck.filter_too_much])
-"""The settings every fuzz test starts from (``max_examples`` is set per test)."""
+FUZZ = settings(deadline=None, database=None,
+               derandomize=os.environ.get("DCJI_FUZZ") != "random",
+               suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
+                                      HealthCheck.data_too_large, HealthCheck.filter_too_much])
+"""The settings every fuzz test starts from (``max_examples`` is set per test): the same
+cases every run (CI), or new ones each run with ``DCJI_FUZZ=random`` in the environment."""
 
 # ------------------------------------------------------------------ values
 TEXT = st.text(st.characters(blacklist_categories=("Cs",)), max_size=12)

@@ -67,8 +67,9 @@ def test_plan_argument_lists(argv):
         code, stdout, _ = run_cli([*argv, "--time-limit", "1", "--max-iterations", "60",
                                    "--steps-max", "800", "--no-plots", "--quiet",
                                    "--out", str(out)], codes=(0, 1, 2))
-        assert out.exists() == (code == 0)
-        if code == 0:
+        helped = code == 0 and any(a in ("-h", "--help") for a in argv)  # usage, exit 0
+        assert out.exists() == (code == 0 and not helped)
+        if code == 0 and not helped:
             assert stdout.strip().split("\n")[-1] == str(out)
             assert {"results.json", "trajectory.csv"} <= {p.name for p in out.iterdir()}
         assert [p.name for p in folder.iterdir()] in ([], ["out"])  # no lock, no temporary
