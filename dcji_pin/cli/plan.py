@@ -33,14 +33,17 @@ from ..errors import (
 )
 from ..model_file import parse_number
 from ..motion.limit_violations import format_violations
+from ..motion.resources import parse_bytes
 from ..motion.rest import REST
 from ..obstacles import Circle, Polygon
 from ..planning.options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
-from ..planning.planner import IterationRecord, PlannerOptions, Problem, plan
+from ..planning.planner import IterationRecord, PlannerOptions, Problem, check_bounds, plan
 from ..planning.state_constraints import report as state_report
 from ..planning.torques import summary_line
 from ..results.folder import check_output_folder
+from ..results.lock import folder_lock
 from ..robot.system import load
+from . import one_line
 from .route import add_global_arguments, global_from_args, strategy_line
 
 __all__ = ["EXIT_PLANNING_FAILED", "format_summary", "register", "run"]
@@ -156,6 +159,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="rest-to-rest: plan with u(0) = 0 (start), u(T) = 0 (end) or both, "
                         "exactly (with the trig basis all three are the same); default: "
                         "problem.rest or none")
+    p.add_argument("--memory-limit", metavar="BYTES",
+                   help="refuse a plan whose memory, estimated from its sizes before "
+                        "anything is allocated, exceeds BYTES (e.g. 4GiB, 512MB, 2e9) "
+                        "(default: half of the available memory)")
+    p.add_argument("--time-limit", metavar="SECONDS",
+                   help="stop the plan with TimeLimit after SECONDS of wall-clock time, "
+                        "nothing written (default: none)")
+    p.add_argument("--flag-speed", metavar="V",
+                   help="flag a plan whose peak coordinate speed exceeds V (m/s and rad/s "
+                        f"together) (default: {PlannerOptions.flag_speed:g})")
+    p.add_argument("--flag-grid", metavar="X",
+                   help="flag a plan whose final RK4 grid has at least X * steps steps "
+                        f"(default: {PlannerOptions.flag_grid:g})")
     p.add_argument("--out", metavar="DIR",
                    help="result folder (default: results/<model name>)")
     p.add_argument("--no-plots", action="store_true", help="write no plots")
@@ -222,6 +238,14 @@ def _options(args: argparse.Namespace) -> PlannerOptions:
         n = _integer(getattr(args, name, None), name, low)
         if n is not None:
             changes[name] = n
+    if getattr(args, "memory_limit", None) is not None:
+        changes["memory_limit"] = parse_bytes(args.memory_limit, "memory_limit")
+    for name in ("time_limit", "flag_speed", "flag_grid"):
+        x = _number(getattr(args, name, None), name)
+        if x is not None:
+            if not x > 0:
+                raise ProblemError(name, x, "must be a number > 0")
+            changes[name] = x
     rest = _number(args.rest_perturbation, "rest_perturbation")
     if rest is not None:
         if not (math.isfinite(rest) and rest >= 0):
@@ -336,6 +360,8 @@ def format_summary(result, model_name: str) -> str:
             for k, v in result.metrics.items()))
     for event in result.events:
         lines.append(f"event        {event}")
+    for flag in result.flags:
+        lines.append(f"flag         {flag}")
     for line in format_violations(result.limit_violations):
         lines.append(f"limits       {line}")
     path = result.strategy.get("path")
@@ -399,12 +425,15 @@ def run(args: argparse.Namespace) -> int:
     def progress(rec: IterationRecord) -> None:
         print(_progress_line(rec), file=sys.stderr, flush=True)
 
-    try:
-        result = plan(problem, options, None if args.quiet else progress)
-    except (PlanningError, NonholonomicSystemError) as exc:
-        print(f"dcji-pin: planning failed: {exc}; no result written", file=sys.stderr)
-        return EXIT_PLANNING_FAILED
-    folder = save_plan(result, out, plots=not args.no_plots, svg=args.svg)
+    check_bounds(problem, options, "--memory-limit", "--tol-continuous")  # before any allocation
+    with folder_lock(out):  # a second writer of the folder is refused (FolderLocked)
+        try:
+            result = plan(problem, options, None if args.quiet else progress)
+        except (PlanningError, NonholonomicSystemError) as exc:
+            print(f"dcji-pin: planning failed: {one_line(exc)}; no result written",
+                  file=sys.stderr)
+            return EXIT_PLANNING_FAILED
+        folder = save_plan(result, out, plots=not args.no_plots, svg=args.svg)
     print(format_summary(result, name))
     print(folder)
     return 0

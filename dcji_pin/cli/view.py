@@ -25,12 +25,16 @@ from pathlib import Path
 
 from ..display import viewer
 from ..errors import ResultError
+from ..motion.resources import check_trajectory_file, parse_bytes
 from ..motion.trajectory import Trajectory
 from ..results.io import atomic_write_text
 from ..results.reader import ViewTarget, read_result, read_results_json, read_targets
 from ..robot.system import System, load
 
-__all__ = ["ViewTarget", "read_result", "read_targets", "register", "run"]
+__all__ = ["MAX_KEYFRAMES", "ViewTarget", "read_result", "read_targets", "register", "run"]
+
+MAX_KEYFRAMES = 100_000
+"""The most keyframes a scene may hold (an hour at 30 fps): each is a message to meshcat."""
 
 
 def _fps(text: str) -> float:
@@ -63,6 +67,9 @@ def register(subparsers) -> None:
                    help="animation keyframes per second (default: 30)")
     p.add_argument("--open", action="store_true",
                    help="open the live viewer in the default web browser")
+    p.add_argument("--memory-limit", metavar="BYTES",
+                   help="refuse a trajectory CSV whose reading is estimated to need more "
+                        "than BYTES (e.g. 4GiB) (default: half of the available memory)")
     p.set_defaults(func=run)
 
 
@@ -146,9 +153,20 @@ def run(args: argparse.Namespace) -> int:
         if t.model not in systems:
             systems[t.model] = load(t.model)
     labels = _labels(targets, len(folders) > 1)
+    limit = (parse_bytes(args.memory_limit, "memory_limit")
+             if args.memory_limit is not None else None)
+    for t in targets:  # a huge CSV is refused before it is read
+        check_trajectory_file(t.trajectory, limit, "--memory-limit")
     noted: set = set()
     motions = [_motion(t, systems[t.model], label, noted)
                for t, label in zip(targets, labels, strict=True)]
+    for t, motion in zip(targets, motions, strict=True):
+        duration = float(motion.trajectory.t[-1] - motion.trajectory.t[0])
+        if not duration * args.fps <= MAX_KEYFRAMES:
+            raise ResultError(t.trajectory, f"the motion lasts {duration:.4g} s: "
+                                            f"{duration * args.fps:.4g} keyframes at --fps "
+                                            f"{args.fps:g}, more than {MAX_KEYFRAMES}; lower "
+                                            f"--fps")
     if args.html:
         out = Path(args.html)
         _write_atomically(out, viewer.scene_html(motions, fps=args.fps,

@@ -23,9 +23,12 @@ what went wrong without parsing a message.
     │   ├── SingularInputError     [A; S] singular at q (q, sigma_min)
     │   └── SingularActuation      S = GᵀB has rank < m at q (q, sigma_min, actuators)
     ├── ProblemError               bad planning problem (field, value, reason)
+    │   ├── MemoryLimit            the estimated memory exceeds the limit (estimate, limit)
+    │   └── OutOfRange             a goal or horizon no plan can come of (field, rule)
     ├── SingularMatrixError        a Jacobian inverse cannot invert a matrix (matrix, sigma_min)
     ├── ResultError                a result folder/file is unusable (path, reason)
     ├── SweepError                 a bad sweep file, output folder or scheduler (path, key, reason)
+    ├── FolderLocked               another process writes the output folder (folder, pid)
     ├── ViewerError                meshcat missing or its server failed (missing, hint)
     ├── ExtraMissing               an optional part's package is not installed (extra, module)
     └── PlanningError              the planner failed (keeps the partial history)
@@ -38,7 +41,8 @@ what went wrong without parsing a message.
         │                          (constraint, worst, t)
         ├── RolloutBudget          the plan used up its rollouts, or an alternative its work
         │                          (rollouts, budget, error, work)
-        └── NoRoute                the global search found no route (planner, seconds, time)
+        ├── NoRoute                the global search found no route (planner, seconds, time)
+        └── TimeLimit              the plan ran past its time limit (seconds, limit, error)
 """
 
 from __future__ import annotations
@@ -50,10 +54,12 @@ from .inputs import (
     FrameNotFound,
     InputCountError,
     JointNotFound,
+    MemoryLimit,
     ModelError,
     ModelFileError,
     NonholonomicSystemError,
     OptionFrameNotFound,
+    OutOfRange,
     ProblemError,
     PythonObjectError,
     RobotDataMissing,
@@ -66,6 +72,7 @@ from .planning import (
     ConstraintViolation,
     Diverged,
     ExtraMissing,
+    FolderLocked,
     IntegrationError,
     IterationLimit,
     NoRoute,
@@ -76,6 +83,7 @@ from .planning import (
     SingularMatrixError,
     Stalled,
     SweepError,
+    TimeLimit,
     ViewerError,
 )
 
@@ -86,16 +94,19 @@ __all__ = [
     "DerivativeMismatch",
     "Diverged",
     "ExtraMissing",
+    "FolderLocked",
     "FrameNotFound",
     "InputCountError",
     "IntegrationError",
     "IterationLimit",
     "JointNotFound",
+    "MemoryLimit",
     "ModelError",
     "ModelFileError",
     "NoRoute",
     "NonholonomicSystemError",
     "OptionFrameNotFound",
+    "OutOfRange",
     "PlanningError",
     "ProblemError",
     "PythonObjectError",
@@ -108,6 +119,7 @@ __all__ = [
     "SingularMatrixError",
     "Stalled",
     "SweepError",
+    "TimeLimit",
     "URDFError",
     "UnsupportedJoint",
     "ViewerError",

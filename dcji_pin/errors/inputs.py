@@ -15,22 +15,35 @@ __all__ = [
     "FrameNotFound",
     "InputCountError",
     "JointNotFound",
+    "MemoryLimit",
     "ModelError",
     "ModelFileError",
     "NonholonomicSystemError",
     "OptionFrameNotFound",
+    "OutOfRange",
     "ProblemError",
     "RobotDataMissing",
     "SingularActuation",
     "SingularInputError",
     "URDFError",
     "UnsupportedJoint",
+    "format_bytes",
 ]
 
 
 def _fmt_q(q: np.ndarray) -> str:
     return np.array2string(np.asarray(q, dtype=float), precision=4, separator=", ",
                            max_line_width=10_000)
+
+
+def format_bytes(n: float) -> str:
+    """``n`` bytes as B, KiB, MiB, GiB, TiB, PiB or EiB (4 significant digits)."""
+    n = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if abs(n) < 1024.0:
+            return f"{n:.4g} {unit}"
+        n /= 1024.0
+    return f"{n:.4g} EiB"
 
 
 def _where(path: str | None, key: str | None) -> str:
@@ -324,3 +337,48 @@ class ProblemError(DcjiError):
         self.value = value
         self.reason = reason
         super().__init__(f"{field}: {reason} (got {value!r})")
+
+
+class MemoryLimit(ProblemError):
+    """The memory a plan (or a figure of a result) would need, estimated from its sizes before
+    anything is allocated (:mod:`dcji_pin.motion.resources`), exceeds the limit.
+
+    Attributes:
+        what: what was estimated ("the plan", "sweep task 3", "the result's figures").
+        estimate: the estimate [bytes].
+        limit: the limit [bytes].
+        option: the setting that holds the limit (``memory_limit``, ``--memory-limit``).
+        detail: the estimate's parts.
+        default: whether the limit is the default (half of the available memory).
+        hint: what to do, before the option's name in the message.
+    """
+
+    def __init__(self, what: str, estimate: float, limit: float, option: str, detail: str,
+                 default: bool = False,
+                 hint: str = "use fewer steps, harmonics or steps_max, or raise"):
+        self.what = what
+        self.estimate = float(estimate)
+        self.limit = float(limit)
+        self.option = option
+        self.detail = detail
+        self.default = bool(default)
+        bound = format_bytes(self.limit) + (" (half of the available memory)" if default
+                                            else "")
+        reason = (f"{what} needs an estimated {detail}, more than the limit of {bound}; "
+                  f"{hint} {option}")
+        super().__init__(option, format_bytes(self.estimate), reason)
+        self.args = (f"{option}: {reason}",)
+
+
+class OutOfRange(ProblemError):
+    """A goal or horizon outside what the model's numbers allow: no plan can come of it
+    (:mod:`dcji_pin.planning.scales`).
+
+    Attributes:
+        field, value: the input at fault.
+        rule: the documented rule it breaks.
+    """
+
+    def __init__(self, field: str, value: object, rule: str):
+        self.rule = rule
+        super().__init__(field, value, rule)

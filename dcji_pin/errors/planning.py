@@ -12,6 +12,7 @@ __all__ = [
     "ConstraintViolation",
     "Diverged",
     "ExtraMissing",
+    "FolderLocked",
     "IntegrationError",
     "IterationLimit",
     "NoRoute",
@@ -22,6 +23,7 @@ __all__ = [
     "SingularMatrixError",
     "Stalled",
     "SweepError",
+    "TimeLimit",
     "ViewerError",
 ]
 
@@ -240,18 +242,25 @@ class RolloutBudget(PlanningError):
         error: ‖e‖ of the last iterate (nan when none was made).
         work, work_budget: for an alternative's share: the work reached and its budget, in
             rollouts of the first grid's step count (nan for the plan's budget).
+        plan_work: for the plan's budget: its work when it stopped (rollouts weighted by
+            their grids' steps relative to ``steps``).
     """
 
     def __init__(self, rollouts: int, budget: int, error: float, result: object = None,
-                 work: float = float("nan"), work_budget: float = float("nan")):
+                 work: float = float("nan"), work_budget: float = float("nan"),
+                 plan_work: float = float("nan")):
         self.rollouts = rollouts
         self.budget = budget
         self.error = float(error)
         self.work = float(work)
         self.work_budget = float(work_budget)
+        self.plan_work = float(plan_work)
         if not self.plan_wide:
             what = (f"an alternative's work budget used up: {self.work:.0f} rollouts' worth "
                     f"(of {self.work_budget:g} allowed; {rollouts} rollouts in all)")
+        elif self.plan_work > rollouts:
+            what = (f"rollout budget used up: {self.plan_work:.0f} rollouts' worth of work "
+                    f"on refined grids ({rollouts} rollouts; max_rollouts = {budget})")
         else:
             what = f"rollout budget used up: {rollouts} rollouts (max_rollouts = {budget})"
         super().__init__(f"{what} with ‖e‖ = {self.error:.3e}", result)
@@ -297,3 +306,45 @@ class NoRoute(PlanningError):
         self.reason = reason
         super().__init__(f"no route: OMPL's {planner} found none in {self.seconds:.3g} s "
                          f"(time = {self.time:g} s): {reason}", result)
+
+
+class TimeLimit(PlanningError):
+    """The plan ran past ``PlannerOptions.time_limit`` (checked before every rollout and in
+    the long loops, :mod:`dcji_pin.motion.deadline`).
+
+    Attributes:
+        seconds: the time used when it stopped [s].
+        limit: the limit [s].
+        error: ‖e‖ of the last iterate (nan when none was made).
+        where: where it stopped ("before a rollout", "in the accurate integration").
+    """
+
+    def __init__(self, seconds: float, limit: float, error: float, where: str = "",
+                 result: object = None):
+        self.seconds = float(seconds)
+        self.limit = float(limit)
+        self.error = float(error)
+        self.where = where
+        at = f" {where}" if where else ""
+        super().__init__(f"time limit reached{at}: {self.seconds:.2f} s (time_limit = "
+                         f"{self.limit:g} s) with ‖e‖ = {self.error:.3e}", result)
+
+
+class FolderLocked(DcjiError):
+    """Another process is writing the output folder (:mod:`dcji_pin.results.lock`).
+
+    Attributes:
+        folder: the output folder.
+        lock: its lock file.
+        pid: the holder's process id (None when the lock file does not say).
+        holder: who holds it ("pid 123 on host (dcji-pin plan ...)").
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], lock: str | os.PathLike[str],
+                 pid: int | None, holder: str):
+        self.folder = str(folder)
+        self.lock = str(lock)
+        self.pid = pid
+        self.holder = holder
+        super().__init__(f"{self.folder}: another dcji-pin run is writing it ({holder}; lock "
+                         f"{self.lock}); wait for it to finish or choose another folder")

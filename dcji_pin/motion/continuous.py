@@ -26,7 +26,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from ..errors import IntegrationError
+from ..errors import IntegrationError, TimeLimit
+from .deadline import CHECK_EVERY
 from .kernel import velocity_function
 from .tape import StageTape
 from .trajectory import Trajectory
@@ -34,6 +35,7 @@ from .trajectory import Trajectory
 if TYPE_CHECKING:
     from ..robot.system import System
     from .basis import Basis
+    from .deadline import Deadline
 
 __all__ = ["ATOL", "RTOL", "ContinuousMotion", "continuous_error", "integrate"]
 
@@ -48,6 +50,10 @@ nears a singular configuration makes DOP853's steps shrink without end)."""
 
 class _Budget(Exception):
     """The integration ran out of evaluations."""
+
+
+class _Late(Exception):
+    """The integration's deadline passed."""
 
 
 @dataclass(frozen=True)
@@ -101,8 +107,8 @@ def _q_of(system: System):
 
 def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
               rtol: float = RTOL, atol: float = ATOL,
-              max_evaluations: int = MAX_EVALUATIONS, kernel: str | None = "auto"
-              ) -> ContinuousMotion:
+              max_evaluations: int = MAX_EVALUATIONS, kernel: str | None = "auto",
+              deadline: Deadline | None = None) -> ContinuousMotion:
     """Integrate ċ = G(q(c)) P(t) λ from c0 (nv,) over [0, T] with DOP853 (ċ = T(c) G u with
     spherical joints: :mod:`dcji_pin.robot.chart`).
 
@@ -117,12 +123,15 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         max_evaluations: the evaluation budget (:data:`MAX_EVALUATIONS`).
         kernel: where v = G(q) u is evaluated (:mod:`dcji_pin.motion.kernel`: "auto", "compiled",
             "python"); the integrator is scipy's either way.
+        deadline: a :class:`~dcji_pin.motion.deadline.Deadline` looked at every
+            :data:`~dcji_pin.motion.deadline.CHECK_EVERY` evaluations, or None.
 
     Raises:
         IntegrationError: the integrator failed (its step fell below the machine's
             resolution, it used up ``max_evaluations``, or the motion became non-finite).
         SingularInputError / ConstraintRankError: the motion reaches a singular
             configuration of the system.
+        TimeLimit: the deadline passed.
     """
     lam = np.asarray(lam, dtype=float)
     m, k = system.m, basis.k
@@ -140,6 +149,8 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         count[0] += 1
         if count[0] > max_evaluations:
             raise _Budget
+        if deadline is not None and count[0] % CHECK_EVERY == 0 and deadline.expired():
+            raise _Late
         if compiled is not None:
             return compiled(c, functions(t) @ Lam.T)
         tape.reset()
@@ -153,6 +164,9 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
                                 method="DOP853", rtol=rtol, atol=atol, dense_output=True)
             else:
                 sol = _recentred(rhs, chart, basis.T, np.asarray(c0, dtype=float), rtol, atol)
+    except _Late:
+        raise TimeLimit(deadline.elapsed, deadline.limit, float("nan"),
+                        "in the accurate integration") from None
     except _Budget:
         raise IntegrationError(float("nan"), float("nan"), 0,
                                f"the continuous integration used up its {max_evaluations} "

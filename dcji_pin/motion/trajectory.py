@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,7 +131,9 @@ class Trajectory:
         path = Path(path)
         with path.open() as fh:
             header = fh.readline().strip().split(",")
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        with warnings.catch_warnings():  # a CSV without rows: refused below, no warning
+            warnings.simplefilter("ignore", UserWarning)
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         n_tau = 0  # the torque columns, last
         while (table.shape[1] == len(header) and n_tau < len(header) - 1
                and _TAU_COLUMN.fullmatch(header[len(header) - 1 - n_tau])):

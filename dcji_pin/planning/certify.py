@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import IntegrationError, NonholonomicSystemError, PlanningError
+from ..errors import IntegrationError, NonholonomicSystemError, PlanningError, TimeLimit
 from ..motion.continuous import ContinuousMotion, continuous_error, integrate
 
 if TYPE_CHECKING:
@@ -133,7 +133,9 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
         steps = ctx.rollout.steps
         try:
             motion = integrate(p.system, p.basis, p.c0, lam, rtol=rtol, atol=atol,
-                               kernel=opt.kernel)
+                               kernel=opt.kernel, deadline=ctx.deadline)
+        except TimeLimit:
+            ctx.time_limit("in the certification's accurate integration")
         except IntegrationError as exc:
             raise IntegrationError(exc.error, opt.tol_continuous, steps,
                                    str(exc).split(" (")[0], ctx.partial()) from None
@@ -168,6 +170,8 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                 E = ctx.evaluate(lam, iterations)
                 lam, E, iterations = ctx.newton(lam, E, iterations, iterations + NEWTON_BUDGET)
                 continue
+            except TimeLimit:
+                raise
             except (PlanningError, NonholonomicSystemError) as exc:
                 ctx.events.append(f"Newton on {refined} steps failed ({exc}); replanned "
                                   f"from lam0")

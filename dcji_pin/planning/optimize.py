@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import DcjiError, ProblemError, RolloutBudget
+from ..errors import DcjiError, ProblemError, RolloutBudget, TimeLimit
 from ..motion.costs import CostValues, RunningCost, evaluate
 
 if TYPE_CHECKING:
@@ -217,7 +217,7 @@ class _Search:
         or is not finite."""
         try:
             p = self.point(lam, metric)
-        except RolloutBudget:
+        except (RolloutBudget, TimeLimit):
             raise
         except DcjiError:
             return None

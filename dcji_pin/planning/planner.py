@@ -46,6 +46,7 @@ from ..errors import (
 )
 from ..motion.limit_violations import limit_violations
 from ..motion.metrics import metrics as path_metrics
+from ..motion.resources import check_memory, estimate_plan
 from .certify import certify
 from .global_route.stage import plan_global
 from .options import SCHEMES, PlannerOptions, with_options
@@ -58,6 +59,7 @@ from .pipeline import (
 )
 from .problem import Problem
 from .result import FORMAT, FORMAT_VERSION, PlanResult
+from .scales import check_scales
 from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
 from .state_constraints import check_feasible
 from .torques import torques_along
@@ -66,8 +68,8 @@ if TYPE_CHECKING:
     from ..motion.trajectory import Trajectory
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
-           "PlannerOptions", "PlanningError", "Problem", "alternatives", "corner",
-           "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
+           "PlannerOptions", "PlanningError", "Problem", "alternatives", "check_bounds",
+           "corner", "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
 
 
 def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[str, float]:
@@ -284,6 +286,18 @@ def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
             return None
 
 
+def check_bounds(problem: Problem, options: PlannerOptions, memory_option: str = "memory_limit",
+                 tol_option: str = "tol_continuous") -> None:
+    """Refuse a plan before anything is allocated: a goal, start or horizon outside the
+    rules of :mod:`dcji_pin.planning.scales` (OutOfRange), or an estimated memory above
+    ``options.memory_limit`` (MemoryLimit, :mod:`dcji_pin.motion.resources`); the options are named
+    ``memory_option`` and ``tol_option`` in the messages."""
+    check_scales(problem.goal, problem.c0, problem.basis.T, options.tol_continuous, tol_option)
+    check_memory(estimate_plan(problem.system, problem.basis.k, options.steps,
+                               options.steps_max, options.optimize is not None),
+                 options.memory_limit, memory_option)
+
+
 def plan(problem: Problem, options: PlannerOptions | None = None,
          progress: ProgressFn | None = None, route=None) -> PlanResult:
     """Plan a motion: find λ with k(q(T)) = y_d on the continuous system, by continuation.
@@ -304,8 +318,11 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         SingularInputError, ConstraintRankError: the system is singular along the motion.
         ConstraintViolation: an obstacle, joint limit or input bound of the problem cannot be
             met, up front or on the accurate motion (:mod:`dcji_pin.planning.pipeline`).
+        TimeLimit: the plan ran past ``options.time_limit``.
+        OutOfRange, MemoryLimit: refused up front (:func:`check_bounds`).
     """
     options = (options or PlannerOptions()).validate()
+    check_bounds(problem, options)
     if route is None and getattr(problem, "global_route", None) is not None:
         return plan_global(problem, options, progress, plan)  # it plans here with a route
     if problem.has_state_constraints:

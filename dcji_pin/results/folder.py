@@ -48,10 +48,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ResultError
+from ..motion.resources import check_trajectory_file
 from ..motion.trajectory import Trajectory
 from ..planning.problem import model_reference
 from ..planning.result import FORMAT, PlanResult
 from .io import atomic_directory, atomic_write_text
+from .lock import folder_lock
 from .reader import RESULTS_FILE, TRAJECTORY_FILE, read_results_json
 
 __all__ = [
@@ -130,6 +132,7 @@ def save_result(result: PlanResult, out_dir: str | os.PathLike, model: str | Non
     Raises:
         ResultError: ``out_dir`` is not safe to replace (:func:`check_output_folder`), the
             problem names no model file, or the folder cannot be written.
+        FolderLocked: another process is writing the folder (:mod:`dcji_pin.results.lock`).
     """
     target = check_output_folder(out_dir)
     if model is None:
@@ -138,7 +141,7 @@ def save_result(result: PlanResult, out_dir: str | os.PathLike, model: str | Non
         model = model_reference(result.problem.model)
     summary = result.to_dict(model)
     try:
-        with atomic_directory(target) as tmp:
+        with folder_lock(target), atomic_directory(target) as tmp:
             result.trajectory.to_csv(tmp / TRAJECTORY_FILE)
             summary["plots"] = figures(tmp) if figures is not None else []
             text = json.dumps(_jsonable(summary), indent=2, allow_nan=False)
@@ -176,6 +179,7 @@ def load_result(folder: str | os.PathLike, system=None) -> PlanResult:
     if not csv.is_file():
         raise ResultError(csv, f"no such trajectory file (named by {path})")
     inputs = data.get("inputs")
+    check_trajectory_file(csv)  # a huge CSV is refused before it is read
     try:
         traj = Trajectory.from_csv(csv, input_names=tuple(inputs) if isinstance(inputs, list)
                                    else None)
