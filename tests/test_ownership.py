@@ -42,9 +42,11 @@ def _own_attributes(tree: ast.Module) -> set[str]:
     return out
 
 
-FOREIGN = {("dcji_pin/cli/__init__.py", "sub.required")}
-"""Writes to objects of the standard library that share an attribute name with a class of
-the package (argparse's subparsers action)."""
+FOREIGN = {("dcji_pin/cli/__init__.py", "sub.required"),
+           ("dcji_pin/robot/python_objects.py", "out.spec")}
+"""Writes to objects that are not the package's but share an attribute name with a class of
+it: argparse's subparsers action, and the output object a model file's Python code returned
+(its ``spec`` records the model file's ``[output]`` table)."""
 
 
 def _targets(node: ast.expr) -> list[ast.expr]:
