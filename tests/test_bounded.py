@@ -47,13 +47,15 @@ def _one_line_error(capfd, argv, code=EXIT_USER_ERROR):
 @pytest.mark.parametrize("steps, harmonics", [(100, 2), (800, 2), (400, 12), (150, 40)])
 def test_the_estimate_bounds_the_measured_peak_of_a_real_rollout(model, steps, harmonics):
     """tracemalloc's peak of building a rollout and evaluating K, J, R and Ξ lies between
-    half the estimate and the estimate: an upper bound within a factor 2."""
+    half the estimate and the estimate: an upper bound within a factor 2. Measured on the
+    Python path, whose arrays tracemalloc sees (the compiled kernel's work arrays are C++'s,
+    and fewer)."""
     system = dcji_pin.load(model)
     problem = Problem.from_system(system, harmonics=harmonics, lam0="zero")
     lam = 0.01 * np.random.default_rng(1).standard_normal(problem.basis.s)
     tracemalloc.start()
     try:
-        rollout = Rollout(system, problem.basis, problem.c0, steps)
+        rollout = Rollout(system, problem.basis, problem.c0, steps, kernel="python")
         E = rollout.evaluate(lam, jacobian=True, metric=True, sensitivities=True)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -153,12 +155,13 @@ def test_a_discrete_tol_no_double_meets_still_runs_to_the_iteration_limit():
 
 # ------------------------------------------------------------------ time and work
 def test_a_time_limit_stops_a_plan_that_takes_longer():
-    """JOINT_GOAL takes far more than 2 s; with time_limit = 2 the plan ends with TimeLimit
-    (with the history) about 2 s after its start: the plan did not finish."""
+    """JOINT_GOAL takes far more than 2 s on the Python rollout (27 s, 857 rollouts); with
+    time_limit = 2 the plan ends with TimeLimit (with the history) about 2 s after its start:
+    the plan did not finish."""
     problem = Problem.from_system(dcji_pin.load("trident_snake_joint"), goal=JOINT_GOAL)
     t0 = time.perf_counter()
     with pytest.raises(TimeLimit) as info:
-        plan(problem, PlannerOptions(time_limit=2.0))
+        plan(problem, PlannerOptions(time_limit=2.0, kernel="python"))
     seconds = time.perf_counter() - t0
     err = info.value
     assert err.limit == 2.0 and err.seconds <= 2.5 and seconds < 4.0  # ≤ 2.5 s when quiet
@@ -166,7 +169,8 @@ def test_a_time_limit_stops_a_plan_that_takes_longer():
     assert "time_limit = 2 s" in str(err)
 
 
-def test_time_limit_on_the_command_line_writes_nothing(capfd, tmp_path):
+def test_time_limit_on_the_command_line_writes_nothing(capfd, tmp_path, monkeypatch):
+    monkeypatch.setenv("DCJI_PIN_KERNEL", "python")   # the plan takes 27 s on this path
     out = tmp_path / "out"
     line, seconds = _one_line_error(
         capfd, ["plan", "trident_snake_joint", "--goal", *map(str, JOINT_GOAL),

@@ -81,7 +81,25 @@ def assert_same(Ea, Eb) -> None:
                 assert rel(a, b) <= RTOL, (name, rel(a, b))
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+SPHERICAL = {"rolling_ball"}
+"""The shipped models with a spherical joint: the kernel lacks it, they run in Python."""
+
+
+@pytest.mark.parametrize("name", sorted(SPHERICAL))
+def test_spherical_models_fall_back_with_the_joint_named(name, caplog):
+    system = load(name)
+    problem = Problem.from_system(system)
+    kernel._said.clear()
+    with caplog.at_level(logging.WARNING, logger="dcji_pin.kernel"):
+        ro = Rollout(system, problem.basis, problem.c0, 20)
+    assert not ro.compiled
+    lines = [r.getMessage() for r in caplog.records if r.name == "dcji_pin.kernel"]
+    assert len(lines) == 1 and "Spherical" in lines[0] and "Python" in lines[0], lines
+    with pytest.raises(ProblemError, match="Spherical"):
+        Rollout(system, problem.basis, problem.c0, 20, kernel="compiled")
+
+
+@pytest.mark.parametrize("name", [n for n in SHIPPED if n not in SPHERICAL])
 def test_kernel_matches_the_python_path_on_every_shipped_model(name):
     system = load(name)
     problem = Problem.from_system(system)
