@@ -32,8 +32,12 @@ accepted step:
 
 All stop when the model's predicted decrease ½ δᵀ H δ of a full step is below
 ``ftol`` · φ (``"sqp"``: and ‖e‖ ≤ ``stop_error``), a first-order point on K = y_d; or
-after ``max_iterations`` steps; or when no step length lowers φ (the merit). The comparison
-that chose the default is ``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
+after ``max_iterations`` steps; or when no step length lowers φ (the merit); or, with
+``stall`` > 0, when the last ``stall_window`` accepted steps lowered φ by less than
+``stall`` · φ each on average ("stalled": a cost whose minimum lies at the end of a long
+flat valley, as the torques' does, where first-order convergence costs more than the
+budget). The comparison that chose the default is ``benchmarks/bench_energy.py`` (docs,
+"Minimum-energy plans").
 """
 
 from __future__ import annotations
@@ -87,6 +91,9 @@ class OptimizeOptions:
             search (H₀ = 2R knows nothing of the penalties' curvature, and little of how R
             moves with λ: the first steps would be far too long).
         max_newton: most Newton corrections after one step (and at the end).
+        stall: stop when φ fell by less than ``stall_window`` · stall · φ over the last
+            ``stall_window`` accepted steps (0: never).
+        stall_window: the steps that ``stall`` looks back over.
     """
 
     method: str = "sqp"
@@ -99,19 +106,21 @@ class OptimizeOptions:
     max_step: float = 0.5
     inner_tol: float = 0.0
     max_newton: int = 8
+    stall: float = 0.0
+    stall_window: int = 10
 
     def validate(self) -> OptimizeOptions:
         """Check every field; raises ProblemError naming the field."""
         if self.method not in METHODS:
             raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
-        for name in ("mu", "ftol", "flow_step", "max_step", "inner_tol"):
+        for name in ("mu", "ftol", "flow_step", "max_step", "inner_tol", "stall"):
             x = getattr(self, name)
             if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
                 raise ProblemError(name, x, "must be a finite number >= 0")
         if not (isinstance(self.stop_error, (int, float)) and math.isfinite(self.stop_error)
                 and self.stop_error > 0):
             raise ProblemError("stop_error", self.stop_error, "must be a finite number > 0")
-        for name in ("max_iterations", "max_halvings", "max_newton"):
+        for name in ("max_iterations", "max_halvings", "max_newton", "stall_window"):
             x = getattr(self, name)
             if isinstance(x, bool) or not (isinstance(x, int) and x >= 1):
                 raise ProblemError(name, x, "must be an integer >= 1")
@@ -252,6 +261,14 @@ class _Search:
         self.ctx.record(self.iteration + k, p.err, p.lam, alpha, speed_max=p.E.speed_max)
 
 
+def _stalled(opts: OptimizeOptions, phis: list[float]) -> bool:
+    """Whether the φ of the accepted points (the start first) fell by less than
+    ``stall_window`` · ``stall`` · φ over the last ``stall_window`` steps."""
+    n = opts.stall_window
+    return (opts.stall > 0 and len(phis) > n
+            and phis[-1 - n] - phis[-1] <= n * opts.stall * abs(phis[-1]))
+
+
 def _max_alpha(opts: OptimizeOptions, p: _Point, delta: np.ndarray, step: float) -> float:
     """The first step length: ``step``, shortened to ‖αδ‖ ≤ max_step · max(‖λ‖, 1)."""
     return min(step, opts.max_step * max(float(np.linalg.norm(p.lam)), 1.0)
@@ -271,6 +288,7 @@ def _merit_sqp(search: _Search, p: _Point, curvature: Curvature):
     rho = 0.0
     exact = p if p.err <= tol else None
     iterations, stopped = 0, "max_iterations"
+    phis = [p.phi]
     while iterations < opts.max_iterations:
         kkt = _kkt(H, p.E.J)
         sol = np.linalg.solve(kkt, np.r_[-p.grad, -p.e])
@@ -308,6 +326,10 @@ def _merit_sqp(search: _Search, p: _Point, curvature: Curvature):
             exact = p
         iterations += 1
         search.record(iterations, p, alpha)
+        phis.append(p.phi)
+        if _stalled(opts, phis) and p.err <= max(opts.stop_error, tol):
+            stopped = "stalled"
+            break
     for _ in range(opts.max_newton):  # onto tol: Newton steps with the right inverse of the KKT
         if p.err <= tol:
             break
@@ -331,6 +353,7 @@ def _feasible(search: _Search, p: _Point, method: str, curvature: Curvature):
     step = opts.flow_step if method == "flow" else 1.0
     H = curvature.start(p.E.R) if method == "sqp-feasible" else None
     iterations, stopped = 0, "max_iterations"
+    phis = [p.phi]
     while iterations < opts.max_iterations:
         delta, nu, predicted = _direction(method, p, H)
         if predicted <= opts.ftol * max(abs(p.phi), 1e-300):
@@ -359,6 +382,10 @@ def _feasible(search: _Search, p: _Point, method: str, curvature: Curvature):
             exact = p
         iterations += 1
         search.record(iterations, p, alpha)
+        phis.append(p.phi)
+        if _stalled(opts, phis):
+            stopped = "stalled"
+            break
     if H is not None:
         curvature.H = H
     return p, exact, iterations, stopped

@@ -43,7 +43,7 @@ from ..errors import Diverged, ProblemError
 from ..motion.costs import Energy, RunningCost, SavedCost
 from ..motion.torque_cost import TorqueCost
 from .certify import Certificate, certify
-from .optimize import Curvature, minimize
+from .optimize import Curvature, OptimizeOptions, minimize
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
 
@@ -51,12 +51,18 @@ if TYPE_CHECKING:
     from ..motion.rollout import Endogenous
     from .schemes import Continuation
 
-__all__ = ["OBJECTIVE_COSTS", "check_constraints", "coarse_steps", "objective",
+__all__ = ["OBJECTIVE_COSTS", "OBJECTIVE_OPTIONS", "check_constraints", "coarse_steps", "objective",
            "optimize_from_start", "optimize_on_grids", "run_stages"]
 
 OBJECTIVE_COSTS: dict[str, Callable[[], RunningCost]] = {"energy": Energy,
                                                          "torque": TorqueCost}
 """The running cost of each ``PlannerOptions.optimize`` name."""
+
+OBJECTIVE_OPTIONS: dict[str, OptimizeOptions] = {"torque": OptimizeOptions(stall=1e-3)}
+"""The optimiser's options of a ``PlannerOptions.optimize`` name, where not the defaults:
+the torques' minimum lies at the end of a long flat valley (on the paper's problem ∫ τᵀ τ dt
+still falls after 200 SQP steps), so their SQP stops when 10 steps lowered it by less
+than 1 % (:class:`~dcji_pin.planning.optimize.OptimizeOptions` ``stall``)."""
 
 
 def objective(optimize: str | RunningCost) -> RunningCost:
@@ -137,7 +143,9 @@ def _minimize(ctx: Continuation, lam: np.ndarray, E: Endogenous, cost: RunningCo
               keep: list, curvature: Curvature | None, what: str = "the optimisation"):
     """:func:`~dcji_pin.planning.optimize.minimize`; Diverged when it does not reach K = y_d."""
     try:
-        return minimize(ctx, lam, E, cost, keep=keep, curvature=curvature)
+        options = OBJECTIVE_OPTIONS.get(ctx.options.optimize) \
+            if isinstance(ctx.options.optimize, str) else None
+        return minimize(ctx, lam, E, cost, keep=keep, options=options, curvature=curvature)
     except ProblemError as exc:
         if exc.field != "lam":  # pragma: no cover - bad options are raised before
             raise
