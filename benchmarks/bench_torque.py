@@ -1,23 +1,19 @@
-"""Minimum torque against minimum energy on the paper's problem (the optimiser of ``--optimize``).
+"""Minimum torque against minimum energy on the paper's problem, ``--optimize`` through plan().
 
 The problem: the trident snake with joint inputs (eq. 44), the paper's goal and basis
 (``models/trident_snake_joint.toml``), and the same at rest at both ends (``rest = "both"``).
-From the DCJI plan, :func:`dcji_pin.planning.optimize.minimize` (the SQP of ``--optimize``) lowers
-the energy (:class:`~dcji_pin.motion.costs.Energy`) or ∫ τᵀ τ dt
-(:class:`~dcji_pin.motion.torque_cost.TorqueCost`), both with the same ``--iterations`` budget,
-timed side by side in turn (the least of ``--repeats`` rounds). Each result is graded the
+Each row is one :func:`dcji_pin.planning.planner.plan` as ``dcji-pin plan`` runs it: the plain
+DCJI plan, then ``optimize = "energy"`` (:class:`~dcji_pin.motion.costs.Energy`) and
+``optimize = "torque"`` (:class:`~dcji_pin.motion.torque_cost.TorqueCost`, ∫ τᵀ τ dt), timed
+side by side in turn (the least of ``--repeats`` rounds), with the planner's own rollouts,
+its SQP iterations on both grids and why the last one stopped. Each result is graded the
 same way on its accurate motion (:func:`dcji_pin.motion.continuous.integrate`, 2001 samples,
 trapezoids): the continuous end-point error, E = ∫ uᵀ F u dt, ∫ τᵀ τ dt and the peak |τ|.
 
-    python -m benchmarks.bench_torque [--iterations 40] [--repeats 1] [--json out.json]
-        [--page docs/dynamics.md]
+    python -m benchmarks.bench_torque [--repeats 1] [--json out.json] [--page docs/dynamics.md]
 
 ``--page`` rewrites the block between ``<!-- bench_torque:begin -->`` and
 ``<!-- bench_torque:end -->`` of that page.
-
-(``dcji-pin plan --optimize torque`` runs the same SQP to its own stop, 200 iterations on
-two grids; on this problem ∫ τᵀ τ dt keeps falling that long and the plan runs out of its
-1500 rollouts: the table shows the cost after a fixed budget instead.)
 """
 
 from __future__ import annotations
@@ -38,12 +34,8 @@ import numpy as np
 
 import dcji_pin
 from dcji_pin.motion.continuous import continuous_error, integrate
-from dcji_pin.motion.costs import Energy
 from dcji_pin.motion.dynamics import ReducedDynamics
-from dcji_pin.motion.torque_cost import TorqueCost
-from dcji_pin.planning.optimize import OptimizeOptions, minimize
-from dcji_pin.planning.planner import Problem, plan
-from dcji_pin.planning.schemes import Continuation
+from dcji_pin.planning.planner import PlannerOptions, Problem, plan
 
 
 def grade(system, problem, lam) -> dict:
@@ -60,40 +52,35 @@ def grade(system, problem, lam) -> dict:
             "peak_tau": float(np.abs(dyn.tau).max())}
 
 
-def run(iterations: int = 40, repeats: int = 1) -> list[dict]:
+def run(repeats: int = 1) -> list[dict]:
     system = dcji_pin.load("trident_snake_joint")
     rows = []
     for rest in ("none", "both"):
         problem = Problem.from_system(system, rest=rest)
-        base = plan(problem)
-        rows.append({"rest": rest, "objective": "the DCJI plan", "rollouts": base.rollouts,
-                     "seconds": base.seconds, **grade(system, problem, base.lam)})
         best: dict = {}
         for _ in range(repeats):
-            for name, cost in (("energy", Energy()), ("torque", TorqueCost())):
-                ctx = Continuation(problem, base.options, None)
-                ctx.use_grid(base.steps)
-                E = ctx.rollout.evaluate(base.lam, jacobian=True, metric=True)
-                before = ctx.rollouts
+            for name in (None, "energy", "torque"):
                 t0 = time.perf_counter()
-                lam, _, record = minimize(ctx, base.lam, E, cost,
-                                          options=OptimizeOptions(max_iterations=iterations))
+                result = plan(problem, PlannerOptions(optimize=name))
                 seconds = time.perf_counter() - t0
                 if name not in best or seconds < best[name]["seconds"]:
-                    best[name] = {"rest": rest, "objective": name, "seconds": seconds,
-                                  "rollouts": ctx.rollouts - before,
-                                  "iterations": record["iterations"],
-                                  **grade(system, problem, lam)}
-        rows.extend(best[k] for k in ("energy", "torque"))
+                    record = result.stages.get("objective", {})
+                    best[name] = {"rest": rest, "objective": name or "none (the DCJI plan)",
+                                  "seconds": seconds, "rollouts": result.rollouts,
+                                  "iterations": record.get("iterations", 0),
+                                  "stopped": record.get("stopped", "-"),
+                                  **grade(system, problem, result.lam)}
+        rows.extend(best[k] for k in (None, "energy", "torque"))
     return rows
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| rest | objective | rollouts | seconds | continuous error | ∫uᵀFu dt | ∫τᵀτ dt "
-             "[N²m²s] | peak abs(τ) [N·m] |",
-             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = ["| rest | optimize | rollouts | seconds | SQP iterations | stopped "
+             "| continuous error | ∫uᵀFu dt | ∫τᵀτ dt [N²m²s] | peak abs(τ) [N·m] |",
+             "| --- | --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: |"]
     for r in rows:
         lines.append(f"| {r['rest']} | {r['objective']} | {r['rollouts']} | {r['seconds']:.1f} "
+                     f"| {r['iterations']} | {r['stopped']} "
                      f"| {r['continuous_error']:.1e} | {r['energy']:.4g} | {r['torque']:.4g} "
                      f"| {r['peak_tau']:.3g} |")
     return "\n".join(lines)
@@ -101,12 +88,11 @@ def table(rows: list[dict]) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=40)
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--json", metavar="FILE")
     parser.add_argument("--page", metavar="MD")
     args = parser.parse_args(argv)
-    rows = run(args.iterations, args.repeats)
+    rows = run(args.repeats)
     text = table(rows)
     print(text)
     if args.page:
@@ -114,8 +100,7 @@ def main(argv=None) -> int:
         old = page.read_text(encoding="utf-8")
         begin, end = "<!-- bench_torque:begin -->", "<!-- bench_torque:end -->"
         i, j = old.index(begin) + len(begin), old.index(end)
-        command = (f"python -m benchmarks.bench_torque --iterations {args.iterations} "
-                   f"--repeats {args.repeats} --page {args.page}")
+        command = f"python -m benchmarks.bench_torque --repeats {args.repeats} --page {args.page}"
         page.write_text(old[:i] + f"\n\nOutput of `{command}`:\n\n{text}\n\n" + old[j:],
                         encoding="utf-8")
     if args.json:
