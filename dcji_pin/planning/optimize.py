@@ -32,12 +32,9 @@ accepted step:
 
 All stop when the model's predicted decrease ½ δᵀ H δ of a full step is below
 ``ftol`` · φ (``"sqp"``: and ‖e‖ ≤ ``stop_error``), a first-order point on K = y_d; or
-after ``max_iterations`` steps; or when no step length lowers φ (the merit); or, with
-``stall`` > 0, when the last ``stall_window`` accepted steps lowered φ by less than
-``stall`` · φ each on average ("stalled": a cost whose minimum lies at the end of a long
-flat valley, as the torques' does, where first-order convergence costs more than the
-budget). The comparison that chose the default is ``benchmarks/bench_energy.py`` (docs,
-"Minimum-energy plans").
+after ``max_iterations`` steps; or when no step length lowers φ (the merit); or, "stalled",
+when φ falls too slowly (``OptimizeOptions.stall``). The comparison that chose the default
+is ``benchmarks/bench_energy.py`` (docs, "Minimum-energy plans").
 """
 
 from __future__ import annotations
@@ -91,9 +88,8 @@ class OptimizeOptions:
             search (H₀ = 2R knows nothing of the penalties' curvature, and little of how R
             moves with λ: the first steps would be far too long).
         max_newton: most Newton corrections after one step (and at the end).
-        stall: stop when φ fell by less than ``stall_window`` · stall · φ over the last
-            ``stall_window`` accepted steps (0: never).
-        stall_window: the steps that ``stall`` looks back over.
+        stall: stop when the last ``stall_window`` steps lowered φ by less than
+            ``stall_window`` · stall · φ (0: never); stall_window: those steps.
     """
 
     method: str = "sqp"
@@ -261,9 +257,9 @@ class _Search:
         self.ctx.record(self.iteration + k, p.err, p.lam, alpha, speed_max=p.E.speed_max)
 
 
-def _stalled(opts: OptimizeOptions, phis: list[float]) -> bool:
-    """Whether the φ of the accepted points (the start first) fell by less than
-    ``stall_window`` · ``stall`` · φ over the last ``stall_window`` steps."""
+def _stalled(opts: OptimizeOptions, phis: list[float], phi: float) -> bool:
+    """Append a new accepted point's φ to ``phis``; whether they stalled (``stall``)."""
+    phis.append(phi)
     n = opts.stall_window
     return (opts.stall > 0 and len(phis) > n
             and phis[-1 - n] - phis[-1] <= n * opts.stall * abs(phis[-1]))
@@ -287,8 +283,7 @@ def _merit_sqp(search: _Search, p: _Point, curvature: Curvature):
     H = curvature.start(p.E.R)
     rho = 0.0
     exact = p if p.err <= tol else None
-    iterations, stopped = 0, "max_iterations"
-    phis = [p.phi]
+    iterations, stopped, phis = 0, "max_iterations", [p.phi]
     while iterations < opts.max_iterations:
         kkt = _kkt(H, p.E.J)
         sol = np.linalg.solve(kkt, np.r_[-p.grad, -p.e])
@@ -326,8 +321,7 @@ def _merit_sqp(search: _Search, p: _Point, curvature: Curvature):
             exact = p
         iterations += 1
         search.record(iterations, p, alpha)
-        phis.append(p.phi)
-        if _stalled(opts, phis) and p.err <= max(opts.stop_error, tol):
+        if _stalled(opts, phis, p.phi) and p.err <= max(opts.stop_error, tol):
             stopped = "stalled"
             break
     for _ in range(opts.max_newton):  # onto tol: Newton steps with the right inverse of the KKT
@@ -352,8 +346,7 @@ def _feasible(search: _Search, p: _Point, method: str, curvature: Curvature):
     inner = max(tol, opts.inner_tol)
     step = opts.flow_step if method == "flow" else 1.0
     H = curvature.start(p.E.R) if method == "sqp-feasible" else None
-    iterations, stopped = 0, "max_iterations"
-    phis = [p.phi]
+    iterations, stopped, phis = 0, "max_iterations", [p.phi]
     while iterations < opts.max_iterations:
         delta, nu, predicted = _direction(method, p, H)
         if predicted <= opts.ftol * max(abs(p.phi), 1e-300):
@@ -382,8 +375,7 @@ def _feasible(search: _Search, p: _Point, method: str, curvature: Curvature):
             exact = p
         iterations += 1
         search.record(iterations, p, alpha)
-        phis.append(p.phi)
-        if _stalled(opts, phis):
+        if _stalled(opts, phis, p.phi):
             stopped = "stalled"
             break
     if H is not None:

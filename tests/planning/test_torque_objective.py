@@ -46,8 +46,11 @@ def test_optimize_torque_lowers_the_torques_and_keeps_the_end_point(plans):
 
 
 def test_the_stall_rule():
+    def stalled(opts, phis):
+        return _stalled(opts, list(phis[:-1]), phis[-1])
+
     opts = OptimizeOptions(stall=1e-3, stall_window=2)
-    assert not _stalled(opts, [1.0, 0.5])  # fewer steps than the window
-    assert not _stalled(opts, [1.0, 0.9, 0.8])  # 20 % in two steps
-    assert _stalled(opts, [1.0, 0.9995, 0.999])  # 0.1 % in two steps
-    assert not _stalled(OptimizeOptions(), [1.0, 1.0, 1.0, 1.0] * 4)  # off by default
+    assert not stalled(opts, [1.0, 0.5])  # fewer steps than the window
+    assert not stalled(opts, [1.0, 0.9, 0.8])  # 20 % in two steps
+    assert stalled(opts, [1.0, 0.9995, 0.999])  # 0.1 % in two steps
+    assert not stalled(OptimizeOptions(), [1.0, 1.0, 1.0, 1.0] * 4)  # off by default
