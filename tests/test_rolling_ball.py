@@ -180,3 +180,19 @@ def test_every_seed_plans_both_goals_from_the_model_files_lam0(ball):
         for seed in range(5):
             r = dcji_pin.plan(p, dcji_pin.PlannerOptions(inverse="dc", seed=seed))
             assert r.success and r.strategy.get("path") == "straight"
+
+
+def test_the_centre_forces_are_seven_fifths_m_times_the_acceleration(tmp_path):
+    """A solid sphere (I = 2/5 m ρ²) rolling without slipping, pushed at its centre, obeys
+    f = (7/5) m a (m = 1 kg): the plan's tau_force_x, tau_force_y columns against the
+    controls' own rate by central differences of u(t) = P(t)λ."""
+    out = tmp_path / "plan"
+    assert main(["plan", "rolling_ball", "--out", str(out), "--quiet", "--no-plots"]) == 0
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    result = load_result(out)
+    basis, lam, h = result.problem.basis, result.lam, 1e-5
+    # (the trig basis is smooth through 0 and T: the central difference holds at the ends)
+    a = np.array([(basis.u(lam, ti + h) - basis.u(lam, ti - h)) / (2 * h) for ti in data["t"]])
+    f = np.column_stack([data["tau_force_x"], data["tau_force_y"]])
+    assert np.abs(f - 1.4 * 1.0 * a).max() <= 1e-6 * (1 + np.abs(f).max())
+    assert np.abs(f).max() > 0.1   # the plan accelerates the ball: the check is not 0 = 0

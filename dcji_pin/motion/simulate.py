@@ -15,8 +15,9 @@ at q̈ = 0 (``forwardKinematics(q, v, 0)``): for a LOCAL row the frame's spatial
 in LOCAL (the derivative of its LOCAL twist), for a LOCAL_WORLD_ALIGNED row its classical
 acceleration in LOCAL_WORLD_ALIGNED.
 
-The state is the named coordinates and their rates (c, ċ) (every joint abelian,
-:mod:`dcji_pin.robot.model`); the report compares c_sim(t) with the plan's accurate motion c(t).
+The state is the named coordinates and the velocity (c, v), ċ = v for abelian joints and
+ċ = T(c) v with a spherical joint's rotation vector (:mod:`dcji_pin.robot.chart`); the report
+compares c_sim(t) with the plan's accurate motion c(t).
 """
 
 from __future__ import annotations
@@ -129,6 +130,7 @@ def simulate(problem, lam: np.ndarray, motion=None, baumgarte: float = BAUMGARTE
     if motion is None:
         motion = integrate(system, basis, problem.c0, lam)
     constraints = system.constraints
+    chart = robot.chart   # spherical joints: ċ = T(c) v (dcji_pin.robot.chart), else ċ = v
 
     def q_of(c):
         return robot.q_from_coordinates(c)
@@ -151,7 +153,7 @@ def simulate(problem, lam: np.ndarray, motion=None, baumgarte: float = BAUMGARTE
         gamma = gamma + baumgarte * (A @ v)
         force = act.B(q) @ tau_of(float(t))
         a = pin.forwardDynamics(model, data, q, v, force, A, gamma)
-        return np.concatenate([v, a])
+        return np.concatenate([v if chart is None else chart.rate(c, v), a])
 
     t = np.linspace(0.0, basis.T, samples)
     edges = np.linspace(0.0, basis.T, int(segments) + 1)

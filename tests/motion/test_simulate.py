@@ -14,7 +14,7 @@ from dcji_pin.motion.simulate import constraint_drift, simulate_result
 from dcji_pin.planning.planner import Problem, plan
 
 SHIPPED = ("trident_snake_joint", "trident_snake_body", "diff_drive", "diff_drive_unicycle",
-           "car", "tiago")
+           "car", "tiago", "rolling_ball")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
