@@ -36,8 +36,12 @@ from ..motion.limit_violations import format_violations
 from ..motion.resources import parse_bytes
 from ..motion.rest import REST
 from ..obstacles import Circle, Polygon
-from ..planning.options import OBJECTIVES, OPTIMIZE_STARTS, REFINE, SCHEMES
+from ..planning.optimize import METHODS as OPTIMIZE_METHODS
+from ..planning.optimize import OptimizeOptions
+from ..planning.options import OBJECTIVES, OPTIMIZE_STARTS, SCHEMES
 from ..planning.planner import IterationRecord, PlannerOptions, Problem, check_bounds, plan
+from ..planning.state_constraints import METHODS as CONSTRAINT_METHODS
+from ..planning.state_constraints import EnforceOptions
 from ..planning.state_constraints import report as state_report
 from ..planning.torques import summary_line
 from ..results.folder import check_output_folder
@@ -49,9 +53,7 @@ from .route import add_global_arguments, global_from_args, strategy_line
 __all__ = ["EXIT_PLANNING_FAILED", "format_summary", "register", "run"]
 
 EXIT_PLANNING_FAILED = 1
-INVERSES = ("dc", "mp", "damped")
 BASES = ("trig", "legendre")
-ON_SINGULAR = ("raise", "damp")
 
 # argparse takes "-1" for a value but "-pi/2", "-inf" or "-1e-3" for an unknown option; a
 # value of --goal may be any of them. This matcher (per parser) tells argparse they are values.
@@ -126,6 +128,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "the summary shows its cost before the optimum's) or lam0 (the SQP "
                         "from λ0 itself, without the plain plan: fewer rollouts; the plan "
                         f"after a failure) (default: {PlannerOptions.optimize_start})")
+    p.add_argument("--optimize-method", metavar="{" + ",".join(OPTIMIZE_METHODS) + "}",
+                   help="with --optimize: the optimiser's method "
+                        f"(OptimizeOptions.method; default: {OptimizeOptions.method})")
+    p.add_argument("--constraint-method", metavar="{" + ",".join(CONSTRAINT_METHODS) + "}",
+                   help="the state-constraint stage's method (EnforceOptions.method; "
+                        f"default: {EnforceOptions.method})")
     p.add_argument("--coarse-steps", metavar="N",
                    help="with --optimize: the RK4 steps of the coarse grid where the plan and "
                         "most of the optimisation run before it ends on --steps; 0: all on "
@@ -196,14 +204,14 @@ def _number(text: str | None, field: str) -> float | None:
             from None
 
 
-def _integer(text: str | None, field: str, minimum: int) -> int | None:
+def _integer(text: str | None, field: str, minimum: int | None = None) -> int | None:
     if text is None:
         return None
     try:
         value = int(text)
     except ValueError:
         raise ProblemError(field, text, "expected an integer") from None
-    if value < minimum:
+    if minimum is not None and value < minimum:
         raise ProblemError(field, value, f"must be >= {minimum}")
     return value
 
@@ -215,44 +223,31 @@ def _choice(value: str | None, field: str, options: tuple[str, ...]) -> str | No
 
 
 def _options(args: argparse.Namespace) -> PlannerOptions:
-    changes: dict = {"inverse": _choice(args.inverse, "inverse", INVERSES),
-                     "scheme": _choice(args.scheme, "scheme", SCHEMES),
-                     "on_singular": _choice(args.on_singular, "on_singular", ON_SINGULAR)}
-    optimize = _choice(getattr(args, "optimize", None), "optimize", OBJECTIVES)
-    if optimize is not None:
-        changes["optimize"] = optimize
-    start = _choice(getattr(args, "optimize_start", None), "optimize_start", OPTIMIZE_STARTS)
-    if start is not None:
-        changes["optimize_start"] = start
-    refine = _choice(args.refine, "refine", REFINE)
-    if refine is not None:
-        changes["refine"] = refine
-    for name in ("tol", "gamma_dtheta", "tol_continuous"):
-        x = _number(getattr(args, name), name)
+    """The options the flags ask for; :meth:`PlannerOptions.validate` checks the values."""
+    changes: dict = {"inverse": args.inverse, "scheme": args.scheme,
+                     "on_singular": args.on_singular}
+    for name in ("optimize", "optimize_start", "refine"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    for name in ("tol", "gamma_dtheta", "tol_continuous", "rest_perturbation", "time_limit",
+                 "flag_speed", "flag_grid"):
+        x = _number(getattr(args, name, None), name)
         if x is not None:
-            if not (math.isfinite(x) and x > 0):
-                raise ProblemError(name, x, "must be a finite number > 0")
             changes[name] = x
-    for name, low in (("steps", 1), ("max_iterations", 1), ("steps_max", 1), ("restarts", 0),
-                      ("seed", 0), ("coarse_steps", 0)):
-        n = _integer(getattr(args, name, None), name, low)
+    for name in ("steps", "max_iterations", "steps_max", "restarts", "seed", "coarse_steps"):
+        n = _integer(getattr(args, name, None), name)
         if n is not None:
             changes[name] = n
     if getattr(args, "memory_limit", None) is not None:
         changes["memory_limit"] = parse_bytes(args.memory_limit, "memory_limit")
-    for name in ("time_limit", "flag_speed", "flag_grid"):
-        x = _number(getattr(args, name, None), name)
-        if x is not None:
-            if not x > 0:
-                raise ProblemError(name, x, "must be a number > 0")
-            changes[name] = x
-    rest = _number(args.rest_perturbation, "rest_perturbation")
-    if rest is not None:
-        if not (math.isfinite(rest) and rest >= 0):
-            raise ProblemError("rest_perturbation", rest, "must be a finite number >= 0")
-        changes["rest_perturbation"] = rest
-    if "steps_max" not in changes:
-        changes["steps_max"] = max(PlannerOptions.steps_max, changes.get("steps", 0))
+    if "steps_max" not in changes and isinstance(changes.get("steps"), int):
+        changes["steps_max"] = max(PlannerOptions.steps_max, changes["steps"])
+    method = getattr(args, "optimize_method", None)
+    if method is not None:
+        changes["minimize"] = OptimizeOptions(method=method)
+    method = getattr(args, "constraint_method", None)
+    if method is not None:
+        changes["enforce"] = EnforceOptions(method=method)
     return PlannerOptions(**changes).validate()
 
 

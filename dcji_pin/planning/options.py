@@ -1,262 +1,158 @@
-"""The options of :func:`dcji_pin.planning.planner.plan` (one frozen dataclass, validated once)."""
+"""The options of :func:`dcji_pin.planning.planner.plan`: one frozen dataclass composed of
+small validated groups (:mod:`dcji_pin.planning.option_groups`), built from the groups or from
+their fields as flat keywords."""
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
 from ..errors import ProblemError
-from ..motion.costs import RunningCost
-from ..motion.kernel import KERNELS
-from ..motion.rollout import DEFAULT_STEPS
-from .inverses import make_inverse
+from .optimize import OptimizeOptions
+from .option_groups import (
+    OBJECTIVES,
+    OPTIMIZE_STARTS,
+    REFINE,
+    SCHEMES,
+    CertificationOptions,
+    ContinuationOptions,
+    LimitOptions,
+    OptimizationOptions,
+    RecoveryOptions,
+)
+from .state_constraints.options import EnforceOptions
 
-__all__ = ["OBJECTIVES", "OPTIMIZE_STARTS", "REFINE", "SCHEMES", "PlannerOptions",
-           "with_options"]
+__all__ = ["FLAT_FIELDS", "GROUPS", "OBJECTIVES", "OPTIMIZE_STARTS", "REFINE", "SCHEMES",
+           "PlannerOptions", "with_options"]
 
-SCHEMES = ("homotopy", "flow", "euler")
-"""The continuation schemes (:mod:`dcji_pin.planning.schemes`)."""
-REFINE = ("auto", "newton", "replan")
-"""How the certification finds λ on a refined grid (:mod:`dcji_pin.planning.certify`)."""
-OBJECTIVES = ("energy", "torque")
-"""The running costs ``optimize`` may name (:mod:`dcji_pin.motion.costs`,
-:mod:`dcji_pin.motion.torque_cost`)."""
-OPTIMIZE_STARTS = ("plan", "lam0")
-"""Where ``PlannerOptions.optimize_start`` starts the optimisation."""
+GROUPS = {"continuation": ContinuationOptions, "certification": CertificationOptions,
+          "recovery": RecoveryOptions, "optimization": OptimizationOptions,
+          "limits": LimitOptions, "minimize": OptimizeOptions, "enforce": EnforceOptions}
+"""The groups of :class:`PlannerOptions`, by field name."""
+_FLAT_GROUPS = ("continuation", "certification", "recovery", "optimization", "limits")
+_GROUP_OF = {f.name: group for group in _FLAT_GROUPS for f in fields(GROUPS[group])}
+FLAT_FIELDS = tuple(_GROUP_OF)
+"""The flat keywords of :class:`PlannerOptions`: the fields of its groups continuation,
+certification, recovery, optimization and limits (``minimize`` and ``enforce`` are reached
+as groups only: their field names repeat)."""
 
 
-@dataclass(frozen=True)
-class PlannerOptions:
-    """Options of :func:`plan`.
+class _Defaults(type):
+    """``PlannerOptions.tol`` and the like: a flat field's default."""
+
+    def __getattr__(cls, name: str):
+        group = _GROUP_OF.get(name)
+        if group is None:
+            raise AttributeError(f"type object {cls.__name__!r} has no attribute {name!r}")
+        return getattr(GROUPS[group], name)
+
+
+@dataclass(frozen=True, init=False)
+class PlannerOptions(metaclass=_Defaults):
+    """Options of :func:`plan`, in groups.
+
+    ``PlannerOptions(tol=1e-8, steps=200)`` sets fields of the groups by their flat names
+    (:data:`FLAT_FIELDS`) and ``options.tol`` reads them; ``PlannerOptions(minimize=
+    OptimizeOptions(max_iterations=50))`` sets a whole group (a flat keyword given with its
+    group changes that group's field). ``dataclasses.replace(options, tol=1e-8)`` works
+    the same way.
 
     Attributes:
-        inverse: "dc" (DCJI, eq. 40), "mp" (Moore–Penrose) or "damped" (DC metric, damping μ).
-        scheme: "homotopy" (default), "flow" or "euler" (see the module docstring).
-        tol: stop when ‖e‖ = ‖K(λ) − y_d‖ < tol [output units].
-        steps: RK4 steps of every rollout.
-        gamma_dtheta: Euler's step γΔθ.
-        max_iterations: iteration limit (Euler/Newton iterations, homotopy steps, flow
-            right-hand-side evaluations).
-        damping: μ of the damped inverse (and of the fallback on singularities).
-        singular_rtol: the mobility matrix counts as singular when σ_min ≤ singular_rtol · σ_max.
-        on_singular: "raise" (SingularJacobian) or "damp" (switch to the damped inverse).
-        divergence_factor: Diverged when ‖e‖ > divergence_factor · max(‖e0‖, 1).
-        switch_error: ``flow``: integrate in θ until ‖e‖ ≤ switch_error, then Newton.
-        flow_rtol: ``flow``: relative tolerance of solve_ivp.
-        ds0: ``homotopy``: the first (RK4) step in s.
-        ds_min: ``homotopy``: smallest step before giving up (Diverged).
-        ds_max: ``homotopy``: largest step.
-        corrector_tol: ``homotopy``: accept a step when the predicted point's residual
-            ‖K(λ_p) − y(s)‖ ≤ corrector_tol · ‖e0‖; the step size is controlled on it.
-        order: ``homotopy``: highest Adams order, 1 to 6 (the defaults' reasons: docs,
-            "Design").
-        pece: ``homotopy``: evaluate dλ/ds again at every corrected point (two rollouts a
-            step). Off by default; it helps on stiff flows, where k taken at the predicted
-            point feeds the residual back and forces steps ds ≈ 1/L (TIAGo with the DCJI).
-        stiff_condition: ``homotopy``: with an inverse that uses R (DC, damped), when the
-            condition number of R(λ0) exceeds it, the homotopy takes linearly implicit steps
-            with ∂f/∂λ on R's stiff subspace (:mod:`dcji_pin.planning.schemes.stiff`) instead of the
-            explicit Adams steps. The shipped models have cond R(λ0) ≤ 600 except TIAGo
-            (3.8e5); inf turns it off.
-        tol_continuous: the certified end point: the returned controls, integrated on the
-            continuous system by an independent accurate integrator
-            (:func:`dcji_pin.motion.continuous.integrate`), land within tol_continuous of y_d
-            [output units]; the RK4 grid is refined until they do
-            (:mod:`dcji_pin.planning.certify`).
-        steps_max: the finest RK4 grid the refinement may use; beyond it the plan fails
-            with :class:`~dcji_pin.errors.IntegrationError`.
-        refine: how a refined grid's λ is found: "newton" (Newton steps of the same inverse
-            from the current λ, a few rollouts), "replan" (the whole scheme again from λ0
-            on the refined grid: the flow's limit on that grid) or "auto" (a replan when the
-            continuous error exceeds replan_error · ‖e0‖, else Newton). Newton falls back
-            to a replan when its steps fail (:mod:`dcji_pin.planning.certify`).
-        replan_error: ``refine = "auto"``: the continuous error, relative to ‖e0‖, above
-            which the grid counts as far off and the plan is made again on a finer one.
-        replan_error_mp: the same for the Moore–Penrose inverse. Its flow limit moves with
-            the grid by about the Newton correction itself (for an affine K it is the
-            orthogonal projection of λ0 onto the solution set, which a grid change shifts by
-            exactly J⁺ Δy), while the DC limit moves 10²–10³ times further in the null space
-            (R(λ) bends the flow), so Moore–Penrose may correct by Newton from further off.
-        continuous_rtol: the relative tolerance of the independent integrator (its absolute
-            tolerance is continuous_rtol / 10).
-        stall_window: Euler and Newton iterations: :class:`~dcji_pin.errors.Stalled` when
-            ‖e‖ has not dropped by 1 % over this many iterations.
-        rest_perturbation: the start-at-rest rule: when the mobility matrix at λ0 is
-            singular, start from λ0 + rest_perturbation · ξ, ξ ~ N(0, I_s) seeded by
-            ``seed`` (:meth:`~dcji_pin.planning.schemes.base.Continuation.start`); 0 turns it off.
-        restarts: how many bent paths the planner tries when the scheme fails on the
-            straight one: bent paths through a waypoint in the output space (corners of
-            the box from K(λ0) to y_d, seeded random points) and other starts, in the order
-            of :func:`dcji_pin.planning.planner.alternatives`.
-        restart_perturbation: δ of a restart from another start, λ0 + δ ξ (seeded by
-            ``seed``, :func:`dcji_pin.planning.planner.moving_start`), one of the alternatives.
-        seed: the seed of the start-at-rest rule, of the waypoints and of the other starts
-            (reproducible).
-        max_rollouts: the plan's budget of rollouts, over every path, grid and replan, as
-            work: a rollout on a grid of N > ``steps`` steps counts N / ``steps`` (as in
-            ``attempt_work``), one on a coarser grid counts 1; beyond it the plan stops with
-            :class:`~dcji_pin.errors.RolloutBudget` (deterministic, unlike a time limit).
-            The reported ``rollouts`` stay a plain count.
-        attempt_work: the work one alternative to the straight path may use, in rollouts of
-            ``steps`` RK4 steps (a rollout on a grid of N steps counts N / steps, so the
-            budget bounds the time too); an alternative that needs more fails with
-            RolloutBudget and the next one is tried.
-        optimize: None; a running cost to lower among the λ with K(λ) = y_d after the plan
-            (:func:`dcji_pin.planning.optimize.minimize`): the name of one of :data:`OBJECTIVES`
-            ("energy": E = ∫ uᵀ F(q) u dt), or a :class:`~dcji_pin.motion.costs.RunningCost`
-            object (a :class:`~dcji_pin.motion.costs.PythonCost` of your own, say; results.json
-            records it by name, :func:`~dcji_pin.motion.costs.objective_to_json`).
-        optimize_start: where the optimisation of ``optimize`` starts (:data:`OPTIMIZE_STARTS`):
-            "plan", from the plan of the inverse (the scheme, then the stages of
-            :mod:`dcji_pin.planning.pipeline`: ``stages["objective"]`` has the plan's cost before
-            and the optimum's after; on the coarse grid first, ``coarse_steps``); "lam0", from
-            λ0 itself by the merit SQP
-            (:func:`dcji_pin.planning.pipeline.optimize_from_start`: no plain plan, often a few
-            times fewer rollouts; "before" is then the cost at λ0), within ``attempt_work``, and
-            after a typed failure the "plan" way (an event says so).
-        coarse_steps: with ``optimize`` and no state constraints: the RK4 steps of the
-            coarse grid on which the optimisation starts
-            (:func:`dcji_pin.planning.pipeline.optimize_on_grids`: the plan, or the SQP from λ0, and
-            most of the optimisation there; the rest on ``steps``). None (default): ⌈steps / 4⌉, at
-            least twice the basis functions per input, even
-            (:func:`dcji_pin.planning.pipeline.coarse_steps`); 0: everything on ``steps``. After a
-            typed failure on the coarse grid the one-grid way runs (an event says so).
-        kernel: which rollout runs (:mod:`dcji_pin.motion.kernel`): "auto" (the compiled kernel
-            when it can run the system, else the Python path; ``DCJI_PIN_KERNEL=python``
-            picks Python), "compiled" (an error when it cannot) or "python" (the reference
-            path). The two agree to rounding.
-        memory_limit: the most memory the plan may need [bytes], estimated from its sizes
-            before anything is allocated (:mod:`dcji_pin.motion.resources`); a plan above it is
-            refused with :class:`~dcji_pin.errors.MemoryLimit`. None (default): half of the
-            machine's available memory.
-        time_limit: the most wall-clock seconds the plan may run; checked before every
-            rollout (a rollout that would end past it is not started) and in the
-            certification's accurate integration (:class:`~dcji_pin.errors.TimeLimit`).
-            None (default): no limit (``max_rollouts`` still bounds the work).
-        flag_speed: a successful plan whose peak coordinate speed max ‖G(q)u‖ on the
-            accurate motion exceeds it [m/s and rad/s together] is flagged
-            (``PlanResult.flags``): a robot may not follow it; ``u_max`` forbids it. None
-            or inf: never flagged.
-        flag_grid: a successful plan whose final RK4 grid has at least flag_grid · steps
-            steps is flagged likewise (the certification needed a very fine grid: the
-            motion nears a singular configuration or turns fast).
+        continuation: the inverse and the scheme on the RK4 grid
+            (:class:`~dcji_pin.planning.option_groups.ContinuationOptions`: inverse, scheme,
+            tol, steps, damping, the homotopy's steps and orders, ...).
+        certification: the certified end point
+            (:class:`~dcji_pin.planning.option_groups.CertificationOptions`: tol_continuous,
+            steps_max, refine, ...).
+        recovery: the alternatives to the straight path
+            (:class:`~dcji_pin.planning.option_groups.RecoveryOptions`: restarts, seed,
+            attempt_work, ...).
+        optimization: the running cost lowered after the plan
+            (:class:`~dcji_pin.planning.option_groups.OptimizationOptions`: optimize,
+            optimize_start, coarse_steps).
+        limits: the plan's budgets, kernel and flags
+            (:class:`~dcji_pin.planning.option_groups.LimitOptions`: max_rollouts, kernel,
+            memory_limit, time_limit, flag_speed, flag_grid).
+        minimize: the optimisation's solver
+            (:class:`~dcji_pin.planning.optimize.OptimizeOptions`, given to
+            :func:`~dcji_pin.planning.optimize.minimize` by the pipeline).
+        enforce: the state-constraint stage
+            (:class:`~dcji_pin.planning.state_constraints.EnforceOptions`, given to
+            :func:`~dcji_pin.planning.state_constraints.enforce` by the pipeline).
     """
 
-    inverse: str = "dc"
-    scheme: str = "homotopy"
-    tol: float = 1e-9
-    steps: int = DEFAULT_STEPS
-    gamma_dtheta: float = 0.1
-    max_iterations: int = 2000
-    damping: float = 1e-3
-    singular_rtol: float = 1e-12
-    on_singular: str = "raise"
-    divergence_factor: float = 1e3
-    switch_error: float = 1e-7
-    flow_rtol: float = 1e-10
-    ds0: float = 1.0 / 30.0
-    ds_min: float = 1e-4
-    ds_max: float = 1.0 / 30.0
-    corrector_tol: float = 1e-2
-    order: int = 3
-    pece: bool = False
-    stiff_condition: float = 1e4
-    tol_continuous: float = 1e-6
-    steps_max: int = 6400
-    refine: str = "auto"
-    replan_error: float = 1e-5
-    replan_error_mp: float = 1e-4
-    continuous_rtol: float = 1e-11
-    stall_window: int = 50
-    rest_perturbation: float = 0.1
-    restarts: int = 8
-    restart_perturbation: float = 0.3
-    seed: int = 0
-    max_rollouts: int = 1500
-    attempt_work: float = 600.0
-    optimize: str | RunningCost | None = None
-    optimize_start: str = "plan"
-    coarse_steps: int | None = None
-    kernel: str = "auto"
-    memory_limit: float | None = None
-    time_limit: float | None = None
-    flag_speed: float | None = 100.0
-    flag_grid: float | None = 32.0
+    continuation: ContinuationOptions = field(default_factory=ContinuationOptions)
+    certification: CertificationOptions = field(default_factory=CertificationOptions)
+    recovery: RecoveryOptions = field(default_factory=RecoveryOptions)
+    optimization: OptimizationOptions = field(default_factory=OptimizationOptions)
+    limits: LimitOptions = field(default_factory=LimitOptions)
+    minimize: OptimizeOptions = field(default_factory=OptimizeOptions)
+    enforce: EnforceOptions = field(default_factory=EnforceOptions)
+
+    def __init__(self, continuation: ContinuationOptions | None = None,
+                 certification: CertificationOptions | None = None,
+                 recovery: RecoveryOptions | None = None,
+                 optimization: OptimizationOptions | None = None,
+                 limits: LimitOptions | None = None, minimize: OptimizeOptions | None = None,
+                 enforce: EnforceOptions | None = None, **flat):
+        given = {"continuation": continuation, "certification": certification,
+                 "recovery": recovery, "optimization": optimization, "limits": limits,
+                 "minimize": minimize, "enforce": enforce}
+        for name in flat:
+            if name not in _GROUP_OF:
+                raise TypeError(f"PlannerOptions.__init__() got an unexpected keyword "
+                                f"argument {name!r}")
+        for name, cls in GROUPS.items():
+            group = cls() if given[name] is None else given[name]
+            changes = {k: v for k, v in flat.items() if _GROUP_OF[k] == name}
+            if changes and isinstance(group, cls):
+                group = replace(group, **changes)
+            object.__setattr__(self, name, group)
+
+    def __getattr__(self, name: str):
+        group = _GROUP_OF.get(name)
+        if group is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(object.__getattribute__(self, group), name)
 
     def validate(self) -> PlannerOptions:
-        """Check every field; raises ProblemError naming the field."""
-        if self.scheme not in SCHEMES:
-            raise ProblemError("scheme", self.scheme, f"must be one of {', '.join(SCHEMES)}")
-        if self.refine not in REFINE:
-            raise ProblemError("refine", self.refine, f"must be one of {', '.join(REFINE)}")
-        if not (self.optimize is None or isinstance(self.optimize, RunningCost)
-                or (isinstance(self.optimize, str) and self.optimize in OBJECTIVES)):
-            raise ProblemError("optimize", self.optimize,
-                               f"must be None, one of {', '.join(OBJECTIVES)} or a "
-                               f"dcji_pin.motion.costs.RunningCost")
-        if self.optimize_start not in OPTIMIZE_STARTS:
-            raise ProblemError("optimize_start", self.optimize_start,
-                               f"must be one of {', '.join(OPTIMIZE_STARTS)}")
-        n = self.coarse_steps
-        if n is not None and (isinstance(n, bool)
-                              or not (isinstance(n, (int, np.integer)) and n >= 0)):
-            raise ProblemError("coarse_steps", self.coarse_steps,
-                               "must be None (the default grid) or an integer >= 0 (0: none)")
-        if self.kernel not in KERNELS:
-            raise ProblemError("kernel", self.kernel, f"must be one of {', '.join(KERNELS)}")
-        for name in ("memory_limit", "time_limit"):
-            x = getattr(self, name)
-            if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float))
-                                  or not x > 0 or math.isnan(x)):
-                raise ProblemError(name, x, "must be None (the default) or a number > 0")
-        for name in ("flag_speed", "flag_grid"):
-            x = getattr(self, name)
-            if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float))
-                                  or not x > 0):
-                raise ProblemError(name, x, "must be a number > 0 (None or inf: never flag)")
-        if self.on_singular not in ("raise", "damp"):
-            raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
-        for name in ("tol", "gamma_dtheta", "divergence_factor", "switch_error", "flow_rtol",
-                     "ds0", "ds_min", "ds_max", "corrector_tol", "tol_continuous",
-                     "continuous_rtol", "replan_error", "replan_error_mp", "attempt_work"):
-            x = getattr(self, name)
-            if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
-                raise ProblemError(name, x, "must be a finite number > 0")
-        for name, low in (("stall_window", 1), ("restarts", 0), ("seed", 0),
-                          ("max_rollouts", 1)):
-            x = getattr(self, name)
-            if isinstance(x, bool) or not (isinstance(x, (int, np.integer)) and x >= low):
-                raise ProblemError(name, x, f"must be an integer >= {low}")
-        for name in ("rest_perturbation", "restart_perturbation"):
-            x = getattr(self, name)
-            if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
-                raise ProblemError(name, x, "must be a finite number >= 0")
-        if not (isinstance(self.damping, (int, float)) and math.isfinite(self.damping)
-                and self.damping >= 0):
-            raise ProblemError("damping", self.damping, "must be a finite number >= 0")
-        if not (isinstance(self.singular_rtol, (int, float))
-                and math.isfinite(self.singular_rtol) and 0 <= self.singular_rtol < 1):
-            raise ProblemError("singular_rtol", self.singular_rtol,
-                               "must be a finite number, 0 <= singular_rtol < 1")
-        if not (isinstance(self.steps, (int, np.integer)) and self.steps >= 1):
-            raise ProblemError("steps", self.steps, "must be an integer >= 1")
-        if not (isinstance(self.steps_max, (int, np.integer)) and self.steps_max >= self.steps):
-            raise ProblemError("steps_max", self.steps_max,
-                               f"must be an integer >= steps = {self.steps}")
-        if not (isinstance(self.order, (int, np.integer)) and 1 <= self.order <= 6):
-            raise ProblemError("order", self.order, "must be an integer from 1 to 6")
-        if not (isinstance(self.stiff_condition, (int, float)) and not isinstance(
-                self.stiff_condition, bool) and self.stiff_condition >= 1):
-            raise ProblemError("stiff_condition", self.stiff_condition,
-                               "must be a number >= 1 (inf turns the stiff steps off)")
-        if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):
-            raise ProblemError("max_iterations", self.max_iterations, "must be an integer >= 1")
-        make_inverse(self.inverse, self.damping)
+        """Check every group and field; raises ProblemError naming the field (a group that is
+        not of its class: the group's name)."""
+        for name, cls in GROUPS.items():
+            group = getattr(self, name)
+            if not isinstance(group, cls):
+                raise ProblemError(name, group, f"must be a {cls.__name__}")
+            if name == "certification" and not (isinstance(self.steps_max, (int, np.integer))
+                                                and self.steps_max >= self.steps):
+                raise ProblemError("steps_max", self.steps_max,
+                                   f"must be an integer >= steps = {self.steps}")
+            group.validate()
         return self
+
+    def to_dict(self) -> dict:
+        """The options as plain data: every flat field by name (``optimize`` as given),
+        ``minimize`` and ``enforce`` as tables; :meth:`from_dict` reads it back."""
+        out = {name: getattr(self, name) for name in FLAT_FIELDS}
+        for name in ("minimize", "enforce"):
+            group = getattr(self, name)
+            out[name] = {f.name: getattr(group, f.name) for f in fields(group)}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> PlannerOptions:
+        """The options of :meth:`to_dict`'s table (not validated); keys it does not know
+        are left out (a table written by an older or newer version loads)."""
+        flat = {k: v for k, v in data.items() if k in _GROUP_OF}
+        groups = {}
+        for name in ("minimize", "enforce"):
+            table = data.get(name)
+            if isinstance(table, dict):
+                known = {f.name for f in fields(GROUPS[name])}
+                groups[name] = GROUPS[name](**{k: v for k, v in table.items() if k in known})
+        return cls(**groups, **flat)
 
 
 def with_options(options: PlannerOptions, **changes) -> PlannerOptions:
-    """A copy of ``options`` with fields changed (validated)."""
+    """A copy of ``options`` with fields changed (flat fields or groups; validated)."""
     return replace(options, **changes).validate()

@@ -76,13 +76,13 @@ def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict,
     """Stages 1 and 2 on ctx's grid; their records go into ``records``."""
     problem, options = ctx.problem, ctx.options
     if problem.has_state_constraints:
-        lam, E, records["constraints"] = enforce(ctx, lam, E)
+        lam, E, records["constraints"] = enforce(ctx, lam, E, options.enforce)
     if options.optimize is not None:
         keep = [Penalty(con) for con in build(problem)]
         lam, E, records["objective"] = _minimize(ctx, lam, E, objective(options.optimize),
                                                  keep, curvature)
         if problem.has_state_constraints:   # the optimiser holds them only as soft penalties
-            lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
+            lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E, options.enforce)
     return lam, E
 
 
@@ -137,7 +137,8 @@ def _minimize(ctx: Continuation, lam: np.ndarray, E: Endogenous, cost: RunningCo
               keep: list, curvature: Curvature | None, what: str = "the optimisation"):
     """:func:`~dcji_pin.planning.optimize.minimize`; Diverged when it does not reach K = y_d."""
     try:
-        return minimize(ctx, lam, E, cost, keep=keep, curvature=curvature)
+        return minimize(ctx, lam, E, cost, keep=keep, curvature=curvature,
+                        options=ctx.options.minimize)
     except ProblemError as exc:
         if exc.field != "lam":  # pragma: no cover - bad options are raised before
             raise
@@ -157,7 +158,7 @@ def _from_start(ctx: Continuation, curvature: Curvature | None = None
     lam, E, records["objective"] = _minimize(ctx, lam0, E0, objective(options.optimize),
                                              keep, curvature, "the SQP from lam0")
     if problem.has_state_constraints:
-        lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
+        lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E, options.enforce)
     iterations = ctx.history[-1].iteration if ctx.history else 0
     return lam, E, iterations, records
 

@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -177,7 +177,7 @@ class PlanResult:
             "inputs": list(system.input_labels),
             "T": problem.basis.T,
             "basis": problem.basis.describe(),
-            "options": {**asdict(replace(self.options, optimize=None)),   # a cost by name
+            "options": {**self.options.to_dict(),   # a cost by name
                         "optimize": objective_to_json(self.options.optimize)},
             "events": list(self.events),
             "certification": self.certificate.to_dict(),
@@ -277,11 +277,9 @@ class PlanResult:
             if not (saved == value or (math.isnan(saved) and math.isnan(value))):
                 raise rd.fail(name, f"is {saved!r}, but certification.{name} is {value!r}")
         options = rd.typed(data, "", "options", dict, required=True)
-        known = {f.name for f in fields(PlannerOptions)}
-        options = {k: v for k, v in options.items() if k in known}
         if "optimize" in options:   # a user's cost comes back as a SavedCost, by name
-            options["optimize"] = objective_from_json(options["optimize"])
-        options = PlannerOptions(**options).validate()
+            options = {**options, "optimize": objective_from_json(options["optimize"])}
+        options = PlannerOptions.from_dict(options).validate()
         conditioning = rd.typed(data, "", "conditioning", dict, {})
         violations = []
         for i, v in enumerate(rd.typed(data, "", "limit_violations", list, [])):

@@ -23,6 +23,9 @@ A sweep file is TOML::
     steps = 100
     tol = [1e-9, 1e-6]
 
+    [options.minimize]                         # a group's fields (PlannerOptions.GROUPS):
+    max_iterations = [100, 200]                # minimize, enforce, certification, ...
+
     [problem.global]                           # optional: the global stage of every task
     planner = "auto"                           # (GlobalOptions; over the model's own)
     time = 2.0
@@ -48,7 +51,7 @@ import numpy as np
 
 from ...errors import DcjiError, MemoryLimit, ProblemError, SweepError
 from ...model_file import parse_number, read_global
-from ...planning.options import PlannerOptions
+from ...planning.options import FLAT_FIELDS, GROUPS, PlannerOptions
 from ...planning.planner import check_bounds
 from ...planning.problem import Problem
 from ...planning.scales import check_scales
@@ -70,7 +73,12 @@ inverses): its task list is built in memory before anything runs."""
 AXES = ("model", "inverse", "T", "harmonics")
 """The top-level axes; ``[goals]`` and ``[options]`` are tables."""
 _TOP_KEYS = ("name", "batch", "goals", "options", "problem", *AXES)
-_OPTION_FIELDS = tuple(f.name for f in fields(PlannerOptions) if f.name != "inverse")
+_OPTION_FIELDS = tuple(name for name in FLAT_FIELDS if name != "inverse")
+_GROUP_FIELDS = {name: tuple(f.name for f in fields(cls) if f.name != "inverse")
+                 for name, cls in GROUPS.items()}
+"""The keys of each [options.<group>] sub-table (:data:`~dcji_pin.planning.options.GROUPS`)."""
+_TABLE_GROUPS = ("minimize", "enforce")
+"""The groups a task's options hold as tables (their fields are no flat options)."""
 
 
 @dataclass(frozen=True)
@@ -247,18 +255,46 @@ def _option_combos(path, table) -> list[dict]:
         raise SweepError(path, "options", "expected a table [options]")
     axes = []
     for key, value in table.items():
+        if key in GROUPS and isinstance(value, dict):   # a sub-table [options.<group>]
+            for sub, v in value.items():
+                if sub not in _GROUP_FIELDS[key]:
+                    raise SweepError(path, f"options.{key}.{sub}",
+                                     f"unknown option of {key}; valid: "
+                                     f"{', '.join(_GROUP_FIELDS[key])}")
+                axes.append(_option_axis(path, (key, sub) if key in _TABLE_GROUPS else (sub,),
+                                         v))
+            continue
         if key not in _OPTION_FIELDS:
             raise SweepError(path, f"options.{key}", f"unknown planner option; valid: "
-                                                     f"{', '.join(_OPTION_FIELDS)}")
-        values = value if isinstance(value, list) else [value]
-        if not values:
-            raise SweepError(path, f"options.{key}", "the axis is empty")
-        axes.append([(key, v) for v in values])
+                                                     f"{', '.join(_OPTION_FIELDS)} or a "
+                                                     f"table of {', '.join(GROUPS)}")
+        axes.append(_option_axis(path, (key,), value))
+    keys = [a[0][0] for a in axes]
+    for k in keys:
+        if keys.count(k) > 1:
+            raise SweepError(path, "options." + ".".join(k), "given twice")
     count = math.prod(len(a) for a in axes)
     if count > MAX_TASKS:
         raise SweepError(path, "options", f"{count} option combinations: more than a sweep "
                                           f"may hold (MAX_TASKS = {MAX_TASKS})")
-    return [dict(sorted(c)) for c in itertools.product(*axes)]
+    combos = []
+    for c in itertools.product(*axes):
+        combo: dict = {}
+        for keys, v in sorted(c, key=lambda kv: kv[0]):
+            if len(keys) == 1:
+                combo[keys[0]] = v
+            else:
+                combo.setdefault(keys[0], {})[keys[1]] = v
+        combos.append(combo)
+    return combos
+
+
+def _option_axis(path, keys: tuple[str, ...], value) -> list:
+    """The values of one option axis, each with its keys (a flat option, or group and field)."""
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise SweepError(path, "options." + ".".join(keys), "the axis is empty")
+    return [(keys, v) for v in values]
 
 
 def _global(path, table) -> GlobalOptions | None:
@@ -311,7 +347,7 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
     goals = _goals(path, doc["goals"], outputs)
     for inverse, combo in itertools.product(inverses, combos):
         try:
-            PlannerOptions(inverse=inverse, **combo).validate()
+            PlannerOptions.from_dict({**combo, "inverse": inverse}).validate()
         except (ProblemError, TypeError) as exc:
             key = "inverse" if getattr(exc, "field", "") == "inverse" else "options"
             raise SweepError(path, key, str(exc)) from None
@@ -324,7 +360,7 @@ def parse_sweep(doc: dict, path: str | Path = "<sweep>", text: str = "") -> Swee
     # the options that decide a task's sizes and scales, each combination checked once
     bounds = {(o.steps, o.steps_max, o.optimize is not None, o.memory_limit,
                o.tol_continuous): o
-              for o in (PlannerOptions(**combo) for combo in combos)}
+              for o in (PlannerOptions.from_dict(combo) for combo in combos)}
     for model, T, h in itertools.product(models, Ts, harmonics):
         try:
             problem = Problem.from_system(systems[model], goal=goals[0], T=T, harmonics=h)

@@ -43,7 +43,7 @@ def problem_of(params: dict) -> Problem:
 
 def options_of(params: dict) -> PlannerOptions:
     """The :class:`~dcji_pin.planning.planner.PlannerOptions` of a task's parameters."""
-    return PlannerOptions(inverse=params["inverse"], **params["options"])
+    return PlannerOptions.from_dict({**params["options"], "inverse": params["inverse"]})
 
 
 def energy(result: PlanResult) -> float:
