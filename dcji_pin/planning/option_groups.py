@@ -12,6 +12,7 @@ from ..errors import ProblemError
 from ..motion.costs import RunningCost
 from ..motion.kernel import KERNELS
 from ..motion.rollout import DEFAULT_STEPS
+from .checks import choice, integers, nonnegative, positive
 from .inverses import make_inverse
 
 __all__ = ["OBJECTIVES", "OPTIMIZE_STARTS", "REFINE", "SCHEMES", "CertificationOptions",
@@ -26,32 +27,6 @@ OBJECTIVES = ("energy", "torque")
 :mod:`dcji_pin.motion.torque_cost`)."""
 OPTIMIZE_STARTS = ("plan", "lam0")
 """Where ``PlannerOptions.optimize_start`` starts the optimisation."""
-
-
-def _positive(group, names) -> None:
-    for name in names:
-        x = getattr(group, name)
-        if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0):
-            raise ProblemError(name, x, "must be a finite number > 0")
-
-
-def _nonnegative(group, names) -> None:
-    for name in names:
-        x = getattr(group, name)
-        if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
-            raise ProblemError(name, x, "must be a finite number >= 0")
-
-
-def _integers(group, lows) -> None:
-    for name, low in lows:
-        x = getattr(group, name)
-        if isinstance(x, bool) or not (isinstance(x, (int, np.integer)) and x >= low):
-            raise ProblemError(name, x, f"must be an integer >= {low}")
-
-
-def _choice(group, name: str, valid: tuple[str, ...]) -> None:
-    if getattr(group, name) not in valid:
-        raise ProblemError(name, getattr(group, name), f"must be one of {', '.join(valid)}")
 
 
 @dataclass(frozen=True)
@@ -117,13 +92,13 @@ class ContinuationOptions:
 
     def validate(self) -> ContinuationOptions:
         """Check every field; raises ProblemError naming the field."""
-        _choice(self, "scheme", SCHEMES)
+        choice(self, "scheme", SCHEMES)
         if self.on_singular not in ("raise", "damp"):
             raise ProblemError("on_singular", self.on_singular, "must be 'raise' or 'damp'")
-        _positive(self, ("tol", "gamma_dtheta", "divergence_factor", "switch_error",
+        positive(self, ("tol", "gamma_dtheta", "divergence_factor", "switch_error",
                          "flow_rtol", "ds0", "ds_min", "ds_max", "corrector_tol"))
-        _integers(self, (("stall_window", 1),))
-        _nonnegative(self, ("rest_perturbation", "damping"))
+        integers(self, (("stall_window", 1),))
+        nonnegative(self, ("rest_perturbation", "damping"))
         if not (isinstance(self.singular_rtol, (int, float))
                 and math.isfinite(self.singular_rtol) and 0 <= self.singular_rtol < 1):
             raise ProblemError("singular_rtol", self.singular_rtol,
@@ -176,8 +151,8 @@ class CertificationOptions:
 
     def validate(self) -> CertificationOptions:
         """Check every field; raises ProblemError naming the field."""
-        _choice(self, "refine", REFINE)
-        _positive(self, ("tol_continuous", "continuous_rtol", "replan_error",
+        choice(self, "refine", REFINE)
+        positive(self, ("tol_continuous", "continuous_rtol", "replan_error",
                          "replan_error_mp"))
         if not (isinstance(self.steps_max, (int, np.integer)) and self.steps_max >= 1):
             raise ProblemError("steps_max", self.steps_max, "must be an integer >= 1")
@@ -209,9 +184,9 @@ class RecoveryOptions:
 
     def validate(self) -> RecoveryOptions:
         """Check every field; raises ProblemError naming the field."""
-        _positive(self, ("attempt_work",))
-        _integers(self, (("restarts", 0), ("seed", 0)))
-        _nonnegative(self, ("restart_perturbation",))
+        positive(self, ("attempt_work",))
+        integers(self, (("restarts", 0), ("seed", 0)))
+        nonnegative(self, ("restart_perturbation",))
         return self
 
 
@@ -247,7 +222,7 @@ class OptimizationOptions:
             raise ProblemError("optimize", self.optimize,
                                f"must be None, one of {', '.join(OBJECTIVES)} or a "
                                f"dcji_pin.motion.costs.RunningCost")
-        _choice(self, "optimize_start", OPTIMIZE_STARTS)
+        choice(self, "optimize_start", OPTIMIZE_STARTS)
         n = self.coarse_steps
         if n is not None and (isinstance(n, bool)
                               or not (isinstance(n, (int, np.integer)) and n >= 0)):
@@ -292,8 +267,8 @@ class LimitOptions:
 
     def validate(self) -> LimitOptions:
         """Check every field; raises ProblemError naming the field."""
-        _choice(self, "kernel", KERNELS)
-        _integers(self, (("max_rollouts", 1),))
+        choice(self, "kernel", KERNELS)
+        integers(self, (("max_rollouts", 1),))
         for name in ("memory_limit", "time_limit"):
             x = getattr(self, name)
             if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float))

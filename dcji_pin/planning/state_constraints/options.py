@@ -3,16 +3,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from ...errors import ProblemError
+from ..checks import choice, integers, nonnegative, positive
 
 __all__ = ["METHODS", "EnforceOptions"]
-
-
-def _number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 METHODS = ("imbalanced", "nullspace")
@@ -21,7 +17,7 @@ METHODS = ("imbalanced", "nullspace")
 
 @dataclass(frozen=True)
 class EnforceOptions:
-    """Options of :func:`enforce`.
+    """Options of :func:`~dcji_pin.planning.state_constraints.stage.enforce`.
 
     Attributes:
         method: "imbalanced" (extra outputs, damped constraint rows) or "nullspace".
@@ -60,20 +56,10 @@ class EnforceOptions:
         """Check the fields; ProblemError naming the field."""
         if self.rows not in ("sum", "each"):
             raise ProblemError("rows", self.rows, "must be 'sum' or 'each'")
-        if self.method not in METHODS:
-            raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
-        for name in ("factor", "overshoot", "error_cap", "sigma_factor"):
-            x = getattr(self, name)
-            if not (_number(x) and math.isfinite(x) and x > 0):
-                raise ProblemError(name, x, "must be a finite number > 0")
+        choice(self, "method", METHODS)
+        positive(self, ("factor", "overshoot", "error_cap", "sigma_factor"))
         if self.factor < 1:
             raise ProblemError("factor", self.factor, "must be >= 1")
-        for name in ("damping", "singular_keep"):
-            x = getattr(self, name)
-            if not (_number(x) and math.isfinite(x) and x >= 0):
-                raise ProblemError(name, x, "must be a finite number >= 0")
-        for name in ("max_iterations", "backtracks"):
-            x = getattr(self, name)
-            if isinstance(x, bool) or not (isinstance(x, int) and x >= 1):
-                raise ProblemError(name, x, "must be an integer >= 1")
+        nonnegative(self, ("damping", "singular_keep"))
+        integers(self, (("max_iterations", 1), ("backtracks", 1)))
         return self
