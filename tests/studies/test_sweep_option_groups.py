@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 pytest.importorskip("distributed")
@@ -52,3 +54,16 @@ def test_a_bad_group_value_is_an_options_error():
         parse_sweep({**DOC, "options": {"enforce": {"method": "penalty"}}})
     with pytest.raises(SweepError, match="factor"):
         parse_sweep({**DOC, "options": {"enforce": {"factor": "two"}}})
+
+
+def test_a_task_with_a_group_table_runs_and_its_row_names_the_group():
+    from dcji_pin.studies.sweep.store import _flat_options
+    from dcji_pin.studies.sweep.tasks import run_task
+
+    sweep = parse_sweep({**DOC, "options": {"steps": 40, "optimize": "energy",
+                                            "minimize": {"max_iterations": 30}}})
+    task = sweep.tasks[0]
+    row = run_task({"index": task.index, "id": task.id, "params": task.params})
+    assert row["success"], row["error_message"]
+    assert _flat_options(json.loads(row["options"])) == {
+        "minimize.max_iterations": 30, "optimize": "energy", "steps": 40}

@@ -226,7 +226,19 @@ def load(folder: str | Path):
     for i, name in enumerate(names):
         df[f"goal_{name}"] = [g[i] if g is not None and len(g) > i else float("nan")
                               for g in goals]
-    options = [json.loads(o) if o else {} for o in df["options"]]
+    options = [_flat_options(json.loads(o)) if o else {} for o in df["options"]]
     for key in sorted({k for o in options for k in o}):
         df[f"opt_{key}"] = [o.get(key) for o in options]
     return df
+
+
+def _flat_options(options: dict) -> dict:
+    """A task's options with a group's table as ``group.field`` keys ({"minimize":
+    {"mu": 1.0}} -> {"minimize.mu": 1.0})."""
+    out = {}
+    for key, value in options.items():
+        if isinstance(value, dict):
+            out.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            out[key] = value
+    return out
