@@ -117,8 +117,9 @@ class PlannerOptions(metaclass=_Defaults):
         return getattr(object.__getattribute__(self, group), name)
 
     def validate(self) -> PlannerOptions:
-        """Check every group and field; raises ProblemError naming the field (a group that is
-        not of its class: the group's name)."""
+        """Check every group and field; raises ProblemError naming the field (``steps``;
+        ``minimize.method`` in the two groups whose fields are not flat; a group that is not
+        of its class: the group's name)."""
         for name, cls in GROUPS.items():
             group = getattr(self, name)
             if not isinstance(group, cls):
@@ -127,7 +128,12 @@ class PlannerOptions(metaclass=_Defaults):
                                                 and self.steps_max >= self.steps):
                 raise ProblemError("steps_max", self.steps_max,
                                    f"must be an integer >= steps = {self.steps}")
-            group.validate()
+            try:
+                group.validate()
+            except ProblemError as exc:
+                if name not in ("minimize", "enforce"):   # their fields are not flat
+                    raise
+                raise ProblemError(f"{name}.{exc.field}", exc.value, exc.reason) from None
         return self
 
     def to_dict(self) -> dict:

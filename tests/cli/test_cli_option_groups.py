@@ -35,7 +35,8 @@ def test_no_flags_are_the_defaults():
 
 
 @pytest.mark.parametrize("argv, field", [
-    (["--optimize-method", "newton"], "method"), (["--constraint-method", "x"], "method"),
+    (["--optimize-method", "newton"], "minimize.method"),
+    (["--constraint-method", "x"], "enforce.method"),
     (["--tol", "-1"], "tol"), (["--steps", "0"], "steps"), (["--seed", "-2"], "seed"),
     (["--restarts", "-1"], "restarts"), (["--time-limit", "0"], "time_limit"),
     (["--flag-grid", "-3"], "flag_grid"), (["--rest-perturbation", "nan"], "rest_perturbation"),

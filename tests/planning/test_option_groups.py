@@ -80,9 +80,9 @@ def test_replace_and_with_options_take_flat_fields_and_groups():
     ({"optimize": "speed"}, "optimize"), ({"coarse_steps": -1}, "coarse_steps"),
     ({"kernel": "gpu"}, "kernel"), ({"memory_limit": 0}, "memory_limit"),
     ({"flag_grid": -1.0}, "flag_grid"), ({"order": 7}, "order"),
-    ({"minimize": OptimizeOptions(method="newton")}, "method"),
-    ({"enforce": EnforceOptions(factor="2")}, "factor"),
-    ({"enforce": EnforceOptions(max_iterations=True)}, "max_iterations"),
+    ({"minimize": OptimizeOptions(method="newton")}, "minimize.method"),
+    ({"enforce": EnforceOptions(factor="2")}, "enforce.factor"),
+    ({"enforce": EnforceOptions(max_iterations=True)}, "enforce.max_iterations"),
     ({"minimize": {"method": "sqp"}}, "minimize"),
     ({"limits": CertificationOptions()}, "limits"),
 ])

@@ -50,9 +50,9 @@ def test_bad_group_keys_are_named(options, key):
 
 
 def test_a_bad_group_value_is_an_options_error():
-    with pytest.raises(SweepError, match="method"):
+    with pytest.raises(SweepError, match=r"enforce\.method"):
         parse_sweep({**DOC, "options": {"enforce": {"method": "penalty"}}})
-    with pytest.raises(SweepError, match="factor"):
+    with pytest.raises(SweepError, match=r"enforce\.factor"):
         parse_sweep({**DOC, "options": {"enforce": {"factor": "two"}}})
 
 
