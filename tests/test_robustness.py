@@ -385,7 +385,7 @@ def test_rollout_refuses_bad_shapes_and_values():
     ("trident_snake_body", ["--tol", "nan"], "tol: must be a finite number > 0"),
     ("trident_snake_body", ["--gamma-dtheta", "inf"], "gamma_dtheta: must be a finite"),
     ("trident_snake_body", ["--steps", "3"], "steps: the metric R(λ) would be singular"),
-    ("trident_snake_body", ["--max-iterations", "0"], "max_iterations: must be >= 1"),
+    ("trident_snake_body", ["--max-iterations", "0"], "max_iterations: must be an integer >= 1"),
 ])
 def test_bad_plan_arguments_are_one_line_and_write_nothing(capfd, tmp_path, model, args, words):
     """Beyond tests/cli/test_cli_plan.py::test_bad_input_is_one_line_exit_2_and_no_folder."""
