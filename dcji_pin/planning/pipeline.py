@@ -62,7 +62,8 @@ OBJECTIVE_OPTIONS: dict[str, OptimizeOptions] = {"torque": OptimizeOptions(stall
 """The optimiser's options of a ``PlannerOptions.optimize`` name, where not the defaults:
 the torques' minimum lies at the end of a long flat valley (on the paper's problem ∫ τᵀ τ dt
 still falls after 200 SQP steps), so their SQP stops when 10 steps lowered it by less
-than 1 % (:class:`~dcji_pin.planning.optimize.OptimizeOptions` ``stall``)."""
+than 1 % (:class:`~dcji_pin.planning.optimize.OptimizeOptions` ``stall``). Used where the
+``minimize`` group of the options is left at its defaults."""
 
 
 def objective(optimize: str | RunningCost) -> RunningCost:
@@ -82,13 +83,13 @@ def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict,
     """Stages 1 and 2 on ctx's grid; their records go into ``records``."""
     problem, options = ctx.problem, ctx.options
     if problem.has_state_constraints:
-        lam, E, records["constraints"] = enforce(ctx, lam, E)
+        lam, E, records["constraints"] = enforce(ctx, lam, E, options.enforce)
     if options.optimize is not None:
         keep = [Penalty(con) for con in build(problem)]
         lam, E, records["objective"] = _minimize(ctx, lam, E, objective(options.optimize),
                                                  keep, curvature)
         if problem.has_state_constraints:   # the optimiser holds them only as soft penalties
-            lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
+            lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E, options.enforce)
     return lam, E
 
 
@@ -143,8 +144,11 @@ def _minimize(ctx: Continuation, lam: np.ndarray, E: Endogenous, cost: RunningCo
               keep: list, curvature: Curvature | None, what: str = "the optimisation"):
     """:func:`~dcji_pin.planning.optimize.minimize`; Diverged when it does not reach K = y_d."""
     try:
-        options = OBJECTIVE_OPTIONS.get(ctx.options.optimize) \
+        options = ctx.options.minimize
+        named = OBJECTIVE_OPTIONS.get(ctx.options.optimize) \
             if isinstance(ctx.options.optimize, str) else None
+        if named is not None and options == OptimizeOptions():  # unless the group is set
+            options = named
         return minimize(ctx, lam, E, cost, keep=keep, options=options, curvature=curvature)
     except ProblemError as exc:
         if exc.field != "lam":  # pragma: no cover - bad options are raised before
@@ -165,7 +169,7 @@ def _from_start(ctx: Continuation, curvature: Curvature | None = None
     lam, E, records["objective"] = _minimize(ctx, lam0, E0, objective(options.optimize),
                                              keep, curvature, "the SQP from lam0")
     if problem.has_state_constraints:
-        lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E)
+        lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E, options.enforce)
     iterations = ctx.history[-1].iteration if ctx.history else 0
     return lam, E, iterations, records
 
