@@ -71,7 +71,7 @@ def _writes(tree: ast.Module) -> list[tuple[int, str, str]]:
 
 def test_the_classes_attributes_are_read():
     owners = _own_attributes(_trees()["dcji_pin/planning/schemes/base.py"])
-    assert {"goal", "lam0", "budget", "inverse", "history", "rollout"} <= owners
+    assert {"plan_leg", "lam0_used", "budget", "inverse", "history", "rollout"} <= owners
 
 
 def test_no_module_writes_attributes_of_another_modules_objects():

@@ -39,8 +39,9 @@ what went wrong without parsing a message.
         ├── IntegrationError       controls miss the goal on the continuous system (error, steps)
         ├── ConstraintViolation    an obstacle, joint limit or input bound cannot be met
         │                          (constraint, worst, t)
-        ├── RolloutBudget          the plan used up its rollouts, or an alternative its work
-        │                          (rollouts, budget, error, work)
+        ├── RolloutBudget          an alternative used up its work, or the plan its rollouts
+        │   │                      (rollouts, budget, error, work)
+        │   └── PlanBudget         the plan used up its rollouts (max_rollouts, plan_work)
         ├── NoRoute                the global search found no route (planner, seconds, time)
         └── TimeLimit              the plan ran past its time limit (seconds, limit, error)
 """
@@ -76,6 +77,7 @@ from .planning import (
     IntegrationError,
     IterationLimit,
     NoRoute,
+    PlanBudget,
     PlanningError,
     ResultError,
     RolloutBudget,
@@ -107,6 +109,7 @@ __all__ = [
     "NonholonomicSystemError",
     "OptionFrameNotFound",
     "OutOfRange",
+    "PlanBudget",
     "PlanningError",
     "ProblemError",
     "PythonObjectError",

@@ -267,8 +267,23 @@ class RolloutBudget(PlanningError):
 
     @property
     def plan_wide(self) -> bool:
-        """Whether the plan's own budget ran out (not an alternative's share of work)."""
-        return self.work != self.work
+        """Whether the plan's own budget ran out (not an alternative's share of work): a
+        :class:`PlanBudget`, or one made without ``work``."""
+        return isinstance(self, PlanBudget) or self.work != self.work
+
+
+class PlanBudget(RolloutBudget):
+    """The plan's own budget (``PlannerOptions.max_rollouts``) ran out, over every path and
+    grid: no alternative is tried after it. A :class:`RolloutBudget` with ``work`` and
+    ``work_budget`` nan.
+
+    Attributes:
+        rollouts, budget, error, plan_work: as :class:`RolloutBudget`.
+    """
+
+    def __init__(self, rollouts: int, budget: int, error: float, result: object = None,
+                 plan_work: float = float("nan")):
+        super().__init__(rollouts, budget, error, result, plan_work=plan_work)
 
 
 class ExtraMissing(DcjiError):

@@ -39,9 +39,9 @@ import numpy as np
 
 from ..errors import IntegrationError, NonholonomicSystemError, PlanningError, TimeLimit
 from ..motion.continuous import ContinuousMotion, continuous_error, integrate
+from .schemes.values import Iterate
 
 if TYPE_CHECKING:
-    from ..motion.rollout import Endogenous
     from .schemes.base import Continuation
 
 __all__ = ["NEWTON_BUDGET", "Certificate", "GridCheck", "certify", "next_steps"]
@@ -108,18 +108,18 @@ def next_steps(steps: int, error: float, target: float, steps_max: int) -> int:
     return min(n, steps_max)
 
 
-def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
-            replan: Callable[[Continuation], tuple]) -> tuple[np.ndarray, Endogenous, int,
-                                                              Certificate]:
+def certify(ctx: Continuation, found: Iterate, replan: Callable[[Continuation], Iterate]
+            ) -> tuple[Iterate, Certificate]:
     """Refine until λ's controls reach the goal on the continuous system (see the module).
 
     Args:
         ctx: the run's state (its rollout is swapped for the refined ones).
-        lam: the scheme's λ (s,), E its rollout, iterations the iterations so far.
+        found: the scheme's λ (s,), its rollout and the iterations so far.
         replan: runs the scheme from λ0 on ``ctx``'s current grid.
 
     Returns:
-        (λ, its rollout, iterations, the :class:`Certificate`).
+        (the corrected :class:`~dcji_pin.planning.schemes.values.Iterate`, the
+        :class:`Certificate`).
 
     Raises:
         IntegrationError: the grid reached ``steps_max`` with the error above tolerance, or
@@ -129,6 +129,7 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
     rtol, atol = opt.continuous_rtol, 0.1 * opt.continuous_rtol
     grids: list[GridCheck] = []
     replanned = False
+    lam, E, iterations = found
     while True:
         steps = ctx.rollout.steps
         try:
@@ -147,8 +148,9 @@ def certify(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
                                    "the continuous motion's end point is not finite",
                                    ctx.partial())
         if e_c <= opt.tol_continuous:
-            return lam, E, iterations, Certificate(e_c, opt.tol_continuous, steps,
-                                                   tuple(grids), motion, "DOP853", rtol, atol)
+            return Iterate(lam, E, iterations), Certificate(e_c, opt.tol_continuous, steps,
+                                                            tuple(grids), motion, "DOP853",
+                                                            rtol, atol)
         if steps >= opt.steps_max:
             raise IntegrationError(e_c, opt.tol_continuous, steps,
                                    f"the controls miss the goal on the continuous system at the "

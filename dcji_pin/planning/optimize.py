@@ -208,8 +208,8 @@ class _Search:
 
     def __init__(self, ctx, costs: Sequence[RunningCost], opts: OptimizeOptions):
         self.ctx, self.costs, self.opts = ctx, list(costs), opts
-        self.tol, self.goal = ctx.options.tol, ctx.goal
-        self.iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
+        self.tol, self.goal = ctx.options.tol, ctx.plan_leg.goal
+        self.iteration = ctx.next_iteration
 
     def point(self, lam: np.ndarray, metric: bool = True) -> _Point:
         """The rollout at λ with φ, ∇φ (and R(λ) with ``metric``)."""

@@ -44,12 +44,13 @@ from ..motion.costs import Energy, RunningCost, SavedCost
 from ..motion.torque_cost import TorqueCost
 from .certify import Certificate, certify
 from .optimize import Curvature, OptimizeOptions, minimize
+from .schemes.values import Iterate
 from .state_constraints import Penalty, build, enforce, report
 from .state_constraints.report import require
 
 if TYPE_CHECKING:
     from ..motion.rollout import Endogenous
-    from .schemes import Continuation
+    from .schemes import Continuation, Scheme
 
 __all__ = ["OBJECTIVE_COSTS", "OBJECTIVE_OPTIONS", "check_constraints", "coarse_steps", "objective",
            "optimize_from_start", "optimize_on_grids", "run_stages"]
@@ -93,13 +94,13 @@ def _improve(ctx: Continuation, lam: np.ndarray, E: Endogenous, records: dict,
     return lam, E
 
 
-def run_stages(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: int,
-               cert: Certificate) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
-    """The stages on the certified plan λ (see the module); returns (λ, its rollout,
-    iterations, the new :class:`~dcji_pin.planning.certify.Certificate`, the stages' records:
-    ``"constraints"``, ``"objective"`` and ``"constraints_after_objective"``, each present
-    when its stage ran). Without
-    constraints or objective, the plan comes back unchanged with no records.
+def run_stages(ctx: Continuation, found: Iterate, cert: Certificate
+               ) -> tuple[Iterate, Certificate, dict]:
+    """The stages on the certified plan ``found`` (see the module); returns (the moved
+    :class:`~dcji_pin.planning.schemes.values.Iterate`, the new
+    :class:`~dcji_pin.planning.certify.Certificate`, the stages' records: ``"constraints"``,
+    ``"objective"`` and ``"constraints_after_objective"``, each present when its stage ran).
+    Without constraints or objective, the plan comes back unchanged with no records.
 
     Raises:
         ConstraintViolation: a constraint cannot be met (see
@@ -108,24 +109,22 @@ def run_stages(ctx: Continuation, lam: np.ndarray, E: Endogenous, iterations: in
     """
     problem, options = ctx.problem, ctx.options
     if not (problem.has_state_constraints or options.optimize is not None):
-        return lam, E, iterations, cert, {}
+        return found, cert, {}
     records: dict = {}
     curvature = Curvature()
-    lam, E = _improve(ctx, lam, E, records, curvature)
-    iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
-    lam, E, iterations, cert = certify(ctx, lam, E, iterations,
-                                       _from_here(lam, records, curvature))
-    return lam, E, iterations, cert, records
+    lam, E = _improve(ctx, found.lam, found.E, records, curvature)
+    moved = Iterate(lam, E, max(found.iteration, ctx.last_iteration))
+    found, cert = certify(ctx, moved, _from_here(lam, records, curvature))
+    return found, cert, records
 
 
 def _from_here(lam: np.ndarray, records: dict, curvature: Curvature):
     """The certification's replan on a refined grid after the stages: stages 1 and 2 again
     from λ (the moved plan: the finer grid's is near it), not the scheme from λ0 and both
     stages after it."""
-    def replan(c: Continuation):
-        it = c.history[-1].iteration if c.history else 0
-        lam_r, E_r = _improve(c, lam, c.evaluate(lam, it), records, curvature)
-        return lam_r, E_r, c.history[-1].iteration if c.history else it
+    def replan(c: Continuation) -> Iterate:
+        lam_r, E_r = _improve(c, lam, c.evaluate(lam, c.last_iteration), records, curvature)
+        return Iterate(lam_r, E_r, c.last_iteration)
     return replan
 
 
@@ -153,29 +152,27 @@ def _minimize(ctx: Continuation, lam: np.ndarray, E: Endogenous, cost: RunningCo
     except ProblemError as exc:
         if exc.field != "lam":  # pragma: no cover - bad options are raised before
             raise
-        raise Diverged(ctx.history[-1].iteration if ctx.history else 0, float("nan"),
+        raise Diverged(ctx.last_iteration, float("nan"),
                        f"{what} did not reach K = y_d ({exc})",
                        ctx.partial()) from None
 
 
 def _from_start(ctx: Continuation, curvature: Curvature | None = None
-                ) -> tuple[np.ndarray, Endogenous, int, dict]:
-    """The SQP from ctx's λ0 (start-at-rest rule included) on ctx's grid, then the
+                ) -> tuple[Iterate, dict]:
+    """The SQP from the problem's λ0 (start-at-rest rule included) on ctx's grid, then the
     constraint stage; Diverged when it does not reach K = y_d."""
     problem, options = ctx.problem, ctx.options
-    lam0, E0, _ = ctx.start()
+    lam0, E0, _ = ctx.start(ctx.plan_leg)
     keep = [Penalty(con) for con in build(problem)]
     records: dict = {}
     lam, E, records["objective"] = _minimize(ctx, lam0, E0, objective(options.optimize),
                                              keep, curvature, "the SQP from lam0")
     if problem.has_state_constraints:
         lam, E, records["constraints_after_objective"] = enforce(ctx, lam, E, options.enforce)
-    iterations = ctx.history[-1].iteration if ctx.history else 0
-    return lam, E, iterations, records
+    return Iterate(lam, E, ctx.last_iteration), records
 
 
-def optimize_from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int, Certificate,
-                                                    dict]:
+def optimize_from_start(ctx: Continuation) -> tuple[Iterate, Certificate, dict]:
     """The optimised plan without the plain plan: ``options.optimize`` lowered by the merit
     SQP from λ0, certified on the continuous system (see the module).
 
@@ -184,9 +181,10 @@ def optimize_from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int,
             options name an objective.
 
     Returns:
-        (λ, its rollout, iterations, the :class:`~dcji_pin.planning.certify.Certificate`, the
-        records: ``"objective"``, and ``"constraints_after_objective"`` with state
-        constraints), as :func:`run_stages` returns them.
+        (the :class:`~dcji_pin.planning.schemes.values.Iterate`, the
+        :class:`~dcji_pin.planning.certify.Certificate`, the records: ``"objective"``, and
+        ``"constraints_after_objective"`` with state constraints), as :func:`run_stages`
+        returns them.
 
     Raises:
         ProblemError: ``options.optimize`` is None, or a
@@ -196,15 +194,15 @@ def optimize_from_start(ctx: Continuation) -> tuple[np.ndarray, Endogenous, int,
     """
     if ctx.options.optimize is None:
         raise ProblemError("optimize", None, "optimize_from_start needs an objective")
-    lam, E, iterations, records = _from_start(ctx)
+    found, records = _from_start(ctx)
 
-    def replan(c: Continuation):
-        lam_r, E_r, it, rec = _from_start(c)
+    def replan(c: Continuation) -> Iterate:
+        again, rec = _from_start(c)
         records.update(rec)
-        return lam_r, E_r, it
+        return again
 
-    lam, E, iterations, cert = certify(ctx, lam, E, iterations, replan)
-    return lam, E, iterations, cert, records
+    found, cert = certify(ctx, found, replan)
+    return found, cert, records
 
 
 def coarse_steps(options, basis) -> int:
@@ -242,22 +240,24 @@ def _joined(coarse: dict, fine: dict) -> dict:
     return out
 
 
-def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
-                      ) -> tuple[np.ndarray, Endogenous, int, Certificate, dict]:
+def optimize_on_grids(ctx: Continuation, scheme: Scheme, coarse: int,
+                      plain: Callable[[Continuation], Iterate] | None = None
+                      ) -> tuple[Iterate, Certificate, dict]:
     """The optimised plan by grid sequencing: its start and most of the optimisation on a
     coarse grid, the rest on the plan's grid, then the certification.
 
-    On ``coarse`` RK4 steps: the plain plan (``plain(ctx)`` -> (λ, rollout, iterations),
-    by default ``scheme`` on ctx's grid; the planner passes its own, with the alternatives
-    to the straight path, on ctx's grid; not certified: it is not returned) and stages 1
-    and 2 after it, or with ``optimize_start = "lam0"`` the SQP from λ0. A rollout there
-    costs about coarse / steps of one on the plan's grid, and the optimum of the coarse
-    discretisation lies within its discretisation error (O(h⁴)) of the fine one's. Then on
-    ``options.steps``: stages 1 and 2 again from the coarse optimum, the SQP starting with
-    the coarse run's BFGS model (:class:`~dcji_pin.planning.optimize.Curvature`), so that a few
-    iterations finish it; then :func:`~dcji_pin.planning.certify.certify` as always, except
-    that a refined grid where Newton cannot correct the optimum runs stages 1 and 2 again
-    from it, not the scheme from λ0.
+    On ``coarse`` RK4 steps: the plain plan (``plain(ctx)`` -> an
+    :class:`~dcji_pin.planning.schemes.values.Iterate`, by default ``scheme`` on ctx's grid;
+    the planner passes its own, with the alternatives to the straight path, on ctx's grid;
+    not certified: it is not returned) and stages 1 and 2 after it, or with
+    ``optimize_start = "lam0"`` the SQP from λ0. A rollout there costs about coarse / steps
+    of one on the plan's grid, and the optimum of the coarse discretisation lies within its
+    discretisation error (O(h⁴)) of the fine one's. Then on ``options.steps``: stages 1 and 2
+    again from the coarse optimum, the SQP starting with the coarse run's BFGS model
+    (:class:`~dcji_pin.planning.optimize.Curvature`), so that a few iterations finish it;
+    then :func:`~dcji_pin.planning.certify.certify` as always, except that a refined grid
+    where Newton cannot correct the optimum runs stages 1 and 2 again from it, not the
+    scheme from λ0.
 
     The planner uses it for problems without state constraints (the constraint stage is
     not reliable on the coarse grid: the joint-input trident snake within its joint limits
@@ -280,16 +280,16 @@ def optimize_on_grids(ctx: Continuation, scheme, coarse: int, plain=None
     coarse_records: dict = {}
     ctx.use_grid(coarse)
     if options.optimize_start == "lam0":
-        lam, E, iterations, coarse_records = _from_start(ctx, curvature)
+        found, coarse_records = _from_start(ctx, curvature)
+        lam, E = found.lam, found.E
     else:
-        lam, E, iterations = (plain or scheme)(ctx)
-        lam, E = _improve(ctx, lam, E, coarse_records, curvature)
+        found = plain(ctx) if plain is not None else scheme.run(ctx, ctx.plan_leg)
+        lam, E = _improve(ctx, found.lam, found.E, coarse_records, curvature)
     ctx.use_grid(options.steps)
     records: dict = {}
     lam, E = _improve(ctx, lam, E, records, curvature)
     records["objective"] = _joined(coarse_records["objective"], records["objective"])
     records["coarse"] = coarse_records
-    iterations = max(iterations, ctx.history[-1].iteration if ctx.history else iterations)
-    lam, E, iterations, cert = certify(ctx, lam, E, iterations,
-                                       _from_here(lam, records, curvature))
-    return lam, E, iterations, cert, records
+    moved = Iterate(lam, E, max(found.iteration, ctx.last_iteration))
+    found, cert = certify(ctx, moved, _from_here(lam, records, curvature))
+    return found, cert, records

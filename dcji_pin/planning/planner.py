@@ -25,9 +25,9 @@ controls miss the goal on the continuous system at ``steps_max``).
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,6 +38,7 @@ from ..errors import (
     Diverged,
     IntegrationError,
     IterationLimit,
+    PlanBudget,
     PlanningError,
     RolloutBudget,
     SingularInputError,
@@ -47,7 +48,7 @@ from ..errors import (
 from ..motion.limit_violations import limit_violations
 from ..motion.metrics import metrics as path_metrics
 from ..motion.resources import check_memory, estimate_plan
-from .certify import certify
+from .certify import Certificate, certify
 from .global_route.stage import plan_global
 from .options import SCHEMES, PlannerOptions, with_options
 from .pipeline import (
@@ -58,18 +59,28 @@ from .pipeline import (
     run_stages,
 )
 from .problem import Problem
+from .recovery import (
+    Alternative,
+    Strategy,
+    alternatives,
+    corner,
+    corner_subsets,
+    moving_start,
+    waypoint,
+)
 from .result import FORMAT, FORMAT_VERSION, PlanResult
 from .scales import check_scales
-from .schemes import SCHEME_RUN, Continuation, IterationRecord, ProgressFn
+from .schemes import SCHEME_RUN, Continuation, Iterate, IterationRecord, Leg, ProgressFn, Scheme
 from .state_constraints import check_feasible
 from .torques import torques_along
 
 if TYPE_CHECKING:
     from ..motion.trajectory import Trajectory
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "IterationRecord", "PlanResult",
-           "PlannerOptions", "PlanningError", "Problem", "alternatives", "check_bounds",
-           "corner", "corner_subsets", "moving_start", "plan", "waypoint", "with_options"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "SCHEMES", "Alternative", "IterationRecord", "PlanResult",
+           "PlannerOptions", "PlanningError", "Problem", "Strategy", "alternatives",
+           "check_bounds", "corner", "corner_subsets", "moving_start", "plan", "waypoint",
+           "with_options"]
 
 
 def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[str, float]:
@@ -95,76 +106,8 @@ RECOVERABLE = (Diverged, SingularJacobian, IterationLimit, Stalled, IntegrationE
 alternative's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_work``) too."""
 
 
-def waypoint(y0: np.ndarray, goal: np.ndarray, seed: int, k: int) -> np.ndarray:
-    """The k-th random waypoint (k = 1, 2, …) of a bent output path from y0 to y_d, (r,).
-
-    y_m = y0 + ½ (y_d − y0) + ‖y_d − y0‖ ξ_k, ξ_k ~ U(−1, 1)^r from
-    ``numpy.random.default_rng([seed, k])``: the midpoint, moved by up to the whole distance
-    in each output component (reproducible; the scale's reason: docs, "Design").
-    """
-    xi = np.random.default_rng([seed, k]).uniform(-1.0, 1.0, goal.size)
-    return y0 + 0.5 * (goal - y0) + float(np.linalg.norm(goal - y0)) * xi
-
-
-def corner(y0: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray:
-    """The k-th corner waypoint (k = 1, …, 2^r − 2) of a staircase path from y0 to y_d, (r,).
-
-    A corner of the box spanned by y0 and y_d: y_m = y0 + D_k (y_d − y0), D_k = diag(d),
-    d ∈ {0, 1}^r the k-th of the subsets of output components that move first, in the
-    order of :func:`corner_subsets` (for a base pose (x, y, θ): first (y, θ) then x, ...).
-    The path moves those components to their goal values and then the others.
-    """
-    d = np.zeros(goal.size, dtype=bool)
-    d[list(corner_subsets(goal.size)[k - 1])] = True
-    return np.where(d, goal, y0).astype(float)
-
-
-def corner_subsets(r: int) -> list[tuple[int, ...]]:
-    """The proper, non-empty subsets of the r output components, in the order tried: the
-    largest first and, among equal sizes, the later components first (r = 3: (1, 2), (0, 2),
-    (0, 1), (2,), (1,), (0,))."""
-    out = [c for n in range(r - 1, 0, -1)
-           for c in reversed(list(itertools.combinations(range(r), n)))]
-    return out
-
-
-def moving_start(lam0: np.ndarray, delta: float, seed: int, k: int,
-                 scale: np.ndarray | None = None) -> np.ndarray:
-    """The k-th other start (k = 1, 2, …) of a restart, (s,): λ0 + δ ξ_k, ξ_k ~ N(0, I_s)
-    from ``numpy.random.default_rng([seed, 100 + k])`` (a stream apart from the start-at-rest
-    rule's), δ = ``restart_perturbation``: the robot starts with another motion. ``scale``
-    (s,): ξ_k scaled entry by entry (:attr:`Problem.lam_scale`; None: 1)."""
-    xi = np.random.default_rng([seed, 100 + k]).standard_normal(lam0.size)
-    return lam0 + delta * (xi if scale is None else scale * xi)
-
-
-def alternatives(y0: np.ndarray, goal: np.ndarray, lam0: np.ndarray, seed: int, delta: float,
-                 count: int, scale: np.ndarray | None = None) -> list[dict]:
-    """The first ``count`` alternatives to the straight path, in the order tried.
-
-    Each is a dict with ``label`` and either ``waypoint`` (a bent path through y_m) or
-    ``lam0`` (the straight path from another start, :func:`moving_start`). The order: a
-    corner (:func:`corner`), a moving start, the next corner, the next start, … until the
-    2^r − 2 corners are used; then random waypoints (:func:`waypoint`) and starts in turn.
-    """
-    corners = [(f"corner {c}", corner(y0, goal, k))
-               for k, c in enumerate(corner_subsets(goal.size), 1)]
-    out: list[dict] = []
-    k = 0
-    while len(out) < count:
-        k += 1
-        if k <= len(corners):
-            label, y_m = corners[k - 1]
-        else:
-            label, y_m = f"waypoint {k - len(corners)}", waypoint(y0, goal, seed,
-                                                                   k - len(corners))
-        out.append({"label": label, "waypoint": y_m})
-        out.append({"label": f"start {k}", "lam0": moving_start(lam0, delta, seed, k, scale)})
-    return out[:count]
-
-
-def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = True,
-         route=None):
+def _run(ctx: Continuation, scheme: Scheme, steps: int | None = None, certified: bool = True,
+         route=None) -> tuple[Iterate, Certificate | None, Strategy]:
     """Plan and certify on the straight output path; after a failure, the alternatives
     (:func:`alternatives`): bent paths and other starts.
 
@@ -176,29 +119,31 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
     optimize_on_grids`), and its certificate None.
 
     ``route``: a global route's plan (:func:`dcji_pin.planning.global_route.track.follow_route`:
-    called as ``route(ctx, scheme)``, it returns (λ, its rollout, iterations) along the
-    route), tried instead of the straight path and without the alternatives.
+    called as ``route(ctx, scheme)``, it returns the :class:`Iterate` along the route), tried
+    instead of the straight path and without the alternatives.
 
-    Returns (λ, its rollout, iterations, :class:`~dcji_pin.planning.certify.Certificate`, strategy).
+    Returns (the :class:`Iterate`, its :class:`~dcji_pin.planning.certify.Certificate`, the
+    :class:`Strategy`).
     """
     problem, options = ctx.problem, ctx.options
     grid = options.steps if steps is None else steps
     work = options.attempt_work * min(grid / options.steps, 1.0)
 
-    def certified_plan(lam, E, iterations, replan):
+    def certified_plan(found: Iterate, replan) -> tuple[Iterate, Certificate | None]:
         if not certified:
-            return lam, E, iterations, None
-        return certify(ctx, lam, E, iterations, replan)
+            return found, None
+        return certify(ctx, found, replan)
+
+    def straight(c: Continuation) -> Iterate:
+        return scheme.run(c, c.plan_leg)
 
     if ctx.rollout.steps != grid:
         ctx.use_grid(grid)
     if route is not None:
-        lam, E, iterations = route(ctx, scheme)
-        return (*certified_plan(lam, E, iterations, lambda c: route(c, scheme)),
-                {"path": "global"})
+        return (*certified_plan(route(ctx, scheme), lambda c: route(c, scheme)),
+                Strategy("global"))
     try:
-        lam, E, iterations = scheme(ctx)
-        return (*certified_plan(lam, E, iterations, scheme), {"path": "straight"})
+        return (*certified_plan(straight(ctx), straight), Strategy("straight"))
     except (*RECOVERABLE, RolloutBudget) as exc:
         if options.restarts == 0 or isinstance(exc, RolloutBudget):
             if isinstance(exc, RolloutBudget) and isinstance(exc.result, dict):
@@ -210,20 +155,18 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
                  "rollouts": ctx.rollouts}]
     at_waypoint: dict[str, np.ndarray] = {}
 
-    def legs(alt: dict):
+    def legs(alt: Alternative) -> Iterate:
         """The scheme from λ0 to the waypoint, then from there to y_d; or from the other
         start to y_d (on ctx's grid)."""
+        goal = ctx.plan_leg.goal
         try:
-            if "lam0" in alt:
-                with ctx.leg(lam0=alt["lam0"]):
-                    out = scheme(ctx)
+            if not alt.bent:
+                out = scheme.run(ctx, Leg(goal, alt.lam0))
                 at_waypoint["start"] = ctx.lam0_used
                 return out
-            with ctx.leg(goal=alt["waypoint"]):
-                lam_m, _, _ = scheme(ctx)
+            lam_m = scheme.run(ctx, Leg(alt.waypoint, ctx.plan_leg.lam0)).lam
             at_waypoint["lam"], at_waypoint["start"] = lam_m, ctx.lam0_used
-            with ctx.leg(lam0=lam_m):
-                return scheme(ctx)
+            return scheme.run(ctx, Leg(goal, lam_m))
         finally:
             ctx.keep_start(at_waypoint.get("start"))
 
@@ -232,31 +175,27 @@ def _run(ctx: Continuation, scheme, steps: int | None = None, certified: bool = 
         for alt in alternatives(ctx.y0, problem.goal, problem.lam0, options.seed,
                                 options.restart_perturbation, options.restarts,
                                 problem.lam_scale):
-            label = alt["label"]
-            what = (f"bent path through the {label} "
-                    f"{np.array2string(alt['waypoint'], precision=4)}" if "waypoint" in alt
-                    else f"restart from another start, lam0 + {options.restart_perturbation:g}"
-                         f" xi_{label.split()[1]} ({label})")
+            label = alt.label
             ctx.events.append(f"{attempts[-1]['failure']} on the {attempts[-1]['path']} path; "
-                              + what)
+                              + alt.describe(options.restart_perturbation))
             ctx.restart(grid)
             before = ctx.rollouts
             with ctx.within(work):
                 try:
-                    lam, E, iterations = legs(alt)
-                    out = certified_plan(lam, E, iterations, lambda _ctx, alt=alt: legs(alt))
-                    if "waypoint" in alt:
-                        how = {"path": "waypoint", "waypoint": alt["waypoint"].tolist(),
-                               "lam_waypoint": at_waypoint["lam"].tolist()}
+                    out = certified_plan(legs(alt), lambda _ctx, alt=alt: legs(alt))
+                    if alt.bent:
+                        how = Strategy("waypoint", waypoint=alt.waypoint,
+                                       lam_waypoint=at_waypoint["lam"], alternative=label,
+                                       attempts=attempts)
                     else:
-                        how = {"path": "restart"}
-                    return (*out, {**how, "alternative": label, "attempts": attempts})
+                        how = Strategy("restart", alternative=label, attempts=attempts)
+                    return (*out, how)
+                except PlanBudget:
+                    raise
                 except (*RECOVERABLE, RolloutBudget) as exc:
-                    if isinstance(exc, RolloutBudget) and exc.plan_wide:
-                        raise
                     attempts.append({"path": label, "failure": type(exc).__name__,
                                      "message": str(exc), "rollouts": ctx.rollouts - before})
-    except RolloutBudget as exc:
+    except PlanBudget as exc:
         attempts.append({"path": label, "failure": "RolloutBudget", "message": str(exc),
                          "rollouts": ctx.rollouts - before})
         first = exc
@@ -277,9 +216,9 @@ def _attempt(ctx: Continuation, run, what: str, instead: str, work: float):
     with ctx.within(work):
         try:
             return run()
+        except PlanBudget:
+            raise
         except (*RECOVERABLE, ConstraintViolation, RolloutBudget) as exc:
-            if isinstance(exc, RolloutBudget) and exc.plan_wide:
-                raise
             ctx.events.append(f"{what}: {type(exc).__name__} after {ctx.rollouts - before} "
                               f"rollouts ({exc}); {instead}")
             ctx.restart(ctx.options.steps)
@@ -329,20 +268,18 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
         check_feasible(problem)   # a goal inside an obstacle fails before any planning
     ctx = Continuation(problem, options, progress)
     scheme = SCHEME_RUN[options.scheme]
-    first, strategy = None, {}
+    first, strategy = None, Strategy("straight")
     coarse = (coarse_steps(options, problem.basis)
               if options.optimize is not None and not problem.has_state_constraints else 0)
     from_start = (options.optimize is not None and options.optimize_start == "lam0"
                   and route is None)
     if coarse:
-        coarse_strategy = {"path": "optimize_from_start"}
+        coarse_strategy = [Strategy("optimize_from_start")]  # the plain plan's, once it ran
 
-        def plain(c: Continuation):
+        def plain(c: Continuation) -> Iterate:
             """The plan of the inverse on the coarse grid, alternatives included."""
-            lam_c, E_c, it_c, _, how = _run(c, scheme, coarse, certified=False, route=route)
-            coarse_strategy.clear()
-            coarse_strategy.update(how)
-            return lam_c, E_c, it_c
+            found, _, coarse_strategy[0] = _run(c, scheme, coarse, certified=False, route=route)
+            return found
 
         first = _attempt(ctx, lambda: optimize_on_grids(ctx, scheme, coarse, plain),
                          f"the optimisation from the coarse grid of {coarse} steps",
@@ -350,16 +287,17 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
                          + (" from the plan" if from_start else "") + " instead",
                          math.inf if not from_start
                          else options.attempt_work * coarse / options.steps)
-        strategy = {**coarse_strategy, "coarse_steps": coarse}
+        strategy = replace(coarse_strategy[0], coarse_steps=coarse)
     elif from_start:
         first = _attempt(ctx, lambda: optimize_from_start(ctx), "optimize_start 'lam0'",
                          "optimising from the plan instead", options.attempt_work)
-        strategy = {"path": "optimize_from_start"}
+        strategy = Strategy("optimize_from_start")
     if first is not None:
-        lam, E, iterations, cert, stages = first
+        found, cert, stages = first
     else:
-        lam, E, iterations, cert, strategy = _run(ctx, scheme, route=route)
-        lam, E, iterations, cert, stages = run_stages(ctx, lam, E, iterations, cert)
+        found, cert, strategy = _run(ctx, scheme, route=route)
+        found, cert, stages = run_stages(ctx, found, cert)
+    lam, E, iterations = found
     final_error = float(np.linalg.norm(E.K - problem.goal))
     if not math.isfinite(final_error):  # pragma: no cover - the schemes check every rollout
         raise Diverged(iterations, final_error, "the final rollout is not finite", ctx.partial())
@@ -368,9 +306,9 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     conditioning = _conditioning(ctx, lam, traj)
     seconds = time.perf_counter() - ctx.t0
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
-    strategy["lam0"] = ctx.lam0_used.tolist()
+    strategy = replace(strategy, lam0=ctx.lam0_used)
     violations = limit_violations(problem.system.robot, traj)
     traj, dynamics = torques_along(problem, lam, traj, ctx.events)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
-                      seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
-                      violations, constraints, stages, dynamics)
+                      seconds, ctx.history, traj, mets, ctx.events, cert, conditioning,
+                      strategy.to_dict(), violations, constraints, stages, dynamics)

@@ -190,7 +190,8 @@ def test_optimize_from_start_finds_the_optimum_without_the_plain_plan(name):
     problem = _paper(name)
     options = PlannerOptions(optimize="energy")
     ctx = Continuation(problem, options, None)
-    lam, E, _, cert, records = optimize_from_start(ctx)
+    found, cert, records = optimize_from_start(ctx)
+    lam, E = found.lam, found.E
     via_plan = plan(problem, options)
     assert _own_energy(problem, lam) == pytest.approx(_own_energy(problem, via_plan.lam),
                                                       rel=1e-4)
@@ -294,17 +295,18 @@ def test_a_failure_on_the_coarse_grid_falls_back_to_one_grid(monkeypatch):
     attempt_work rollouts of its own grid (26/100 of the work) and then the plan's way runs
     (no second attempt from λ0 on 100 steps)."""
     from dcji_pin.planning import planner
-    from dcji_pin.planning.schemes import SCHEME_RUN
+    from dcji_pin.planning.schemes import SCHEME_RUN, Homotopy
 
     problem = _paper("trident_snake_body")
     real = SCHEME_RUN["homotopy"]
 
-    def fails_when_coarse(ctx):
-        if ctx.rollout.steps < 100:
-            raise Diverged(0, 1.0, "a grid too coarse for the motion", ctx.partial())
-        return real(ctx)
+    class FailsWhenCoarse(Homotopy):
+        def run(self, state, leg):
+            if state.rollout.steps < 100:
+                raise Diverged(0, 1.0, "a grid too coarse for the motion", state.partial())
+            return super().run(state, leg)
 
-    monkeypatch.setitem(planner.SCHEME_RUN, "homotopy", fails_when_coarse)
+    monkeypatch.setitem(planner.SCHEME_RUN, "homotopy", FailsWhenCoarse())
     result = plan(problem, PlannerOptions(optimize="energy", restarts=2))
     failed = [e for e in result.events if "coarse grid of 26 steps: Diverged" in e]
     assert len(failed) == 1 and failed[0].endswith("all of it on 100 steps instead")

@@ -105,8 +105,8 @@ def test_another_start_succeeds_where_the_straight_path_fails():
     y0 = system.output(system.q0())
     k = len(res.strategy["attempts"])  # the straight path and the alternatives that failed
     alt = alternatives(y0, problem.goal, problem.lam0, 0, 0.3, k)[k - 1]
-    assert alt["label"] == "start 3"
-    np.testing.assert_array_equal(res.strategy["lam0"], alt["lam0"])  # λ0 + 0.3 ξ_3
+    assert alt.label == "start 3" and not alt.bent
+    np.testing.assert_array_equal(res.strategy["lam0"], alt.lam0)  # λ0 + 0.3 ξ_3
     assert end_point_error(res) <= 1e-6  # our own integration of the returned controls
     from dcji_pin.cli.plan import format_summary
 
@@ -135,15 +135,15 @@ def test_the_corner_rule():
     assert len({tuple(c) for c in corners}) == 6
     lam0 = np.zeros(15)
     alts = alternatives(y0, yd, lam0, 0, 0.3, 15)
-    assert [a["label"] for a in alts] == [
+    assert [a.label for a in alts] == [
         "corner (1, 2)", "start 1", "corner (0, 2)", "start 2", "corner (0, 1)", "start 3",
         "corner (2,)", "start 4", "corner (1,)", "start 5", "corner (0,)", "start 6",
         "waypoint 1", "start 7", "waypoint 2"]
-    np.testing.assert_array_equal(alts[2]["waypoint"], corners[1])
-    np.testing.assert_array_equal(alts[14]["waypoint"], waypoint(y0, yd, 0, 2))
+    np.testing.assert_array_equal(alts[2].waypoint, corners[1])
+    np.testing.assert_array_equal(alts[14].waypoint, waypoint(y0, yd, 0, 2))
     xi = np.random.default_rng([0, 103]).standard_normal(15)
-    np.testing.assert_array_equal(alts[5]["lam0"], 0.3 * xi)  # the documented rule
-    np.testing.assert_array_equal(moving_start(lam0, 0.3, 0, 3), alts[5]["lam0"])
+    np.testing.assert_array_equal(alts[5].lam0, 0.3 * xi)  # the documented rule
+    np.testing.assert_array_equal(moving_start(lam0, 0.3, 0, 3), alts[5].lam0)
 
 
 CORNER_GOAL = [0.231, 0.48616, -1.62806]

@@ -21,6 +21,7 @@ import numpy as np
 
 from ...motion.costs import RunningCost
 from ..optimize import OptimizeOptions, minimize
+from ..schemes.values import Iterate, Leg
 
 __all__ = ["TRACKING", "RouteTracking", "follow_route"]
 
@@ -63,23 +64,22 @@ class RouteTracking(RunningCost):
 
 def follow_route(waypoints: list[np.ndarray], tracking: RouteTracking | None):
     """The route's plan as :func:`dcji_pin.planning.planner.plan` takes it (``route=``): called as
-    ``route(ctx, scheme)`` on the planner's run state, it returns (λ, its rollout,
-    iterations) with K(λ) = y_d, by steps 1 and 2 of the module (2 only with ``tracking``).
+    ``route(ctx, scheme)`` on the planner's run state, it returns the
+    :class:`~dcji_pin.planning.schemes.values.Iterate` with K(λ) = y_d, by steps 1 and 2 of
+    the module (2 only with ``tracking``).
     """
-    def route(ctx, scheme):
-        start, lam_m = None, ctx.problem.lam0
+    def route(ctx, scheme) -> Iterate:
+        start, lam_m = None, ctx.plan_leg.lam0
         for y_m in waypoints:
-            with ctx.leg(goal=y_m, lam0=lam_m):
-                lam_m, _, _ = scheme(ctx)
-                start = ctx.lam0_used if start is None else start
-        with ctx.leg(lam0=lam_m):
-            lam, E, iterations = scheme(ctx)
+            lam_m = scheme.run(ctx, Leg(y_m, lam_m)).lam
             start = ctx.lam0_used if start is None else start
+        lam, E, iterations = scheme.run(ctx, Leg(ctx.plan_leg.goal, lam_m))
+        start = ctx.lam0_used if start is None else start
         ctx.keep_start(start)
         if tracking is not None:
             lam, E, report = minimize(ctx, lam, E, tracking, options=TRACKING)
             ctx.events.append(f"route tracking: ∫‖p − r‖² dt {report['before']:.4g} -> "
                               f"{report['after']:.4g} m² s ({report['rollouts']} rollouts)")
-            iterations = max(iterations, ctx.history[-1].iteration if ctx.history else 0)
-        return lam, E, iterations
+            iterations = max(iterations, ctx.last_iteration)
+        return Iterate(lam, E, iterations)
     return route

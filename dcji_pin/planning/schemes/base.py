@@ -14,6 +14,7 @@ import numpy as np
 from ...errors import (
     Diverged,
     IterationLimit,
+    PlanBudget,
     RolloutBudget,
     SingularJacobian,
     SingularMatrixError,
@@ -23,6 +24,7 @@ from ...errors import (
 from ...motion.deadline import Deadline
 from ...motion.rollout import Endogenous, Rollout
 from ..inverses import Damped, JacobianInverse, make_inverse
+from .values import Iterate, Leg
 
 if TYPE_CHECKING:
     from ..options import PlannerOptions
@@ -69,19 +71,22 @@ ProgressFn = Callable[[IterationRecord], None]
 
 
 class Continuation:
-    """State shared by the schemes: the rollout, the inverse, the history and the checks.
+    """The planner's run state: the rollout, the inverse, the history, the rollout count and
+    the checks, owned by the planner and changed only by these methods.
 
-    A scheme is a function ``run(ctx: Continuation) -> (λ, Endogenous at λ, iterations)``
-    (:mod:`dcji_pin.planning.schemes`). :meth:`use_grid` swaps the rollout for one on another RK4
-    grid (the certification's refinement); the rollout count runs on over the swap.
+    A scheme (:class:`~dcji_pin.planning.schemes.values.Scheme`) runs on it along a
+    :class:`~dcji_pin.planning.schemes.values.Leg` and returns an
+    :class:`~dcji_pin.planning.schemes.values.Iterate`. :meth:`use_grid` swaps the rollout for
+    one on another RK4 grid (the certification's refinement); the rollout count runs on over
+    the swap.
 
     Attributes:
-        goal: the output the schemes drive K to, (r,): the problem's y_d, or a waypoint of
-            the planner's bent path (:func:`dcji_pin.planning.planner.plan`).
-        lam0: where :meth:`start` begins, (s,): the problem's λ0, or a previous leg's λ.
+        plan_leg: the problem's leg (y_d, λ0).
+        lam0_used: the λ0 the last :meth:`start` began at (after the start-at-rest rule), or
+            the one :meth:`keep_start` recorded.
         budget: None, or (the :attr:`work` at the start of an alternative, its share
-            ``attempt_work``): :meth:`evaluate` raises RolloutBudget once the alternative's
-            work reaches its share (set by the planner).
+            ``attempt_work``) inside :meth:`within`: :meth:`evaluate` raises RolloutBudget once
+            the alternative's work reaches its share.
     """
 
     def __init__(self, problem: Problem, options: PlannerOptions, progress: ProgressFn | None):
@@ -98,8 +103,7 @@ class Continuation:
         self.t0 = time.perf_counter()
         self.deadline = Deadline(options.time_limit, self.t0)
         self.e0_norm = float("nan")
-        self.goal = problem.goal
-        self.lam0 = problem.lam0
+        self.plan_leg = Leg.of(problem)
         self.lam0_used = problem.lam0  # after the start-at-rest rule, if it applied
         self.y0 = np.full(problem.system.r, np.nan)  # K(λ0), once start() ran
         self._best = (math.inf, 0)  # (‖e‖, iteration) of the last drop by 1 %
@@ -116,17 +120,20 @@ class Continuation:
         ``options.steps`` (a rollout on 400 steps counts 4 when ``steps`` = 100): their cost."""
         return self._work_before + self.rollout.count * self.rollout.steps / self.options.steps
 
-    @contextmanager
-    def leg(self, goal: np.ndarray | None = None,
-            lam0: np.ndarray | None = None) -> Iterator[None]:
-        """Inside the block the schemes drive K to ``goal`` from ``lam0`` (default: the
-        problem's y_d and λ0); after it, to the problem's again."""
-        self.goal = self.problem.goal if goal is None else goal
-        self.lam0 = self.problem.lam0 if lam0 is None else lam0
-        try:
-            yield
-        finally:
-            self.goal, self.lam0 = self.problem.goal, self.problem.lam0
+    @property
+    def last_iteration(self) -> int:
+        """The index of the last iteration recorded (0 when none is)."""
+        return self.history[-1].iteration if self.history else 0
+
+    @property
+    def next_iteration(self) -> int:
+        """The index the next recorded iteration takes: one past the last (0 when none is)."""
+        return self.history[-1].iteration + 1 if self.history else 0
+
+    @property
+    def last_error(self) -> float:
+        """‖e‖ of the last iteration recorded (nan when none is)."""
+        return self.history[-1].error if self.history else float("nan")
 
     def keep_start(self, lam0_used: np.ndarray | None) -> None:
         """Record ``lam0_used`` as the plan's start (the first leg's, after a bent path);
@@ -167,19 +174,16 @@ class Continuation:
         if self.deadline.late(self.rollout.steps):
             self.time_limit("before a rollout")
         if max(self.rollouts, self.work) >= self.options.max_rollouts:
-            raise RolloutBudget(self.rollouts, self.options.max_rollouts,
-                                self.history[-1].error if self.history else float("nan"),
-                                self.partial(), plan_work=self.work)
+            raise PlanBudget(self.rollouts, self.options.max_rollouts, self.last_error,
+                             self.partial(), plan_work=self.work)
         if self.budget is not None and self.work - self.budget[0] >= self.budget[1]:
-            raise RolloutBudget(self.rollouts, self.options.max_rollouts,
-                                self.history[-1].error if self.history else float("nan"),
+            raise RolloutBudget(self.rollouts, self.options.max_rollouts, self.last_error,
                                 self.partial(), work=self.work - self.budget[0],
                                 work_budget=self.budget[1])
 
     def time_limit(self, where: str) -> None:
         """Raise TimeLimit (``where``: what was about to run) with the history so far."""
-        raise TimeLimit(self.deadline.elapsed, self.options.time_limit,
-                        self.history[-1].error if self.history else float("nan"), where,
+        raise TimeLimit(self.deadline.elapsed, self.options.time_limit, self.last_error, where,
                         self.partial())
 
     def evaluate(self, lam: np.ndarray, iteration: int) -> Endogenous:
@@ -198,8 +202,9 @@ class Continuation:
                            self.partial())
         return E
 
-    def error(self, E: Endogenous, target: np.ndarray | None = None) -> np.ndarray:
-        return E.K - (self.goal if target is None else target)
+    def error(self, E: Endogenous, target: np.ndarray) -> np.ndarray:
+        """e = K(λ) − ``target`` (r,) at the rollout E."""
+        return E.K - target
 
     def _invert(self, E: Endogenous):
         """(the inverse's result or the SingularMatrixError, whether it counts as singular)."""
@@ -271,16 +276,18 @@ class Continuation:
         elif iteration - at >= self.options.stall_window:
             raise Stalled(iteration, err, best, at, self.options.stall_window, self.partial())
 
-    def step(self, lam: np.ndarray, dlam: np.ndarray, iteration: int) -> np.ndarray:
+    def step(self, lam: np.ndarray, dlam: np.ndarray, iteration: int,
+             leg: Leg | None = None) -> np.ndarray:
         """λ + Δλ, or Diverged when the step is not finite or ‖Δλ‖ exceeds
-        :data:`STEP_MAX` · max(‖λ‖, ‖λ0‖, 1) (an overflowing step, γΔθ = 1e300 say, never
-        reaches a rollout, whose motion would overflow into a rank error)."""
+        :data:`STEP_MAX` · max(‖λ‖, ‖λ0‖, 1), λ0 the leg's (default :attr:`plan_leg`; an
+        overflowing step, γΔθ = 1e300 say, never reaches a rollout, whose motion would
+        overflow into a rank error)."""
+        lam0 = (self.plan_leg if leg is None else leg).lam0
         with np.errstate(over="ignore", invalid="ignore"):
             size = float(np.linalg.norm(dlam))
-        bound = STEP_MAX * max(float(np.linalg.norm(lam)), float(np.linalg.norm(self.lam0)), 1.0)
+        bound = STEP_MAX * max(float(np.linalg.norm(lam)), float(np.linalg.norm(lam0)), 1.0)
         if not size <= bound:
-            raise Diverged(iteration, float(self.history[-1].error) if self.history
-                           else float("nan"),
+            raise Diverged(iteration, float(self.last_error),
                            f"the step ‖Δλ‖ = {size:.3e} exceeds {bound:.3e} "
                            f"({STEP_MAX:.0e} × max(‖λ‖, ‖λ0‖, 1))", self.partial())
         return lam + dlam
@@ -288,8 +295,9 @@ class Continuation:
     def partial(self):
         return {"history": list(self.history), "events": list(self.events)}
 
-    def start(self) -> tuple[np.ndarray, Endogenous, np.ndarray]:
-        """Evaluate λ0, record iteration 0 and set ‖e0‖; returns (λ0, its rollout, e0).
+    def start(self, leg: Leg) -> tuple[np.ndarray, Endogenous, np.ndarray]:
+        """Evaluate the leg's λ0, record iteration 0 and set ‖e0‖ = ‖K(λ0) − goal‖; returns
+        (λ0, its rollout, e0).
 
         The start-at-rest rule: when the mobility matrix at λ0 is singular (a robot at rest,
         λ0 = 0, for one) and ``rest_perturbation`` δ > 0, λ0 is replaced by λ0 + δ ξ_k with
@@ -297,14 +305,14 @@ class Continuation:
         the first that is regular (an event says which; :attr:`lam0_used` holds it); ξ_k is
         scaled input by input by the model's ``input_scale`` (1 unless its model file says).
         """
-        lam = self.lam0.copy()
+        lam = leg.lam0.copy()
         E = self.evaluate(lam, 0)
         delta = self.options.rest_perturbation
         if delta > 0 and not self.regular(E):
             scale = self.problem.lam_scale
             for k in range(1, 9):
                 xi = np.random.default_rng([self.options.seed, k]).standard_normal(lam.size)
-                trial = self.lam0 + delta * (scale * xi)
+                trial = leg.lam0 + delta * (scale * xi)
                 E_trial = self.evaluate(trial, 0)
                 if self.regular(E_trial):
                     self.events.append(f"J(lam0) singular: started from lam0 + {delta:g} xi_{k} "
@@ -314,26 +322,29 @@ class Continuation:
                     break
         self.lam0_used = lam.copy()
         self.y0 = E.K.copy()
-        e0 = self.error(E)
+        e0 = self.error(E, leg.goal)
         self.e0_norm = float(np.linalg.norm(e0))
         self._best = (self.e0_norm, 0)
         self.record(0, self.e0_norm, lam, 0.0, speed_max=E.speed_max)
         return lam, E, e0
 
-    def newton(self, lam: np.ndarray, E: Endogenous, iteration: int, budget: int):
-        """Newton steps λ ← λ − J#(λ) e until ‖e‖ < tol."""
-        e = self.error(E)
+    def newton(self, lam: np.ndarray, E: Endogenous, iteration: int, budget: int,
+               leg: Leg | None = None) -> Iterate:
+        """Newton steps λ ← λ − J#(λ) e, e = K(λ) − the leg's goal (default
+        :attr:`plan_leg`), until ‖e‖ < tol; at most up to iteration ``budget``."""
+        leg = self.plan_leg if leg is None else leg
+        e = self.error(E, leg.goal)
         err = float(np.linalg.norm(e))
         while err >= self.options.tol:
             if iteration >= budget:
                 raise IterationLimit(budget, err, self.options.tol, self.partial())
             res = self.sharp(E, iteration)
-            lam = self.step(lam, -(res.Jsharp @ e), iteration)
+            lam = self.step(lam, -(res.Jsharp @ e), iteration, leg)
             iteration += 1
             E = self.evaluate(lam, iteration)
-            e = self.error(E)
+            e = self.error(E, leg.goal)
             new = float(np.linalg.norm(e))
             self.check(iteration, new)
             self.record(iteration, new, lam, 1.0, res.sigma_min, E.speed_max)
             err = new
-        return lam, E, iteration
+        return Iterate(lam, E, iteration)

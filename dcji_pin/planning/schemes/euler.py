@@ -11,27 +11,38 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import IterationLimit
+from .values import Iterate, Leg, Scheme
 
 if TYPE_CHECKING:
     from .base import Continuation
 
-__all__ = ["run"]
+__all__ = ["Euler", "run"]
 
 
-def run(run: Continuation):
-    opt = run.options
-    lam, E, e = run.start()
-    err = run.e0_norm
-    it = 0
-    while err >= opt.tol:
-        if it >= opt.max_iterations:
-            raise IterationLimit(opt.max_iterations, err, opt.tol, run.partial())
-        res = run.sharp(E, it)
-        lam = run.step(lam, -opt.gamma_dtheta * (res.Jsharp @ e), it)
-        it += 1
-        E = run.evaluate(lam, it)
-        e = run.error(E)
-        err = float(np.linalg.norm(e))
-        run.check(it, err)
-        run.record(it, err, lam, opt.gamma_dtheta, res.sigma_min, E.speed_max)
-    return lam, E, it
+class Euler(Scheme):
+    """λ_{i+1} = λ_i − γΔθ J#(λ_i) e_i, γΔθ = ``gamma_dtheta``, until ‖e‖ < ``tol``."""
+
+    name = "euler"
+
+    def run(self, state: Continuation, leg: Leg) -> Iterate:
+        opt = state.options
+        lam, E, e = state.start(leg)
+        err = state.e0_norm
+        it = 0
+        while err >= opt.tol:
+            if it >= opt.max_iterations:
+                raise IterationLimit(opt.max_iterations, err, opt.tol, state.partial())
+            res = state.sharp(E, it)
+            lam = state.step(lam, -opt.gamma_dtheta * (res.Jsharp @ e), it, leg)
+            it += 1
+            E = state.evaluate(lam, it)
+            e = state.error(E, leg.goal)
+            err = float(np.linalg.norm(e))
+            state.check(it, err)
+            state.record(it, err, lam, opt.gamma_dtheta, res.sigma_min, E.speed_max)
+        return Iterate(lam, E, it)
+
+
+def run(state: Continuation, leg: Leg | None = None) -> Iterate:
+    """:class:`Euler` on ``state`` along ``leg`` (default: the plan's)."""
+    return Euler().run(state, state.plan_leg if leg is None else leg)

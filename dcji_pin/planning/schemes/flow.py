@@ -12,41 +12,53 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
+from .values import Iterate, Leg, Scheme
 
 if TYPE_CHECKING:
     from .base import Continuation
 
-__all__ = ["run"]
+__all__ = ["Flow", "run"]
 
 
-def run(run: Continuation):
-    from scipy.integrate import solve_ivp
+class Flow(Scheme):
+    """DOP853 on λ' = −J#(λ) e in θ to ‖e‖ ≤ ``switch_error``, then Newton to ``tol``."""
 
-    opt = run.options
-    lam0, E0, _ = run.start()
-    if run.e0_norm < opt.tol:
-        return lam0, E0, 0
-    theta_end = math.log(max(run.e0_norm / opt.switch_error, 1.0))
-    counter = {"n": 0, "error": run.e0_norm}
+    name = "flow"
 
-    def rhs(_theta, lam):
-        counter["n"] += 1
-        if counter["n"] > opt.max_iterations:
-            raise IterationLimit(opt.max_iterations, counter["error"], opt.tol, run.partial())
-        E = run.evaluate(lam, counter["n"])
-        e = run.error(E)
-        counter["error"] = float(np.linalg.norm(e))
-        run.check(counter["n"], counter["error"], stall=False)
-        return -(run.sharp(E, counter["n"]).Jsharp @ e)
+    def run(self, state: Continuation, leg: Leg) -> Iterate:
+        from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(rhs, (0.0, theta_end), lam0, method="DOP853", rtol=opt.flow_rtol,
-                    atol=opt.flow_rtol * max(1.0, float(np.abs(lam0).max())))
-    if not sol.success:
-        raise Diverged(counter["n"], float("nan"), f"solve_ivp failed: {sol.message}",
-                       run.partial())
-    lam = sol.y[:, -1]
-    it = 1
-    E = run.evaluate(lam, it)
-    err = float(np.linalg.norm(run.error(E)))
-    run.record(it, err, lam, theta_end, speed_max=E.speed_max)
-    return run.newton(lam, E, it, opt.max_iterations)
+        opt = state.options
+        lam0, E0, _ = state.start(leg)
+        if state.e0_norm < opt.tol:
+            return Iterate(lam0, E0, 0)
+        theta_end = math.log(max(state.e0_norm / opt.switch_error, 1.0))
+        counter = {"n": 0, "error": state.e0_norm}
+
+        def rhs(_theta, lam):
+            counter["n"] += 1
+            if counter["n"] > opt.max_iterations:
+                raise IterationLimit(opt.max_iterations, counter["error"], opt.tol,
+                                     state.partial())
+            E = state.evaluate(lam, counter["n"])
+            e = state.error(E, leg.goal)
+            counter["error"] = float(np.linalg.norm(e))
+            state.check(counter["n"], counter["error"], stall=False)
+            return -(state.sharp(E, counter["n"]).Jsharp @ e)
+
+        sol = solve_ivp(rhs, (0.0, theta_end), lam0, method="DOP853", rtol=opt.flow_rtol,
+                        atol=opt.flow_rtol * max(1.0, float(np.abs(lam0).max())))
+        if not sol.success:
+            raise Diverged(counter["n"], float("nan"), f"solve_ivp failed: {sol.message}",
+                           state.partial())
+        lam = sol.y[:, -1]
+        it = 1
+        E = state.evaluate(lam, it)
+        err = float(np.linalg.norm(state.error(E, leg.goal)))
+        state.record(it, err, lam, theta_end, speed_max=E.speed_max)
+        return state.newton(lam, E, it, opt.max_iterations, leg)
+
+
+def run(state: Continuation, leg: Leg | None = None) -> Iterate:
+    """:class:`Flow` on ``state`` along ``leg`` (default: the plan's)."""
+    return Flow().run(state, state.plan_leg if leg is None else leg)

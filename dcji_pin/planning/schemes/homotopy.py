@@ -21,12 +21,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
-from . import stiff
+from .stiff import Stiff
+from .values import Iterate, Leg, Scheme
 
 if TYPE_CHECKING:
     from .base import Continuation
 
-__all__ = ["run"]
+__all__ = ["Homotopy", "run"]
 
 
 def _adams_weights(nodes: np.ndarray, a: float, b: float) -> np.ndarray:
@@ -40,95 +41,109 @@ def _adams_weights(nodes: np.ndarray, a: float, b: float) -> np.ndarray:
     return np.linalg.solve(V.T, moments)
 
 
-def run(run: Continuation):
-    """Predictor–corrector along s ∈ [0, 1] of dλ/ds = −J#(λ) e0 (see the module docstring).
+class Homotopy(Scheme):
+    """The flow in s = 1 − e^{−γθ}: a predictor–corrector on [0, 1], then Newton at s = 1."""
 
-    Start: one RK4 step of ``ds0`` (4 rollouts). Then each step costs one rollout: a
-    variable-step Adams–Bashforth predictor (order ≤ ``order``) from the stored k_j = dλ/ds,
-    one rollout at the predicted λ_p (K, J, R), the Adams–Moulton corrector with the new
-    k = −J#(λ_p) e0, and a Newton projection onto K = y(s) linearised at λ_p:
-    λ ← λ_AM − J#(λ_p) (K(λ_p) + J(λ_p)(λ_AM − λ_p) − y(s)). A step is accepted when the
-    predicted point's residual ‖K(λ_p) − y(s)‖ ≤ ``corrector_tol`` · ‖e0‖, and the next step
-    is scaled by (limit / residual)^(1/(p+1)). (A Milne estimate ‖λ_AM − λ_p‖ was tried: with
-    k taken at λ_p it is dominated by the residual's own feedback and forces tiny steps.)
-    """
-    opt = run.options
-    lam, E, e0 = run.start()
-    goal = run.goal
-    if run.e0_norm < opt.tol:
-        return lam, E, 0
-    if run.inverse.uses_metric and np.linalg.cond(E.R) > opt.stiff_condition:
-        return stiff.run(run, (lam, E, e0))
-    res = run.sharp(E, 0)
-    k1 = -(res.Jsharp @ e0)
-    it = 0
-    # ---- start: RK4 over [0, ds0]
-    ds = min(opt.ds0, 1.0)
-    while True:
-        E2 = run.evaluate(lam + 0.5 * ds * k1, it)
-        k2 = -(run.sharp(E2, it).Jsharp @ e0)
-        E3 = run.evaluate(lam + 0.5 * ds * k2, it)
-        k3 = -(run.sharp(E3, it).Jsharp @ e0)
-        E4 = run.evaluate(lam + ds * k3, it)
-        k4 = -(run.sharp(E4, it).Jsharp @ e0)
-        lam_p = lam + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        Ep = run.evaluate(lam_p, it)
-        r = run.error(Ep, goal + (1.0 - ds) * e0)
-        rnorm = float(np.linalg.norm(r))
-        if math.isfinite(rnorm) and rnorm <= opt.corrector_tol * run.e0_norm:
-            break
-        ds *= 0.5
-        if ds < opt.ds_min:
-            raise Diverged(it, rnorm, f"homotopy step fell below ds_min = {opt.ds_min:g}",
-                           run.partial())
-    resp = run.sharp(Ep, it)
-    lam = lam_p - resp.Jsharp @ r
-    it += 1
-    s_now = ds
-    run.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min, Ep.speed_max)
-    nodes = [0.0, s_now]
-    ks = [k1, -(resp.Jsharp @ e0)]
-    # ---- Adams predictor-corrector, one rollout a step
-    while s_now < 1.0 - 1e-15:
-        if it >= opt.max_iterations:
-            raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(Ep))),
-                                 opt.tol, run.partial())
-        ds = min(ds, opt.ds_max, 1.0 - s_now)
-        s_new = s_now + ds
-        p = min(opt.order, len(nodes))
-        hist_s = np.array(nodes[-p:])
-        hist_k = np.array(ks[-p:])  # (p, s)
-        lam_p = lam + _adams_weights(hist_s, s_now, s_new) @ hist_k
-        Ep = run.evaluate(lam_p, it)
-        target = goal + (1.0 - s_new) * e0
-        r = run.error(Ep, target)
-        rnorm = float(np.linalg.norm(r))
-        limit = opt.corrector_tol * run.e0_norm
-        factor = (limit / max(rnorm, 1e-300)) ** (1.0 / (p + 1)) if math.isfinite(rnorm) else 0
-        if not (math.isfinite(rnorm) and rnorm <= limit):
-            ds *= float(np.clip(0.8 * factor, 0.2, 0.5))
+    name = "homotopy"
+
+    def run(self, state: Continuation, leg: Leg) -> Iterate:
+        """Predictor–corrector along s ∈ [0, 1] of dλ/ds = −J#(λ) e0 (see the module docstring).
+
+        Start: one RK4 step of ``ds0`` (4 rollouts). Then each step costs one rollout: a
+        variable-step Adams–Bashforth predictor (order ≤ ``order``) from the stored k_j = dλ/ds,
+        one rollout at the predicted λ_p (K, J, R), the Adams–Moulton corrector with the new
+        k = −J#(λ_p) e0, and a Newton projection onto K = y(s) linearised at λ_p:
+        λ ← λ_AM − J#(λ_p) (K(λ_p) + J(λ_p)(λ_AM − λ_p) − y(s)). A step is accepted when the
+        predicted point's residual ‖K(λ_p) − y(s)‖ ≤ ``corrector_tol`` · ‖e0‖, and the next step
+        is scaled by (limit / residual)^(1/(p+1)). (A Milne estimate ‖λ_AM − λ_p‖ was tried: with
+        k taken at λ_p it is dominated by the residual's own feedback and forces tiny steps.)
+        """
+        opt = state.options
+        lam, E, e0 = state.start(leg)
+        goal = leg.goal
+        if state.e0_norm < opt.tol:
+            return Iterate(lam, E, 0)
+        if state.inverse.uses_metric and np.linalg.cond(E.R) > opt.stiff_condition:
+            return Stiff().follow(state, leg, (lam, E, e0))
+        res = state.sharp(E, 0)
+        k1 = -(res.Jsharp @ e0)
+        it = 0
+        # ---- start: RK4 over [0, ds0]
+        ds = min(opt.ds0, 1.0)
+        while True:
+            E2 = state.evaluate(lam + 0.5 * ds * k1, it)
+            k2 = -(state.sharp(E2, it).Jsharp @ e0)
+            E3 = state.evaluate(lam + 0.5 * ds * k2, it)
+            k3 = -(state.sharp(E3, it).Jsharp @ e0)
+            E4 = state.evaluate(lam + ds * k3, it)
+            k4 = -(state.sharp(E4, it).Jsharp @ e0)
+            lam_p = lam + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            Ep = state.evaluate(lam_p, it)
+            r = state.error(Ep, goal + (1.0 - ds) * e0)
+            rnorm = float(np.linalg.norm(r))
+            if math.isfinite(rnorm) and rnorm <= opt.corrector_tol * state.e0_norm:
+                break
+            ds *= 0.5
             if ds < opt.ds_min:
                 raise Diverged(it, rnorm, f"homotopy step fell below ds_min = {opt.ds_min:g}",
-                               run.partial())
-            continue
-        resp = run.sharp(Ep, it)
-        k_new = -(resp.Jsharp @ e0)
-        q = min(opt.order, len(nodes) + 1)
-        am_s = np.array([*nodes[-(q - 1):], s_new]) if q > 1 else np.array([s_new])
-        am_k = np.array([*ks[-(q - 1):], k_new]) if q > 1 else np.array([k_new])
-        lam_am = lam + _adams_weights(am_s, s_now, s_new) @ am_k
-        # Newton projection onto K = y(s), linearised at λ_p
-        lam = lam_am - resp.Jsharp @ (r + Ep.J @ (lam_am - lam_p))
+                               state.partial())
+        resp = state.sharp(Ep, it)
+        lam = lam_p - resp.Jsharp @ r
         it += 1
-        s_now = s_new
-        run.check(it, rnorm, stall=False)
-        run.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min, Ep.speed_max)
-        if opt.pece:
-            # evaluate at the corrected point: k there, not at λ_p (2 rollouts a step)
-            Ep = run.evaluate(lam, it)
-            k_new = -(run.sharp(Ep, it).Jsharp @ e0)
-        nodes.append(s_now)
-        ks.append(k_new)
-        ds *= float(np.clip(0.9 * factor, 0.5, 2.0))
-    E = run.evaluate(lam, it)
-    return run.newton(lam, E, it, opt.max_iterations)
+        s_now = ds
+        state.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min,
+                     Ep.speed_max)
+        nodes = [0.0, s_now]
+        ks = [k1, -(resp.Jsharp @ e0)]
+        # ---- Adams predictor-corrector, one rollout a step
+        while s_now < 1.0 - 1e-15:
+            if it >= opt.max_iterations:
+                raise IterationLimit(opt.max_iterations,
+                                     float(np.linalg.norm(state.error(Ep, goal))), opt.tol,
+                                     state.partial())
+            ds = min(ds, opt.ds_max, 1.0 - s_now)
+            s_new = s_now + ds
+            p = min(opt.order, len(nodes))
+            hist_s = np.array(nodes[-p:])
+            hist_k = np.array(ks[-p:])  # (p, s)
+            lam_p = lam + _adams_weights(hist_s, s_now, s_new) @ hist_k
+            Ep = state.evaluate(lam_p, it)
+            target = goal + (1.0 - s_new) * e0
+            r = state.error(Ep, target)
+            rnorm = float(np.linalg.norm(r))
+            limit = opt.corrector_tol * state.e0_norm
+            factor = (limit / max(rnorm, 1e-300)) ** (1.0 / (p + 1)) if math.isfinite(rnorm) else 0
+            if not (math.isfinite(rnorm) and rnorm <= limit):
+                ds *= float(np.clip(0.8 * factor, 0.2, 0.5))
+                if ds < opt.ds_min:
+                    raise Diverged(it, rnorm,
+                                   f"homotopy step fell below ds_min = {opt.ds_min:g}",
+                                   state.partial())
+                continue
+            resp = state.sharp(Ep, it)
+            k_new = -(resp.Jsharp @ e0)
+            q = min(opt.order, len(nodes) + 1)
+            am_s = np.array([*nodes[-(q - 1):], s_new]) if q > 1 else np.array([s_new])
+            am_k = np.array([*ks[-(q - 1):], k_new]) if q > 1 else np.array([k_new])
+            lam_am = lam + _adams_weights(am_s, s_now, s_new) @ am_k
+            # Newton projection onto K = y(s), linearised at λ_p
+            lam = lam_am - resp.Jsharp @ (r + Ep.J @ (lam_am - lam_p))
+            it += 1
+            s_now = s_new
+            state.check(it, rnorm, stall=False)
+            state.record(it, float(np.linalg.norm(Ep.K - goal)), lam_p, ds, resp.sigma_min,
+                         Ep.speed_max)
+            if opt.pece:
+                # evaluate at the corrected point: k there, not at λ_p (2 rollouts a step)
+                Ep = state.evaluate(lam, it)
+                k_new = -(state.sharp(Ep, it).Jsharp @ e0)
+            nodes.append(s_now)
+            ks.append(k_new)
+            ds *= float(np.clip(0.9 * factor, 0.5, 2.0))
+        E = state.evaluate(lam, it)
+        return state.newton(lam, E, it, opt.max_iterations, leg)
+
+
+def run(state: Continuation, leg: Leg | None = None) -> Iterate:
+    """:class:`Homotopy` on ``state`` along ``leg`` (default: the plan's)."""
+    return Homotopy().run(state, state.plan_leg if leg is None else leg)

@@ -35,7 +35,7 @@ paper's problems it would be 1e-3 off in path length, where Adams is 1e-5
 (``docs/robustness.md``).
 
 The planner uses this scheme in place of the explicit homotopy when the inverse uses R and
-cond R(λ0) > ``stiff_condition`` (:func:`dcji_pin.planning.schemes.homotopy.run`).
+cond R(λ0) > ``stiff_condition`` (:class:`dcji_pin.planning.schemes.homotopy.Homotopy`).
 """
 
 from __future__ import annotations
@@ -46,11 +46,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
+from .values import Iterate, Leg, Scheme
 
 if TYPE_CHECKING:
+    from ...motion.rollout import Endogenous
     from .base import Continuation
 
-__all__ = ["REFRESH_RATIO", "STEP_TOL", "STIFF_EIGENVALUE", "implicit_solve", "run",
+__all__ = ["REFRESH_RATIO", "STEP_TOL", "STIFF_EIGENVALUE", "Stiff", "implicit_solve", "run",
            "stiff_subspace"]
 
 STIFF_EIGENVALUE = 1e-3
@@ -79,79 +81,96 @@ def implicit_solve(V: np.ndarray, B: np.ndarray, h: float, x: np.ndarray) -> np.
     return x + h * (B @ np.linalg.solve(M, V.T @ x))
 
 
-def run(run: Continuation, started=None):
-    """Linearly implicit steps along s ∈ [0, 1], then Newton (see the module docstring).
+class Stiff(Scheme):
+    """Linearly implicit steps along s ∈ [0, 1], then Newton (see the module docstring)."""
 
-    Args:
-        run: the continuation's state.
-        started: (λ0, its rollout, e0) when :meth:`Continuation.start` has run already.
-    """
-    opt = run.options
-    lam, E, e0 = started if started is not None else run.start()
-    goal = run.goal
-    if run.e0_norm < opt.tol:
-        return lam, E, 0
-    it = 0
+    name = "stiff"
 
-    def flow(E_at):
-        res = run.sharp(E_at, it)
-        return -(res.Jsharp @ e0), res
+    def run(self, state: Continuation, leg: Leg) -> Iterate:
+        return self.follow(state, leg, state.start(leg))
 
-    def block(at: np.ndarray, E_at, f_at: np.ndarray):
-        V = stiff_subspace(E_at.R)
-        eps = 1e-6 * max(1.0, float(np.linalg.norm(at)))
-        B = np.column_stack([(flow(run.evaluate(at + eps * v, it))[0] - f_at) / eps
-                             for v in V.T]) if V.shape[1] else np.zeros((at.size, 0))
-        return V, B
+    def follow(self, state: Continuation, leg: Leg,
+               started: tuple[np.ndarray, Endogenous, np.ndarray]) -> Iterate:
+        """The steps from a started leg: ``started`` = (λ0, its rollout, e0) as
+        :meth:`Continuation.start <dcji_pin.planning.schemes.base.Continuation.start>` returns
+        them."""
+        opt = state.options
+        lam, E, e0 = started
+        goal = leg.goal
+        if state.e0_norm < opt.tol:
+            return Iterate(lam, E, 0)
+        it = 0
 
-    f, res = flow(E)
-    V = stiff_subspace(E.R)
-    B = np.zeros_like(V)  # W = 0 until a step fails: explicit Euler steps
-    fresh = False  # B was computed at the current λ
-    s_now, h = 0.0, min(opt.ds0, opt.ds_max, 1.0)
-    shrunk = False  # a step from the current λ failed and was shrunk
-    refreshes = 0
-    while s_now < 1.0 - 1e-15:
-        if it >= opt.max_iterations:
-            raise IterationLimit(opt.max_iterations, float(np.linalg.norm(run.error(E))),
-                                 opt.tol, run.partial())
-        h = min(h, 1.0 - s_now)
+        def flow(E_at):
+            res = state.sharp(E_at, it)
+            return -(res.Jsharp @ e0), res
 
-        def implicit(x, V=V, B=B, h=h):
-            return implicit_solve(V, B, h, x)
+        def block(at: np.ndarray, E_at, f_at: np.ndarray):
+            V = stiff_subspace(E_at.R)
+            eps = 1e-6 * max(1.0, float(np.linalg.norm(at)))
+            B = np.column_stack([(flow(state.evaluate(at + eps * v, it))[0] - f_at) / eps
+                                 for v in V.T]) if V.shape[1] else np.zeros((at.size, 0))
+            return V, B
 
-        r = run.error(E, goal + (1.0 - s_now) * e0)
-        dlam = -(res.Jsharp @ r) + h * implicit(f)
-        lam_new = run.step(lam, dlam, it)
-        E_new = run.evaluate(lam_new, it)
-        f_new, res_new = flow(E_new)
-        rho = float(np.linalg.norm(run.error(E_new, goal + (1.0 - s_now - h) * e0)))
-        est = float(np.linalg.norm(implicit(0.5 * h * (f_new - f))))
-        tol = STEP_TOL * float(np.linalg.norm(dlam))
-        if not (math.isfinite(rho) and rho <= opt.corrector_tol * run.e0_norm and est <= tol):
-            if not fresh and (shrunk or est > REFRESH_RATIO * tol):
-                V, B = block(lam, E, f)
-                fresh, shrunk = True, False
-                refreshes += 1
+        f, res = flow(E)
+        V = stiff_subspace(E.R)
+        B = np.zeros_like(V)  # W = 0 until a step fails: explicit Euler steps
+        fresh = False  # B was computed at the current λ
+        s_now, h = 0.0, min(opt.ds0, opt.ds_max, 1.0)
+        shrunk = False  # a step from the current λ failed and was shrunk
+        refreshes = 0
+        while s_now < 1.0 - 1e-15:
+            if it >= opt.max_iterations:
+                raise IterationLimit(opt.max_iterations,
+                                     float(np.linalg.norm(state.error(E, goal))), opt.tol,
+                                     state.partial())
+            h = min(h, 1.0 - s_now)
+
+            def implicit(x, V=V, B=B, h=h):
+                return implicit_solve(V, B, h, x)
+
+            r = state.error(E, goal + (1.0 - s_now) * e0)
+            dlam = -(res.Jsharp @ r) + h * implicit(f)
+            lam_new = state.step(lam, dlam, it, leg)
+            E_new = state.evaluate(lam_new, it)
+            f_new, res_new = flow(E_new)
+            rho = float(np.linalg.norm(state.error(E_new, goal + (1.0 - s_now - h) * e0)))
+            est = float(np.linalg.norm(implicit(0.5 * h * (f_new - f))))
+            tol = STEP_TOL * float(np.linalg.norm(dlam))
+            if not (math.isfinite(rho) and rho <= opt.corrector_tol * state.e0_norm and est <= tol):
+                if not fresh and (shrunk or est > REFRESH_RATIO * tol):
+                    V, B = block(lam, E, f)
+                    fresh, shrunk = True, False
+                    refreshes += 1
+                    continue
+                ratio = 0.9 * math.sqrt(tol / est) if est > 0 and math.isfinite(est) else 0.0
+                h *= float(np.clip(ratio, 0.2, 0.5))
+                shrunk = True
+                if h < opt.ds_min:
+                    raise Diverged(it, rho, f"stiff homotopy step fell below ds_min = "
+                                            f"{opt.ds_min:g}", state.partial())
                 continue
-            ratio = 0.9 * math.sqrt(tol / est) if est > 0 and math.isfinite(est) else 0.0
-            h *= float(np.clip(ratio, 0.2, 0.5))
-            shrunk = True
-            if h < opt.ds_min:
-                raise Diverged(it, rho, f"stiff homotopy step fell below ds_min = "
-                                        f"{opt.ds_min:g}", run.partial())
-            continue
-        it += 1
-        s_now += h
-        run.check(it, rho, stall=False)
-        run.record(it, float(np.linalg.norm(E_new.K - goal)), lam_new, h, res_new.sigma_min,
-                   E_new.speed_max)
-        lam, E, f, res = lam_new, E_new, f_new, res_new
-        if not shrunk:
-            h *= float(np.clip(0.9 * math.sqrt(tol / est) if est > 0 else 1.5, 0.5, 1.5))
-        h = min(h, opt.ds_max)
-        fresh = shrunk = False
-    run.events.append(f"stiff flow (cond R(lam0) > stiff_condition = {opt.stiff_condition:g}): "
-                      f"linearly implicit homotopy, {V.shape[1]}-dimensional stiff block "
-                      f"computed {refreshes} time{'' if refreshes == 1 else 's'}")
-    return run.newton(lam, E, it, opt.max_iterations)
+            it += 1
+            s_now += h
+            state.check(it, rho, stall=False)
+            state.record(it, float(np.linalg.norm(E_new.K - goal)), lam_new, h, res_new.sigma_min,
+                       E_new.speed_max)
+            lam, E, f, res = lam_new, E_new, f_new, res_new
+            if not shrunk:
+                h *= float(np.clip(0.9 * math.sqrt(tol / est) if est > 0 else 1.5, 0.5, 1.5))
+            h = min(h, opt.ds_max)
+            fresh = shrunk = False
+        state.events.append(f"stiff flow (cond R(lam0) > stiff_condition = "
+                            f"{opt.stiff_condition:g}): linearly implicit homotopy, "
+                            f"{V.shape[1]}-dimensional stiff block computed {refreshes} "
+                            f"time{'' if refreshes == 1 else 's'}")
+        return state.newton(lam, E, it, opt.max_iterations, leg)
+
+
+def run(state: Continuation, started=None, leg: Leg | None = None) -> Iterate:
+    """:class:`Stiff` on ``state`` along ``leg`` (default: the plan's); ``started``: (λ0, its
+    rollout, e0) when :meth:`Continuation.start
+    <dcji_pin.planning.schemes.base.Continuation.start>` has run already."""
+    leg = state.plan_leg if leg is None else leg
+    scheme = Stiff()
+    return scheme.run(state, leg) if started is None else scheme.follow(state, leg, started)

@@ -272,7 +272,7 @@ def _run(ctx, lam, penalties, constraints, opt: EnforceOptions, metric: bool,
         st.costs(ctx.rollout, penalties)
     tol = ctx.options.tol
     e_cap = opt.error_cap * max(ctx.e0_norm if math.isfinite(ctx.e0_norm) else 1.0, 1e-3)
-    iteration = ctx.history[-1].iteration + 1 if ctx.history else 0
+    iteration = ctx.next_iteration
     accepted, omega = 0, 1.0
     while not (st.held and st.err < tol):
         if accepted >= opt.max_iterations:
