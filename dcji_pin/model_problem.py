@@ -3,21 +3,47 @@ problem (:class:`~dcji_pin.spec.ProblemSpec`) with its state constraints and its
 ``[problem.global]`` table (:class:`~dcji_pin.spec.GlobalOptions`).
 
 The tables are walked by the model file's reader (:func:`dcji_pin.model_file.read_model_file`
-passes its :class:`~dcji_pin.fields.FieldReader`); errors name the file and the key.
+passes its :class:`~dcji_pin.fields.FieldReader`); errors name the file and the key. The
+problem's start, ``problem.q0``, as named coordinates c0 and as q0: :func:`start_coordinates`,
+:func:`start_configuration`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from .errors import DcjiError, ProblemError
 from .fields import FieldReader, parse_number
 from .obstacles import OBSTACLE_TYPES, ClearanceFrame, obstacle_from_dict
-from .spec import GLOBAL_KEYS, BasisSpec, GlobalOptions, ProblemSpec
+from .spec import GLOBAL_KEYS, BasisSpec, GlobalOptions, ModelSpec, ProblemSpec
 
-__all__ = ["read_global", "read_problem"]
+if TYPE_CHECKING:
+    import numpy as np
+
+__all__ = ["NamedCoordinates", "read_global", "read_problem", "start_configuration",
+           "start_coordinates"]
+
+
+class NamedCoordinates(Protocol):
+    """A robot's named coordinates c (nv,) and configuration q (nq,)
+    (:class:`dcji_pin.robot.model.RobotModel`)."""
+
+    def coordinates_from_dict(self, values: dict[str, float]) -> np.ndarray: ...
+
+    def q_from_coordinates(self, c: np.ndarray) -> np.ndarray: ...
+
+
+def start_coordinates(spec: ModelSpec | None, robot: NamedCoordinates) -> np.ndarray:
+    """The problem's start c0 (nv,): the model file's ``problem.q0`` (named coordinates,
+    the others 0; all 0 without a model file)."""
+    return robot.coordinates_from_dict(spec.problem.q0 if spec is not None else {})
+
+
+def start_configuration(spec: ModelSpec | None, robot: NamedCoordinates) -> np.ndarray:
+    """The problem's start q0 (nq,): :func:`start_coordinates` as a configuration."""
+    return robot.q_from_coordinates(start_coordinates(spec, robot))
 
 
 def read_problem(rd: FieldReader, data: Any) -> ProblemSpec:

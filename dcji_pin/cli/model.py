@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..model_problem import start_coordinates
 from ..robot.limits import joint_limits
 from ..robot.model import BASE_JOINTS, RobotModel, load_robot
 from ..robot.system import System, load
@@ -202,8 +203,8 @@ def _system_report(system: System) -> list[str]:
         out.extend(f"  {n}: [{lim.lower:.6g}, {lim.upper:.6g}] {lim.unit}"
                    for n, lim in lims.items())
     out.append(f"Output y = k(q): {kind}, r = {system.r}: {', '.join(system.output_map.names)}")
-    c0 = system.c0()
-    q0 = system.q0()
+    c0 = start_coordinates(system.spec, robot)
+    q0 = robot.q_from_coordinates(c0)
     out.append("")
     out.append("q0 (problem.q0 of the model file), named coordinates c0:")
     out.append("  " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, c0, strict=True)))

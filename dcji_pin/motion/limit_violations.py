@@ -1,7 +1,8 @@
 """The joint limits a motion crosses: :func:`limit_violations` checks a
 :class:`~dcji_pin.motion.trajectory.Trajectory`'s samples c(t) against the URDF's limits
-(:func:`dcji_pin.robot.limits.joint_limits`) and returns one :class:`LimitViolation` per limit
-crossed: the joint, the limit, the worst value and when.
+(:func:`dcji_pin.robot.limits.joint_limits`, each side's slack
+:meth:`~dcji_pin.robot.limits.LimitSide.slack`) and returns one :class:`LimitViolation` per
+limit crossed: the joint, the limit, the worst value and when.
 """
 
 from __future__ import annotations
@@ -81,15 +82,15 @@ def limit_violations(robot: RobotModel, trajectory: Trajectory,
             raise ValueError(f"the trajectory has no coordinate '{name}' (it has "
                              f"{', '.join(trajectory.coordinate_names)})")
         c = trajectory.column(name)
-        for side, beyond in (("lower", lim.lower - tol - c), ("upper", c - lim.upper - tol)):
-            bad = np.flatnonzero(beyond > 0.0)
+        for side in lim.sides():
+            beyond = -side.slack(c)   # how far beyond the bound [rad or m]
+            bad = np.flatnonzero(beyond > tol)
             if bad.size == 0:
                 continue
             i = int(bad[np.argmax(beyond[bad])])
-            bound = lim.lower if side == "lower" else lim.upper
-            out.append(LimitViolation(name, side, bound, float(c[i]), float(t[i]),
+            out.append(LimitViolation(name, side.side, side.bound, float(c[i]), float(t[i]),
                                       float(t[bad[0]]), float(t[bad[-1]]),
-                                      float(abs(c[i] - bound)), lim.unit))
+                                      float(abs(c[i] - side.bound)), side.unit))
     return out
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import FrameNotFound, ProblemError
 from ..model_file import bundled_models
+from ..model_problem import start_coordinates
 from ..motion.basis import Basis, make_basis
 from ..motion.rest import rest_basis
 from ..obstacles import BASE_FRAME, Circle, ClearanceFrame, Polygon, obstacle_from_dict
@@ -156,7 +157,7 @@ class Problem:
             raise ProblemError("basis", basis.s, f"s = {basis.s} < r = {system.r}: the basis is "
                                                  f"too small for the output")
         if c0 is None:
-            c0 = system.c0()
+            c0 = start_coordinates(system.spec, system.robot)
         elif isinstance(c0, dict):
             try:
                 c0 = system.robot.coordinates_from_dict(c0)

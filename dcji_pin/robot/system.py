@@ -37,6 +37,7 @@ from ..errors import (
     SingularInputError,
 )
 from ..model_file import read_model_file
+from ..model_problem import start_configuration, start_coordinates
 from ..spec import FRAME_COMPONENTS, InputSpec, ModelSpec
 from .model import RobotModel, check_names, load_robot
 from .orientation import ORIENTATION_TYPES, OrientationOutput
@@ -244,9 +245,9 @@ class System:
         return self.output_map.jacobian(finite_configuration(q))
 
     def q0(self) -> np.ndarray:
-        """The model file's default initial configuration q0 (nq,)."""
-        c0 = self.c0()
-        return self.robot.q_from_coordinates(c0)
+        """The model file's default initial configuration q0 (nq,)
+        (:func:`dcji_pin.model_problem.start_configuration`)."""
+        return start_configuration(self.spec, self.robot)
 
     @property
     def input_scale(self) -> np.ndarray:
@@ -265,9 +266,9 @@ class System:
         return np.broadcast_to(np.asarray(given, dtype=float), (self.m,)).copy()
 
     def c0(self) -> np.ndarray:
-        """The model file's default initial named coordinates c0 (nv,)."""
-        values = self.spec.problem.q0 if self.spec is not None else {}
-        return self.robot.coordinates_from_dict(values)
+        """The model file's default initial named coordinates c0 (nv,)
+        (:func:`dcji_pin.model_problem.start_coordinates`)."""
+        return start_coordinates(self.spec, self.robot)
 
 
 
@@ -282,8 +283,7 @@ def load(path) -> System:
     spec = read_model_file(path)
     robot = load_robot(spec.robot)
     check_names(robot, spec)  # errors that name the file and the key
-    c0 = robot.coordinates_from_dict(spec.problem.q0)
-    q0 = robot.q_from_coordinates(c0)
+    q0 = start_configuration(spec, robot)
     python = [constraint_rows(robot, c, spec.path, f"constraints[{i}]")
               for i, c in enumerate(spec.constraints) if c.type == "python"]
     constraints = Constraints(robot, spec.constraints, q0, rows=python)

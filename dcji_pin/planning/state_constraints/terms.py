@@ -42,7 +42,7 @@ from ...motion.dynamics import ReducedDynamics
 from ...motion.dynamics_derivatives import torques_and_derivatives
 from ...obstacles import BASE_FRAME, ClearanceFrame, Obstacle
 from ...robot.actuators import actuators_of
-from ...robot.limits import joint_limits
+from ...robot.limits import LimitSide, joint_limits
 
 if TYPE_CHECKING:
     from ...robot.system import System
@@ -174,20 +174,27 @@ class Clearance(Constraint):
 
 
 class JointLimitSide(Constraint):
-    """s = upper − c_j (side "upper") or c_j − lower ("lower") [rad or m]."""
+    """s = upper − c_j (side "upper") or c_j − lower ("lower") [rad or m]: the slack of one
+    side of a URDF joint limit (:class:`~dcji_pin.robot.limits.LimitSide`).
+
+    Args:
+        limit_side: the side, from :meth:`JointLimit.sides
+            <dcji_pin.robot.limits.JointLimit.sides>` (its bound, coordinate and index c_j).
+        margin: the slack required [rad or m].
+    """
 
     kind, scale = "joint_limit", 1.0
 
-    def __init__(self, system: System, coordinate: str, side: str, limit: float, unit: str,
-                 margin: float):
-        self.coordinate, self.side, self.limit, self.unit = coordinate, side, limit, unit
-        self.index = system.robot.coordinate_index(coordinate)
-        self.sign = -1.0 if side == "upper" else 1.0
+    def __init__(self, limit_side: LimitSide, margin: float):
+        self.limit_side = limit_side
+        self.coordinate, self.side = limit_side.coordinate, limit_side.side
+        self.limit, self.unit = limit_side.bound, limit_side.unit
+        self.index, self.sign = limit_side.index, limit_side.sign
         self.required = float(margin)
-        self.name = f"{coordinate} {side} limit {limit:.6g} {unit}"
+        self.name = f"{self.coordinate} {self.side} limit {self.limit:.6g} {self.unit}"
 
     def slack(self, system, t, c, q, u, derivatives=True):
-        s = self.sign * (c[:, self.index] - self.limit)
+        s = self.limit_side.slack(c[:, self.index])
         if not derivatives:
             return s, None, None
         s_c = np.zeros((len(t), system.nv))
@@ -245,10 +252,8 @@ def build(problem) -> list[Constraint]:
         for disc in problem.clearance_frames:
             out.append(Clearance(system, obstacle, disc, problem.margin))
     if problem.joint_limits:
-        for name, lim in joint_limits(system.robot).items():
-            for side in ("lower", "upper"):
-                bound = lim.lower if side == "lower" else lim.upper
-                out.append(JointLimitSide(system, name, side, bound, lim.unit, problem.margin))
+        for lim in joint_limits(system.robot).values():
+            out.extend(JointLimitSide(side, problem.margin) for side in lim.sides())
     if problem.u_max is not None:
         for i, bound in enumerate(problem.u_max):
             if np.isfinite(bound):

@@ -17,7 +17,7 @@ import os
 import socket
 import time
 
-from ...errors import DcjiError
+from ...errors import DcjiError, PlanBudget
 from ...motion.rollout import Rollout
 from ...planning.planner import PlannerOptions, PlanResult, Problem, plan
 from ...robot.system import System, load
@@ -96,7 +96,9 @@ def row_of(task: dict, problem: Problem | None = None, result: PlanResult | None
             row["error_message"] = (f"final error {result.final_error:.3e} >= tol "
                                     f"{result.options.tol:.1e}")
     if error is not None:
-        row["error_type"] = type(error).__name__
+        # the plan-wide budget keeps the name the tables have always had
+        row["error_type"] = ("RolloutBudget" if isinstance(error, PlanBudget)
+                             else type(error).__name__)
         row["error_message"] = str(error)
         history = getattr(error, "result", None)
         history = history.get("history") if isinstance(history, dict) else None
