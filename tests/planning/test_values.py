@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import tomllib
 
 import numpy as np
 import pytest
+import tomllib
 
 import dcji_pin
 from dcji_pin.errors import PlanBudget, RolloutBudget
