@@ -34,7 +34,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .errors import ProblemError
+from .errors.inputs import ProblemError
 
 __all__ = ["BASE_FRAME", "OBSTACLE_TYPES", "Circle", "ClearanceFrame", "Obstacle", "Polygon",
            "obstacle_from_dict"]

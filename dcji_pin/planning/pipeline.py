@@ -50,7 +50,7 @@ from .state_constraints.report import require
 
 if TYPE_CHECKING:
     from ..motion.rollout import Endogenous
-    from .schemes import Continuation, Scheme
+    from .schemes.base import Continuation, Scheme
 
 __all__ = ["OBJECTIVE_COSTS", "OBJECTIVE_OPTIONS", "check_constraints", "coarse_steps", "objective",
            "optimize_from_start", "optimize_on_grids", "run_stages"]

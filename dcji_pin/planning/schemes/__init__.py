@@ -1,6 +1,6 @@
 """The continuation schemes that follow the flow λ' = −γ J#(λ) (K(λ) − y_d) to its limit.
 
-Each scheme is a :class:`~dcji_pin.planning.schemes.values.Scheme`: ``run(state, leg) ->
+Each scheme is a :class:`~dcji_pin.planning.schemes.base.Scheme`: ``run(state, leg) ->
 Iterate`` on the planner's run state (:class:`~dcji_pin.planning.schemes.base.Continuation`:
 the rollout, the inverse, the history, the checks) along a
 :class:`~dcji_pin.planning.schemes.values.Leg` (goal and λ0); each module keeps a function
@@ -19,12 +19,12 @@ the rollout, the inverse, the history, the checks) along a
 
 from __future__ import annotations
 
-from .base import Continuation, IterationRecord, ProgressFn
+from .base import Continuation, IterationRecord, ProgressFn, Scheme
 from .euler import Euler
 from .flow import Flow
 from .homotopy import Homotopy
 from .stiff import Stiff
-from .values import Iterate, Leg, Scheme
+from .values import Iterate, Leg
 
 __all__ = [
            "SCHEME_RUN",
@@ -41,5 +41,5 @@ __all__ = [
 ]
 
 SCHEME_RUN: dict[str, Scheme] = {"homotopy": Homotopy(), "flow": Flow(), "euler": Euler()}
-"""Scheme name → its :class:`~dcji_pin.planning.schemes.values.Scheme` (the names of
+"""Scheme name → its :class:`~dcji_pin.planning.schemes.base.Scheme` (the names of
 :data:`dcji_pin.planning.options.SCHEMES`)."""

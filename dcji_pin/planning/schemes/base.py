@@ -1,13 +1,15 @@
-"""What every continuation scheme shares: the iteration record and the run's state."""
+"""What every continuation scheme shares: the iteration record, the run's state and the
+:class:`Scheme` contract."""
 
 from __future__ import annotations
 
 import math
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -30,7 +32,7 @@ if TYPE_CHECKING:
     from ..options import PlannerOptions
     from ..problem import Problem
 
-__all__ = ["STEP_MAX", "Continuation", "IterationRecord", "ProgressFn"]
+__all__ = ["STEP_MAX", "Continuation", "IterationRecord", "ProgressFn", "Scheme"]
 
 STEP_MAX = 1e8
 """A step ‖Δλ‖ beyond STEP_MAX · max(‖λ‖, ‖λ0‖, 1) is divergence (:meth:`Continuation.step`)."""
@@ -74,7 +76,7 @@ class Continuation:
     """The planner's run state: the rollout, the inverse, the history, the rollout count and
     the checks, owned by the planner and changed only by these methods.
 
-    A scheme (:class:`~dcji_pin.planning.schemes.values.Scheme`) runs on it along a
+    A scheme (:class:`~dcji_pin.planning.schemes.base.Scheme`) runs on it along a
     :class:`~dcji_pin.planning.schemes.values.Leg` and returns an
     :class:`~dcji_pin.planning.schemes.values.Iterate`. :meth:`use_grid` swaps the rollout for
     one on another RK4 grid (the certification's refinement); the rollout count runs on over
@@ -348,3 +350,22 @@ class Continuation:
             self.record(iteration, new, lam, 1.0, res.sigma_min, E.speed_max)
             err = new
         return Iterate(lam, E, iteration)
+
+
+class Scheme(ABC):
+    """A continuation scheme: from a leg's λ0 to λ with K(λ) = the leg's goal.
+
+    ``run`` starts at ``leg.lam0`` (:meth:`Continuation.start`), records every iteration in the
+    state's history and ends when ‖K(λ) − goal‖ < ``tol``, or raises a
+    :class:`~dcji_pin.errors.PlanningError`.
+    """
+
+    name: ClassVar[str]
+    """The scheme's name (:data:`dcji_pin.planning.options.SCHEMES`)."""
+
+    @abstractmethod
+    def run(self, state: Continuation, leg: Leg) -> Iterate:
+        """Follow the scheme on ``state`` (its rollout, inverse and checks) along ``leg``."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"

@@ -11,7 +11,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import IterationLimit
-from .values import Iterate, Leg, Scheme
+from .base import Scheme
+from .values import Iterate, Leg
 
 if TYPE_CHECKING:
     from .base import Continuation

@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
-from .values import Iterate, Leg, Scheme
+from .base import Scheme
+from .values import Iterate, Leg
 
 if TYPE_CHECKING:
     from .base import Continuation

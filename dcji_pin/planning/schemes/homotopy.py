@@ -21,8 +21,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
+from .base import Scheme
 from .stiff import Stiff
-from .values import Iterate, Leg, Scheme
+from .values import Iterate, Leg
 
 if TYPE_CHECKING:
     from .base import Continuation

@@ -46,7 +46,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import Diverged, IterationLimit
-from .values import Iterate, Leg, Scheme
+from .base import Scheme
+from .values import Iterate, Leg
 
 if TYPE_CHECKING:
     from ...motion.rollout import Endogenous

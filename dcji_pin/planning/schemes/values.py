@@ -1,25 +1,24 @@
-"""The values a plan's run passes between its steps: a leg, an iterate, the scheme between them.
+"""The values a plan's run passes between its steps: a leg and an iterate.
 
-A :class:`Leg` says what one run of a scheme solves (K(λ) = y_d from λ0); a :class:`Scheme`
-runs on the planner's run state (:class:`~dcji_pin.planning.schemes.base.Continuation`) and
-returns an :class:`Iterate`: λ, its rollout and the iteration count. The state changes as
-the scheme runs (rollouts, history, inverse); the leg and the iterate never do.
+A :class:`Leg` says what one run of a scheme solves (K(λ) = y_d from λ0); a scheme
+(:class:`~dcji_pin.planning.schemes.base.Scheme`) runs on the planner's run state
+(:class:`~dcji_pin.planning.schemes.base.Continuation`) and returns an :class:`Iterate`: λ,
+its rollout and the iteration count. The state changes as the scheme runs (rollouts,
+history, inverse); the leg and the iterate never do.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 if TYPE_CHECKING:
     from ...motion.rollout import Endogenous
     from ..problem import Problem
-    from .base import Continuation
 
-__all__ = ["Iterate", "Leg", "Scheme"]
+__all__ = ["Iterate", "Leg"]
 
 
 def _frozen(values) -> np.ndarray:
@@ -66,23 +65,3 @@ class Iterate(NamedTuple):
     lam: np.ndarray
     E: Endogenous
     iteration: int
-
-
-class Scheme(ABC):
-    """A continuation scheme: from a leg's λ0 to λ with K(λ) = the leg's goal.
-
-    ``run`` starts at ``leg.lam0`` (:meth:`Continuation.start
-    <dcji_pin.planning.schemes.base.Continuation.start>`), records every iteration in the
-    state's history and ends when ‖K(λ) − goal‖ < ``tol``, or raises a
-    :class:`~dcji_pin.errors.PlanningError`.
-    """
-
-    name: ClassVar[str]
-    """The scheme's name (:data:`dcji_pin.planning.options.SCHEMES`)."""
-
-    @abstractmethod
-    def run(self, state: Continuation, leg: Leg) -> Iterate:
-        """Follow the scheme on ``state`` (its rollout, inverse and checks) along ``leg``."""
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}()"
