@@ -17,8 +17,9 @@ import hashlib
 import json
 import os
 import time
+from collections.abc import Sized
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -26,10 +27,30 @@ import pyarrow.parquet as pq
 from ...errors import SweepError
 from .columns import ROW_FIELDS
 
-if TYPE_CHECKING:
-    from .spec import Sweep
+__all__ = ["MANIFEST", "SCHEMA", "Store", "SweepFile", "code_fingerprint", "load",
+           "read_manifest"]
 
-__all__ = ["MANIFEST", "SCHEMA", "Store", "code_fingerprint", "load", "read_manifest"]
+
+class SweepFile(Protocol):
+    """What a store keeps of its sweep (a :class:`dcji_pin.studies.sweep.spec.Sweep`)."""
+
+    @property
+    def path(self) -> Path: ...
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def tasks(self) -> Sized: ...
+
+    @property
+    def output_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def text(self) -> str: ...
+
+    @property
+    def id(self) -> str: ...
 
 MANIFEST = "sweep.json"
 FORMAT = "dcji-pin sweep"
@@ -116,7 +137,7 @@ class Store:
             that are not a sweep's).
     """
 
-    def __init__(self, folder: str | Path, sweep: Sweep, allow_code_change: bool = False):
+    def __init__(self, folder: str | Path, sweep: SweepFile, allow_code_change: bool = False):
         self.folder = Path(folder)
         self.sweep = sweep
         self.parts = self.folder / "parts"
