@@ -233,8 +233,8 @@ class ConstraintViolation(PlanningError):
 
 class RolloutBudget(PlanningError):
     """The plan used up its budget of rollouts (``PlannerOptions.max_rollouts``) over every
-    path and grid it tried, or one alternative used up its share of work
-    (``attempt_work``): a deterministic bound on the work of a plan.
+    path and grid it tried (raised as the subclass :class:`PlanBudget`), or one alternative
+    used up its share of work (``attempt_work``): a deterministic bound on the work of a plan.
 
     Attributes:
         rollouts: rollouts run when it stopped.

@@ -162,7 +162,7 @@ class CertificationOptions:
 @dataclass(frozen=True)
 class RecoveryOptions:
     """The alternatives to the straight path when the scheme fails on it
-    (:func:`dcji_pin.planning.planner.alternatives`).
+    (:func:`dcji_pin.planning.recovery.alternatives`).
 
     Attributes:
         restarts: how many bent paths the planner tries when the scheme fails on the

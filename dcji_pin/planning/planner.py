@@ -9,12 +9,13 @@ whose trajectory and metrics are those of the accurate motion.
 
 When the scheme fails on the straight output segment from K(λ0) to y_d (or its plan does
 not certify), the planner tries up to ``options.restarts`` alternatives
-(:func:`alternatives`): bent paths through a waypoint y_m in the output space (a corner of
-the box from K(λ0) to y_d, or a seeded random point), planned to from λ0 and then on to y_d
-from there, and the straight path from other, seeded starts; ``PlanResult.strategy`` says
-which produced the plan. If every one fails, the first failure is raised, with the attempts
-in ``error.result["attempts"]``; ``max_rollouts`` bounds the work of the whole plan
-(:class:`~dcji_pin.errors.RolloutBudget`).
+(:func:`~dcji_pin.planning.recovery.alternatives`): bent paths through a waypoint y_m in the
+output space (a corner of the box from K(λ0) to y_d, or a seeded random point), planned to
+from λ0 and then on to y_d from there, and the straight path from other, seeded starts;
+``PlanResult.strategy`` says which produced the plan. If every one fails, the first failure
+is raised, with the attempts in ``error.result["attempts"]``; ``max_rollouts`` bounds the
+work of the whole plan (:class:`~dcji_pin.errors.PlanBudget`, a
+:class:`~dcji_pin.errors.RolloutBudget`).
 
 It stops with a specific error: :class:`~dcji_pin.errors.SingularJacobian` (σ_min of the
 mobility matrix below ``singular_rtol`` · σ_max), :class:`~dcji_pin.errors.Diverged`
@@ -109,11 +110,11 @@ alternative's own :class:`~dcji_pin.errors.RolloutBudget` (``attempt_work``) too
 def _run(ctx: Continuation, scheme: Scheme, steps: int | None = None, certified: bool = True,
          route=None) -> tuple[Iterate, Certificate | None, Strategy]:
     """Plan and certify on the straight output path; after a failure, the alternatives
-    (:func:`alternatives`): bent paths and other starts.
+    (:func:`~dcji_pin.planning.recovery.alternatives`): bent paths and other starts.
 
     Each alternative may use at most ``attempt_work`` (rollouts weighted by their grids'
     step counts; on a grid of ``steps`` < ``options.steps``, that many rollouts of it), and
-    the whole plan ``max_rollouts`` rollouts (:class:`~dcji_pin.errors.RolloutBudget`).
+    the whole plan ``max_rollouts`` rollouts (:class:`~dcji_pin.errors.PlanBudget`).
     ``steps``: the grid (default ``options.steps``); without ``certified`` the plan is the
     scheme's on that grid, not certified (the start of :func:`~dcji_pin.planning.pipeline.
     optimize_on_grids`), and its certificate None.
