@@ -142,13 +142,19 @@ class Strategy:
     coarse_steps: int | None = None
     lam0: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        for name in ("waypoint", "lam_waypoint", "lam0"):   # copies: what the plan found
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, np.array(value, dtype=float))
+
     def to_dict(self) -> dict:
         """The JSON-ready record: ``path`` and the fields that are set, in their order."""
         out: dict = {"path": self.path}
         if self.waypoint is not None:
-            out["waypoint"] = np.asarray(self.waypoint).tolist()
+            out["waypoint"] = self.waypoint.tolist()
         if self.lam_waypoint is not None:
-            out["lam_waypoint"] = np.asarray(self.lam_waypoint).tolist()
+            out["lam_waypoint"] = self.lam_waypoint.tolist()
         if self.alternative is not None:
             out["alternative"] = self.alternative
         if self.attempts is not None:
@@ -156,5 +162,5 @@ class Strategy:
         if self.coarse_steps is not None:
             out["coarse_steps"] = self.coarse_steps
         if self.lam0 is not None:
-            out["lam0"] = np.asarray(self.lam0).tolist()
+            out["lam0"] = self.lam0.tolist()
         return out
