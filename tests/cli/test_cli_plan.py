@@ -7,6 +7,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import re
 import signal
 import subprocess
@@ -248,6 +249,9 @@ def test_ctrl_c_exits_130_and_leaves_no_folder(tmp_path):
         [sys.executable, "-m", "dcji_pin", "plan", "trident_snake_body", "--scheme", "euler",
          "--gamma-dtheta", "0.001", "--steps", "60", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+        # the Python path: no "runs in Python" line before the progress line, with or without
+        # the compiled kernel
+        env={**os.environ, "DCJI_PIN_KERNEL": "python"},
         # a child of a shell's background job would inherit SIGINT ignored: restore it
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
