@@ -199,7 +199,7 @@ def _system_report(system: System) -> list[str]:
     kind = spec.type + (f" of {spec.frame}" if spec.frame else "")
     lims = joint_limits(robot)
     if lims:
-        out.append("Joint limits (URDF <limit>, reported, not planned for):")
+        out.append("Joint limits (URDF <limit>; reported, kept with --joint-limits):")
         out.extend(f"  {n}: [{lim.lower:.6g}, {lim.upper:.6g}] {lim.unit}"
                    for n, lim in lims.items())
     out.append(f"Output y = k(q): {kind}, r = {system.r}: {', '.join(system.output_map.names)}")
