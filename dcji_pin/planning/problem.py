@@ -70,6 +70,12 @@ class Problem:
     effort_max: np.ndarray | None = None
     global_route: GlobalOptions | None = None
 
+    def __post_init__(self):
+        # an orientation output is measured on the chart centred at the goal, so that the
+        # error y − y_d is log₃(R_dᵀ R) (dcji_pin.robot.orientation); others are unchanged
+        if hasattr(self.system, "centred_on"):
+            self.system = self.system.centred_on(self.goal)
+
     @property
     def lam_scale(self) -> np.ndarray:
         """The scale (s,) of a random perturbation of λ: each input's ``input_scale``

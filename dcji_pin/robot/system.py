@@ -110,6 +110,26 @@ class System:
         return System(self.robot, self.constraints, self.inputs, self.output_map, self.spec,
                       inertia)
 
+    def centred_on(self, goal: np.ndarray) -> System:
+        """The system whose output is measured on the chart centred at ``goal`` (r,), when
+        the output has one (an orientation output's ``centred``: its error y − y_d is then
+        log₃(R_dᵀ R), :mod:`dcji_pin.robot.orientation`); else this system. Shares the robot;
+        the last one made is kept."""
+        centred = getattr(self.output_map, "centred", None)
+        if centred is None:
+            return self
+        out = centred(goal)
+        if out is self.output_map:
+            return self
+        key = getattr(out, "centre", None)
+        last = getattr(self, "_last_centred", None)
+        if last is not None and key is not None \
+                and np.array_equal(getattr(last.output_map, "centre", None), key):
+            return last
+        system = System(self.robot, self.constraints, self.inputs, out, self.spec, self.inertia)
+        self._last_centred = system
+        return system
+
     # ------------------------------------------------------------------ sizes
     @property
     def nq(self) -> int:
