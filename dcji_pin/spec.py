@@ -47,8 +47,9 @@ FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
 WRENCH_COMPONENTS = ("fx", "fy", "fz", "tx", "ty", "tz")
 """A frame actuator's components: force [N] along, torque [N·m] about the LOCAL x, y, z axes."""
 AXES = ("x", "y", "z")
-ROOTS = ("planar", "fixed", "xy_spherical")
-"""``robot.root``: the planar base (x, y, θ), none, or x, y and a spherical joint."""
+ROOTS = ("planar", "fixed", "xy_spherical", "free_flyer")
+"""``robot.root``: the planar base (x, y, θ), none, x, y and a spherical joint, or a free flyer
+(x, y, z and a rotation)."""
 FRAME_AXES = ("local", "world")
 """The axes a frame's velocity is written in: its own (LOCAL) or the world's (LWA)."""
 
@@ -62,7 +63,9 @@ class RobotSpec:
         package_dirs: directories searched for ``package://`` meshes.
         root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain), "fixed", or
             "xy_spherical" (x, y and a free orientation: prismatic-prismatic-spherical; the
-            orientation's coordinates are its rotation vector rx, ry, rz).
+            orientation's coordinates are its rotation vector rx, ry, rz), or "free_flyer"
+            (Pinocchio's free-flyer joint, the URDF's floating root joint or one added:
+            coordinates x, y, z and the rotation vector rx, ry, rz; q holds the quaternion).
         lock_joints: joints locked at their neutral value (``pin.buildReducedModel``).
         lock_values: values of locked joints other than neutral (joint name → value, in the
             joint's own coordinate: rad or m).

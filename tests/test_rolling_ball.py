@@ -97,8 +97,8 @@ def test_the_plans_agree_with_the_closed_form(plans, goal, inverse):
     R_T = end[2:].reshape(3, 3)
     y_d = np.asarray(GOALS[goal])
     # the goal's rotation R_d = exp₃(y_d[2:]); the error the planner reports is
-    # ‖(x − x_d, y − y_d, log₃(R) − y_d[2:])‖ at the accurate end point
-    e = np.r_[end[:2] - y_d[:2], pin.log3(R_T) - y_d[2:]]
+    # ‖(x − x_d, y − y_d, log₃(R_dᵀ R))‖ at the accurate end point
+    e = np.r_[end[:2] - y_d[:2], pin.log3(pin.exp3(y_d[2:]).T @ R_T)]
     assert np.linalg.norm(e) < 1e-6
     assert np.linalg.norm(pin.log3(pin.exp3(y_d[2:]).T @ R_T)) < 1e-6   # the goal's rotation
     assert abs(result.continuous_error - np.linalg.norm(e)) <= 1e-4 * result.continuous_error \

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from ..errors import IntegrationError, TimeLimit
@@ -101,8 +100,7 @@ def _q_of(system: System):
     robot = system.robot
     if robot.nq == robot.nv and not np.any(robot.q_neutral):
         return lambda c: c
-    model, q_neutral = robot.model, robot.q_neutral
-    return lambda c: pin.integrate(model, q_neutral, c)
+    return robot.q_map()
 
 
 def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,

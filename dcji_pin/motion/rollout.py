@@ -30,11 +30,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pinocchio as pin
 
 from ..errors import ProblemError
 from .kernel import CompiledRollout, compiled_system
@@ -195,7 +193,7 @@ class Rollout:
         if robot.nq == robot.nv and not np.any(robot.q_neutral):
             self._q_of = _identity  # prismatic and revolute joints only: q(c) = c exactly
         else:
-            self._q_of = partial(pin.integrate, robot.model, robot.q_neutral)  # q(c), (nq,)
+            self._q_of = robot.q_map()  # q(c), (nq,): integrate(q_neutral, c), or a chart's
         compiled = compiled_system(system, kernel)
         self._compiled = (None if compiled is None
                           else CompiledRollout(compiled, self.steps, k * basis.m))

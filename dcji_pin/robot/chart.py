@@ -27,6 +27,18 @@ vector beyond |φ| = 3π/2 is replaced by the same rotation's φ (1 − 2π/|φ|
 sensitivities by its Jacobian (:meth:`Chart.recentre`); the coordinates then jump, as an
 angle wrapped by 2π does, while q and every output move on continuously.
 
+A free-flyer joint (``robot.root = "free_flyer"``, Pinocchio's ``JointModelFreeFlyer``: nq = 7,
+the position p and the orientation's unit quaternion; nv = 6, the body twist (v, ω) in the
+joint's own axes) has the six coordinates c = (p, φ): its position x, y, z [m] in the parent's
+axes and the rotation vector φ of its orientation, R = exp₃(φ). Its q(c) is not
+integrate(q_neutral, c) (that is exp₆, whose translation is not p) but (p, quat(exp₃ φ)), so
+
+    ṗ = R(φ) v,   φ̇ = J_r⁻¹(φ) ω,   ∂(R(φ) w)/∂φ = −R(φ) [w]× J_r(φ)  (fixed w),
+
+and a tangent step δc is the twist (R(φ)ᵀ δp, J_r(φ) δφ): T = blockdiag(R, J_r⁻¹), and the
+tangent map J_r of :meth:`Chart.Jr` = blockdiag(Rᵀ, J_r). :meth:`Chart.q_of` and
+:meth:`Chart.c_of` are the two maps between c and q.
+
 For a model whose joints are all abelian, :func:`chart_of` returns None and no code path
 changes.
 """
@@ -38,9 +50,10 @@ import math
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["RECENTRE", "Chart", "chart_of", "jr", "jr_inv", "jr_inv_derivative"]
+__all__ = ["FREE_FLYER", "RECENTRE", "Chart", "chart_of", "jr", "jr_inv", "jr_inv_derivative"]
 
 SPHERICAL = "JointModelSpherical"
+FREE_FLYER = "JointModelFreeFlyer"
 
 RECENTRE = 1.5 * math.pi
 """Beyond this |φ| [rad] a rotation vector is re-centred to the same rotation's 2π − |φ|
@@ -112,13 +125,34 @@ class Chart:
     """The maps between ċ and v of a model with spherical joints (module docstring).
 
     Args:
-        blocks: the velocity index of each spherical joint's first dof.
+        blocks: the velocity index of each rotation vector's first coordinate (a spherical
+            joint's first dof; a free flyer's fourth).
         nv: the velocity dimension.
+        free: for each free-flyer joint, (the velocity index of its first dof, the
+            configuration index of its first entry): its position block, whose rotation
+            vector is the block 3 further on (in ``blocks`` too).
     """
 
-    def __init__(self, blocks: tuple[int, ...], nv: int):
+    def __init__(self, blocks: tuple[int, ...], nv: int,
+                 free: tuple[tuple[int, int], ...] = ()):
         self.blocks = tuple(int(b) for b in blocks)
         self.nv = int(nv)
+        self.free = tuple((int(b), int(iq)) for b, iq in free)
+
+    def q_of(self, model: pin.Model, q_neutral: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """q(c) (nq,): integrate(q_neutral, c), with each free flyer's position set to p
+        (exp₆'s rotation is exp₃(φ) already; its translation is not p)."""
+        q = pin.integrate(model, q_neutral, c)
+        for b, iq in self.free:
+            q[iq:iq + 3] = c[b:b + 3]
+        return q
+
+    def c_of(self, model: pin.Model, q_neutral: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """c(q) (nv,): difference(q_neutral, q), with each free flyer's position p."""
+        c = pin.difference(model, q_neutral, q)
+        for b, iq in self.free:
+            c[b:b + 3] = q[iq:iq + 3]
+        return c
 
     def rate(self, c: np.ndarray, v: np.ndarray) -> np.ndarray:
         """ċ = T(c) v, (nv,): J_r⁻¹(φ) ω = ω + ½ φ × ω + β φ × (φ × ω) at each spherical joint."""
@@ -136,6 +170,8 @@ class Chart:
             out[b] = p + 0.5 * cx + beta * (y * cz - z * cy)
             out[b + 1] = q + 0.5 * cy + beta * (z * cx - x * cz)
             out[b + 2] = r + 0.5 * cz + beta * (x * cy - y * cx)
+        for b, _ in self.free:  # ṗ = R(φ) v
+            out[b:b + 3] = pin.exp3(np.asarray(c[b + 3:b + 6], dtype=float)) @ v[b:b + 3]
         return out
 
     def recentre(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -163,21 +199,36 @@ class Chart:
             out[:, b:b + 3, b:b + 3] = fn(b)
         return out
 
+    def _rotations(self, C: np.ndarray) -> dict[int, np.ndarray]:
+        """R(φ) (n, 3, 3) of each free flyer (by its first velocity index) at every row of C."""
+        return {b: np.array([pin.exp3(phi) for phi in C[:, b + 3:b + 6]]) for b, _ in self.free}
+
     def T(self, C: np.ndarray) -> np.ndarray:
-        """T(c) = ∂ċ/∂v at every row of C (n, nv): (n, nv, nv), J_r⁻¹ blocks, else I."""
+        """T(c) = ∂ċ/∂v at every row of C (n, nv): (n, nv, nv), J_r⁻¹ blocks (and a free
+        flyer's R(φ)), else I."""
         C = np.atleast_2d(C)
         out = self._blocks(C, lambda b: jr_inv(C[:, b:b + 3]) - np.eye(3))
+        for b, R in self._rotations(C).items():
+            out[:, b:b + 3, b:b + 3] = R - np.eye(3)
         return out + np.eye(self.nv)
 
     def Jr(self, C: np.ndarray) -> np.ndarray:
-        """∂q/∂c in the tangent space at every row of C (n, nv): (n, nv, nv), J_r blocks."""
+        """∂q/∂c in the tangent space at every row of C (n, nv): (n, nv, nv), J_r blocks (and
+        a free flyer's R(φ)ᵀ)."""
         C = np.atleast_2d(C)
-        return self._blocks(C, lambda b: jr(C[:, b:b + 3]) - np.eye(3)) + np.eye(self.nv)
+        out = self._blocks(C, lambda b: jr(C[:, b:b + 3]) - np.eye(3))
+        for b, R in self._rotations(C).items():
+            out[:, b:b + 3, b:b + 3] = np.swapaxes(R, 1, 2) - np.eye(3)
+        return out + np.eye(self.nv)
 
     def rate_derivative(self, C: np.ndarray, V: np.ndarray) -> np.ndarray:
-        """∂(T(c) w)/∂c at w = v for every row of C, V (n, nv): (n, nv, nv)."""
+        """∂(T(c) w)/∂c at w = v for every row of C, V (n, nv): (n, nv, nv); a free flyer's
+        ∂(R(φ) w)/∂φ = −R [w]× J_r(φ) besides the J_r⁻¹ blocks."""
         C, V = np.atleast_2d(C), np.atleast_2d(V)
-        return self._blocks(C, lambda b: jr_inv_derivative(C[:, b:b + 3], V[:, b:b + 3]))
+        out = self._blocks(C, lambda b: jr_inv_derivative(C[:, b:b + 3], V[:, b:b + 3]))
+        for b, R in self._rotations(C).items():
+            out[:, b:b + 3, b + 3:b + 6] = -R @ _skew(V[:, b:b + 3]) @ jr(C[:, b + 3:b + 6])
+        return out
 
     def in_coordinates(self, C: np.ndarray, V: np.ndarray, G: np.ndarray,
                        dGu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -191,7 +242,10 @@ class Chart:
 
 
 def chart_of(model: pin.Model) -> Chart | None:
-    """The :class:`Chart` of a model with spherical joints, or None (all joints abelian)."""
-    blocks = tuple(model.joints[j].idx_v for j in range(1, model.njoints)
-                   if model.joints[j].shortname() == SPHERICAL)
-    return Chart(blocks, model.nv) if blocks else None
+    """The :class:`Chart` of a model with spherical or free-flyer joints, or None (all joints
+    abelian)."""
+    joints = [model.joints[j] for j in range(1, model.njoints)]
+    free = tuple((j.idx_v, j.idx_q) for j in joints if j.shortname() == FREE_FLYER)
+    blocks = tuple(sorted([j.idx_v for j in joints if j.shortname() == SPHERICAL]
+                          + [b + 3 for b, _ in free]))
+    return Chart(blocks, model.nv, free) if blocks else None

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,7 @@ import pinocchio as pin
 
 from ..errors import FrameNotFound, JointNotFound, ModelError, UnsupportedJoint
 from ..spec import ModelSpec, RobotSpec
-from .chart import SPHERICAL, chart_of
+from .chart import FREE_FLYER, SPHERICAL, chart_of
 from .urdf import BASE_JOINTS, SPHERICAL_BASE_JOINTS, build_model, planar_base_model
 
 __all__ = ["BASE_JOINTS", "JACOBIAN_CHECK_STEP", "RobotModel", "check_jacobian", "check_names",
@@ -44,6 +45,7 @@ __all__ = ["BASE_JOINTS", "JACOBIAN_CHECK_STEP", "RobotModel", "check_jacobian",
 
 _BASE_COORDS = dict(zip(BASE_JOINTS, ("x", "y", "theta"), strict=True))
 _SPHERICAL_COORDS = ("rx", "ry", "rz")
+_FREE_FLYER_COORDS = ("x", "y", "z", "rx", "ry", "rz")
 _ABELIAN_1DOF = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
                  "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
@@ -140,6 +142,9 @@ class RobotModel:
             elif self.root == "xy_spherical" and name == SPHERICAL_BASE_JOINTS[2]:
                 for k, axis in enumerate(_SPHERICAL_COORDS):
                     yield Coordinate(axis, joint.idx_v + k, name)
+            elif self.root == "free_flyer" and kind == FREE_FLYER and self.model.parents[jid] == 0:
+                for k, axis in enumerate(_FREE_FLYER_COORDS):
+                    yield Coordinate(axis, joint.idx_v + k, name)
             elif kind in _ABELIAN_1DOF or kind in _CONTINUOUS:
                 yield Coordinate(name, joint.idx_v, name)
             else:
@@ -147,7 +152,8 @@ class RobotModel:
                     name, kind, "dcji-pin supports prismatic, revolute and continuous joints "
                     "and a planar base (a planar root joint of the URDF, or its own: "
                     "robot.root = \"planar\") or a spherical one (robot.root = "
-                    "\"xy_spherical\"); lock it with robot.lock_joints or change the URDF")
+                    "\"xy_spherical\") or a free flyer (robot.root = \"free_flyer\"); lock it "
+                    "with robot.lock_joints or change the URDF")
 
     # ------------------------------------------------------------------ lookups
     def frame_id(self, name: str) -> int:
@@ -219,13 +225,27 @@ class RobotModel:
         return np.column_stack(cols) if cols else np.zeros((0, 0))
 
     # ------------------------------------------------------------------ coordinates
+    def q_map(self) -> Callable[[np.ndarray], np.ndarray]:
+        """c (nv,) ↦ q (nq,), as fast as the model allows: integrate(q_neutral, c), or the
+        chart's map with a free flyer (:meth:`~dcji_pin.robot.chart.Chart.q_of`)."""
+        if self.chart is not None and self.chart.free:
+            return self.q_from_coordinates
+        return partial(pin.integrate, self.model, self.q_neutral)
+
     def q_from_coordinates(self, c: np.ndarray) -> np.ndarray:
-        """Configuration q (nq,) from named coordinates c (nv,)."""
-        return pin.integrate(self.model, self.q_neutral, np.asarray(c, dtype=float))
+        """Configuration q (nq,) from named coordinates c (nv,) (a free flyer's position is
+        its x, y, z: :mod:`dcji_pin.robot.chart`)."""
+        c = np.asarray(c, dtype=float)
+        if self.chart is not None and self.chart.free:
+            return self.chart.q_of(self.model, self.q_neutral, c)
+        return pin.integrate(self.model, self.q_neutral, c)
 
     def coordinates_from_q(self, q: np.ndarray) -> np.ndarray:
         """Named coordinates c (nv,) from q (nq,); continuous joints' angles in (−π, π]."""
-        return pin.difference(self.model, self.q_neutral, np.asarray(q, dtype=float))
+        q = np.asarray(q, dtype=float)
+        if self.chart is not None and self.chart.free:
+            return self.chart.c_of(self.model, self.q_neutral, q)
+        return pin.difference(self.model, self.q_neutral, q)
 
     def coordinates_from_dict(self, values: dict[str, float]) -> np.ndarray:
         """Named coordinates c (nv,) from a partial {name: value} map (others zero).
@@ -342,7 +362,8 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
     one_dof = [n for n in robot.joint_names
                if robot.model.joints[robot.model.getJointId(n)].nv == 1]
     balls = [n for n in robot.joint_names
-             if robot.model.joints[robot.model.getJointId(n)].shortname() == SPHERICAL]
+             if robot.model.joints[robot.model.getJointId(n)].shortname()
+             in (SPHERICAL, FREE_FLYER)]
 
     def frame(name: str, key: str) -> None:
         if not robot.model.existFrame(name):
@@ -376,9 +397,10 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
         if n not in coords:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"output.names[{i}]")
         if n not in plain:
-            raise JointNotFound(n, plain, "is a coordinate of a spherical joint (a component "
-                                          "of its rotation vector): use a frame_orientation "
-                                          "output", path, f"output.names[{i}]")
+            raise JointNotFound(n, plain, "is a coordinate of a spherical or free-flyer joint "
+                                          "(not a joint angle or length): use a "
+                                          "frame_orientation or frame_placement output", path,
+                                f"output.names[{i}]")
     for n in spec.problem.q0:
         if n not in coords:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"problem.q0.{n}")

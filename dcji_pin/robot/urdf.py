@@ -12,9 +12,13 @@ nv = 3). The plane is the xy plane of the joint's origin frame (``<axis>`` absen
 0 0 1). :attr:`~dcji_pin.robot.model.RobotModel.root_joint` keeps the URDF joint's name. A planar
 root joint named in ``robot.lock_joints`` is locked instead (and dcji-pin's base is added).
 
-A ``floating`` root joint (Pinocchio's free-flyer, nq = 7, nv = 6) is refused with
+A ``floating`` root joint (Pinocchio's free-flyer, nq = 7, nv = 6) is the base of
+``robot.root = "free_flyer"`` (kept as Pinocchio parses it, coordinates x, y, z, rx, ry, rz:
+:mod:`dcji_pin.robot.chart`); without one, that root adds its own free flyer
+``base_free_flyer``. With another root it is refused with
 :class:`~dcji_pin.errors.UnsupportedJoint`: a wheeled robot moves in the ground plane, so
-make the joint ``planar`` (or remove it and keep ``robot.root = "planar"``), or lock it.
+make the joint ``planar`` (or remove it and keep ``robot.root = "planar"``), lock it, or say
+``robot.root = "free_flyer"``.
 
 Other joints that are not abelian (spherical, a planar joint that is not the root, ...)
 are refused with :class:`~dcji_pin.errors.UnsupportedJoint` naming the joint.
@@ -34,8 +38,8 @@ import pinocchio as pin
 
 from ..errors import UnsupportedJoint, URDFError
 
-__all__ = ["BASE_JOINTS", "SPHERICAL_BASE_JOINTS", "build_model", "planar_base_model",
-           "xy_spherical_base_model"]
+__all__ = ["BASE_JOINTS", "FREE_FLYER_JOINT", "SPHERICAL_BASE_JOINTS", "build_model",
+           "free_flyer_base_model", "planar_base_model", "xy_spherical_base_model"]
 
 BASE_JOINTS = ("base_x", "base_y", "base_theta")
 """Names of the planar base's joints; their coordinates are named x, y, theta."""
@@ -65,6 +69,20 @@ def xy_spherical_base_model(placement: pin.SE3 | None = None) -> tuple[pin.Model
     """
     joints = (pin.JointModelPX(), pin.JointModelPY(), pin.JointModelSpherical())
     return _chain_base(SPHERICAL_BASE_JOINTS, joints, placement, joint_frames=True)
+
+
+FREE_FLYER_JOINT = "base_free_flyer"
+"""The free-flyer joint that ``root = "free_flyer"`` adds when the URDF has no floating root."""
+
+
+def free_flyer_base_model() -> tuple[pin.Model, int]:
+    """The base of ``root = "free_flyer"``: one free-flyer joint; returns (model, mount frame).
+
+    Coordinates (x, y, z [m], then the rotation vector rx, ry, rz [rad]), nq = 3 + 4 (the
+    orientation a unit quaternion), nv = 6 (the body twist (v, ω) in the mounted link's axes).
+    """
+    return _chain_base((FREE_FLYER_JOINT,), (pin.JointModelFreeFlyer(),), None,
+                       joint_frames=True)
 
 
 def _chain_base(names, joints, placement: pin.SE3 | None, joint_frames: bool):
@@ -146,7 +164,8 @@ def _parse(urdf: Path, xml: str | None, geometry_type, package_dirs):
 _FLOATING_HINT = ("a wheeled robot moves in the ground plane: make this root joint "
                   "type=\"planar\" (it then becomes the base x, y, theta), or remove it and "
                   "its world link (dcji-pin adds its planar base: robot.root = \"planar\", the "
-                  "default), or lock it with robot.lock_joints")
+                  "default), or lock it with robot.lock_joints; a body that moves in space "
+                  "keeps it with robot.root = \"free_flyer\"")
 
 
 def _without_planar_root(urdf: Path, joint_name: str) -> tuple[str, pin.SE3]:
@@ -188,19 +207,30 @@ def _without_planar_root(urdf: Path, joint_name: str) -> tuple[str, pin.SE3]:
     return ET.tostring(robot, encoding="unicode"), placement
 
 
-def _root_joint(model: pin.Model, urdf: Path, planar: bool, locked) -> str | None:
-    """The URDF's planar root joint to map onto the base (None: none); refuses a floating one."""
+def _root_joint(model: pin.Model, urdf: Path, planar: bool, locked,
+                free_flyer: bool = False) -> str | None:
+    """The URDF's planar root joint to map onto the base, or (``free_flyer``) its floating
+    root joint to keep as the base (None: none); refuses a floating one otherwise."""
     roots = [j for j in range(1, model.njoints) if model.parents[j] == 0]
     mapped = None
     for j in roots:
         name, kind = model.names[j], model.joints[j].shortname()
         if name in locked:
             continue
-        if kind == "JointModelFreeFlyer":
+        if kind == "JointModelFreeFlyer" and free_flyer:
+            if len(roots) > 1:
+                raise UnsupportedJoint(name, "floating root joint",
+                                       "it must be the only joint of the URDF's root link")
+            mapped = name
+        elif kind == "JointModelFreeFlyer":
             raise UnsupportedJoint(name, "JointModelFreeFlyer (a floating root joint, nq = 7, "
                                          "nv = 6)",
                                    _FLOATING_HINT)
         if kind == "JointModelPlanar":
+            if free_flyer:
+                raise UnsupportedJoint(name, "planar root joint",
+                                       "robot.root = \"free_flyer\" adds a free flyer: drop "
+                                       "this joint, or lock it with robot.lock_joints")
             if not planar:
                 raise UnsupportedJoint(
                     name, "planar root joint",
@@ -250,20 +280,24 @@ def _check_inertias(model, urdf: Path) -> None:
 
 def build_model(urdf: Path, root_kind: str, geometry_type=None, package_dirs=(), locked=(),
                 root_height: float = 0.0):
-    """The Pinocchio model of a URDF on its base (``root_kind``: "planar", "xy_spherical" or
-    "fixed"), and its geometry if asked.
+    """The Pinocchio model of a URDF on its base (``root_kind``: "planar", "xy_spherical",
+    "free_flyer" or "fixed"), and its geometry if asked.
 
     The planar base is the URDF's planar root joint if it has one (not in ``locked``), else
     dcji-pin's own (module docstring); the "xy_spherical" base is placed ``root_height`` [m]
     above the plane. Returns (model, geometry model or None, the URDF root joint mapped onto
     the base or None).
     """
-    planar = root_kind == "planar"
+    planar, free_flyer = root_kind == "planar", root_kind == "free_flyer"
     if not urdf.is_file():
         raise URDFError(str(urdf), "no such file")
     model, geom = _parse(urdf, None, geometry_type, package_dirs)
     _check_inertias(model, urdf)
-    root = _root_joint(model, urdf, planar, locked)
+    root = _root_joint(model, urdf, planar, locked, free_flyer)
+    if free_flyer:  # the URDF's floating root joint as it is, or one added
+        if root is None:
+            model, geom = _append_base(free_flyer_base_model(), model, geom)
+        return model, geom, root
     placement = None
     if root is not None:
         try:
@@ -273,11 +307,15 @@ def build_model(urdf: Path, root_kind: str, geometry_type=None, package_dirs=(),
                                        f"{exc}") from None
         model, geom = _parse(urdf, xml, geometry_type, package_dirs)
     if root_kind != "fixed":
-        base, mount = (planar_base_model(placement) if planar else xy_spherical_base_model(
-            pin.SE3(np.eye(3), np.array([0.0, 0.0, root_height]))))
-        if geom is None:
-            model = pin.appendModel(base, model, mount, pin.SE3.Identity())
-        else:
-            model, geom = pin.appendModel(base, model, pin.GeometryModel(), geom, mount,
-                                          pin.SE3.Identity())
+        model, geom = _append_base(
+            planar_base_model(placement) if planar else xy_spherical_base_model(
+                pin.SE3(np.eye(3), np.array([0.0, 0.0, root_height]))), model, geom)
     return model, geom, root
+
+
+def _append_base(base_mount: tuple[pin.Model, int], model: pin.Model, geom):
+    """The URDF's model (and geometry) mounted on a base at its frame ``base_mount``."""
+    base, mount = base_mount
+    if geom is None:
+        return pin.appendModel(base, model, mount, pin.SE3.Identity()), None
+    return pin.appendModel(base, model, pin.GeometryModel(), geom, mount, pin.SE3.Identity())

@@ -20,7 +20,8 @@ Constraint kinds
   does not spin about the vertical: ω_z = 0 in world axes). One row.
 * ``rolling`` (spin joint j, radius ρ): the contact point, ρ below the wheel centre along
   the world z, is at rest in the ground plane: with (v, ω) the LOCAL_WORLD_ALIGNED velocity
-  of the joint frame, v_x − ρ ω_y = 0 and v_y + ρ ω_x = 0. Two rows.
+  of the joint frame, v_x − ρ ω_y = 0 and v_y + ρ ω_x = 0. Two rows; three on a free-flyer
+  joint (a ball whose centre could leave the plane): v_z = 0 as well.
 
 Constraints from Python
 -----------------------
@@ -47,7 +48,7 @@ import pinocchio as pin
 
 from ..errors import ConstraintRankError, DerivativeMismatch, JointNotFound
 from ..spec import AXES, FRAME_COMPONENTS, ConstraintSpec
-from .chart import SPHERICAL
+from .chart import FREE_FLYER, SPHERICAL
 from .model import RobotModel, check_jacobian
 from .tolerances import RANK_RTOL, finite_configuration
 
@@ -209,9 +210,10 @@ def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
         return [([term], None)], f"angular({spec.frame}.w{spec.axis}, {axes})"
     jid = robot.joint_id(spec.joint)
     joint = robot.model.joints[jid]
-    if joint.nv != 1 and joint.shortname() != SPHERICAL:
+    if joint.nv != 1 and joint.shortname() not in (SPHERICAL, FREE_FLYER):
         raise JointNotFound(spec.joint, robot.joint_names,
-                            "is not a 1-dof (wheel spin) joint or a spherical (ball) joint")
+                            "is not a 1-dof (wheel spin) joint, a spherical (ball) joint or a "
+                            "free flyer")
     name = spec.joint
     fid = robot.model.getFrameId(name) if robot.model.existFrame(name) else None
     if fid is None:  # pragma: no cover - Pinocchio adds a frame per joint
@@ -224,6 +226,9 @@ def _constraint_rows(robot: RobotModel, spec: ConstraintSpec):
         ([Term(fid, "LOCAL_WORLD_ALIGNED", vy, 1.0), Term(fid, "LOCAL_WORLD_ALIGNED", wx, rho)],
          None),
     ]
+    if joint.shortname() == FREE_FLYER:  # a free centre: the contact point at rest in 3D
+        rows.append(([Term(fid, "LOCAL_WORLD_ALIGNED", FRAME_COMPONENTS.index("vz"), 1.0)],
+                     None))
     return rows, f"rolling({spec.joint})"
 
 
