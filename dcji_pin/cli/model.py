@@ -145,7 +145,13 @@ def report(robot: RobotModel, system: System | None = None) -> str:
         out.append(f"name        {spec.name}" + (f": {spec.description}" if spec.description
                                                  else ""))
     out.append(f"URDF        {robot.urdf}")
-    if robot.root_joint is not None:
+    if robot.root == "free_flyer":
+        joint = (f"the URDF's floating root joint '{robot.root_joint}'"
+                 if robot.root_joint is not None else "joint base_free_flyer added by dcji-pin")
+        base = (f"free_flyer ({joint}, coordinates x, y, z [m] and the rotation vector rx, ry, "
+                f"rz [rad]; q holds the position and the orientation's unit quaternion, v the "
+                f"body twist in its own axes)")
+    elif robot.root_joint is not None:
         base = (f"planar: the URDF's root joint '{robot.root_joint}' as the joints "
                 + ", ".join(BASE_JOINTS) + " (coordinates x [m], y [m], theta [rad])")
     elif robot.has_planar_base:
