@@ -308,11 +308,18 @@ def read_actuators(rd: Any, raw: Any) -> tuple[ActuatorSpec, ...]:
 
 
 def _read_input(rd: _Reader, data: Any, key: str) -> InputSpec:
-    t = rd.table(data, key, {"joint", "frame", "component", "name", "axes"})
+    python = isinstance(data, dict) and "type" in data
+    t = rd.table(data, key, {"type", "object", "params", "name"} if python
+                 else {"joint", "frame", "component", "name", "axes"})
     name = rd.typed(t, key, "name", str)
     if name is not None and not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
         raise rd.fail(f"{key}.name", f"must be a name of letters, digits and _ not starting "
                                      f"with a digit (it heads a CSV column), got {name!r}")
+    if python:  # a row of S(q) written in Python (dcji_pin.robot.python_objects)
+        rd.choice(t, key, "type", ("python",))
+        rd.table(t, key, {"type", "object", "params", "name"}, {"type", "object"})
+        ref, params = _read_python(rd, t, key)
+        return InputSpec(name=name, object=ref, params=params, folder=rd.path.parent)
     if "joint" in t:
         rd.table(t, key, {"joint", "name"})
         return InputSpec(joint=rd.typed(t, key, "joint", str), name=name)

@@ -122,8 +122,12 @@ class InputSpec:
     (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]) in the frame's own
     axes (``axes = "local"``, the default: its body-frame LOCAL velocity) or in the world's
     axes (``axes = "world"``: the velocity of the frame's origin and its angular velocity,
-    LOCAL_WORLD_ALIGNED). ``name`` (optional) names it in the CSV, the results, the plots
-    and the viewer.
+    LOCAL_WORLD_ALIGNED). Or (``type = "python"``) a row written in Python: ``object`` =
+    "module:attribute" with ``params``, looked up in ``folder`` (the model file's), whose
+    call returns a one-row :class:`~dcji_pin.robot.wheel_constraints.PfaffianRows` s(q)
+    (1, nv) with u = s(q) v (:mod:`dcji_pin.robot.python_objects`); ``rows`` is that object
+    once :func:`dcji_pin.robot.system.load` made it. ``name`` (optional) names it in the
+    CSV, the results, the plots and the viewer.
     """
 
     joint: str | None = None
@@ -131,12 +135,20 @@ class InputSpec:
     component: str | None = None
     name: str | None = None
     axes: str = "local"
+    object: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+    folder: Path | None = None
+    rows: Any = field(default=None, compare=False, repr=False)
 
     @property
     def label(self) -> str:
-        """The input's name: ``name`` if given, else the joint or ``frame.component``."""
+        """The input's name: ``name`` if given, else the joint, ``frame.component`` or the
+        Python object's label."""
         if self.name is not None:
             return self.name
+        if self.object is not None:
+            labels = getattr(self.rows, "labels", None)
+            return str(labels[0]) if labels else self.object
         return self.joint if self.joint is not None else f"{self.frame}.{self.component}"
 
 

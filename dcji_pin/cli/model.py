@@ -199,6 +199,8 @@ def _system_report(system: System) -> list[str]:
     for k, (label, spec_) in enumerate(zip(system.input_labels, system.inputs, strict=True)):
         what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}" \
             + (" in world axes" if spec_.axes == "world" else "")
+        if spec_.object is not None:
+            what = f"python {spec_.object}"
         out.append(f"  u{k + 1} = {label}" + (f" ({what})" if label != what else ""))
     spec = system.output_map.spec
     kind = spec.type + (f" of {spec.frame}" if spec.frame else "")

@@ -380,7 +380,9 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
         elif c.type == "rolling" and c.joint not in balls:
             joint(c.joint, f"constraints[{i}].joint")
     for i, u in enumerate(spec.inputs):
-        if u.joint is not None:
+        if u.object is not None:  # a row from Python: checked when it is made
+            pass
+        elif u.joint is not None:
             joint(u.joint, f"inputs[{i}].joint")
         else:
             frame(u.frame, f"inputs[{i}].frame")
@@ -398,7 +400,8 @@ def check_names(robot: RobotModel, spec: ModelSpec) -> None:
             raise JointNotFound(n, coords, "is not a coordinate", path, f"output.names[{i}]")
         if n not in plain:
             raise JointNotFound(n, plain, "is a coordinate of a spherical or free-flyer joint "
-                                          "(not a joint angle or length): use a "
+                                          "(a component of its rotation vector, or a free "
+                                          "flyer's position): use a "
                                           "frame_orientation or frame_placement output", path,
                                 f"output.names[{i}]")
     for n in spec.problem.q0:

@@ -24,6 +24,10 @@ The attribute is called with the robot and the params, ``attribute(robot, **para
 * for a constraint: a :class:`~dcji_pin.robot.wheel_constraints.PfaffianRows` (any object with ``n``
   ≥ 1, ``labels`` (n,), ``A(q)`` (n, nv) and ``dAv(q, v)`` (n, nv)); checked against central
   differences by :class:`~dcji_pin.robot.wheel_constraints.Constraints`;
+* for an input (``[[inputs]] type = "python"``): a one-row
+  :class:`~dcji_pin.robot.wheel_constraints.PfaffianRows` (``n`` = 1, ``labels`` (1,),
+  ``A(q)`` (1, nv): the row s(q) of S(q), u = s(q) v, and ``dAv(q, v)`` = ∂(s(q) v)/∂q
+  (1, nv)); checked against central differences by :func:`dcji_pin.robot.system.load`;
 * for an output: a :class:`~dcji_pin.robot.outputs.PythonOutput` (any object with ``r`` ≥ 1,
   ``names`` (r,), ``value(q, kinematics_done=False)`` (r,) and
   ``jacobian(q, kinematics_done=False)`` (r, nv)); C is checked against central differences
@@ -45,10 +49,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import DcjiError, PythonObjectError
-from ..spec import ConstraintSpec, OutputSpec
+from ..spec import ConstraintSpec, InputSpec, OutputSpec
 from .model import check_jacobian
 
-__all__ = ["code_record", "constraint_rows", "module_file", "output_object", "resolve"]
+__all__ = ["code_record", "constraint_rows", "input_row", "module_file", "output_object",
+           "resolve"]
 
 _LOADED: dict[Path, Any] = {}
 
@@ -131,7 +136,7 @@ def _missing(obj: Any, members: tuple[str, ...]) -> list[str]:
     return [m for m in members if not hasattr(obj, m)]
 
 
-def constraint_rows(robot, spec: ConstraintSpec, path: str | Path, key: str):
+def constraint_rows(robot, spec: ConstraintSpec | InputSpec, path: str | Path, key: str):
     """The rows object of a ``type = "python"`` constraint (not yet checked numerically).
 
     Raises:
@@ -148,6 +153,21 @@ def constraint_rows(robot, spec: ConstraintSpec, path: str | Path, key: str):
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise PythonObjectError(path, f"{key}.object", spec.object,
                                 f"returned rows with n = {n!r}: n must be an integer >= 1")
+    return rows
+
+
+def input_row(robot, spec: InputSpec, path: str | Path, key: str):
+    """The one-row object of a ``type = "python"`` input (not yet checked numerically).
+
+    Raises:
+        PythonObjectError: see the module docstring (also: n ≠ 1).
+    """
+    path = str(path)
+    rows = constraint_rows(robot, spec, path, key)
+    if rows.n != 1:
+        raise PythonObjectError(path, f"{key}.object", spec.object,
+                                f"returned rows with n = {rows.n}: an input is one row s(q) "
+                                f"of S(q) (u = s(q) v); give one [[inputs]] table per input")
     return rows
 
 
@@ -194,6 +214,7 @@ def code_record(spec) -> list[dict]:
         return []
     items = [(f"constraints[{i}]", c) for i, c in enumerate(spec.constraints)
              if c.type == "python"]
+    items += [(f"inputs[{i}]", u) for i, u in enumerate(spec.inputs) if u.object is not None]
     if spec.output.type == "python" and spec.output.object is not None:
         items.append(("output", spec.output))
     out = []

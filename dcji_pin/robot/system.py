@@ -25,6 +25,7 @@ Also here: the reduced inertia F(q) = Gᵀ M G (eq. 24) and the output k(q) with
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -41,13 +42,14 @@ from ..spec import FRAME_COMPONENTS, InputSpec, ModelSpec
 from .model import RobotModel, check_names, load_robot
 from .orientation import ORIENTATION_TYPES, OrientationOutput
 from .outputs import Output, PythonOutput
-from .python_objects import constraint_rows, output_object
+from .python_objects import constraint_rows, input_row, output_object
 from .tolerances import COND_MAX
 from .wheel_constraints import (
     REFERENCE_OF_AXES,
     Constraints,
     Term,
     VelocityRows,
+    check_rows,
     finite_configuration,
 )
 
@@ -55,10 +57,17 @@ __all__ = ["COND_MAX", "Output", "PythonOutput", "System", "load"]
 
 
 
-def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
-    rows = []
+def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]) -> VelocityRows:
+    rows, python = [], []
     for s in specs:
-        if s.joint is not None:
+        if s.object is not None:  # a row written in Python (type = "python")
+            if s.rows is None:
+                raise ModelFileError("", f"inputs[{len(rows)}]", "a type = \"python\" input "
+                                     "without its object: load the model file with "
+                                     "dcji_pin.load")
+            python.append((len(rows), s.rows))
+            rows.append(([], None))
+        elif s.joint is not None:
             jid = robot.joint_id(s.joint)
             joint = robot.model.joints[jid]
             if joint.nv != 1:
@@ -70,7 +79,7 @@ def _input_rows(robot: RobotModel, specs: tuple[InputSpec, ...]):
             fid = robot.frame_id(s.frame)
             ref = REFERENCE_OF_AXES[s.axes]
             rows.append(([Term(fid, ref, FRAME_COMPONENTS.index(s.component), 1.0)], None))
-    return rows
+    return VelocityRows(robot.nv, rows, python)
 
 
 class System:
@@ -99,7 +108,7 @@ class System:
         expected = robot.nv - constraints.rank
         if len(self.inputs) != expected or expected <= 0:
             raise InputCountError(len(self.inputs), expected, robot.nv, constraints.rank)
-        self.S_rows = VelocityRows(robot.nv, _input_rows(robot, self.inputs))
+        self.S_rows = _input_rows(robot, self.inputs)
         # [A_raw; S] (l_raw + m, nv): one pass over the frames gives both
         self.rows = VelocityRows.concatenate(robot.nv, constraints.raw, self.S_rows)
         self._zero_nv = np.zeros(robot.nv)
@@ -207,8 +216,9 @@ class System:
             ProblemError: q is not finite.
         """
         model, data = self.robot.model, self.robot.data
-        pin.computeJointJacobians(model, data, finite_configuration(q))
-        return self.S_rows.matrix(model, data)
+        q = finite_configuration(q)
+        pin.computeJointJacobians(model, data, q)
+        return self.S_rows.matrix(model, data, q)
 
     def G(self, q: np.ndarray) -> np.ndarray:
         """Input matrix G(q), (nv, m): columns span ker A(q), S G = I.
@@ -292,6 +302,16 @@ class System:
 
 
 
+def _python_input(robot: RobotModel, u: InputSpec, path, key: str, q0: np.ndarray) -> InputSpec:
+    """``u`` with its object (a ``type = "python"`` input, its ∂(s v)/∂q checked against
+    central differences), or ``u`` itself."""
+    if u.object is None:
+        return u
+    row = input_row(robot, u, path, key)
+    check_rows(robot, row, q0)
+    return replace(u, rows=row)
+
+
 def load(path) -> System:
     """Load a model file (path, or a bundled model's name) into a :class:`System`.
 
@@ -307,13 +327,15 @@ def load(path) -> System:
     python = [constraint_rows(robot, c, spec.path, f"constraints[{i}]")
               for i, c in enumerate(spec.constraints) if c.type == "python"]
     constraints = Constraints(robot, spec.constraints, q0, rows=python)
+    inputs = tuple(_python_input(robot, u, spec.path, f"inputs[{i}]", q0)
+                   for i, u in enumerate(spec.inputs))
     if spec.output.type == "python":
         output = output_object(robot, spec.output, spec.path)
     elif spec.output.type in ORIENTATION_TYPES:
         output = OrientationOutput(robot, spec.output)
     else:
         output = Output(robot, spec.output)
-    system = System(robot, constraints, spec.inputs, output, spec)
+    system = System(robot, constraints, inputs, output, spec)
     system.G(q0)  # a singular input choice at q0 is an error at load
     from .actuators import actuators_of
 

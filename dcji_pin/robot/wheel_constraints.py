@@ -129,9 +129,12 @@ class VelocityRows:
     Args:
         nv: velocity dimension.
         rows: for each row, a list of :class:`Term` and optionally a constant row (nv,).
+        python: rows written in Python, (the index of the first row, the
+            :class:`PfaffianRows`); their rows in ``rows`` are placeholders ``([], None)``.
     """
 
-    def __init__(self, nv: int, rows: list[tuple[list[Term], np.ndarray | None]]):
+    def __init__(self, nv: int, rows: list[tuple[list[Term], np.ndarray | None]],
+                 python: Sequence[tuple[int, PfaffianRows]] = ()):
         self.nv = nv
         self.n = len(rows)
         keys: list[tuple[int, str]] = []
@@ -149,7 +152,7 @@ class VelocityRows:
             if const is not None:
                 self.constant[i] = const
         self._stack = np.zeros((6 * len(keys), nv))
-        self.python: list[tuple[int, PfaffianRows]] = []  # (first row, rows from Python)
+        self.python: list[tuple[int, PfaffianRows]] = list(python)  # (first row, rows)
 
     @classmethod
     def concatenate(cls, nv: int, *blocks: VelocityRows) -> VelocityRows:

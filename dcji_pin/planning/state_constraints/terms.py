@@ -228,6 +228,8 @@ class InputBound(Constraint):
 def _input_unit(system: System, index: int) -> str:
     """The unit of input i: m/s (a prismatic joint, a frame's vx, vy, vz) or rad/s."""
     spec = system.inputs[index]
+    if spec.object is not None:  # a row written in Python: its own units
+        return str(getattr(spec.rows, "unit", "input units"))
     if spec.joint is not None:
         robot = system.robot
         kind = robot.model.joints[robot.joint_id(spec.joint)].shortname()
