@@ -33,23 +33,19 @@ from dcji_pin.results.folder import load_result
 
 RHO = 0.1
 
-BODY = """<robot name="glider">
-  <link name="body">
-    <inertial><mass value="2.0"/>
-      <inertia ixx="0.02" iyy="0.05" izz="0.06" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><geometry><box size="0.3 0.1 0.05"/></geometry></visual>
-  </link>
-</robot>
-"""
 
-BALL = f"""<robot name="ball">
-  <link name="ball">
-    <inertial><mass value="1.0"/>
-      <inertia ixx="0.004" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><geometry><sphere radius="{RHO}"/></geometry></visual>
-  </link>
-</robot>
-"""
+def _one_link(robot: str, link: str, mass: float, inertia, geometry: str) -> str:
+    """A URDF of one link (its inertia diagonal, its visual ``geometry``)."""
+    ixx, iyy, izz = inertia
+    return (f'<robot name="{robot}">\n  <link name="{link}">\n'
+            f'    <inertial><mass value="{mass}"/>\n'
+            f'      <inertia ixx="{ixx}" iyy="{iyy}" izz="{izz}" ixy="0" ixz="0" iyz="0"/>'
+            f'</inertial>\n    <visual><geometry>{geometry}</geometry></visual>\n'
+            f'  </link>\n</robot>\n')
+
+
+BODY = _one_link("glider", "body", 2.0, (0.02, 0.05, 0.06), '<box size="0.3 0.1 0.05"/>')
+BALL = _one_link("ball", "ball", 1.0, (0.004,) * 3, f'<sphere radius="{RHO}"/>')
 
 FLOATING = """<robot name="floating">
   <link name="world"/>
