@@ -47,8 +47,9 @@ FRAME_COMPONENTS = ("vx", "vy", "vz", "wx", "wy", "wz")
 WRENCH_COMPONENTS = ("fx", "fy", "fz", "tx", "ty", "tz")
 """A frame actuator's components: force [N] along, torque [N·m] about the LOCAL x, y, z axes."""
 AXES = ("x", "y", "z")
-ROOTS = ("planar", "fixed", "xy_spherical")
-"""``robot.root``: the planar base (x, y, θ), none, or x, y and a spherical joint."""
+ROOTS = ("planar", "fixed", "xy_spherical", "free_flyer")
+"""``robot.root``: the planar base (x, y, θ), none, x, y and a spherical joint, or a free flyer
+(x, y, z and a rotation)."""
 FRAME_AXES = ("local", "world")
 """The axes a frame's velocity is written in: its own (LOCAL) or the world's (LWA)."""
 
@@ -62,7 +63,9 @@ class RobotSpec:
         package_dirs: directories searched for ``package://`` meshes.
         root: "planar" (x, y, θ base: a prismatic-prismatic-revolute chain), "fixed", or
             "xy_spherical" (x, y and a free orientation: prismatic-prismatic-spherical; the
-            orientation's coordinates are its rotation vector rx, ry, rz).
+            orientation's coordinates are its rotation vector rx, ry, rz), or "free_flyer"
+            (Pinocchio's free-flyer joint, the URDF's floating root joint or one added:
+            coordinates x, y, z and the rotation vector rx, ry, rz; q holds the quaternion).
         lock_joints: joints locked at their neutral value (``pin.buildReducedModel``).
         lock_values: values of locked joints other than neutral (joint name → value, in the
             joint's own coordinate: rad or m).
@@ -119,8 +122,12 @@ class InputSpec:
     (``frame`` + ``component`` in vx, vy, vz [m/s], wx, wy, wz [rad/s]) in the frame's own
     axes (``axes = "local"``, the default: its body-frame LOCAL velocity) or in the world's
     axes (``axes = "world"``: the velocity of the frame's origin and its angular velocity,
-    LOCAL_WORLD_ALIGNED). ``name`` (optional) names it in the CSV, the results, the plots
-    and the viewer.
+    LOCAL_WORLD_ALIGNED). Or (``type = "python"``) a row written in Python: ``object`` =
+    "module:attribute" with ``params``, looked up in ``folder`` (the model file's), whose
+    call returns a one-row :class:`~dcji_pin.robot.wheel_constraints.PfaffianRows` s(q)
+    (1, nv) with u = s(q) v (:mod:`dcji_pin.robot.python_objects`); ``rows`` is that object
+    once :func:`dcji_pin.robot.system.load` made it. ``name`` (optional) names it in the
+    CSV, the results, the plots and the viewer.
     """
 
     joint: str | None = None
@@ -128,12 +135,20 @@ class InputSpec:
     component: str | None = None
     name: str | None = None
     axes: str = "local"
+    object: str | None = None
+    params: tuple[tuple[str, Any], ...] = ()
+    folder: Path | None = None
+    rows: Any = field(default=None, compare=False, repr=False)
 
     @property
     def label(self) -> str:
-        """The input's name: ``name`` if given, else the joint or ``frame.component``."""
+        """The input's name: ``name`` if given, else the joint, ``frame.component`` or the
+        Python object's label."""
         if self.name is not None:
             return self.name
+        if self.object is not None:
+            labels = getattr(self.rows, "labels", None)
+            return str(labels[0]) if labels else self.object
         return self.joint if self.joint is not None else f"{self.frame}.{self.component}"
 
 

@@ -146,7 +146,13 @@ def report(robot: RobotModel, system: System | None = None) -> str:
         out.append(f"name        {spec.name}" + (f": {spec.description}" if spec.description
                                                  else ""))
     out.append(f"URDF        {robot.urdf}")
-    if robot.root_joint is not None:
+    if robot.root == "free_flyer":
+        joint = (f"the URDF's floating root joint '{robot.root_joint}'"
+                 if robot.root_joint is not None else "joint base_free_flyer added by dcji-pin")
+        base = (f"free_flyer ({joint}, coordinates x, y, z [m] and the rotation vector rx, ry, "
+                f"rz [rad]; q holds the position and the orientation's unit quaternion, v the "
+                f"body twist in its own axes)")
+    elif robot.root_joint is not None:
         base = (f"planar: the URDF's root joint '{robot.root_joint}' as the joints "
                 + ", ".join(BASE_JOINTS) + " (coordinates x [m], y [m], theta [rad])")
     elif robot.has_planar_base:
@@ -194,6 +200,8 @@ def _system_report(system: System) -> list[str]:
     for k, (label, spec_) in enumerate(zip(system.input_labels, system.inputs, strict=True)):
         what = spec_.joint if spec_.joint is not None else f"{spec_.frame}.{spec_.component}" \
             + (" in world axes" if spec_.axes == "world" else "")
+        if spec_.object is not None:
+            what = f"python {spec_.object}"
         out.append(f"  u{k + 1} = {label}" + (f" ({what})" if label != what else ""))
     spec = system.output_map.spec
     kind = spec.type + (f" of {spec.frame}" if spec.frame else "")
