@@ -213,8 +213,10 @@ AUTO = "auto"
 """``planner = "auto"``: the local plan first, the global route only when it fails."""
 AUTO_PLANNER = "rrtstar"
 """The planner ``"auto"`` searches with (``"bitstar"`` in the Dubins space)."""
-SPACES = ("se2", "reeds_shepp", "dubins")
-"""The spaces of the search (the base's SE(2); Reeds–Shepp and Dubins car paths)."""
+SPACES = ("auto", "se2", "reeds_shepp", "dubins")
+"""The spaces of the search (the base's SE(2); Reeds–Shepp and Dubins car paths; ``"auto"``:
+Reeds–Shepp paths of the base's own turning radius for a base that cannot turn in place, else
+SE(2): :func:`dcji_pin.planning.global_route.drive.resolve_space`)."""
 GLOBAL_KEYS = ("planner", "time", "checks", "space", "turning_radius", "range", "seed")
 """The keys of ``[problem.global]``."""
 
@@ -228,7 +230,8 @@ class GlobalOptions:
         time: the search's wall-clock limit [s] (> 0).
         checks: the validity checks after which a search that has a route stops (≥ 0).
         space: one of :data:`SPACES`.
-        turning_radius: the car paths' turning radius [m] (> 0; ``reeds_shepp``, ``dubins``).
+        turning_radius: the car paths' turning radius [m] (> 0; ``reeds_shepp``, ``dubins``;
+            ``auto`` takes the robot's own).
         range: the planner's longest edge [m] (> 0), or None for OMPL's default.
         seed: OMPL's seed (≥ 0; OMPL is given seed + 1, as it takes no 0).
     """
@@ -236,7 +239,7 @@ class GlobalOptions:
     planner: str = AUTO_PLANNER
     time: float = 2.0
     checks: int = 50000
-    space: str = "se2"
+    space: str = "auto"
     turning_radius: float = 0.5
     range: float | None = None
     seed: int = 0

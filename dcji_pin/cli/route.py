@@ -36,7 +36,9 @@ def add_global_arguments(p: argparse.ArgumentParser) -> None:
                         f"(reproducible) (default: {GlobalOptions.checks})")
     g.add_argument("--global-space", metavar="{" + ",".join(SPACES) + "}",
                    help="the search space: the base's SE(2), or Reeds-Shepp / Dubins car "
-                        "paths of --turning-radius (default: se2)")
+                        "paths of --turning-radius; auto: Reeds-Shepp paths of the robot's "
+                        "own turning radius for a base that cannot turn in place, else SE(2) "
+                        "(default: auto)")
     g.add_argument("--turning-radius", metavar="R",
                    help=f"the car paths' turning radius [m] (default: "
                         f"{GlobalOptions.turning_radius:g})")

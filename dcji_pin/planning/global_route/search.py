@@ -26,6 +26,7 @@ import numpy as np
 
 from ...errors import ExtraMissing, NoRoute, ProblemError
 from ...spec import PLANNERS, GlobalOptions
+from .drive import resolve_space
 from .scene import BaseScene, base_pose_indices
 
 __all__ = ["RESOLUTION", "Route", "goal_pose", "require_ompl", "search_route"]
@@ -62,6 +63,7 @@ class Route:
         checks: the validity checks the search made.
         ended: "checks" (the deterministic end) or "time" (the time limit stopped it).
         log: OMPL's messages.
+        turning_radius: the car paths' turning radius [m] (None in ``se2``).
     """
 
     planner: str
@@ -73,6 +75,7 @@ class Route:
     checks: int
     ended: str
     log: tuple[str, ...] = ()
+    turning_radius: float | None = None
 
     def to_dict(self) -> dict:
         """results.json's form (``strategy["global"]``): the states, and for a car path its
@@ -81,6 +84,7 @@ class Route:
              "length": self.length, "seconds": self.seconds, "checks": self.checks,
              "ended": self.ended}
         if self.space != "se2":
+            d["turning_radius"] = self.turning_radius
             step = max(1, round(0.05 / RESOLUTION))
             d["curve"] = np.vstack([self.dense[::step], self.dense[-1:]]).tolist()
         return d
@@ -117,7 +121,9 @@ def _states(path) -> np.ndarray:
 def search_route(problem, opts: GlobalOptions) -> Route:
     """Search a route of the base from the start c0 to the goal's pose (see the module).
 
-    The goal's pose is the output's (x, y, θ) (θ = 0 when the output has no θ).
+    The goal's pose is the output's (x, y, θ) (θ = 0 when the output has no θ);
+    ``space = "auto"`` is resolved first (:func:`~dcji_pin.planning.global_route.drive.
+    resolve_space`: the route's ``space`` says which).
 
     Raises:
         ExtraMissing: ``ompl`` is not installed.
@@ -127,6 +133,7 @@ def search_route(problem, opts: GlobalOptions) -> Route:
     """
     ob, og, ou = require_ompl()
     system = problem.system
+    opts = resolve_space(problem, opts)
     ix, iy, ith = base_pose_indices(system)
     start = np.array([problem.c0[ix], problem.c0[iy], problem.c0[ith]])
     goal = goal_pose(problem)
@@ -199,7 +206,7 @@ def search_route(problem, opts: GlobalOptions) -> Route:
         os.unlink(log_path)
     length = float(np.sum(np.hypot(*np.diff(dense[:, :2], axis=0).T)))
     return Route(name, opts.space, states, dense, length, time.perf_counter() - t0, checks,
-                 ended, log)
+                 ended, log, None if opts.space == "se2" else opts.turning_radius)
 
 
 def _xy_length(states: np.ndarray, space, path) -> float:

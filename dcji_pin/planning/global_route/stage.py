@@ -29,6 +29,7 @@ import numpy as np
 
 from ...errors import NonholonomicSystemError, NoRoute, PlanningError
 from ...spec import AUTO
+from .drive import HeadingTracking, routed_basis, routed_steps
 from .scene import base_pose_indices
 from .search import Route, require_ompl, search_route
 from .track import RouteTracking, follow_route
@@ -123,17 +124,31 @@ def plan_global(problem, options, progress, plan):
         events.append(f"the search's time ({opts.time:g} s) ended it before {opts.checks} "
                       f"checks: the route depends on the machine's speed")
     events += [f"ompl: {line}" for line in route.log]
-    ys = waypoints(local, route)
-    ix, iy, _ = base_pose_indices(local.system)
-    follow = follow_route(ys, RouteTracking(route.dense, local.basis.T, ix, iy))
+    ix, iy, ith = base_pose_indices(local.system)
+    if route.space == "se2":
+        ys = waypoints(local, route)
+        tracking = RouteTracking(route.dense, local.basis.T, ix, iy)
+    else:  # a car path: straight to y_d, then its (x, y) and heading tracked
+        ys, before = [], local.basis
+        local = routed_basis(local, route)
+        options = routed_steps(options, local.basis)
+        tracking = HeadingTracking.of(local.system, route, local.basis.T,
+                                      float(local.c0[ith]))
+        if local.basis is not before:
+            events.append(f"a car path of {route.length:.3g} m: the plan's basis has "
+                          f"{local.basis.harmonics} harmonics (the model's {before.harmonics}), "
+                          f"{options.steps} RK4 steps")
+    follow = follow_route(ys, tracking)
     try:
         result = plan(local, options, progress, route=follow)
     except PlanningError as exc:
-        exc.extend(f" (along the global route of {len(ys)} waypoints)")
+        exc.extend(f" (along the global route of {len(ys)} waypoints)" if ys else
+                   f" (along the global {route.space} route)")
         raise
     result.events[:0] = events
     result.strategy["global"] = {**route.to_dict(), "time": opts.time, "seed": opts.seed,
                                  "requested": opts.planner}
     result.strategy["waypoints"] = [y.tolist() for y in ys]
     # the seconds include the local plan and the search
-    return replace(result, problem=problem, seconds=time.perf_counter() - t0)
+    return replace(result, problem=replace(problem, basis=local.basis, lam0=local.lam0),
+                   seconds=time.perf_counter() - t0)
