@@ -34,7 +34,10 @@ from .scene import base_pose_indices
 from .search import Route, require_ompl, search_route
 from .track import RouteTracking, follow_route
 
-__all__ = ["plan_global", "waypoints"]
+__all__ = ["ROUTES", "plan_global", "waypoints"]
+
+ROUTES = 3
+"""The routes tried (OMPL's seeds seed, seed + 1, …) before the plan along them fails."""
 
 
 def _wrap(a):
@@ -111,15 +114,43 @@ def plan_global(problem, options, progress, plan):
         else:
             result.strategy["global"] = {"planner": AUTO, "used": False}
             return replace(result, problem=problem)
-    try:
-        route = search_route(local, opts)
-    except NoRoute as exc:
-        if events:
-            exc.extend("; the local plan had failed before it")
-        raise
-    events.append(f"global route: OMPL's {route.planner} in {route.space}, "
-                  f"{len(route.states)} states, {route.length:.4g} m, {route.seconds:.3g} s, "
-                  f"{route.checks} validity checks (ended by {route.ended})")
+    error: PlanningError | None = None
+    for attempt in range(ROUTES):
+        seed = opts.seed + attempt
+        try:
+            route = search_route(local, replace(opts, seed=seed))
+        except NoRoute as exc:
+            if error is not None:  # a later seed found none: the first plan's failure
+                raise error from None
+            if events:
+                exc.extend("; the local plan had failed before it")
+            raise
+        try:
+            result, planned, ys = _along(local, options, progress, plan, route, events, opts)
+            break
+        except (PlanningError, NonholonomicSystemError) as exc:
+            error = exc if error is None else error
+            if attempt == ROUTES - 1:
+                raise error from None
+            events.append(f"the plan along the route of seed {seed} failed "
+                          f"({type(exc).__name__}: {exc}); the route of seed {seed + 1}")
+    result.strategy["global"] = {**route.to_dict(), "time": opts.time, "seed": seed,
+                                 "requested": opts.planner}
+    if attempt:
+        result.strategy["global"]["attempt"] = attempt + 1
+    result.strategy["waypoints"] = [y.tolist() for y in ys]
+    # the seconds include the local plan and the search
+    return replace(result, problem=replace(problem, basis=planned.basis, lam0=planned.lam0),
+                   seconds=time.perf_counter() - t0)
+
+
+def _along(local, options, progress, plan, route: Route, events: list[str], opts):
+    """The plan along ``route`` (step 4 of the module): (its result, the problem it
+    planned (a car path's basis), the waypoints); ``events`` gets the route's lines."""
+    events = [*events, f"global route: OMPL's {route.planner} in {route.space}, "
+                       f"{len(route.states)} states, {route.length:.4g} m, "
+                       f"{route.seconds:.3g} s, {route.checks} validity checks "
+                       f"(ended by {route.ended})"]
     if route.ended == "time":
         events.append(f"the search's time ({opts.time:g} s) ended it before {opts.checks} "
                       f"checks: the route depends on the machine's speed")
@@ -138,17 +169,11 @@ def plan_global(problem, options, progress, plan):
             events.append(f"a car path of {route.length:.3g} m: the plan's basis has "
                           f"{local.basis.harmonics} harmonics (the model's {before.harmonics}), "
                           f"{options.steps} RK4 steps")
-    follow = follow_route(ys, tracking)
     try:
-        result = plan(local, options, progress, route=follow)
+        result = plan(local, options, progress, route=follow_route(ys, tracking))
     except PlanningError as exc:
         exc.extend(f" (along the global route of {len(ys)} waypoints)" if ys else
                    f" (along the global {route.space} route)")
         raise
     result.events[:0] = events
-    result.strategy["global"] = {**route.to_dict(), "time": opts.time, "seed": opts.seed,
-                                 "requested": opts.planner}
-    result.strategy["waypoints"] = [y.tolist() for y in ys]
-    # the seconds include the local plan and the search
-    return replace(result, problem=replace(problem, basis=local.basis, lam0=local.lam0),
-                   seconds=time.perf_counter() - t0)
+    return result, local, ys
