@@ -180,12 +180,16 @@ def control_rrt(p: Problem, u_bound: np.ndarray, seconds: float, seed: int = 1) 
         u = np.array([control[i] for i in range(m)])
         steps = max(1, round(duration / h))
         dt = duration / steps
-        for _ in range(steps):
-            k1 = rhs(c, u)
-            k2 = rhs(c + 0.5 * dt * k1, u)
-            k3 = rhs(c + 0.5 * dt * k2, u)
-            k4 = rhs(c + dt * k3, u)
-            c = c + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        c_start = c
+        try:
+            for _ in range(steps):
+                k1 = rhs(c, u)
+                k2 = rhs(c + 0.5 * dt * k1, u)
+                k3 = rhs(c + 0.5 * dt * k2, u)
+                k4 = rhs(c + dt * k3, u)
+                c = c + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        except DcjiError:  # a singular configuration (the car's steering at ±π/2): no motion
+            c = c_start
         for i in range(nv):
             result[i] = float(c[i])
 
@@ -219,16 +223,20 @@ def control_rrt(p: Problem, u_bound: np.ndarray, seconds: float, seed: int = 1) 
                        for k in range(path.getStateCount())])
     c = p.c0.astype(float).copy()
     duration = 0.0
-    for k in range(path.getControlCount()):
-        u = np.array([path.getControl(k)[i] for i in range(m)])
-        d = path.getControlDuration(k)
-        sol = solve_ivp(lambda _t, x, u=u: rhs(x, u), (0.0, d), c, method="DOP853",
-                        rtol=1e-10, atol=1e-11)
-        c = sol.y[:, -1]
-        duration += d
-    error = float(np.linalg.norm(c[out_idx] - goal))
+    try:
+        for k in range(path.getControlCount()):
+            u = np.array([path.getControl(k)[i] for i in range(m)])
+            d = path.getControlDuration(k)
+            sol = solve_ivp(lambda _t, x, u=u: rhs(x, u), (0.0, d), c, method="DOP853",
+                            rtol=1e-10, atol=1e-11)
+            c = sol.y[:, -1]
+            duration += d
+        error = float(np.linalg.norm(c[out_idx] - goal))
+    except DcjiError:  # the continuous motion reaches a singular configuration
+        error = None
     slack = float(scene.slack(states[:, [ix, iy, ith]]).min())
-    return {"ok": exact and slack >= 0, "seconds": elapsed, "exact": exact,
+    return {"ok": exact and slack >= 0 and error is not None, "seconds": elapsed,
+            "exact": exact, "singular": error is None,
             "continuous_error": error, "duration": duration,
             "ompl_error": float(np.linalg.norm(states[-1, out_idx] - goal))}
 

@@ -23,14 +23,10 @@ from independent import integrate
 from dcji_pin import load, load_result
 from dcji_pin.cli import main
 from dcji_pin.planning.global_route import GlobalOptions
-from dcji_pin.planning.global_route.drive import (
-    DRIVE_SLACK,
-    HeadingTracking,
-    resolve_space,
-    routed_basis,
-    turning_radius,
-)
+from dcji_pin.planning.global_route.drive import HeadingTracking, routed_basis
+from dcji_pin.planning.global_route.scene import DRIVE_SLACK, resolve_space, turning_radius
 from dcji_pin.planning.global_route.search import Route
+from dcji_pin.planning.global_route.track import RouteTracking
 from dcji_pin.planning.problem import Problem
 
 RADIUS, MARGIN = 0.15, 0.02
@@ -99,7 +95,7 @@ def test_the_heading_trackings_derivatives_match_finite_differences():
     rng = np.random.default_rng(3)
     s = np.linspace(0, 1, 200)
     dense = np.c_[3 * s, np.sin(3 * s), np.unwrap(np.arctan2(3 * np.cos(3 * s), 3))]
-    cost = HeadingTracking(dense, 10.0, 0, 1, 2, ([3], [-0.5], [0.5]), theta0=0.0)
+    cost = HeadingTracking(RouteTracking(dense, 10.0, 0, 1), dense, 2, ([3], [-0.5], [0.5]))
     t = np.linspace(0, 10, 7)
     c = rng.normal(size=(7, 4))
     c[:, 3] = [-0.9, -0.55, -0.2, 0.0, 0.3, 0.6, 1.1]  # inside and beyond the limits

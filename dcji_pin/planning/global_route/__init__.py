@@ -3,10 +3,12 @@
 * :class:`GlobalOptions` (``[problem.global]``, ``--global``): a value of the model file's
   problem, in :mod:`dcji_pin.spec` (read by :func:`dcji_pin.model_file.read_global`);
 * :mod:`~dcji_pin.planning.global_route.scene`: the base's discs among the obstacles (the
-  validity of a pose);
+  validity of a pose), its turning radius and the search space of ``space = "auto"``;
 * :mod:`~dcji_pin.planning.global_route.search`: OMPL's search (:func:`search_route`,
   :class:`Route`);
 * :mod:`~dcji_pin.planning.global_route.track`: following the route;
+* :mod:`~dcji_pin.planning.global_route.drive`: following a car path (its heading, the
+  joint limits, a basis for its turns);
 * :mod:`~dcji_pin.planning.global_route.stage`: :func:`plan_global`, the route as the
   waypoints of a bent output path.
 

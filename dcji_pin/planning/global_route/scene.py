@@ -10,19 +10,32 @@ problem's margin from every obstacle,
 
 the same obstacles, discs and margin as the constraint stage's clearance constraints
 (:mod:`dcji_pin.state_constraints`); only the joints are frozen.
+
+A base that cannot turn in place (a car: its heading turns only as it drives) needs a route
+it can drive: :func:`turning_radius` measures the base's tightest turn from its kinematics
+ċ = G(c) u within the URDF's joint limits, and :func:`resolve_space` turns ``space =
+"auto"`` into the Reeds–Shepp space of that radius (× :data:`DRIVE_SLACK`) for such a base,
+and into SE(2) for a base that turns in place.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from ...errors import ProblemError
 from ...obstacles import Circle
+from ...robot.limits import joint_limits
 from ..state_constraints.terms import frame_id, frame_points
 
-__all__ = ["BaseScene", "base_pose_indices"]
+__all__ = ["DRIVE_SLACK", "BaseScene", "base_pose_indices", "resolve_space", "turning_radius"]
+
+DRIVE_SLACK = 1.25
+"""The route's turning radius over the base's tightest: the plan's turns then leave the
+steering some room inside its limits."""
 
 
 def base_pose_indices(system) -> tuple[int, int, int]:
@@ -38,6 +51,56 @@ def base_pose_indices(system) -> tuple[int, int, int]:
                            "the global stage searches the planar base's pose (x, y, theta): "
                            "the robot has no planar base")
     return names.index("x"), names.index("y"), names.index("theta")
+
+
+def turning_radius(system, c0: np.ndarray) -> float:
+    """The base's tightest turning radius R_min [m] at the start's joint values and the
+    corners of the joint limits (0: it turns in place; inf: it cannot turn).
+
+    At a configuration, the inputs u move the base's point by v = G_xy u (2,) and turn it
+    by ω = g_θ u; the radius |v| / |ω| is 0 when some u turns it without moving it, and
+    otherwise at least 1 / √(g_θᵀ (G_xyᵀ G_xy)⁺ g_θ) (the tightest over u).
+
+    Args:
+        system: the system (a planar base).
+        c0: the start coordinates (nv,) (their non-base values are the first tried).
+    """
+    ix, iy, ith = base_pose_indices(system)
+    limits = joint_limits(system.robot)
+    names = list(system.robot.coordinate_names)
+    values = []
+    for i, name in enumerate(names):
+        if i in (ix, iy, ith):
+            values.append([0.0])
+        elif name in limits:
+            lim = limits[name]
+            values.append([float(c0[i]), lim.lower, lim.upper])
+        else:
+            values.append([float(c0[i])])
+    best = math.inf
+    for combo in itertools.islice(itertools.product(*values), 729):
+        G = system.G(system.robot.q_from_coordinates(np.array(combo)))
+        Gxy, g = G[[ix, iy]], G[ith]
+        A = Gxy.T @ Gxy
+        w, V = np.linalg.eigh(A)
+        tol = 1e-9 * max(float(w.max()), float(g @ g), 1e-300)
+        null = V[:, w <= tol]
+        if null.size and np.linalg.norm(g @ null) > 1e-9 * max(np.linalg.norm(g), 1e-300):
+            return 0.0
+        curvature2 = float(g @ np.linalg.pinv(A, hermitian=True) @ g)
+        if curvature2 > 0:
+            best = min(best, 1.0 / math.sqrt(curvature2))
+    return best
+
+
+def resolve_space(problem, opts):
+    """``opts`` with ``space = "auto"`` resolved (see the module); other spaces as given."""
+    if opts.space != "auto":
+        return opts
+    R = turning_radius(problem.system, problem.c0)
+    if 0.0 < R < math.inf:
+        return replace(opts, space="reeds_shepp", turning_radius=DRIVE_SLACK * R)
+    return replace(opts, space="se2")
 
 
 class BaseScene:

@@ -26,8 +26,7 @@ import numpy as np
 
 from ...errors import ExtraMissing, NoRoute, ProblemError
 from ...spec import PLANNERS, GlobalOptions
-from .drive import resolve_space
-from .scene import BaseScene, base_pose_indices
+from .scene import BaseScene, base_pose_indices, resolve_space
 
 __all__ = ["RESOLUTION", "Route", "goal_pose", "require_ompl", "search_route"]
 
@@ -122,7 +121,7 @@ def search_route(problem, opts: GlobalOptions) -> Route:
     """Search a route of the base from the start c0 to the goal's pose (see the module).
 
     The goal's pose is the output's (x, y, θ) (θ = 0 when the output has no θ);
-    ``space = "auto"`` is resolved first (:func:`~dcji_pin.planning.global_route.drive.
+    ``space = "auto"`` is resolved first (:func:`~dcji_pin.planning.global_route.scene.
     resolve_space`: the route's ``space`` says which).
 
     Raises:

@@ -29,7 +29,8 @@ import numpy as np
 
 from ...errors import NonholonomicSystemError, NoRoute, PlanningError
 from ...spec import AUTO
-from .drive import HeadingTracking, routed_basis, routed_steps
+from ..options import with_options
+from .drive import STEPS_PER_HARMONIC, HeadingTracking, routed_basis
 from .scene import base_pose_indices
 from .search import Route, require_ompl, search_route
 from .track import RouteTracking, follow_route
@@ -144,6 +145,13 @@ def plan_global(problem, options, progress, plan):
                    seconds=time.perf_counter() - t0)
 
 
+def routed_steps(options, basis):
+    """``options`` with at least :data:`~dcji_pin.planning.global_route.drive.
+    STEPS_PER_HARMONIC` RK4 steps per harmonic of a trig ``basis``."""
+    steps = STEPS_PER_HARMONIC * getattr(basis, "harmonics", 0)
+    return options if steps <= options.steps else with_options(options, steps=steps)
+
+
 def _along(local, options, progress, plan, route: Route, events: list[str], opts):
     """The plan along ``route`` (step 4 of the module): (its result, the problem it
     planned (a car path's basis), the waypoints); ``events`` gets the route's lines."""
@@ -163,8 +171,8 @@ def _along(local, options, progress, plan, route: Route, events: list[str], opts
         ys, before = [], local.basis
         local = routed_basis(local, route)
         options = routed_steps(options, local.basis)
-        tracking = HeadingTracking.of(local.system, route, local.basis.T,
-                                      float(local.c0[ith]))
+        xy = RouteTracking(route.dense, local.basis.T, ix, iy)
+        tracking = HeadingTracking.of(local.system, xy, route, float(local.c0[ith]))
         if local.basis is not before:
             events.append(f"a car path of {route.length:.3g} m: the plan's basis has "
                           f"{local.basis.harmonics} harmonics (the model's {before.harmonics}), "
