@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import math
 
 import numpy as np
@@ -20,8 +21,9 @@ pytest.importorskip("ompl")
 
 from independent import integrate
 
-from dcji_pin import load, load_result
+from dcji_pin import load, load_result, plan
 from dcji_pin.cli import main
+from dcji_pin.obstacles import Circle
 from dcji_pin.planning.global_route import GlobalOptions
 from dcji_pin.planning.global_route.drive import HeadingTracking, routed_basis
 from dcji_pin.planning.global_route.scene import DRIVE_SLACK, resolve_space, turning_radius
@@ -133,6 +135,18 @@ def test_the_car_plans_through_the_field_certified_and_clear_on_the_accurate_mot
     xy = sol.y[[names.index("x"), names.index("y")]].T
     gap = np.hypot(xy[:, None, 0] - FIELD[:, 0], xy[:, None, 1] - FIELD[:, 1]) - FIELD[:, 2]
     assert gap.min() - RADIUS >= MARGIN - 1e-4, gap.min() - RADIUS
+
+
+def test_the_same_seed_gives_the_same_car_plan_bit_for_bit(car_plan):
+    """The plan again, in Python: the same route and the same λ, to the bit."""
+    saved = json.loads((car_plan[3] / "results.json").read_text())
+    obstacles = [Circle((x, y), r) for x, y, r in FIELD.tolist()]
+    problem = Problem.from_system(load("car"), goal=[3, 0, 0, 0], obstacles=obstacles,
+                                  clearance_frames=[("base", RADIUS)],
+                                  global_route=GlobalOptions(planner="rrtstar"))
+    again = plan(problem)
+    assert again.strategy["global"]["states"] == saved["strategy"]["global"]["states"]
+    assert again.lam.tolist() == saved["lam"]
 
 
 def test_the_local_planner_alone_does_not_plan_the_field(tmp_path):
