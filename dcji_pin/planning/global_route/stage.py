@@ -12,10 +12,18 @@
    (:func:`~dcji_pin.planning.global_route.track.follow_route`): the scheme from λ0 to y_1,
    on to each waypoint in turn and to y_d, the motion drawn onto the route
    (:class:`~dcji_pin.planning.global_route.track.RouteTracking`), then the constraint
-   stage, the optional optimisation and the certification as always.
+   stage, the optional optimisation and the certification as always. Along a car path
+   (``reeds_shepp``, ``dubins``) there are no waypoints: the straight plan to y_d is drawn
+   onto the route's (x, y) and heading within the joint limits
+   (:class:`~dcji_pin.planning.global_route.drive.HeadingTracking`), on a basis and an RK4
+   grid sized to the route (:func:`~dcji_pin.planning.global_route.drive.routed_basis`,
+   :func:`routed_steps`);
+5. when that plan fails, steps 2–4 again with OMPL's next seed, :data:`ROUTES` routes in
+   all; then the first plan's failure is raised.
 
 The plan's ``strategy`` is ``{"path": "global", "global": {planner, space, states, length,
-seconds, checks, ended, time, seed}, "waypoints": [...]}``, or with ``"auto"`` and a local
+seconds, checks, ended, time, seed (the route's), attempt (after a retry), turning_radius
+(car paths)}, "waypoints": [...]}``, or with ``"auto"`` and a local
 plan that succeeded, the local strategy with ``"global": {"planner": "auto", "used":
 False}``.
 """
