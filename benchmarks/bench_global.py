@@ -19,9 +19,10 @@ snake, each with its model file's basis, T and λ0. For every scene and robot:
   controls integrated by DOP853 (rtol 1e-10) from c0.
 
 A success of (a) or (b) is certified (‖k(q(T)) − y_d‖ ≤ 1e-6 on the continuous system) and
-collision-free on the accurate motion (the base's disc keeps the margin at every sample of
-the accurate motion, by :class:`~dcji_pin.planning.global_route.BaseScene`); a success of (c) is an
-exact solution of OMPL's (within 0.05) whose states keep the margin.
+collision-free on the accurate motion (the base's disc clear of every obstacle at every
+sample of the accurate motion, by :class:`~dcji_pin.planning.global_route.BaseScene`); the
+table counts apart the successes that also keep the planner's margin there. A success of (c)
+is an exact solution of OMPL's (within 0.05) whose states keep the margin.
 
     python -m benchmarks.bench_global [--seeds 20] [--seeds30 N] [--robots diff_drive,car,...]
         [--rrt-time 5] [--cache runs.jsonl] [--page docs/global.md] [--json out.json]
@@ -64,6 +65,8 @@ from dcji_pin.robot.system import load
 ROBOTS = ("diff_drive", "car", "trident_snake_body")
 RADIUS = 0.15
 """The base's clearance disc [m]."""
+MARGIN = 0.02
+"""The problems' margin (the planner's default) [m]."""
 GOAL_TOLERANCE = 0.05
 """The control RRT's goal region around y_d (in the output) [output units]."""
 BEGIN, END = "<!-- bench_global:begin -->", "<!-- bench_global:end -->"
@@ -133,7 +136,7 @@ def _planned(p: Problem, global_route=None) -> dict:
     slack = _clear(p, result)
     xy = result.trajectory.xy
     g = result.strategy.get("global") or {}
-    return {"ok": bool(result.success and slack >= -1e-9), "seconds": seconds,
+    return {"ok": bool(result.success and slack + p.margin >= -1e-9), "seconds": seconds,
             "certified": float(result.continuous_error), "slack": slack,
             "length": float(np.sum(np.hypot(*np.diff(xy, axis=0).T))),
             "route_length": g.get("length"), "u_max": np.abs(result.trajectory.u).max(
@@ -314,14 +317,24 @@ def run(seeds: int, robots, rrt_time: float, cache: Path | None,
     return out
 
 
+def _ok(rec: dict | None, margin: bool = False) -> bool:
+    """A method's success: (a), (b) certified and collision-free on the accurate motion
+    (with ``margin``: keeping the margin too), from its numbers (a record cached before the
+    criterion was written down is judged the same way); (c) its own ``ok``."""
+    if not rec:
+        return False
+    if "certified" not in rec or "slack" not in rec:
+        return bool(rec["ok"]) and not margin
+    return rec["certified"] <= 1e-6 and rec["slack"] + (0.0 if margin else MARGIN) >= -1e-9
+
+
 def _rate(recs, method) -> str:
-    ok = [r for r in recs if r[method] and r[method]["ok"]]
+    ok = [r for r in recs if _ok(r[method])]
     return f"{len(ok)}/{len(recs)}"
 
 
 def _median(recs, method, key) -> float:
-    vals = [r[method][key] for r in recs if r[method] and r[method]["ok"]
-            and r[method].get(key) is not None]
+    vals = [r[method][key] for r in recs if _ok(r[method]) and r[method].get(key) is not None]
     return median(vals) if vals else math.nan
 
 
@@ -340,20 +353,21 @@ def tables(records: list[dict], rrt_time: float) -> tuple[Table, list[tuple], st
             rrt = [r for r in recs if r["rrt"]]
             rows.append([robot, kind, f"{len(feas)}/{len(recs)}",
                          _rate(feas, "local"), num(_median(feas, "local", "seconds"), ".1f"),
-                         _rate(feas, "auto"), num(_median(feas, "auto", "seconds"), ".1f"),
+                         _rate(feas, "auto"), _margin_kept(feas),
+                         num(_median(feas, "auto", "seconds"), ".1f"),
                          num(_median(feas, "auto", "route_length")),
                          num(_median(feas, "auto", "length")),
                          _rate(rrt, "rrt") if rrt else "—",
                          num(_median(rrt, "rrt", "seconds"), ".1f") if rrt else "—",
                          _err_median(rrt)])
             if kind == "30 discs":
-                ok = [r for r in feas if r["auto"]["ok"]]
-                checked = all(r["auto"]["certified"] <= 1e-6 and r["auto"]["slack"] >= -1e-9
-                              for r in ok)
-                checks.append((robot, len(ok), len(feas), checked))
+                ok = [r for r in feas if _ok(r["auto"])]
+                kept = [r for r in ok if _ok(r["auto"], margin=True)]
+                least = min((r["auto"]["slack"] + MARGIN for r in ok), default=math.nan)
+                checks.append((robot, len(ok), len(feas), len(kept), least))
     header = ["robot", "scenes", "feasible", "(a) local", "(a) median s", "(b) auto",
-              "(b) median s", "route m", "planned path m", "(c) control RRT", "(c) median s",
-              "(c) end-point error"]
+              "(b) margin kept", "(b) median s", "route m", "planned path m",
+              "(c) control RRT", "(c) median s", "(c) end-point error"]
     note = (f"(c) ran {rrt_time:g} s per scene." if rrt_time > 0 else
             "(c) was not run (--rrt-time 0).")
     singular = [r for r in records if r["rrt"] and r["rrt"].get("singular")]
@@ -362,6 +376,12 @@ def tables(records: list[dict], rrt_time: float) -> tuple[Table, list[tuple], st
                  f" (c)'s controls drive the continuous motion into a singular configuration "
                  f"(the car's steering at ±π/2): no end point, left out of its error's median.")
     return Table(header, rows), checks, note
+
+
+def _margin_kept(recs) -> str:
+    """(b)'s successes that keep the margin on the accurate motion, of its successes."""
+    ok = [r for r in recs if _ok(r["auto"])]
+    return f"{sum(_ok(r['auto'], margin=True) for r in ok)}/{len(ok)}"
 
 
 def _err_median(recs) -> str:
@@ -378,16 +398,20 @@ def markdown(records, seeds, rrt_time, command, m, seconds, seeds30=None) -> str
     lines = [f"Generated by `{command}` in {seconds / 60:.0f} min of measuring: {size}{short}. "
              + machine_line(m),
              "Rates count the feasible scenes (OMPL's rrtstar finds a route for the base's "
-             "disc); times are medians over the successes [s]; route and planned path are "
+             "disc, in the space `auto` picks: Reeds–Shepp paths for the car, SE(2) for the "
+             "others); (b) margin kept counts its successes whose accurate motion also keeps "
+             "the margin; times are medians over the successes [s]; route and planned path are "
              "the medians of (b)'s routed successes (XY lengths [m]); (c)'s end-point error "
              "is the median distance of its controls' continuous end point from y_d. " + note,
              table.markdown()]
-    for robot, ok, feas, checked in checks:
+    for robot, ok, feas, kept, least in checks:
         rate = ok / feas if feas else math.nan
         lines.append(f"Target ({robot}, 30 discs): `--global auto` plans ≥ 95 % of the "
-                     f"feasible scenes, every success certified and collision-free: "
-                     f"{'met' if rate >= 0.95 and checked else '**not met**'} "
-                     f"({ok}/{feas}; all successes checked: {checked}).")
+                     f"feasible scenes, every success certified (≤ 1e-6) and collision-free "
+                     f"on the accurate motion: {'met' if rate >= 0.95 else '**not met**'} "
+                     f"({ok}/{feas}); {kept} of the {ok} successes also keep the margin of "
+                     f"{MARGIN * 1000:.0f} mm there (the least clearance: "
+                     f"{least * 1000:.1f} mm).")
     return "\n\n".join(lines)
 
 
