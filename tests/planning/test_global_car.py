@@ -9,8 +9,6 @@ own distance to the discs.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 
@@ -20,9 +18,9 @@ import pytest
 pytest.importorskip("ompl")
 
 from independent import integrate
+from test_global_route import run  # the CLI, its exit code and output
 
 from dcji_pin import load, load_result, plan
-from dcji_pin.cli import main
 from dcji_pin.obstacles import Circle
 from dcji_pin.planning.global_route import GlobalOptions
 from dcji_pin.planning.global_route.drive import HeadingTracking, routed_basis
@@ -51,13 +49,6 @@ FIELD = discs(30, 0)
 FIELD_ARGS = [a for row in FIELD.tolist() for a in ("--obstacle", "circle", *map(repr, row))]
 CAR = ("plan", "car", "--goal", "3", "0", "0", "0", *FIELD_ARGS,
        "--clearance-frame", "base", str(RADIUS), "--quiet", "--no-plots")
-
-
-def run(*argv: str) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(list(argv))
-    return code, out.getvalue(), err.getvalue()
 
 
 def test_the_cars_turning_radius_is_its_wheelbase_over_tan_of_the_steering_limit():
