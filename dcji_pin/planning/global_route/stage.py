@@ -12,10 +12,18 @@
    (:func:`~dcji_pin.planning.global_route.track.follow_route`): the scheme from λ0 to y_1,
    on to each waypoint in turn and to y_d, the motion drawn onto the route
    (:class:`~dcji_pin.planning.global_route.track.RouteTracking`), then the constraint
-   stage, the optional optimisation and the certification as always.
+   stage, the optional optimisation and the certification as always. Along a car path
+   (``reeds_shepp``, ``dubins``) there are no waypoints: the straight plan to y_d is drawn
+   onto the route's (x, y) and heading within the joint limits
+   (:class:`~dcji_pin.planning.global_route.drive.HeadingTracking`), on a basis and an RK4
+   grid sized to the route (:func:`~dcji_pin.planning.global_route.drive.routed_basis`,
+   :func:`routed_steps`);
+5. when that plan fails, steps 2–4 again with OMPL's next seed, :data:`ROUTES` routes in
+   all; then the first plan's failure is raised.
 
 The plan's ``strategy`` is ``{"path": "global", "global": {planner, space, states, length,
-seconds, checks, ended, time, seed}, "waypoints": [...]}``, or with ``"auto"`` and a local
+seconds, checks, ended, time, seed (the route's), attempt (after a retry), turning_radius
+(car paths)}, "waypoints": [...]}``, or with ``"auto"`` and a local
 plan that succeeded, the local strategy with ``"global": {"planner": "auto", "used":
 False}``.
 """
@@ -29,11 +37,16 @@ import numpy as np
 
 from ...errors import NonholonomicSystemError, NoRoute, PlanningError
 from ...spec import AUTO
+from ..options import with_options
+from .drive import STEPS_PER_HARMONIC, HeadingTracking, routed_basis
 from .scene import base_pose_indices
 from .search import Route, require_ompl, search_route
 from .track import RouteTracking, follow_route
 
-__all__ = ["plan_global", "waypoints"]
+__all__ = ["ROUTES", "plan_global", "waypoints"]
+
+ROUTES = 3
+"""The routes tried (OMPL's seeds seed, seed + 1, …) before the plan along them fails."""
 
 
 def _wrap(a):
@@ -110,30 +123,73 @@ def plan_global(problem, options, progress, plan):
         else:
             result.strategy["global"] = {"planner": AUTO, "used": False}
             return replace(result, problem=problem)
-    try:
-        route = search_route(local, opts)
-    except NoRoute as exc:
-        if events:
-            exc.extend("; the local plan had failed before it")
-        raise
-    events.append(f"global route: OMPL's {route.planner} in {route.space}, "
-                  f"{len(route.states)} states, {route.length:.4g} m, {route.seconds:.3g} s, "
-                  f"{route.checks} validity checks (ended by {route.ended})")
+    error: PlanningError | None = None
+    for attempt in range(ROUTES):
+        seed = opts.seed + attempt
+        try:
+            route = search_route(local, replace(opts, seed=seed))
+        except NoRoute as exc:
+            if error is not None:  # a later seed found none: the first plan's failure
+                raise error from None
+            if events:
+                exc.extend("; the local plan had failed before it")
+            raise
+        try:
+            result, planned, ys = _along(local, options, progress, plan, route, events, opts)
+            break
+        except (PlanningError, NonholonomicSystemError) as exc:
+            error = exc if error is None else error
+            if attempt == ROUTES - 1:
+                raise error from None
+            events.append(f"the plan along the route of seed {seed} failed "
+                          f"({type(exc).__name__}: {exc}); the route of seed {seed + 1}")
+    result.strategy["global"] = {**route.to_dict(), "time": opts.time, "seed": seed,
+                                 "requested": opts.planner}
+    if attempt:
+        result.strategy["global"]["attempt"] = attempt + 1
+    result.strategy["waypoints"] = [y.tolist() for y in ys]
+    # the seconds include the local plan and the search
+    return replace(result, problem=replace(problem, basis=planned.basis, lam0=planned.lam0),
+                   seconds=time.perf_counter() - t0)
+
+
+def routed_steps(options, basis):
+    """``options`` with at least :data:`~dcji_pin.planning.global_route.drive.
+    STEPS_PER_HARMONIC` RK4 steps per harmonic of a trig ``basis``."""
+    steps = STEPS_PER_HARMONIC * getattr(basis, "harmonics", 0)
+    return options if steps <= options.steps else with_options(options, steps=steps)
+
+
+def _along(local, options, progress, plan, route: Route, events: list[str], opts):
+    """The plan along ``route`` (step 4 of the module): (its result, the problem it
+    planned (a car path's basis), the waypoints); ``events`` gets the route's lines."""
+    events = [*events, f"global route: OMPL's {route.planner} in {route.space}, "
+                       f"{len(route.states)} states, {route.length:.4g} m, "
+                       f"{route.seconds:.3g} s, {route.checks} validity checks "
+                       f"(ended by {route.ended})"]
     if route.ended == "time":
         events.append(f"the search's time ({opts.time:g} s) ended it before {opts.checks} "
                       f"checks: the route depends on the machine's speed")
     events += [f"ompl: {line}" for line in route.log]
-    ys = waypoints(local, route)
-    ix, iy, _ = base_pose_indices(local.system)
-    follow = follow_route(ys, RouteTracking(route.dense, local.basis.T, ix, iy))
+    ix, iy, ith = base_pose_indices(local.system)
+    if route.space == "se2":
+        ys = waypoints(local, route)
+        tracking = RouteTracking(route.dense, local.basis.T, ix, iy)
+    else:  # a car path: straight to y_d, then its (x, y) and heading tracked
+        ys, before = [], local.basis
+        local = routed_basis(local, route)
+        options = routed_steps(options, local.basis)
+        xy = RouteTracking(route.dense, local.basis.T, ix, iy)
+        tracking = HeadingTracking.of(local.system, xy, route, float(local.c0[ith]))
+        if local.basis is not before:
+            events.append(f"a car path of {route.length:.3g} m: the plan's basis has "
+                          f"{local.basis.harmonics} harmonics (the model's {before.harmonics}), "
+                          f"{options.steps} RK4 steps")
     try:
-        result = plan(local, options, progress, route=follow)
+        result = plan(local, options, progress, route=follow_route(ys, tracking))
     except PlanningError as exc:
-        exc.extend(f" (along the global route of {len(ys)} waypoints)")
+        exc.extend(f" (along the global route of {len(ys)} waypoints)" if ys else
+                   f" (along the global {route.space} route)")
         raise
     result.events[:0] = events
-    result.strategy["global"] = {**route.to_dict(), "time": opts.time, "seed": opts.seed,
-                                 "requested": opts.planner}
-    result.strategy["waypoints"] = [y.tolist() for y in ys]
-    # the seconds include the local plan and the search
-    return replace(result, problem=problem, seconds=time.perf_counter() - t0)
+    return result, local, ys
