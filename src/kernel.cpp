@@ -22,7 +22,7 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/LU>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 
 #include <pinocchio/multibody.hpp>
@@ -45,6 +45,7 @@ using CMapR = Eigen::Map<const RowMat>;
 using Vec = Eigen::VectorXd;
 using MapV = Eigen::Map<Vec>;
 using CMapV = Eigen::Map<const Vec>;
+using SmallMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 16, 16>;
 using In = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Out = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
 
@@ -132,50 +133,80 @@ static JointModel joint_of(const std::string &kind, const Eigen::Vector3d &axis)
   throw std::invalid_argument("the compiled kernel has no joint of type " + kind);
 }
 
-static double norm1(const Eigen::MatrixXd &A) {  // max column sum
-  return A.cwiseAbs().colwise().sum().maxCoeff();
+// The small dense algebra of a stage on row-major arrays (leading dimension = the row's length
+// unless given): plain loops, whose inner loop runs along a row, so that the compiler
+// vectorises it; Eigen's dynamic-size products cost more in dispatch than in arithmetic at
+// these sizes (nv <= ~20).
+
+// C (r, c) = alpha A (r, p) B (p, c), or C += alpha A B with accumulate
+static inline void mm(int r, int p, int c, const double *A, int lda, const double *B, int ldb,
+                      double *C, int ldc, double alpha, bool accumulate) {
+  for (int i = 0; i < r; ++i) {
+    double *Ci = C + size_t(i) * ldc;
+    if (!accumulate)
+      for (int j = 0; j < c; ++j) Ci[j] = 0.0;
+    const double *Ai = A + size_t(i) * lda;
+    for (int k = 0; k < p; ++k) {
+      const double a = alpha * Ai[k];
+      const double *Bk = B + size_t(k) * ldb;
+      for (int j = 0; j < c; ++j) Ci[j] += a * Bk[j];
+    }
+  }
 }
 
-// dst = a b: coefficient by coefficient for small sizes, Eigen's blocked product beyond
-template <typename Dst, typename A, typename B>
-static void multiply(Dst &&dst, const A &a, const B &b) {
-  if (a.rows() + a.cols() + b.cols() < 32)
-    dst.noalias() = a.lazyProduct(b);
-  else
-    dst.noalias() = a * b;
+static inline double norm1(int n, const double *A, int lda) {  // max column sum of (n, n)
+  double best = 0.0;
+  for (int j = 0; j < n; ++j) {
+    double sum = 0.0;
+    for (int i = 0; i < n; ++i) sum += std::abs(A[size_t(i) * lda + j]);
+    if (!(sum <= best)) best = sum;  // (a NaN sum wins, as in Eigen's maxCoeff of NaNs)
+  }
+  return best;
 }
 
-// [v, N^-1] = N^-1 [b, I] by Gaussian elimination with partial pivoting (LAPACK's dgesv
-// algorithm, unblocked: the matrices are small): false when a pivot is exactly zero.
-static bool solve_inverse(const Eigen::MatrixXd &N, const Vec &b, Eigen::MatrixXd &LU,
-                          Eigen::MatrixXd &X) {
-  const int n = int(N.rows());
-  LU = N;
-  X.col(0) = b;
-  X.rightCols(n).setIdentity();
+// X = N^-1 [b, I] (n, n + 1) by Gaussian elimination with partial pivoting (LAPACK's dgesv
+// algorithm, unblocked): false when a pivot is exactly zero. LU (n, n) is the work space.
+static bool solve_inverse(int n, const double *N, const double *b, double *LU, double *X) {
+  const int w = n + 1;
+  std::copy(N, N + size_t(n) * n, LU);
+  for (int i = 0; i < n; ++i) {
+    double *Xi = X + size_t(i) * w;
+    Xi[0] = b[i];
+    for (int j = 0; j < n; ++j) Xi[1 + j] = (i == j) ? 1.0 : 0.0;
+  }
   for (int k = 0; k < n; ++k) {
     int p = k;
-    double best = std::abs(LU(k, k));
+    double best = std::abs(LU[size_t(k) * n + k]);
     for (int i = k + 1; i < n; ++i)
-      if (std::abs(LU(i, k)) > best) best = std::abs(LU(p = i, k));
+      if (std::abs(LU[size_t(i) * n + k]) > best) best = std::abs(LU[size_t(p = i) * n + k]);
     if (best == 0.0) return false;
     if (p != k) {
-      LU.row(p).swap(LU.row(k));
-      X.row(p).swap(X.row(k));
+      std::swap_ranges(LU + size_t(k) * n, LU + size_t(k + 1) * n, LU + size_t(p) * n);
+      std::swap_ranges(X + size_t(k) * w, X + size_t(k + 1) * w, X + size_t(p) * w);
     }
-    const double inv = 1.0 / LU(k, k);
+    const double *Lk = LU + size_t(k) * n, *Xk = X + size_t(k) * w;
+    const double inv = 1.0 / Lk[k];
     for (int i = k + 1; i < n; ++i) {
-      const double f = LU(i, k) * inv;
-      LU(i, k) = f;
+      double *Li = LU + size_t(i) * n;
+      const double f = Li[k] * inv;
+      Li[k] = f;
       if (f != 0.0) {
-        LU.row(i).tail(n - k - 1) -= f * LU.row(k).tail(n - k - 1);
-        X.row(i) -= f * X.row(k);
+        for (int j = k + 1; j < n; ++j) Li[j] -= f * Lk[j];
+        double *Xi = X + size_t(i) * w;
+        for (int j = 0; j < w; ++j) Xi[j] -= f * Xk[j];
       }
     }
   }
   for (int k = n - 1; k >= 0; --k) {  // back substitution, all right-hand sides at once
-    X.row(k).noalias() -= LU.row(k).tail(n - k - 1) * X.bottomRows(n - k - 1);
-    X.row(k) /= LU(k, k);
+    const double *Lk = LU + size_t(k) * n;
+    double *Xk = X + size_t(k) * w;
+    for (int i = k + 1; i < n; ++i) {
+      const double f = Lk[i];
+      const double *Xi = X + size_t(i) * w;
+      for (int j = 0; j < w; ++j) Xk[j] -= f * Xi[j];
+    }
+    const double d = Lk[k];
+    for (int j = 0; j < w; ++j) Xk[j] /= d;
   }
   return true;
 }
@@ -193,15 +224,17 @@ struct Kernel {
   bool has_const, redundant, identity_q;
   Vec q_neutral;
   double rank_rtol, cond_max;
-  // work space
-  RowMat Js, NS, JM, Mv, dNS, dN;
-  Vec nu;
-  Eigen::MatrixXd Nm, Ninv, W, Id, Dn, D[4], B[4];
-  Eigen::Matrix<double, 6, Eigen::Dynamic> J6;
-  Eigen::MatrixXd LU, X;
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd;
+  // work space: row-major, the leading dimension is the row's length (X: nv + 1)
+  std::vector<std::vector<int>> key_cols;  // the velocity columns each frame moves with
+  RowMat Js, NS, JM, dNS, dN, Nm, LU, X, Ul, Xi, Xt, d[4];
+  Vec nu, tmp;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd;  // A_raw = U S V^T when l_raw > 16 or > nv
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr;  // A_raw^T = Q R, then R^T = U S V^T: small U
+  Eigen::JacobiSVD<SmallMat, Eigen::NoQRPreconditioner> svd_small;
+  SmallMat Rt;
+  bool small_svd;
   Vec rhs, v, q, c, cs, k[4];
-  Eigen::MatrixXd Xi, Xt, d[4], Xacc;
+  const double *Dp[4], *Gp[4];
 
   // joints: kind, parent, placement (4 x 4), axis (3), inertia (mass, lever (3), I (3 x 3));
   // keys: joint, placement (4 x 4), reference (0 LOCAL, 1 LOCAL_WORLD_ALIGNED) of each frame
@@ -257,7 +290,6 @@ struct Kernel {
     Js = RowMat::Zero(6 * n_keys, nv);
     NS = RowMat::Zero(n_rows, nv);
     JM = RowMat::Zero(6 * n_keys, nv);
-    Mv = RowMat::Zero(nv, nv);
     for (int a : ca)  // the rows of J M_v the cross products use
       if (std::find(cross_rows.begin(), cross_rows.end(), a) == cross_rows.end())
         cross_rows.push_back(a);
@@ -272,16 +304,26 @@ struct Kernel {
     }
     dNS = RowMat::Zero(n_rows, nv);
     dN = RowMat::Zero(nv, nv);
-    Nm = Eigen::MatrixXd::Zero(nv, nv);
-    Ninv = Eigen::MatrixXd::Zero(nv, nv);
-    W = Eigen::MatrixXd::Zero(nv, n_rows);
-    if (redundant) W.bottomRightCorner(m, m).setIdentity();
-    Id = Eigen::MatrixXd::Identity(nv, nv);
-    Dn = Eigen::MatrixXd::Zero(nv, nv);
-    J6 = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
-    LU = Eigen::MatrixXd::Zero(nv, nv);
-    X = Eigen::MatrixXd::Zero(nv, nv + 1);
-    svd = Eigen::JacobiSVD<Eigen::MatrixXd>(l_raw, nv, Eigen::ComputeThinU);
+    Nm = RowMat::Zero(nv, nv);
+    LU = RowMat::Zero(nv, nv);
+    X = RowMat::Zero(nv, nv + 1);
+    Ul = RowMat::Zero(std::max(l, 1), std::max(l_raw, 1));
+    tmp = Vec::Zero(nv);
+    for (int i = 0; i < n_keys; ++i) {  // the columns of the joints that support frame i
+      std::vector<int> cols;
+      for (pin::JointIndex j : model.supports[key_joint[i]])
+        for (int cc = 0; cc < model.nvs[j]; ++cc) cols.push_back(model.idx_vs[j] + cc);
+      key_cols.push_back(cols);
+    }
+    small_svd = l_raw <= 16 && l_raw <= nv;
+    if (redundant && small_svd) {
+      qr = Eigen::HouseholderQR<Eigen::MatrixXd>(nv, l_raw);
+      Rt = SmallMat::Zero(l_raw, l_raw);
+      svd_small = Eigen::JacobiSVD<SmallMat, Eigen::NoQRPreconditioner>(l_raw, l_raw,
+                                                                        Eigen::ComputeFullU);
+    } else if (redundant) {
+      svd = Eigen::JacobiSVD<Eigen::MatrixXd>(l_raw, nv, Eigen::ComputeThinU);
+    }
     rhs = Vec::Zero(nv);
     v = Vec::Zero(nv);
     q = Vec::Zero(nq);
@@ -297,51 +339,125 @@ struct Kernel {
       pin::integrate(model, q_neutral, cc, out);
   }
 
-  // One stage at q (nq), u (m): v, N, N^-1 and, with derivatives, D = d(Gu)/dq.
-  int stage(const Vec &qq, const double *u, bool derivatives) {
-    pin::computeJointJacobians(model, data, qq);
+  // The frames' Jacobians Js (6 n_keys, nv) from the joints' (data.J, at the world's origin):
+  // the frame's origin p moves with v + w x p; LOCAL turns (v + w x p, w) by R^T.
+  void frame_jacobians() {
     for (int i = 0; i < n_keys; ++i) {
-      J6.setZero();
-      pin::getFrameJacobian(model, data, key_joint[i], key_place[i], key_ref[i], J6);
-      Js.middleRows(6 * i, 6) = J6;
+      const SE3 oMf = data.oMi[key_joint[i]] * key_place[i];
+      const Eigen::Matrix3d &R = oMf.rotation();
+      const Eigen::Vector3d &p = oMf.translation();
+      const bool local = key_ref[i] == pin::LOCAL;
+      double *J0 = Js.data() + size_t(6 * i) * nv;
+      for (int cc : key_cols[i]) {
+        const auto col = data.J.col(cc);
+        const Eigen::Vector3d w = col.tail<3>();
+        const Eigen::Vector3d lin = col.head<3>() + w.cross(p);
+        if (local) {
+          const Eigen::Vector3d a = R.transpose() * lin, b = R.transpose() * w;
+          for (int r = 0; r < 3; ++r) {
+            J0[size_t(r) * nv + cc] = a(r);
+            J0[size_t(r + 3) * nv + cc] = b(r);
+          }
+        } else {
+          for (int r = 0; r < 3; ++r) {
+            J0[size_t(r) * nv + cc] = lin(r);
+            J0[size_t(r + 3) * nv + cc] = w(r);
+          }
+        }
+      }
     }
-    if (has_const)
-      NS = cnst;
-    else
-      NS.setZero();
-    for (const Term &t : comb_terms) NS.row(t.r) += t.coef * Js.row(t.a);
-    if (!NS.allFinite()) return DIVERGED;
-    if (redundant) {
-      svd.compute(NS.topRows(l_raw), Eigen::ComputeThinU);
+  }
+
+  // The reduction of redundant rows: Ul (l, l_raw) = the leading left singular vectors of
+  // A_raw = NS[:l_raw] (l_raw, nv), by a QR of A_raw^T and the SVD of the small R^T; false
+  // when the rank is not l.
+  bool reduce_rows() {
+    const double *A = NS.data();
+    if (small_svd) {
+      qr.compute(CMapR(A, l_raw, nv).transpose());
+      const auto &QR = qr.matrixQR();
+      for (int i = 0; i < l_raw; ++i)  // R^T: lower triangle
+        for (int j = 0; j < l_raw; ++j) Rt(i, j) = j <= i ? QR(j, i) : 0.0;
+      svd_small.compute(Rt, Eigen::ComputeFullU);
+      const auto &sigma = svd_small.singularValues();
+      const double tol = rank_rtol * std::max(sigma(0), 1.0);
+      if (l == 0 || !(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol)) return false;
+      Ul = svd_small.matrixU().leftCols(l).transpose();
+    } else {
+      svd.compute(CMapR(A, l_raw, nv), Eigen::ComputeThinU);
       const Vec &sigma = svd.singularValues();
       const double tol = rank_rtol * std::max(sigma(0), 1.0);
-      if (l == 0 || !(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol))
-        return RANK_CHANGED;
-      W.topLeftCorner(l, l_raw) = svd.matrixU().leftCols(l).transpose();
-      Nm.noalias() = W.lazyProduct(NS);
+      if (l == 0 || !(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol)) return false;
+      Ul = svd.matrixU().leftCols(l).transpose();
+    }
+    return true;
+  }
+
+  // One stage at q (nq), u (m): v, N, X = N^-1 [0; u | I] and, with derivatives, d(N v)/dq.
+  int stage(const Vec &qq, const double *u, bool derivatives) {
+    pin::computeJointJacobians(model, data, qq);
+    frame_jacobians();
+    double *ns = NS.data();
+    const double *js = Js.data();
+    if (has_const)
+      std::copy(cnst.data(), cnst.data() + size_t(n_rows) * nv, ns);
+    else
+      std::fill(ns, ns + size_t(n_rows) * nv, 0.0);
+    for (const Term &t : comb_terms) {
+      double *o = ns + size_t(t.r) * nv;
+      const double *x = js + size_t(t.a) * nv;
+      for (int j = 0; j < nv; ++j) o[j] += t.coef * x[j];
+    }
+    if (!NS.allFinite()) return DIVERGED;
+    double *nm = Nm.data();
+    if (redundant) {
+      if (!reduce_rows()) return RANK_CHANGED;
+      mm(l, l_raw, nv, Ul.data(), l_raw, ns, nv, nm, nv, 1.0, false);
+      std::copy(ns + size_t(l_raw) * nv, ns + size_t(n_rows) * nv, nm + size_t(l) * nv);
     } else {
-      Nm = NS;
+      std::copy(ns, ns + size_t(nv) * nv, nm);
     }
     rhs.head(l).setZero();
     rhs.tail(m) = CMapV(u, m);
-    if (!solve_inverse(Nm, rhs, LU, X)) return SINGULAR;
-    v = X.col(0);
-    Ninv = X.rightCols(nv);
-    const double cond = norm1(Nm) * norm1(Ninv);
+    if (!solve_inverse(nv, nm, rhs.data(), LU.data(), X.data())) return SINGULAR;
+    const double *x = X.data();
+    for (int i = 0; i < nv; ++i) v(i) = x[size_t(i) * (nv + 1)];
+    const double cond = norm1(nv, nm, nv) * norm1(nv, x + 1, nv + 1);
     if (!(cond <= cond_max)) return std::isfinite(cond) ? ILL_CONDITIONED : DIVERGED;
     if (derivatives) {
       // d(J_f v)/dq_k = (J_f M_v)_k x_m (J_f)_k, M_v[i, k] = support[i, k] v_i
-      Mv.noalias() = v.asDiagonal() * support;
-      for (int a : cross_rows) JM.row(a).noalias() = Js.row(a) * Mv;
-      dNS.setZero();
-      for (const Term &t : cross_terms)
-        dNS.row(t.r) += t.coef * JM.row(t.a).cwiseProduct(Js.row(t.b));
-      for (int p = 0; p < int(ta.size()); ++p) nu(p) = Js.row(ta[p]).dot(v);
-      for (const Term &t : turn_terms) dNS.row(t.r) += (t.coef * nu(t.a)) * Js.row(t.b);
-      if (redundant)
-        dN.noalias() = W.lazyProduct(dNS);
-      else
-        dN = dNS;
+      const double *sup = support.data();
+      double *jm = JM.data(), *dns = dNS.data();
+      for (int a : cross_rows) {
+        const double *ja = js + size_t(a) * nv;
+        for (int i = 0; i < nv; ++i) tmp(i) = ja[i] * v(i);
+        mm(1, nv, nv, tmp.data(), nv, sup, nv, jm + size_t(a) * nv, nv, 1.0, false);
+      }
+      std::fill(dns, dns + size_t(n_rows) * nv, 0.0);
+      for (const Term &t : cross_terms) {
+        double *o = dns + size_t(t.r) * nv;
+        const double *pa = jm + size_t(t.a) * nv, *pb = js + size_t(t.b) * nv;
+        for (int j = 0; j < nv; ++j) o[j] += t.coef * (pa[j] * pb[j]);
+      }
+      for (int p = 0; p < int(ta.size()); ++p) {
+        const double *pa = js + size_t(ta[p]) * nv;
+        double dot = 0.0;
+        for (int j = 0; j < nv; ++j) dot += pa[j] * v(j);
+        nu(p) = dot;
+      }
+      for (const Term &t : turn_terms) {
+        double *o = dns + size_t(t.r) * nv;
+        const double *pb = js + size_t(t.b) * nv;
+        const double f = t.coef * nu(t.a);
+        for (int j = 0; j < nv; ++j) o[j] += f * pb[j];
+      }
+      double *dn = dN.data();
+      if (redundant) {
+        mm(l, l_raw, nv, Ul.data(), l_raw, dns, nv, dn, nv, 1.0, false);
+        std::copy(dns + size_t(l_raw) * nv, dns + size_t(n_rows) * nv, dn + size_t(l) * nv);
+      } else {
+        std::copy(dns, dns + size_t(nv) * nv, dn);
+      }
     }
     return OK;
   }
@@ -357,12 +473,8 @@ struct Kernel {
     const double *un = U_node.data(), *um = U_mid.data(), *fs = f_stage.data();
     c = CMapV(c0.data(), nv);
     if (jacobian) {
-      Xi = Eigen::MatrixXd::Zero(nv, s);
-      for (int i = 0; i < 4; ++i) {
-        D[i].resize(nv, nv);
-        B[i].resize(nv, s);
-        d[i].resize(nv, s);
-      }
+      Xi = RowMat::Zero(nv, s);
+      for (int i = 0; i < 4; ++i) d[i].resize(nv, s);
       Xt.resize(nv, s);
       if (sensitivities) MapR(XiOut.data(), nv, s).setZero();
     }
@@ -374,12 +486,18 @@ struct Kernel {
       if (st != OK) return st;
       MapV(Q.data() + size_t(i) * nq, nq) = q;
       MapV(V.data() + size_t(i) * nv, nv) = v;
-      MapR(Nrec.data() + size_t(i) * nv * nv, nv, nv) = Nm;
-      MapR(G.data() + size_t(i) * nv * m, nv, m) = Ninv.rightCols(m);
-      if (jacobian) {
-        multiply(Dn, Ninv, dN);
-        MapR(Drec.data() + size_t(i) * nv * nv, nv, nv) = -Dn;
-        if (which >= 0) D[which] = MapR(Drec.data() + size_t(i) * nv * nv, nv, nv);
+      std::copy(Nm.data(), Nm.data() + size_t(nv) * nv, Nrec.data() + size_t(i) * nv * nv);
+      double *g = G.data() + size_t(i) * nv * m;
+      const double *x = X.data();
+      for (int r = 0; r < nv; ++r)
+        for (int j = 0; j < m; ++j) g[size_t(r) * m + j] = x[size_t(r) * (nv + 1) + 1 + l + j];
+      if (jacobian) {  // D = d(Gu)/dq = -N^-1 d(N v)/dq
+        double *dr = Drec.data() + size_t(i) * nv * nv;
+        mm(nv, nv, nv, x + 1, nv + 1, dN.data(), nv, dr, nv, -1.0, false);
+        if (which >= 0) {
+          Dp[which] = dr;
+          Gp[which] = g;
+        }
       }
       speed = std::max(speed, v.norm());
       n_rec = i + 1;
@@ -401,19 +519,22 @@ struct Kernel {
       }
       c = c + h6 * (k[0] + 2.0 * k[1] + 2.0 * k[2] + k[3]);
       if (!c.allFinite()) return DIVERGED;
-      if (jacobian) {
+      if (jacobian) {  // d_i = D_i (Xi + a_i h d_{i-1}) + G_i P(t_i)
         for (int i = 0; i < 4; ++i) {
-          MapR Gi(G.data() + size_t(4 * n + i) * nv * m, nv, m);
-          const double *f = fs + (size_t(n) * 4 + i) * k_;
-          for (int j = 0; j < m; ++j)
-            for (int kk = 0; kk < k_; ++kk) B[i].col(j * k_ + kk) = Gi.col(j) * f[kk];
-          if (i == 0) {
-            multiply(d[0], D[0], Xi);
-          } else {
+          const double *src = Xi.data();
+          if (i > 0) {
             Xt = Xi + (a[i] * h) * d[i - 1];
-            multiply(d[i], D[i], Xt);
+            src = Xt.data();
           }
-          d[i] += B[i];
+          double *di = d[i].data();
+          mm(nv, nv, s, Dp[i], nv, src, s, di, s, 1.0, false);
+          const double *f = fs + (size_t(n) * 4 + i) * k_;
+          for (int r = 0; r < nv; ++r)
+            for (int j = 0; j < m; ++j) {
+              const double g = Gp[i][size_t(r) * m + j];
+              double *o = di + size_t(r) * s + size_t(j) * k_;
+              for (int kk = 0; kk < k_; ++kk) o[kk] += g * f[kk];
+            }
         }
         Xi += h6 * (d[0] + 2.0 * d[1] + 2.0 * d[2] + d[3]);
         if (sensitivities) MapR(XiOut.data() + size_t(n + 1) * nv * s, nv, s) = Xi;
