@@ -257,30 +257,38 @@ class ReducedDynamics:
         h, G = self._h(Q, U, Udot)
         n, m = len(Q), system.m
         model, data = self.robot.model, self.robot.data
-        tau = np.empty((n, act.n))
-        omega = np.empty((n, act.n))
-        traction = np.empty((n, system.constraints.raw.n))
-        kinetic = np.empty(n)
+        A_raw = np.empty((n, system.constraints.raw.n, system.nv))
+        B = np.empty((n, system.nv, act.n))
+        M = np.empty((n, system.nv, system.nv))
         potential = np.empty(n)
-        sigma_S = np.empty(n)
-        det_S = np.empty(n) if act.n == m else None
-        for i in range(n):
+        for i in range(n):  # Pinocchio at each sample; the linear algebra below is batched
             q = Q[i]
-            A_raw = system.constraints.raw_matrix(q)  # computeJointJacobians at q
-            B = act.B(q, jacobians_ready=True)
-            S = G[i].T @ B
-            U_s, sigma, Vt = np.linalg.svd(S, full_matrices=False)
-            if sigma.size < m or not sigma[m - 1] > S_RTOL * max(float(sigma[0]), 1.0):
-                raise SingularActuation(q, float(sigma[-1]) if sigma.size else 0.0, act.names)
-            sigma_S[i] = sigma[m - 1]
-            if det_S is not None:
-                det_S[i] = np.linalg.det(S)
-            tau[i] = Vt[:m].T @ ((U_s[:, :m].T @ (G[i].T @ h[i])) / sigma[:m])
-            v = G[i] @ U[i]
-            omega[i] = B.T @ v
-            traction[i] = np.linalg.lstsq(A_raw.T, h[i] - B @ tau[i], rcond=None)[0]
-            kinetic[i] = 0.5 * v @ self.robot.M(q) @ v
+            A_raw[i] = system.constraints.raw_matrix(q)  # computeJointJacobians at q
+            B[i] = act.B(q, jacobians_ready=True)
+            M[i] = pin.crba(model, data, q)  # (its upper triangle)
             potential[i] = pin.computePotentialEnergy(model, data, q)
+        M = np.triu(M) + np.swapaxes(np.triu(M, 1), 1, 2)
+        S = np.swapaxes(G, 1, 2) @ B  # Gᵀ B, (n, m, n_a)
+        U_s, sigma, Vt = np.linalg.svd(S, full_matrices=False)
+        if sigma.shape[1] < m:
+            raise SingularActuation(Q[0], float(sigma[0, -1]) if sigma.shape[1] else 0.0,
+                                    act.names)
+        bad = ~(sigma[:, m - 1] > S_RTOL * np.maximum(sigma[:, 0], 1.0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SingularActuation(Q[i], float(sigma[i, -1]), act.names)
+        sigma_S = sigma[:, m - 1].copy()
+        det_S = np.linalg.det(S) if act.n == m else None
+        Gh = np.einsum("nij,ni->nj", G, h)  # Gᵀ h, (n, m)
+        w = np.einsum("nij,ni->nj", U_s[:, :, :m], Gh) / sigma[:, :m]
+        tau = np.einsum("nij,ni->nj", Vt[:, :m], w)
+        v = np.einsum("nij,nj->ni", G, U)
+        omega = np.einsum("nij,ni->nj", B, v)
+        rhs = h - np.einsum("nij,nj->ni", B, tau)
+        At = np.swapaxes(A_raw, 1, 2)  # (n, nv, l_raw): the least-squares λ_c of Aᵀ λ_c = rhs
+        cut = np.finfo(float).eps * max(At.shape[1:])  # as lstsq's rcond=None
+        traction = np.einsum("nij,nj->ni", np.linalg.pinv(At, rtol=cut), rhs)
+        kinetic = 0.5 * np.einsum("ni,nij,nj->n", v, M, v)
         return Dynamics(np.asarray(t, dtype=float), tau, omega, traction, kinetic, potential,
                         tuple(act.names), tuple(act.units),
                         tuple(system.constraints.labels), sigma_S, det_S,
