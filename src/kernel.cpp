@@ -17,12 +17,12 @@
 // status code: the Python reference path then runs the same rollout and raises its error.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/QR>
 #include <Eigen/SVD>
 
 #include <pinocchio/multibody.hpp>
@@ -45,7 +45,6 @@ using CMapR = Eigen::Map<const RowMat>;
 using Vec = Eigen::VectorXd;
 using MapV = Eigen::Map<Vec>;
 using CMapV = Eigen::Map<const Vec>;
-using SmallMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 16, 16>;
 using In = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
 using Out = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
 
@@ -164,6 +163,68 @@ static inline double norm1(int n, const double *A, int lda) {  // max column sum
   return best;
 }
 
+// The SVD of a short wide A (r, n) by one-sided (Hestenes) Jacobi rotations of its rows:
+// Y = V A with V (r, r) orthogonal and the rows of Y orthogonal, so A = V^T Y, the left singular
+// vectors are the rows of V and the singular values the rows' norms (both returned sorted,
+// largest first: sigma (r), U (r, r) row i = the i-th vector). The rotations are applied
+// until every pair is orthogonal to rounding; false when that takes more than 60 sweeps.
+static bool row_jacobi_svd(int r, int n, const double *A, double *Y, double *V, double *U,
+                           double *sigma, double *norms) {
+  std::copy(A, A + size_t(r) * n, Y);
+  std::fill(V, V + size_t(r) * r, 0.0);
+  for (int i = 0; i < r; ++i) V[size_t(i) * r + i] = 1.0;
+  const double eps = std::numeric_limits<double>::epsilon();
+  double total = 0.0;
+  for (int i = 0; i < r * n; ++i) total += A[i] * A[i];
+  const double floor = eps * eps * total;  // |y_i . y_j| below it: orthogonal to rounding
+  for (int i = 0; i < r; ++i) {
+    double sq = 0.0;
+    for (int j = 0; j < n; ++j) sq += Y[size_t(i) * n + j] * Y[size_t(i) * n + j];
+    norms[i] = sq;
+  }
+  bool rotated = true;
+  for (int sweep = 0; rotated; ++sweep) {
+    if (sweep == 60) return false;
+    rotated = false;
+    for (int p = 0; p < r - 1; ++p)
+      for (int q = p + 1; q < r; ++q) {
+        double *yp = Y + size_t(p) * n, *yq = Y + size_t(q) * n;
+        double g = 0.0;
+        for (int j = 0; j < n; ++j) g += yp[j] * yq[j];
+        const double alpha = norms[p], beta = norms[q];
+        if (std::abs(g) <= std::max(eps * std::sqrt(alpha * beta), floor)) continue;
+        rotated = true;
+        const double zeta = (beta - alpha) / (2.0 * g);
+        const double t = (zeta >= 0.0 ? 1.0 : -1.0) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
+        const double c = 1.0 / std::sqrt(1.0 + t * t), sn = c * t;
+        double np_ = 0.0, nq_ = 0.0;
+        for (int j = 0; j < n; ++j) {
+          const double a = yp[j], b = yq[j];
+          yp[j] = c * a - sn * b;
+          yq[j] = sn * a + c * b;
+          np_ += yp[j] * yp[j];
+          nq_ += yq[j] * yq[j];
+        }
+        norms[p] = np_;
+        norms[q] = nq_;
+        double *vp = V + size_t(p) * r, *vq = V + size_t(q) * r;
+        for (int j = 0; j < r; ++j) {
+          const double a = vp[j], b = vq[j];
+          vp[j] = c * a - sn * b;
+          vq[j] = sn * a + c * b;
+        }
+      }
+  }
+  int order[64];
+  for (int i = 0; i < r; ++i) order[i] = i;
+  std::sort(order, order + r, [&](int a, int b) { return norms[a] > norms[b]; });
+  for (int i = 0; i < r; ++i) {
+    sigma[i] = std::sqrt(norms[order[i]]);
+    std::copy(V + size_t(order[i]) * r, V + size_t(order[i] + 1) * r, U + size_t(i) * r);
+  }
+  return true;
+}
+
 // X = N^-1 [b, I] (n, n + 1) by Gaussian elimination with partial pivoting (LAPACK's dgesv
 // algorithm, unblocked): false when a pivot is exactly zero. LU (n, n) is the work space.
 static bool solve_inverse(int n, const double *N, const double *b, double *LU, double *X) {
@@ -228,11 +289,9 @@ struct Kernel {
   std::vector<std::vector<int>> key_cols;  // the velocity columns each frame moves with
   RowMat Js, NS, JM, dNS, dN, Nm, LU, X, Ul, Xi, Xt, d[4];
   Vec nu, tmp;
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd;  // A_raw = U S V^T when l_raw > 16 or > nv
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr;  // A_raw^T = Q R, then R^T = U S V^T: small U
-  Eigen::JacobiSVD<SmallMat, Eigen::NoQRPreconditioner> svd_small;
-  SmallMat Rt;
-  bool small_svd;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd;  // A_raw = U S V^T when the row rotations fail
+  RowMat Y, Vr, Ur;  // the row rotations' work space: Y = V A_raw, U sorted
+  Vec sig, norms;
   Vec rhs, v, q, c, cs, k[4];
   const double *Dp[4], *Gp[4];
 
@@ -315,14 +374,13 @@ struct Kernel {
         for (int cc = 0; cc < model.nvs[j]; ++cc) cols.push_back(model.idx_vs[j] + cc);
       key_cols.push_back(cols);
     }
-    small_svd = l_raw <= 16 && l_raw <= nv;
-    if (redundant && small_svd) {
-      qr = Eigen::HouseholderQR<Eigen::MatrixXd>(nv, l_raw);
-      Rt = SmallMat::Zero(l_raw, l_raw);
-      svd_small = Eigen::JacobiSVD<SmallMat, Eigen::NoQRPreconditioner>(l_raw, l_raw,
-                                                                        Eigen::ComputeFullU);
-    } else if (redundant) {
+    if (redundant) {
       svd = Eigen::JacobiSVD<Eigen::MatrixXd>(l_raw, nv, Eigen::ComputeThinU);
+      Y = RowMat::Zero(l_raw, nv);
+      Vr = RowMat::Zero(l_raw, l_raw);
+      Ur = RowMat::Zero(l_raw, l_raw);
+      sig = Vec::Zero(l_raw);
+      norms = Vec::Zero(l_raw);
     }
     rhs = Vec::Zero(nv);
     v = Vec::Zero(nv);
@@ -369,27 +427,23 @@ struct Kernel {
   }
 
   // The reduction of redundant rows: Ul (l, l_raw) = the leading left singular vectors of
-  // A_raw = NS[:l_raw] (l_raw, nv), by a QR of A_raw^T and the SVD of the small R^T; false
-  // when the rank is not l.
+  // A_raw = NS[:l_raw] (l_raw, nv), by rotations of its rows (Eigen's SVD if they fail to
+  // converge); false when the rank is not l (sigma_i counts when > rank_rtol max(sigma_1, 1)).
   bool reduce_rows() {
     const double *A = NS.data();
-    if (small_svd) {
-      qr.compute(CMapR(A, l_raw, nv).transpose());
-      const auto &QR = qr.matrixQR();
-      for (int i = 0; i < l_raw; ++i)  // R^T: lower triangle
-        for (int j = 0; j < l_raw; ++j) Rt(i, j) = j <= i ? QR(j, i) : 0.0;
-      svd_small.compute(Rt, Eigen::ComputeFullU);
-      const auto &sigma = svd_small.singularValues();
-      const double tol = rank_rtol * std::max(sigma(0), 1.0);
-      if (l == 0 || !(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol)) return false;
-      Ul = svd_small.matrixU().leftCols(l).transpose();
-    } else {
-      svd.compute(CMapR(A, l_raw, nv), Eigen::ComputeThinU);
-      const Vec &sigma = svd.singularValues();
-      const double tol = rank_rtol * std::max(sigma(0), 1.0);
-      if (l == 0 || !(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol)) return false;
-      Ul = svd.matrixU().leftCols(l).transpose();
+    if (l == 0) return false;
+    if (l_raw <= 64 &&
+        row_jacobi_svd(l_raw, nv, A, Y.data(), Vr.data(), Ur.data(), sig.data(), norms.data())) {
+      const double tol = rank_rtol * std::max(sig(0), 1.0);
+      if (!(sig(l - 1) > tol) || (l < l_raw && sig(l) > tol)) return false;
+      Ul = Ur.topRows(l);
+      return true;
     }
+    svd.compute(CMapR(A, l_raw, nv), Eigen::ComputeThinU);
+    const Vec &sigma = svd.singularValues();
+    const double tol = rank_rtol * std::max(sigma(0), 1.0);
+    if (!(sigma(l - 1) > tol) || (l < sigma.size() && sigma(l) > tol)) return false;
+    Ul = svd.matrixU().leftCols(l).transpose();
     return true;
   }
 
