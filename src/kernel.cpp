@@ -282,12 +282,16 @@ struct Kernel {
   std::vector<pin::ReferenceFrame> key_ref;
   RowMat comb, cnst, Qc, Qt, support;
   std::vector<int> ca, cb, ta, tb, cross_rows;
+  std::vector<Term> support_terms;  // (k, i) of support's nonzeros: M_v[i, k] = support[i, k] v_i
+  std::vector<int> live;  // the rows of d(N v)/dq that can be nonzero (the others never are)
+  bool factored;          // D = -(N^-1)[:, live] dN[live] and D Xi likewise: 2 |live| < nv
   bool has_const, redundant, identity_q;
   Vec q_neutral;
   double rank_rtol, cond_max;
   // work space: row-major, the leading dimension is the row's length (X: nv + 1)
   std::vector<std::vector<int>> key_cols;  // the velocity columns each frame moves with
-  RowMat Js, NS, JM, dNS, dN, Nm, LU, X, Ul, Xi, Xt, d[4];
+  RowMat Js, NS, JM, dNS, dN, Nm, LU, X, Ul, Xi, Xt, d[4], Pn, Pd, Tt;
+  std::vector<double> PnS[4], PdS[4];  // the factors of the step's four D
   Vec nu, tmp;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd;  // A_raw = U S V^T when the row rotations fail
   RowMat Y, Vr, Ur;  // the row rotations' work space: Y = V A_raw, U sorted
@@ -353,6 +357,9 @@ struct Kernel {
       if (std::find(cross_rows.begin(), cross_rows.end(), a) == cross_rows.end())
         cross_rows.push_back(a);
     nu = Vec::Zero(Qt.cols());
+    for (int i = 0; i < nv; ++i)
+      for (int kk = 0; kk < nv; ++kk)
+        if (support(i, kk) != 0.0) support_terms.push_back({kk, i, 0, support(i, kk)});
     for (int r = 0; r < n_rows; ++r) {
       for (int p = 0; p < comb.cols(); ++p)
         if (comb(r, p) != 0.0) comb_terms.push_back({r, p, 0, comb(r, p)});
@@ -363,6 +370,21 @@ struct Kernel {
     }
     dNS = RowMat::Zero(n_rows, nv);
     dN = RowMat::Zero(nv, nv);
+    {
+      std::vector<bool> active(n_rows, false);
+      for (const Term &t : cross_terms) active[t.r] = true;
+      for (const Term &t : turn_terms) active[t.r] = true;
+      const bool raw_active = std::find(active.begin(), active.begin() + l_raw, true) !=
+                              active.begin() + l_raw;
+      for (int r = 0; r < nv; ++r) {
+        const bool on = redundant ? (r < l ? raw_active : bool(active[l_raw + r - l]))
+                                  : bool(active[r]);
+        if (on) live.push_back(r);
+      }
+    }
+    factored = 2 * int(live.size()) < nv;
+    Pn = RowMat::Zero(nv, std::max<int>(live.size(), 1));
+    Pd = RowMat::Zero(std::max<int>(live.size(), 1), nv);
     Nm = RowMat::Zero(nv, nv);
     LU = RowMat::Zero(nv, nv);
     X = RowMat::Zero(nv, nv + 1);
@@ -480,12 +502,12 @@ struct Kernel {
     if (!(cond <= cond_max)) return std::isfinite(cond) ? ILL_CONDITIONED : DIVERGED;
     if (derivatives) {
       // d(J_f v)/dq_k = (J_f M_v)_k x_m (J_f)_k, M_v[i, k] = support[i, k] v_i
-      const double *sup = support.data();
       double *jm = JM.data(), *dns = dNS.data();
       for (int a : cross_rows) {
         const double *ja = js + size_t(a) * nv;
-        for (int i = 0; i < nv; ++i) tmp(i) = ja[i] * v(i);
-        mm(1, nv, nv, tmp.data(), nv, sup, nv, jm + size_t(a) * nv, nv, 1.0, false);
+        double *o = jm + size_t(a) * nv;
+        std::fill(o, o + nv, 0.0);
+        for (const Term &t : support_terms) o[t.r] += (ja[t.a] * v(t.a)) * t.coef;
       }
       std::fill(dns, dns + size_t(n_rows) * nv, 0.0);
       for (const Term &t : cross_terms) {
@@ -528,8 +550,13 @@ struct Kernel {
     c = CMapV(c0.data(), nv);
     if (jacobian) {
       Xi = RowMat::Zero(nv, s);
-      for (int i = 0; i < 4; ++i) d[i].resize(nv, s);
+      for (int i = 0; i < 4; ++i) {
+        d[i].resize(nv, s);
+        PnS[i].resize(size_t(nv) * live.size());
+        PdS[i].resize(size_t(nv) * live.size());
+      }
       Xt.resize(nv, s);
+      Tt.resize(std::max<int>(live.size(), 1), s);
       if (sensitivities) MapR(XiOut.data(), nv, s).setZero();
     }
     double speed = 0.0;
@@ -547,7 +574,15 @@ struct Kernel {
         for (int j = 0; j < m; ++j) g[size_t(r) * m + j] = x[size_t(r) * (nv + 1) + 1 + l + j];
       if (jacobian) {  // D = d(Gu)/dq = -N^-1 d(N v)/dq
         double *dr = Drec.data() + size_t(i) * nv * nv;
-        mm(nv, nv, nv, x + 1, nv + 1, dN.data(), nv, dr, nv, -1.0, false);
+        const int nz = int(live.size());
+        double *pn = which >= 0 && factored ? PnS[which].data() : Pn.data();
+        double *pd = which >= 0 && factored ? PdS[which].data() : Pd.data();
+        for (int r = 0; r < nv; ++r)  // (N^-1)[:, live], dN[live]: D = -Pn Pd
+          for (int j = 0; j < nz; ++j) pn[size_t(r) * nz + j] = x[size_t(r) * (nv + 1) + 1 + live[j]];
+        for (int j = 0; j < nz; ++j)
+          std::copy(dN.data() + size_t(live[j]) * nv, dN.data() + size_t(live[j] + 1) * nv,
+                    pd + size_t(j) * nv);
+        mm(nv, nz, nv, pn, nz, pd, nv, dr, nv, -1.0, false);
         if (which >= 0) {
           Dp[which] = dr;
           Gp[which] = g;
@@ -581,7 +616,13 @@ struct Kernel {
             src = Xt.data();
           }
           double *di = d[i].data();
-          mm(nv, nv, s, Dp[i], nv, src, s, di, s, 1.0, false);
+          if (factored) {  // D Xt = -Pn (Pd Xt)
+            const int nz = int(live.size());
+            mm(nz, nv, s, PdS[i].data(), nv, src, s, Tt.data(), s, 1.0, false);
+            mm(nv, nz, s, PnS[i].data(), nz, Tt.data(), s, di, s, -1.0, false);
+          } else {
+            mm(nv, nv, s, Dp[i], nv, src, s, di, s, 1.0, false);
+          }
           const double *f = fs + (size_t(n) * 4 + i) * k_;
           for (int r = 0; r < nv; ++r)
             for (int j = 0; j < m; ++j) {
