@@ -538,6 +538,40 @@ struct Kernel {
     return OK;
   }
 
+  // G = N^-1 [0; I] (nv, m) of the last stage
+  void write_G(double *g) const {
+    const double *x = X.data();
+    for (int r = 0; r < nv; ++r)
+      for (int j = 0; j < m; ++j) g[size_t(r) * m + j] = x[size_t(r) * (nv + 1) + 1 + l + j];
+  }
+
+  // D = d(Gu)/dq = -N^-1 d(N v)/dq (nv, nv) of the last stage, as -Pn Pd with its factors
+  // Pn = (N^-1)[:, live] (nv, |live|) and Pd = dN[live] (|live|, nv) kept in pn, pd
+  void write_D(double *dr, double *pn, double *pd) const {
+    const double *x = X.data();
+    const int nz = int(live.size());
+    for (int r = 0; r < nv; ++r)
+      for (int j = 0; j < nz; ++j) pn[size_t(r) * nz + j] = x[size_t(r) * (nv + 1) + 1 + live[j]];
+    for (int j = 0; j < nz; ++j)
+      std::copy(dN.data() + size_t(live[j]) * nv, dN.data() + size_t(live[j] + 1) * nv,
+                pd + size_t(j) * nv);
+    mm(nv, nz, nv, pn, nz, pd, nv, dr, nv, -1.0, false);
+  }
+
+  // G (n, nv, m) and D = d(Gu)/dq (n, nv, nv) at the rows of Q (n, nq) and U (n, m): the
+  // status of the first stage that fails (OK when none does).
+  int stages(In Q, In U, Out G, Out D) {
+    const size_t n = Q.shape(0);
+    for (size_t i = 0; i < n; ++i) {
+      q = CMapV(Q.data() + i * nq, nq);
+      int st = stage(q, U.data() + i * m, true);
+      if (st != OK) return st;
+      write_G(G.data() + i * nv * m);
+      write_D(D.data() + i * nv * nv, Pn.data(), Pd.data());
+    }
+    return OK;
+  }
+
   // One rollout. Records at stage i: Q[i] (nq), V[i] (nv), N[i] (nv, nv), G[i] (nv, m),
   // D[i] (nv, nv) with jacobian; C (N+1, nv) the nodes; Xi (N+1, nv, s) with sensitivities,
   // else (1, nv, s) the end; qT (nq), cT (nv); info = (speed_max, stages recorded).
@@ -569,20 +603,11 @@ struct Kernel {
       MapV(V.data() + size_t(i) * nv, nv) = v;
       std::copy(Nm.data(), Nm.data() + size_t(nv) * nv, Nrec.data() + size_t(i) * nv * nv);
       double *g = G.data() + size_t(i) * nv * m;
-      const double *x = X.data();
-      for (int r = 0; r < nv; ++r)
-        for (int j = 0; j < m; ++j) g[size_t(r) * m + j] = x[size_t(r) * (nv + 1) + 1 + l + j];
-      if (jacobian) {  // D = d(Gu)/dq = -N^-1 d(N v)/dq
+      write_G(g);
+      if (jacobian) {
         double *dr = Drec.data() + size_t(i) * nv * nv;
-        const int nz = int(live.size());
-        double *pn = which >= 0 && factored ? PnS[which].data() : Pn.data();
-        double *pd = which >= 0 && factored ? PdS[which].data() : Pd.data();
-        for (int r = 0; r < nv; ++r)  // (N^-1)[:, live], dN[live]: D = -Pn Pd
-          for (int j = 0; j < nz; ++j) pn[size_t(r) * nz + j] = x[size_t(r) * (nv + 1) + 1 + live[j]];
-        for (int j = 0; j < nz; ++j)
-          std::copy(dN.data() + size_t(live[j]) * nv, dN.data() + size_t(live[j] + 1) * nv,
-                    pd + size_t(j) * nv);
-        mm(nv, nz, nv, pn, nz, pd, nv, dr, nv, -1.0, false);
+        write_D(dr, which >= 0 && factored ? PnS[which].data() : Pn.data(),
+                which >= 0 && factored ? PdS[which].data() : Pd.data());
         if (which >= 0) {
           Dp[which] = dr;
           Gp[which] = g;
@@ -706,5 +731,6 @@ NB_MODULE(_dcji_pin_kernel, mod) {
       .def("run", &Kernel::run)
       .def("inertia", &Kernel::inertia)
       .def("metric", &Kernel::metric)
-      .def("velocity", &Kernel::velocity);
+      .def("velocity", &Kernel::velocity)
+      .def("stages", &Kernel::stages);
 }

@@ -35,6 +35,7 @@ import pinocchio as pin
 from ..errors import ProblemError, SingularActuation
 from ..robot.actuators import Actuators, actuators_of
 from ..robot.tolerances import finite_configuration
+from .kernel import stages_function
 from .tape import StageTape
 
 if TYPE_CHECKING:
@@ -230,10 +231,15 @@ class ReducedDynamics:
         """h = M q̈ + N (n, nv) and G (n, nv, m) at the samples (the tape's G and ∂(G u)/∂q)."""
         system = self.system
         n = len(Q)
-        tape = StageTape(system, n)
-        for q, u in zip(Q, U, strict=True):
-            tape.velocity(q, u)
-        _, G, D = tape.finish()
+        compiled = stages_function(system)
+        GD = compiled(Q, U) if compiled is not None and n else None
+        if GD is None:  # the Python tape (also for a stage the kernel finds singular: it raises)
+            tape = StageTape(system, n)
+            for q, u in zip(Q, U, strict=True):
+                tape.velocity(q, u)
+            _, G, D = tape.finish()
+        else:
+            G, D = GD
         V = np.einsum("nij,nj->ni", G, U)
         A = np.einsum("nij,nj->ni", G, Udot) + np.einsum("nij,nj->ni", D, V)
         model, data = self.robot.model, self.robot.data

@@ -310,3 +310,21 @@ def velocity_function(system: System, kernel: str | None = "auto"):
         return tape.velocity(c if identity else robot.q_from_coordinates(c), u)
 
     return velocity
+
+
+def stages_function(system: System, kernel: str | None = "auto"):
+    """``stages(Q (n, nq), U (n, m)) -> (G (n, nv, m), D (n, nv, nv))``: G(q_i) and
+    ∂(G(q) u_i)/∂q at q_i on the compiled kernel, or None for the Python path. The function
+    returns None for samples where a stage fails (the Python tape then raises its error)."""
+    compiled = compiled_system(system, kernel)
+    if compiled is None:
+        return None
+    ext, nv, m = compiled.ext, system.nv, system.m
+
+    def stages(Q: np.ndarray, U: np.ndarray):
+        Q = np.ascontiguousarray(Q, dtype=float)
+        U = np.ascontiguousarray(U, dtype=float)
+        G, D = np.empty((len(Q), nv, m)), np.empty((len(Q), nv, nv))
+        return (G, D) if ext.stages(Q, U, G, D) == 0 else None
+
+    return stages

@@ -1,0 +1,94 @@
+"""The kernel's stages at given samples (``Kernel.stages``, dcji_pin.motion.kernel.stages_function)
+against the Python tape, and the dynamics along a motion on both paths.
+
+On every shipped model the kernel runs, at seeded random configurations and inputs: G(q) and
+∂(G u)/∂q agree with :class:`~dcji_pin.motion.tape.StageTape` to 1e-12 relative; τ, ω, λ_c and
+the energies of :meth:`~dcji_pin.motion.dynamics.ReducedDynamics.along` agree between
+``DCJI_PIN_KERNEL=compiled`` and ``python``; a singular sample raises the Python path's error.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from dcji_pin.errors import SingularInputError
+from dcji_pin.model_file import bundled_models
+from dcji_pin.motion import kernel
+from dcji_pin.motion.basis import TrigBasis
+from dcji_pin.motion.dynamics import ReducedDynamics
+from dcji_pin.motion.tape import StageTape
+from dcji_pin.robot.actuators import actuators_of
+from dcji_pin.robot.system import load
+
+RTOL = 1e-12
+KERNEL_RUNS = sorted(n for n in bundled_models() if n != "rolling_ball")  # (a spherical joint)
+
+if not kernel.available():
+    if os.environ.get("DCJI_PIN_REQUIRE_KERNEL") == "1":
+        raise RuntimeError(f"DCJI_PIN_REQUIRE_KERNEL=1 but {kernel._MISSING}")
+    pytestmark = pytest.mark.skip(reason=kernel._MISSING)
+
+
+def rel(a, b) -> float:
+    a, b = np.asarray(a), np.asarray(b)
+    scale = float(np.abs(b).max())
+    return float(np.abs(a - b).max() / scale) if scale > 0 else float(np.abs(a).max())
+
+
+def samples(system, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    C = system.c0() + 0.3 * rng.standard_normal((n, system.nv))
+    Q = np.array([system.robot.q_from_coordinates(c) for c in C])
+    return Q, rng.standard_normal((n, system.m))
+
+
+@pytest.mark.parametrize("name", KERNEL_RUNS)
+def test_stages_match_the_python_tape(name):
+    system = load(name)
+    Q, U = samples(system, 30, 17)
+    stages = kernel.stages_function(system, "compiled")
+    G, D = stages(Q, U)
+    tape = StageTape(system, len(Q))
+    for q, u in zip(Q, U, strict=True):
+        tape.velocity(q, u)
+    n, G_ref, D_ref = tape.finish()
+    assert n == len(Q)
+    assert rel(G, G_ref) <= RTOL
+    assert rel(D, D_ref) <= RTOL
+
+
+@pytest.mark.parametrize("name", [n for n in KERNEL_RUNS if actuators_of(load(n)).n])
+def test_dynamics_along_on_both_paths(name, monkeypatch):
+    system = load(name)
+    T = 2.0
+    basis = TrigBasis(T, system.m, 2)
+    lam = 0.3 * np.random.default_rng(5).standard_normal(basis.s)
+    t = np.linspace(0.0, T, 20)
+    Q, _ = samples(system, len(t), 23)
+    out = {}
+    for path in ("compiled", "python"):
+        monkeypatch.setenv(kernel.ENV, path)
+        out[path] = ReducedDynamics(system).along(t, Q, basis.u(lam, t), basis.u_rate(lam, t))
+    for key in ("tau", "omega", "traction", "kinetic", "potential"):
+        a, b = getattr(out["compiled"], key), getattr(out["python"], key)
+        assert rel(a, b) <= 1e-10, (key, rel(a, b))
+
+
+def test_a_singular_sample_raises_the_python_paths_error():
+    """The trident snake's links parallel (φ = (2π/3, 0, −2π/3)): the kernel reports the
+    stage, the Python tape raises."""
+    system = load("trident_snake_joint")
+    q = system.robot.q_from_coordinates(system.c0())
+    names = list(system.robot.coordinate_names)
+    c = system.c0().copy()
+    for name, value in zip(names[-3:], (2 * np.pi / 3, 0.0, -2 * np.pi / 3), strict=True):
+        c[names.index(name)] = value
+    q = system.robot.q_from_coordinates(c)
+    stages = kernel.stages_function(system, "compiled")
+    assert stages(q[None], np.ones((1, system.m))) is None
+    dyn = ReducedDynamics(system)
+    with pytest.raises(SingularInputError):
+        dyn._h(q[None], np.ones((1, system.m)), np.zeros((1, system.m)))
