@@ -5,10 +5,12 @@
 // System as a fixed combination of frame-Jacobian components (constraints.VelocityRows), with
 // the bilinear tables of tape.StageTape for d(N v)/dq. Kernel.run is one RK4 rollout:
 //
-//   stage (q, u):  computeJointJacobians, the frames' Jacobians J_f (6, nv), NS = comb J + const,
-//                  N = [W A_raw; S] (W = U_l^T by SVD when the rows are redundant),
+//   stage (q, u):  computeJointJacobians, the frames' Jacobians J_f (6, nv) from data.J on their
+//                  support columns, NS = comb J + const, N = [W A_raw; S] (W = U_l^T, the
+//                  leading left singular vectors, by Jacobi rotations when the rows are redundant),
 //                  LU of N: v = N^-1 [0; u], N^-1, the 1-norm condition check,
-//                  d(Gu)/dq = -N^-1 W d(N v)/dq (the cross and turn products of StageTape),
+//                  d(Gu)/dq = -N^-1 W d(N v)/dq (the cross and turn products of StageTape) over
+//                  the rows of d(N v)/dq that can be nonzero,
 //   step:          c_{n+1} = c_n + h/6 (k1 + 2 k2 + 2 k3 + k4), the discrete variational
 //                  equation d_i = D_i (Xi + a_i h d_{i-1}) + G_i P(t_i), Xi_{n+1} = Xi_n + h/6 (...).
 //
@@ -195,7 +197,8 @@ static bool row_jacobi_svd(int r, int n, const double *A, double *Y, double *V, 
         if (std::abs(g) <= std::max(eps * std::sqrt(alpha * beta), floor)) continue;
         rotated = true;
         const double zeta = (beta - alpha) / (2.0 * g);
-        const double t = (zeta >= 0.0 ? 1.0 : -1.0) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
+        const double t =
+          (zeta >= 0.0 ? 1.0 : -1.0) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
         const double c = 1.0 / std::sqrt(1.0 + t * t), sn = c * t;
         double np_ = 0.0, nq_ = 0.0;
         for (int j = 0; j < n; ++j) {
@@ -688,21 +691,31 @@ struct Kernel {
   // R = sum_n w_n F_n (x) f_n f_n^T (s, s), F_n = G_n^T M_n G_n, symmetrised; G (n, nv, m) at
   // the nodes, M (n, nv, nv), f (n, k), w (n).
   void metric(In G, In M, In f, In w, Out R) {
-    const size_t n = G.shape(0);
+    // R[(p, a), (r, b)] = sum_n F_n[p, r] w_n f_n[a] f_n[b]: one product FT (m^2, n) WF (n, k^2)
+    const int n = int(G.shape(0));
     const int k_ = int(f.shape(1)), s = m * k_;
-    MapR Rm(R.data(), s, s);
-    Rm.setZero();
-    Eigen::MatrixXd F(m, m), ff(k_, k_), MG(nv, m);
-    for (size_t i = 0; i < n; ++i) {
-      CMapR Gi(G.data() + i * nv * m, nv, m);
-      CMapR Mi(M.data() + i * nv * nv, nv, nv);
+    std::vector<double> FT(size_t(m) * m * n), WF(size_t(n) * k_ * k_),
+      P(size_t(m) * m * k_ * k_);
+    Eigen::MatrixXd F(m, m), MG(nv, m);
+    for (int i = 0; i < n; ++i) {
+      CMapR Gi(G.data() + size_t(i) * nv * m, nv, m);
+      CMapR Mi(M.data() + size_t(i) * nv * nv, nv, nv);
       MG.noalias() = Mi.lazyProduct(Gi);
       F.noalias() = Gi.transpose().lazyProduct(MG);
-      CMapV fi(f.data() + i * k_, k_);
-      ff.noalias() = (w.data()[i] * fi) * fi.transpose();
       for (int p = 0; p < m; ++p)
-        for (int r = 0; r < m; ++r) Rm.block(p * k_, r * k_, k_, k_) += F(p, r) * ff;
+        for (int r = 0; r < m; ++r) FT[size_t(p * m + r) * n + i] = F(p, r);
+      const double *fi = f.data() + size_t(i) * k_;
+      for (int a = 0; a < k_; ++a)
+        for (int b = 0; b < k_; ++b)
+          WF[size_t(i) * k_ * k_ + a * k_ + b] = (w.data()[i] * fi[a]) * fi[b];
     }
+    mm(m * m, n, k_ * k_, FT.data(), n, WF.data(), k_ * k_, P.data(), k_ * k_, 1.0, false);
+    MapR Rm(R.data(), s, s);
+    for (int p = 0; p < m; ++p)
+      for (int r = 0; r < m; ++r)
+        for (int a = 0; a < k_; ++a)
+          for (int b = 0; b < k_; ++b)
+            Rm(p * k_ + a, r * k_ + b) = P[size_t(p * m + r) * k_ * k_ + a * k_ + b];
     RowMat sym = 0.5 * (Rm + Rm.transpose());
     Rm = sym;
   }
