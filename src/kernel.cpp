@@ -169,12 +169,19 @@ static inline double norm1(int n, const double *A, int lda) {  // max column sum
 // Y = V A with V (r, r) orthogonal and the rows of Y orthogonal, so A = V^T Y, the left singular
 // vectors are the rows of V and the singular values the rows' norms (both returned sorted,
 // largest first: sigma (r), U (r, r) row i = the i-th vector). The rotations are applied
-// until every pair is orthogonal to rounding; false when that takes more than 60 sweeps.
+// until every pair is orthogonal to rounding; false when that takes more than 60 sweeps. With
+// warm, the rotations start from V = U (the last call's vectors, which the stages of a rollout
+// nearly share), else from V = I.
 static bool row_jacobi_svd(int r, int n, const double *A, double *Y, double *V, double *U,
-                           double *sigma, double *norms) {
-  std::copy(A, A + size_t(r) * n, Y);
-  std::fill(V, V + size_t(r) * r, 0.0);
-  for (int i = 0; i < r; ++i) V[size_t(i) * r + i] = 1.0;
+                           double *sigma, double *norms, bool warm) {
+  if (warm) {
+    std::copy(U, U + size_t(r) * r, V);
+    mm(r, r, n, V, r, A, n, Y, n, 1.0, false);
+  } else {
+    std::copy(A, A + size_t(r) * n, Y);
+    std::fill(V, V + size_t(r) * r, 0.0);
+    for (int i = 0; i < r; ++i) V[size_t(i) * r + i] = 1.0;
+  }
   const double eps = std::numeric_limits<double>::epsilon();
   double total = 0.0;
   for (int i = 0; i < r * n; ++i) total += A[i] * A[i];
@@ -299,6 +306,7 @@ struct Kernel {
   Eigen::JacobiSVD<Eigen::MatrixXd> svd;  // A_raw = U S V^T when the row rotations fail
   RowMat Y, Vr, Ur;  // the row rotations' work space: Y = V A_raw, U sorted
   Vec sig, norms;
+  bool warm = false;  // Ur holds the last stage's vectors (reset by every run, stages, velocity)
   Vec rhs, v, q, c, cs, k[4];
   const double *Dp[4], *Gp[4];
 
@@ -458,12 +466,15 @@ struct Kernel {
     const double *A = NS.data();
     if (l == 0) return false;
     if (l_raw <= 64 &&
-        row_jacobi_svd(l_raw, nv, A, Y.data(), Vr.data(), Ur.data(), sig.data(), norms.data())) {
+        row_jacobi_svd(l_raw, nv, A, Y.data(), Vr.data(), Ur.data(), sig.data(), norms.data(),
+                       warm)) {
+      warm = true;
       const double tol = rank_rtol * std::max(sig(0), 1.0);
       if (!(sig(l - 1) > tol) || (l < l_raw && sig(l) > tol)) return false;
       Ul = Ur.topRows(l);
       return true;
     }
+    warm = false;
     svd.compute(CMapR(A, l_raw, nv), Eigen::ComputeThinU);
     const Vec &sigma = svd.singularValues();
     const double tol = rank_rtol * std::max(sigma(0), 1.0);
@@ -565,6 +576,7 @@ struct Kernel {
   // status of the first stage that fails (OK when none does).
   int stages(In Q, In U, Out G, Out D) {
     const size_t n = Q.shape(0);
+    warm = false;
     for (size_t i = 0; i < n; ++i) {
       q = CMapV(Q.data() + i * nq, nq);
       int st = stage(q, U.data() + i * m, true);
@@ -585,6 +597,7 @@ struct Kernel {
     const double hh = 0.5 * h, h6 = h / 6.0;
     const double *un = U_node.data(), *um = U_mid.data(), *fs = f_stage.data();
     c = CMapV(c0.data(), nv);
+    warm = false;
     if (jacobian) {
       Xi = RowMat::Zero(nv, s);
       for (int i = 0; i < 4; ++i) {
@@ -724,6 +737,7 @@ struct Kernel {
   int velocity(In c_, In u, Out out) {
     cs = CMapV(c_.data(), nv);
     q_of(cs, q);
+    warm = false;
     int st = stage(q, u.data(), false);
     if (st == ILL_CONDITIONED) st = OK;  // as the Python velocity: only exact singularity
     if (st == OK) MapV(out.data(), nv) = v;
