@@ -28,7 +28,7 @@ from scipy.integrate import solve_ivp
 
 from ..errors import IntegrationError, TimeLimit
 from .deadline import CHECK_EVERY
-from .kernel import velocity_function
+from .kernel import stages_function, velocity_function
 from .tape import StageTape
 from .trajectory import Trajectory
 
@@ -88,11 +88,16 @@ class ContinuousMotion:
             c[-1] = self.c_T
         u = basis.functions(t) @ self.lam.reshape(system.m, basis.k).T  # (n, m)
         q_of = _q_of(system)
-        tape = StageTape(system, len(t))  # v = G(q)u at every sample, then N's condition
-        for ci, ui in zip(c, u, strict=True):
-            tape.velocity(q_of(ci), ui)
-        tape.finish(derivatives=False)  # raises at a singular sample, as System.G
-        cdot = tape.v.copy()
+        compiled = stages_function(system) if system.robot.chart is None and len(t) else None
+        GD = compiled(np.array([q_of(ci) for ci in c]), u) if compiled is not None else None
+        if GD is None:  # the Python tape (also for a sample the kernel finds singular)
+            tape = StageTape(system, len(t))  # v = G(q)u at every sample, then N's condition
+            for ci, ui in zip(c, u, strict=True):
+                tape.velocity(q_of(ci), ui)
+            tape.finish(derivatives=False)  # raises at a singular sample, as System.G
+            cdot = tape.v.copy()
+        else:
+            cdot = np.einsum("nij,nj->ni", GD[0], u)
         return Trajectory(t, c, u, tuple(system.robot.coordinate_names),
                           tuple(system.input_labels), cdot)
 
