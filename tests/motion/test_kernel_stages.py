@@ -9,13 +9,11 @@ the energies of :meth:`~dcji_pin.motion.dynamics.ReducedDynamics.along` agree be
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
+import test_kernel  # its check that the kernel is built (DCJI_PIN_REQUIRE_KERNEL) and rel
 
 from dcji_pin.errors import SingularInputError
-from dcji_pin.model_file import bundled_models
 from dcji_pin.motion import kernel
 from dcji_pin.motion.basis import TrigBasis
 from dcji_pin.motion.dynamics import ReducedDynamics
@@ -23,19 +21,10 @@ from dcji_pin.motion.tape import StageTape
 from dcji_pin.robot.actuators import actuators_of
 from dcji_pin.robot.system import load
 
-RTOL = 1e-12
-KERNEL_RUNS = sorted(n for n in bundled_models() if n != "rolling_ball")  # (a spherical joint)
-
-if not kernel.available():
-    if os.environ.get("DCJI_PIN_REQUIRE_KERNEL") == "1":
-        raise RuntimeError(f"DCJI_PIN_REQUIRE_KERNEL=1 but {kernel._MISSING}")
-    pytestmark = pytest.mark.skip(reason=kernel._MISSING)
-
-
-def rel(a, b) -> float:
-    a, b = np.asarray(a), np.asarray(b)
-    scale = float(np.abs(b).max())
-    return float(np.abs(a - b).max() / scale) if scale > 0 else float(np.abs(a).max())
+RTOL = test_kernel.RTOL
+KERNEL_RUNS = [n for n in test_kernel.SHIPPED if n not in test_kernel.SPHERICAL]
+pytestmark = getattr(test_kernel, "pytestmark", [])
+rel = test_kernel.rel
 
 
 def samples(system, n: int, seed: int):
