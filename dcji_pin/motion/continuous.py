@@ -28,7 +28,7 @@ from scipy.integrate import solve_ivp
 
 from ..errors import IntegrationError, TimeLimit
 from .deadline import CHECK_EVERY
-from .kernel import stages_function, velocity_function
+from .kernel import choose, stages_function, velocity_function
 from .tape import StageTape
 from .trajectory import Trajectory
 
@@ -67,6 +67,8 @@ class ContinuousMotion:
         evaluations: right-hand-side evaluations the integrator used.
         rtol: the integrator's relative tolerance; atol likewise.
         dense: the dense output c(t) of the integrator (scipy ``OdeSolution``).
+        kernel: the kernel choice it was integrated with (``"python"``: :meth:`sample` runs in
+            Python too).
     """
 
     lam: np.ndarray
@@ -76,6 +78,7 @@ class ContinuousMotion:
     rtol: float
     atol: float
     dense: object
+    kernel: str = "auto"
 
     def sample(self, system: System, basis: Basis, t: np.ndarray) -> Trajectory:
         """The motion at the times t (n,): c(t) from the dense output, u(t), ċ = G(q(c)) u.
@@ -88,7 +91,9 @@ class ContinuousMotion:
             c[-1] = self.c_T
         u = basis.functions(t) @ self.lam.reshape(system.m, basis.k).T  # (n, m)
         q_of = _q_of(system)
-        compiled = stages_function(system) if system.robot.chart is None and len(t) else None
+        kernel = "python" if self.kernel == "python" else "auto"
+        compiled = (stages_function(system, kernel) if system.robot.chart is None and len(t)
+                    else None)
         GD = compiled(np.array([q_of(ci) for ci in c]), u) if compiled is not None else None
         if GD is None:  # the Python tape (also for a sample the kernel finds singular)
             tape = StageTape(system, len(t))  # v = G(q)u at every sample, then N's condition
@@ -182,7 +187,8 @@ def integrate(system: System, basis: Basis, c0: np.ndarray, lam: np.ndarray,
         raise IntegrationError(float("nan"), float("nan"), 0,
                                f"the continuous integration failed: {sol.message}")
     y_T = system.output(q_of(c_T))
-    return ContinuousMotion(lam.copy(), c_T, y_T, int(sol.nfev), rtol, atol, sol.sol)
+    return ContinuousMotion(lam.copy(), c_T, y_T, int(sol.nfev), rtol, atol, sol.sol,
+                            choose(kernel))
 
 
 class _Pieces:

@@ -227,11 +227,11 @@ class ReducedDynamics:
         return tau
 
     # ------------------------------------------------------------------ along a motion
-    def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray):
+    def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray, kernel: str | None = "auto"):
         """h = M q̈ + N (n, nv) and G (n, nv, m) at the samples (the tape's G and ∂(G u)/∂q)."""
         system = self.system
         n = len(Q)
-        compiled = stages_function(system)
+        compiled = stages_function(system, "python" if kernel == "python" else "auto")
         GD = compiled(Q, U) if compiled is not None and n else None
         if GD is None:  # the Python tape (also for a stage the kernel finds singular: it raises)
             tape = StageTape(system, n)
@@ -246,7 +246,8 @@ class ReducedDynamics:
         h = np.array([pin.rnea(model, data, Q[i], V[i], A[i]) for i in range(n)])
         return h, G
 
-    def along(self, t: np.ndarray, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray) -> Dynamics:
+    def along(self, t: np.ndarray, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray,
+              kernel: str | None = "auto") -> Dynamics:
         """τ, the actuators' velocities, λ_c and the energies at n samples of a motion.
 
         Args:
@@ -254,13 +255,15 @@ class ReducedDynamics:
             Q: the configurations (n, nq).
             U: the inputs u(t), (n, m).
             Udot: their rates u̇(t), (n, m).
+            kernel: where G and ∂(G u)/∂q at the samples are formed
+                (:mod:`dcji_pin.motion.kernel`; ``"python"``: the reference tape).
 
         Raises:
             SingularActuation: rank S(q) < m at a sample (the first one named).
         """
         system, act = self.system, self.actuators
         Q, U, Udot = (np.asarray(x, dtype=float) for x in (Q, U, Udot))
-        h, G = self._h(Q, U, Udot)
+        h, G = self._h(Q, U, Udot, kernel)
         n, m = len(Q), system.m
         model, data = self.robot.model, self.robot.data
         A_raw = np.empty((n, system.constraints.raw.n, system.nv))

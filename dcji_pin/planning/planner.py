@@ -370,7 +370,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
     strategy["lam0"] = ctx.lam0_used.tolist()
     violations = limit_violations(problem.system.robot, traj)
-    traj, dynamics = torques_along(problem, lam, traj, ctx.events)
+    traj, dynamics = torques_along(problem, lam, traj, ctx.events, options.kernel)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
                       seconds, ctx.history, traj, mets, ctx.events, cert, conditioning, strategy,
                       violations, constraints, stages, dynamics)

@@ -19,7 +19,8 @@ from ..robot.actuators import actuators_of
 __all__ = ["dynamics_of_motion", "summary_line", "torques_along"]
 
 
-def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory) -> Dynamics:
+def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory,
+                       kernel: str | None = "auto") -> Dynamics:
     """The :class:`~dcji_pin.motion.dynamics.Dynamics` at the samples of ``traj`` (a motion of λ).
 
     Raises:
@@ -29,11 +30,11 @@ def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory) -> Dynamics:
     system, basis = problem.system, problem.basis
     robot = system.robot
     Q = np.array([robot.q_from_coordinates(c) for c in traj.c])
-    return ReducedDynamics(system).along(traj.t, Q, traj.u, basis.u_rate(lam, traj.t))
+    return ReducedDynamics(system).along(traj.t, Q, traj.u, basis.u_rate(lam, traj.t), kernel)
 
 
-def torques_along(problem, lam: np.ndarray, traj: Trajectory,
-                  events: list[str]) -> tuple[Trajectory, dict]:
+def torques_along(problem, lam: np.ndarray, traj: Trajectory, events: list[str],
+                  kernel: str | None = "auto") -> tuple[Trajectory, dict]:
     """The trajectory with its τ columns and results.json's ``dynamics`` record.
 
     A system without actuators, or with its own M(q) (``System.inertia``, as ``dcji-pin
@@ -44,7 +45,7 @@ def torques_along(problem, lam: np.ndarray, traj: Trajectory,
     if act.n == 0 or problem.system.inertia is not None:
         return traj, {}
     try:
-        dyn = dynamics_of_motion(problem, lam, traj)
+        dyn = dynamics_of_motion(problem, lam, traj, kernel)
     except SingularActuation as exc:
         events.append(f"no torques: {exc}")
         return traj, {}

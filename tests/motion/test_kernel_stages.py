@@ -81,3 +81,29 @@ def test_a_singular_sample_raises_the_python_paths_error():
     dyn = ReducedDynamics(system)
     with pytest.raises(SingularInputError):
         dyn._h(q[None], np.ones((1, system.m)), np.zeros((1, system.m)))
+
+
+def test_the_python_path_keeps_its_samples_in_python(monkeypatch):
+    """``kernel="python"`` (PlannerOptions.kernel): the accurate motion remembers it, and its
+    samples and the dynamics along them ask for the Python tape."""
+    import dcji_pin.motion.continuous as continuous
+    import dcji_pin.motion.dynamics as dynamics
+
+    system = load("diff_drive")
+    basis = TrigBasis(2.0, system.m, 1)
+    lam = 0.2 * np.ones(basis.s)
+    asked = []
+
+    def spy(sysm, kernel_="auto"):
+        asked.append(kernel_)
+        return None  # the Python tape
+
+    monkeypatch.setattr(continuous, "stages_function", spy)
+    monkeypatch.setattr(dynamics, "stages_function", spy)
+    motion = continuous.integrate(system, basis, system.c0(), lam, kernel="python")
+    assert motion.kernel == "python"
+    t = np.linspace(0.0, 2.0, 5)
+    traj = motion.sample(system, basis, t)
+    Q = np.array([system.robot.q_from_coordinates(c) for c in traj.c])
+    ReducedDynamics(system).along(t, Q, traj.u, basis.u_rate(lam, t), kernel="python")
+    assert asked == ["python", "python"]
