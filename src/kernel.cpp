@@ -733,6 +733,24 @@ struct Kernel {
     Rm = sym;
   }
 
+  // The smallest singular value of each of the n matrices N (n, nv, nv) into sigma (n), by the
+  // rotations of their rows (Eigen's SVD when they do not converge).
+  void sigma_min(In Nrec, Out sigma) {
+    const size_t n = Nrec.shape(0);
+    RowMat Yn(nv, nv), Vn(nv, nv), Un(nv, nv);
+    Vec s(nv), sq(nv);
+    for (size_t i = 0; i < n; ++i) {
+      const double *Ni = Nrec.data() + i * nv * nv;
+      if (row_jacobi_svd(nv, nv, Ni, Yn.data(), Vn.data(), Un.data(), s.data(), sq.data(),
+                         false)) {
+        sigma.data()[i] = s(nv - 1);
+      } else {
+        Eigen::JacobiSVD<Eigen::MatrixXd> full(CMapR(Ni, nv, nv));
+        sigma.data()[i] = full.singularValues()(nv - 1);
+      }
+    }
+  }
+
   // v = G(q(c)) u (nv) for the continuous integration: the status of the stage.
   int velocity(In c_, In u, Out out) {
     cs = CMapV(c_.data(), nv);
@@ -759,5 +777,6 @@ NB_MODULE(_dcji_pin_kernel, mod) {
       .def("inertia", &Kernel::inertia)
       .def("metric", &Kernel::metric)
       .def("velocity", &Kernel::velocity)
-      .def("stages", &Kernel::stages);
+      .def("stages", &Kernel::stages)
+      .def("sigma_min", &Kernel::sigma_min);
 }

@@ -192,7 +192,8 @@ class KernelTape:
     """The stages of the last compiled rollout: q, v and N = [A; S], as
     :class:`~dcji_pin.motion.tape.StageTape` shows them (views, overwritten by the next rollout)."""
 
-    def __init__(self, capacity: int, nq: int, nv: int, m: int):
+    def __init__(self, capacity: int, nq: int, nv: int, m: int, ext_kernel=None):
+        self._ext = ext_kernel
         self._q = np.empty((capacity, nq))
         self._v = np.empty((capacity, nv))
         self._N = np.empty((capacity, nv, nv))
@@ -215,6 +216,15 @@ class KernelTape:
         """N(q) = [A(q); S(q)], (n, nv, nv)."""
         return self._N[:self.n]
 
+    def sigma_min(self) -> np.ndarray:
+        """The smallest singular value of N(q) at each stage, (n,) (in C++: rotations of its
+        rows, as the kernel's rank reduction)."""
+        if self._ext is None:
+            return np.linalg.svd(self.rows, compute_uv=False)[:, -1]
+        out = np.empty(self.n)
+        self._ext.sigma_min(self.rows, out)
+        return out
+
 
 class CompiledRollout:
     """The buffers of one :class:`~dcji_pin.motion.rollout.Rollout` on the compiled kernel."""
@@ -222,7 +232,7 @@ class CompiledRollout:
     def __init__(self, compiled: CompiledSystem, steps: int, s: int):
         sysm = compiled.system
         self.compiled = compiled
-        self.tape = KernelTape(4 * steps + 1, sysm.nq, sysm.nv, sysm.m)
+        self.tape = KernelTape(4 * steps + 1, sysm.nq, sysm.nv, sysm.m, compiled.ext)
         self.C = np.empty((steps + 1, sysm.nv))
         self.Xi_nodes = np.empty((steps + 1, sysm.nv, s))
         self.Xi_end = np.empty((1, sysm.nv, s))

@@ -213,6 +213,10 @@ class StageTape:
         """N(q) = [A(q); S(q)] at the recorded stages, (n, nv, nv) (a view, like :attr:`q`)."""
         return self._N[:self.n]
 
+    def sigma_min(self) -> np.ndarray:
+        """The smallest singular value of N(q) at each recorded stage, (n,)."""
+        return np.linalg.svd(self.rows, compute_uv=False)[:, -1]
+
     def _velocity_kernel(self):
         """``velocity(q, u)`` as a closure over everything it uses (the loop's hot path)."""
         system = self.system

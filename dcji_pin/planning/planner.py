@@ -77,7 +77,7 @@ def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[
     sig = [h.sigma_min for h in ctx.history if math.isfinite(h.sigma_min)]
     ctx.rollout.evaluate(lam, jacobian=False, metric=False)  # N(q) at every stage, on the tape
     tape = ctx.rollout.tape
-    rows_sigma = np.linalg.svd(tape.rows, compute_uv=False)[:, -1]  # (4N + 1,)
+    rows_sigma = tape.sigma_min()  # (4N + 1,)
     i_rows = int(np.argmin(rows_sigma))
     i = np.arange(tape.n)  # stage i: step i // 4, at a = 0, ½, ½, 1 of it
     stage_t = ctx.rollout.h * (i // 4 + np.array([0.0, 0.5, 0.5, 1.0])[i % 4])

@@ -107,3 +107,23 @@ def test_the_python_path_keeps_its_samples_in_python(monkeypatch):
     Q = np.array([system.robot.q_from_coordinates(c) for c in traj.c])
     ReducedDynamics(system).along(t, Q, traj.u, basis.u_rate(lam, t), kernel="python")
     assert asked == ["python", "python"]
+
+
+@pytest.mark.parametrize("name", KERNEL_RUNS)
+def test_the_tapes_smallest_singular_values_agree(name):
+    """σ_min of every stage's N = [A; S] (the plan's conditioning report): the kernel's row
+    rotations against numpy's SVD of the same rows, and against the Python tape's."""
+    from dcji_pin.motion.rollout import Rollout
+    from dcji_pin.planning.planner import Problem
+
+    system = load(name)
+    problem = Problem.from_system(system)
+    sigma = {}
+    for path in ("compiled", "python"):
+        ro = Rollout(system, problem.basis, problem.c0, 30, kernel=path)
+        ro.evaluate(problem.lam0, jacobian=False, metric=False)
+        sigma[path] = ro.tape.sigma_min()
+        if path == "compiled":
+            ref = np.linalg.svd(ro.tape.rows, compute_uv=False)[:, -1]
+            assert np.abs(sigma[path] - ref).max() <= 1e-13 * np.abs(ro.tape.rows).max()
+    assert rel(sigma["compiled"], sigma["python"]) <= 1e-10
