@@ -35,7 +35,6 @@ import pinocchio as pin
 from ..errors import ProblemError, SingularActuation
 from ..robot.actuators import Actuators, actuators_of
 from ..robot.tolerances import finite_configuration
-from .kernel import stages_function
 from .tape import StageTape
 
 if TYPE_CHECKING:
@@ -227,12 +226,11 @@ class ReducedDynamics:
         return tau
 
     # ------------------------------------------------------------------ along a motion
-    def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray, kernel: str | None = "auto"):
+    def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray, stages=None):
         """h = M q̈ + N (n, nv) and G (n, nv, m) at the samples (the tape's G and ∂(G u)/∂q)."""
         system = self.system
         n = len(Q)
-        compiled = stages_function(system, "python" if kernel == "python" else "auto")
-        GD = compiled(Q, U) if compiled is not None and n else None
+        GD = stages(Q, U) if stages is not None and n else None
         if GD is None:  # the Python tape (also for a stage the kernel finds singular: it raises)
             tape = StageTape(system, n)
             for q, u in zip(Q, U, strict=True):
@@ -247,7 +245,7 @@ class ReducedDynamics:
         return h, G
 
     def along(self, t: np.ndarray, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray,
-              kernel: str | None = "auto") -> Dynamics:
+              stages=None) -> Dynamics:
         """τ, the actuators' velocities, λ_c and the energies at n samples of a motion.
 
         Args:
@@ -255,15 +253,16 @@ class ReducedDynamics:
             Q: the configurations (n, nq).
             U: the inputs u(t), (n, m).
             Udot: their rates u̇(t), (n, m).
-            kernel: where G and ∂(G u)/∂q at the samples are formed
-                (:mod:`dcji_pin.motion.kernel`; ``"python"``: the reference tape).
+            stages: ``stages(Q, U) -> (G, ∂(G u)/∂q)`` at the samples, or None where it
+                cannot (:func:`dcji_pin.motion.kernel.stages_function`, the compiled
+                kernel); without it, or where it gives None, the Python tape.
 
         Raises:
             SingularActuation: rank S(q) < m at a sample (the first one named).
         """
         system, act = self.system, self.actuators
         Q, U, Udot = (np.asarray(x, dtype=float) for x in (Q, U, Udot))
-        h, G = self._h(Q, U, Udot, kernel)
+        h, G = self._h(Q, U, Udot, stages)
         n, m = len(Q), system.m
         model, data = self.robot.model, self.robot.data
         A_raw = np.empty((n, system.constraints.raw.n, system.nv))

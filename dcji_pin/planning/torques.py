@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import SingularActuation
 from ..motion.dynamics import Dynamics, ReducedDynamics
+from ..motion.kernel import stages_function
 from ..motion.trajectory import Trajectory
 from ..robot.actuators import actuators_of
 
@@ -21,7 +22,8 @@ __all__ = ["dynamics_of_motion", "summary_line", "torques_along"]
 
 def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory,
                        kernel: str | None = "auto") -> Dynamics:
-    """The :class:`~dcji_pin.motion.dynamics.Dynamics` at the samples of ``traj`` (a motion of λ).
+    """The :class:`~dcji_pin.motion.dynamics.Dynamics` at the samples of ``traj`` (a motion of λ),
+    with G and ∂(G u)/∂q at the samples on the compiled kernel unless ``kernel`` is "python".
 
     Raises:
         ProblemError: the system has no actuators.
@@ -30,7 +32,8 @@ def dynamics_of_motion(problem, lam: np.ndarray, traj: Trajectory,
     system, basis = problem.system, problem.basis
     robot = system.robot
     Q = np.array([robot.q_from_coordinates(c) for c in traj.c])
-    return ReducedDynamics(system).along(traj.t, Q, traj.u, basis.u_rate(lam, traj.t), kernel)
+    stages = stages_function(system, "python" if kernel == "python" else "auto")
+    return ReducedDynamics(system).along(traj.t, Q, traj.u, basis.u_rate(lam, traj.t), stages)
 
 
 def torques_along(problem, lam: np.ndarray, traj: Trajectory, events: list[str],

@@ -50,7 +50,7 @@ def test_stages_match_the_python_tape(name):
 
 
 @pytest.mark.parametrize("name", [n for n in KERNEL_RUNS if actuators_of(load(n)).n])
-def test_dynamics_along_on_both_paths(name, monkeypatch):
+def test_dynamics_along_on_both_paths(name):
     system = load(name)
     T = 2.0
     basis = TrigBasis(T, system.m, 2)
@@ -58,9 +58,10 @@ def test_dynamics_along_on_both_paths(name, monkeypatch):
     t = np.linspace(0.0, T, 20)
     Q, _ = samples(system, len(t), 23)
     out = {}
-    for path in ("compiled", "python"):
-        monkeypatch.setenv(kernel.ENV, path)
-        out[path] = ReducedDynamics(system).along(t, Q, basis.u(lam, t), basis.u_rate(lam, t))
+    for path, stages in (("compiled", kernel.stages_function(system, "compiled")),
+                         ("python", None)):
+        out[path] = ReducedDynamics(system).along(t, Q, basis.u(lam, t), basis.u_rate(lam, t),
+                                                  stages)
     for key in ("tau", "omega", "traction", "kinetic", "potential"):
         a, b = getattr(out["compiled"], key), getattr(out["python"], key)
         assert rel(a, b) <= 1e-10, (key, rel(a, b))
@@ -87,11 +88,13 @@ def test_the_python_path_keeps_its_samples_in_python(monkeypatch):
     """``kernel="python"`` (PlannerOptions.kernel): the accurate motion remembers it, and its
     samples and the dynamics along them ask for the Python tape."""
     import dcji_pin.motion.continuous as continuous
-    import dcji_pin.motion.dynamics as dynamics
+    import dcji_pin.planning.torques as torques
+    from dcji_pin.planning.planner import Problem
 
     system = load("diff_drive")
-    basis = TrigBasis(2.0, system.m, 1)
-    lam = 0.2 * np.ones(basis.s)
+    problem = Problem.from_system(system)
+    basis = problem.basis
+    lam = problem.lam0 + 0.1
     asked = []
 
     def spy(sysm, kernel_="auto"):
@@ -99,13 +102,11 @@ def test_the_python_path_keeps_its_samples_in_python(monkeypatch):
         return None  # the Python tape
 
     monkeypatch.setattr(continuous, "stages_function", spy)
-    monkeypatch.setattr(dynamics, "stages_function", spy)
-    motion = continuous.integrate(system, basis, system.c0(), lam, kernel="python")
+    monkeypatch.setattr(torques, "stages_function", spy)
+    motion = continuous.integrate(system, basis, problem.c0, lam, kernel="python")
     assert motion.kernel == "python"
-    t = np.linspace(0.0, 2.0, 5)
-    traj = motion.sample(system, basis, t)
-    Q = np.array([system.robot.q_from_coordinates(c) for c in traj.c])
-    ReducedDynamics(system).along(t, Q, traj.u, basis.u_rate(lam, t), kernel="python")
+    traj = motion.sample(system, basis, np.linspace(0.0, basis.T, 5))
+    torques.dynamics_of_motion(problem, lam, traj, kernel="python")
     assert asked == ["python", "python"]
 
 
