@@ -43,6 +43,10 @@ try:
 except ImportError as _exc:  # a checkout used without `pip install .`
     _ext = None
     _MISSING = f"the compiled kernel is not built ({_exc}); pip install . builds it"
+if _ext is not None and not all(hasattr(_ext.Kernel, f) for f in ("stages", "sigma_min")):
+    _MISSING = (f"the compiled kernel at {_ext.__file__} is older than this checkout (it lacks "
+                "Kernel.stages); pip install . rebuilds it")
+    _ext = None
 
 __all__ = ["ENV", "KERNELS", "CompiledSystem", "KernelTape", "available", "choose",
            "compiled_system"]
