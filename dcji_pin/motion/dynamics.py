@@ -226,21 +226,26 @@ class ReducedDynamics:
         return tau
 
     # ------------------------------------------------------------------ along a motion
-    def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray):
+    def _h(self, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray, stages=None):
         """h = M q̈ + N (n, nv) and G (n, nv, m) at the samples (the tape's G and ∂(G u)/∂q)."""
         system = self.system
         n = len(Q)
-        tape = StageTape(system, n)
-        for q, u in zip(Q, U, strict=True):
-            tape.velocity(q, u)
-        _, G, D = tape.finish()
+        GD = stages(Q, U) if stages is not None and n else None
+        if GD is None:  # the Python tape (also for a stage the kernel finds singular: it raises)
+            tape = StageTape(system, n)
+            for q, u in zip(Q, U, strict=True):
+                tape.velocity(q, u)
+            _, G, D = tape.finish()
+        else:
+            G, D = GD
         V = np.einsum("nij,nj->ni", G, U)
         A = np.einsum("nij,nj->ni", G, Udot) + np.einsum("nij,nj->ni", D, V)
         model, data = self.robot.model, self.robot.data
         h = np.array([pin.rnea(model, data, Q[i], V[i], A[i]) for i in range(n)])
         return h, G
 
-    def along(self, t: np.ndarray, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray) -> Dynamics:
+    def along(self, t: np.ndarray, Q: np.ndarray, U: np.ndarray, Udot: np.ndarray,
+              stages=None) -> Dynamics:
         """τ, the actuators' velocities, λ_c and the energies at n samples of a motion.
 
         Args:
@@ -248,39 +253,50 @@ class ReducedDynamics:
             Q: the configurations (n, nq).
             U: the inputs u(t), (n, m).
             Udot: their rates u̇(t), (n, m).
+            stages: ``stages(Q, U) -> (G, ∂(G u)/∂q)`` at the samples, or None where it
+                cannot (:func:`dcji_pin.motion.kernel.stages_function`, the compiled
+                kernel); without it, or where it gives None, the Python tape.
 
         Raises:
             SingularActuation: rank S(q) < m at a sample (the first one named).
         """
         system, act = self.system, self.actuators
         Q, U, Udot = (np.asarray(x, dtype=float) for x in (Q, U, Udot))
-        h, G = self._h(Q, U, Udot)
+        h, G = self._h(Q, U, Udot, stages)
         n, m = len(Q), system.m
         model, data = self.robot.model, self.robot.data
-        tau = np.empty((n, act.n))
-        omega = np.empty((n, act.n))
-        traction = np.empty((n, system.constraints.raw.n))
-        kinetic = np.empty(n)
+        A_raw = np.empty((n, system.constraints.raw.n, system.nv))
+        B = np.empty((n, system.nv, act.n))
+        M = np.empty((n, system.nv, system.nv))
         potential = np.empty(n)
-        sigma_S = np.empty(n)
-        det_S = np.empty(n) if act.n == m else None
-        for i in range(n):
+        for i in range(n):  # Pinocchio at each sample; the linear algebra below is batched
             q = Q[i]
-            A_raw = system.constraints.raw_matrix(q)  # computeJointJacobians at q
-            B = act.B(q, jacobians_ready=True)
-            S = G[i].T @ B
-            U_s, sigma, Vt = np.linalg.svd(S, full_matrices=False)
-            if sigma.size < m or not sigma[m - 1] > S_RTOL * max(float(sigma[0]), 1.0):
-                raise SingularActuation(q, float(sigma[-1]) if sigma.size else 0.0, act.names)
-            sigma_S[i] = sigma[m - 1]
-            if det_S is not None:
-                det_S[i] = np.linalg.det(S)
-            tau[i] = Vt[:m].T @ ((U_s[:, :m].T @ (G[i].T @ h[i])) / sigma[:m])
-            v = G[i] @ U[i]
-            omega[i] = B.T @ v
-            traction[i] = np.linalg.lstsq(A_raw.T, h[i] - B @ tau[i], rcond=None)[0]
-            kinetic[i] = 0.5 * v @ self.robot.M(q) @ v
+            A_raw[i] = system.constraints.raw_matrix(q)  # computeJointJacobians at q
+            B[i] = act.B(q, jacobians_ready=True)
+            M[i] = pin.crba(model, data, q)  # (its upper triangle)
             potential[i] = pin.computePotentialEnergy(model, data, q)
+        M = np.triu(M) + np.swapaxes(np.triu(M, 1), 1, 2)
+        S = np.swapaxes(G, 1, 2) @ B  # Gᵀ B, (n, m, n_a)
+        U_s, sigma, Vt = np.linalg.svd(S, full_matrices=False)
+        if sigma.shape[1] < m:
+            raise SingularActuation(Q[0], float(sigma[0, -1]) if sigma.shape[1] else 0.0,
+                                    act.names)
+        bad = ~(sigma[:, m - 1] > S_RTOL * np.maximum(sigma[:, 0], 1.0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SingularActuation(Q[i], float(sigma[i, -1]), act.names)
+        sigma_S = sigma[:, m - 1].copy()
+        det_S = np.linalg.det(S) if act.n == m else None
+        Gh = np.einsum("nij,ni->nj", G, h)  # Gᵀ h, (n, m)
+        w = np.einsum("nij,ni->nj", U_s[:, :, :m], Gh) / sigma[:, :m]
+        tau = np.einsum("nij,ni->nj", Vt[:, :m], w)
+        v = np.einsum("nij,nj->ni", G, U)
+        omega = np.einsum("nij,ni->nj", B, v)
+        rhs = h - np.einsum("nij,nj->ni", B, tau)
+        At = np.swapaxes(A_raw, 1, 2)  # (n, nv, l_raw): the least-squares λ_c of Aᵀ λ_c = rhs
+        cut = np.finfo(float).eps * max(At.shape[1:])  # as lstsq's rcond=None
+        traction = np.einsum("nij,nj->ni", np.linalg.pinv(At, rtol=cut), rhs)
+        kinetic = 0.5 * np.einsum("ni,nij,nj->n", v, M, v)
         return Dynamics(np.asarray(t, dtype=float), tau, omega, traction, kinetic, potential,
                         tuple(act.names), tuple(act.units),
                         tuple(system.constraints.labels), sigma_S, det_S,

@@ -43,6 +43,10 @@ try:
 except ImportError as _exc:  # a checkout used without `pip install .`
     _ext = None
     _MISSING = f"the compiled kernel is not built ({_exc}); pip install . builds it"
+if _ext is not None and not all(hasattr(_ext.Kernel, f) for f in ("stages", "sigma_min")):
+    _MISSING = (f"the compiled kernel at {_ext.__file__} is older than this checkout (it lacks "
+                "Kernel.stages); pip install . rebuilds it")
+    _ext = None
 
 __all__ = ["ENV", "KERNELS", "CompiledSystem", "KernelTape", "available", "choose",
            "compiled_system"]
@@ -192,7 +196,8 @@ class KernelTape:
     """The stages of the last compiled rollout: q, v and N = [A; S], as
     :class:`~dcji_pin.motion.tape.StageTape` shows them (views, overwritten by the next rollout)."""
 
-    def __init__(self, capacity: int, nq: int, nv: int, m: int):
+    def __init__(self, capacity: int, nq: int, nv: int, m: int, ext_kernel=None):
+        self._ext = ext_kernel
         self._q = np.empty((capacity, nq))
         self._v = np.empty((capacity, nv))
         self._N = np.empty((capacity, nv, nv))
@@ -215,6 +220,15 @@ class KernelTape:
         """N(q) = [A(q); S(q)], (n, nv, nv)."""
         return self._N[:self.n]
 
+    def sigma_min(self) -> np.ndarray:
+        """The smallest singular value of N(q) at each stage, (n,) (in C++: rotations of its
+        rows, as the kernel's rank reduction)."""
+        if self._ext is None:
+            return np.linalg.svd(self.rows, compute_uv=False)[:, -1]
+        out = np.empty(self.n)
+        self._ext.sigma_min(self.rows, out)
+        return out
+
 
 class CompiledRollout:
     """The buffers of one :class:`~dcji_pin.motion.rollout.Rollout` on the compiled kernel."""
@@ -222,7 +236,7 @@ class CompiledRollout:
     def __init__(self, compiled: CompiledSystem, steps: int, s: int):
         sysm = compiled.system
         self.compiled = compiled
-        self.tape = KernelTape(4 * steps + 1, sysm.nq, sysm.nv, sysm.m)
+        self.tape = KernelTape(4 * steps + 1, sysm.nq, sysm.nv, sysm.m, compiled.ext)
         self.C = np.empty((steps + 1, sysm.nv))
         self.Xi_nodes = np.empty((steps + 1, sysm.nv, s))
         self.Xi_end = np.empty((1, sysm.nv, s))
@@ -310,3 +324,21 @@ def velocity_function(system: System, kernel: str | None = "auto"):
         return tape.velocity(c if identity else robot.q_from_coordinates(c), u)
 
     return velocity
+
+
+def stages_function(system: System, kernel: str | None = "auto"):
+    """``stages(Q (n, nq), U (n, m)) -> (G (n, nv, m), D (n, nv, nv))``: G(q_i) and
+    ∂(G(q) u_i)/∂q at q_i on the compiled kernel, or None for the Python path. The function
+    returns None for samples where a stage fails (the Python tape then raises its error)."""
+    compiled = compiled_system(system, kernel)
+    if compiled is None:
+        return None
+    ext, nv, m = compiled.ext, system.nv, system.m
+
+    def stages(Q: np.ndarray, U: np.ndarray):
+        Q = np.ascontiguousarray(Q, dtype=float)
+        U = np.ascontiguousarray(U, dtype=float)
+        G, D = np.empty((len(Q), nv, m)), np.empty((len(Q), nv, nv))
+        return (G, D) if ext.stages(Q, U, G, D) == 0 else None
+
+    return stages

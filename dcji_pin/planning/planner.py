@@ -89,7 +89,7 @@ def _conditioning(ctx: Continuation, lam: np.ndarray, traj: Trajectory) -> dict[
     sig = [h.sigma_min for h in ctx.history if math.isfinite(h.sigma_min)]
     ctx.rollout.evaluate(lam, jacobian=False, metric=False)  # N(q) at every stage, on the tape
     tape = ctx.rollout.tape
-    rows_sigma = np.linalg.svd(tape.rows, compute_uv=False)[:, -1]  # (4N + 1,)
+    rows_sigma = tape.sigma_min()  # (4N + 1,)
     i_rows = int(np.argmin(rows_sigma))
     i = np.arange(tape.n)  # stage i: step i // 4, at a = 0, ½, ½, 1 of it
     stage_t = ctx.rollout.h * (i // 4 + np.array([0.0, 0.5, 0.5, 1.0])[i % 4])
@@ -309,7 +309,7 @@ def plan(problem: Problem, options: PlannerOptions | None = None,
     mets = path_metrics(traj) if "x" in traj.coordinate_names else {}
     strategy = replace(strategy, lam0=ctx.lam0_used)
     violations = limit_violations(problem.system.robot, traj)
-    traj, dynamics = torques_along(problem, lam, traj, ctx.events)
+    traj, dynamics = torques_along(problem, lam, traj, ctx.events, options.kernel)
     return PlanResult(problem, options, lam, final_error, iterations, ctx.rollouts - 1,
                       seconds, ctx.history, traj, mets, ctx.events, cert, conditioning,
                       strategy.to_dict(), violations, constraints, stages, dynamics)
