@@ -36,8 +36,9 @@ from benchmarks._runner import (
 from dcji_pin.motion.rollout import DEFAULT_STEPS
 from dcji_pin.planning.planner import PlannerOptions, PlanResult, plan
 
-FLOW_LIMIT = {"scheme": "flow", "flow_rtol": 1e-11, "refine": "replan"}
-"""The reference: the flow's limit on the certified grid."""
+FLOW_LIMIT = {"scheme": "flow", "flow_rtol": 1e-11, "refine": "replan", "max_rollouts": 20000}
+"""The reference: the flow's limit on the certified grid, with a budget above the default
+``max_rollouts`` (which the joint-MP cell's limit exceeds)."""
 SCHEMES = (("euler", {"scheme": "euler", "gamma_dtheta": 0.1}),
            ("flow", {"scheme": "flow"}),
            ("homotopy", {"scheme": "homotopy"}))
