@@ -258,7 +258,7 @@ class LimitOptions:
             steps is flagged likewise.
     """
 
-    max_rollouts: int = 1500
+    max_rollouts: int = 3000
     kernel: str = "auto"
     memory_limit: float | None = None
     time_limit: float | None = None
