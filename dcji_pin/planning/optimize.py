@@ -49,6 +49,7 @@ import numpy as np
 
 from ..errors import DcjiError, ProblemError, RolloutBudget, TimeLimit
 from ..motion.costs import CostValues, RunningCost, evaluate
+from .checks import choice, integers, nonnegative, positive
 
 if TYPE_CHECKING:
     from ..motion.rollout import Endogenous
@@ -107,19 +108,11 @@ class OptimizeOptions:
 
     def validate(self) -> OptimizeOptions:
         """Check every field; raises ProblemError naming the field."""
-        if self.method not in METHODS:
-            raise ProblemError("method", self.method, f"must be one of {', '.join(METHODS)}")
-        for name in ("mu", "ftol", "flow_step", "max_step", "inner_tol", "stall"):
-            x = getattr(self, name)
-            if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
-                raise ProblemError(name, x, "must be a finite number >= 0")
-        if not (isinstance(self.stop_error, (int, float)) and math.isfinite(self.stop_error)
-                and self.stop_error > 0):
-            raise ProblemError("stop_error", self.stop_error, "must be a finite number > 0")
-        for name in ("max_iterations", "max_halvings", "max_newton", "stall_window"):
-            x = getattr(self, name)
-            if isinstance(x, bool) or not (isinstance(x, int) and x >= 1):
-                raise ProblemError(name, x, "must be an integer >= 1")
+        choice(self, "method", METHODS)
+        nonnegative(self, ("mu", "ftol", "flow_step", "max_step", "inner_tol", "stall"))
+        positive(self, ("stop_error",))
+        integers(self, ((name, 1) for name in ("max_iterations", "max_halvings", "max_newton",
+                                               "stall_window")))
         return self
 
 
