@@ -22,6 +22,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -139,9 +140,12 @@ static JointModel joint_of(const std::string &kind, const Eigen::Vector3d &axis)
 // vectorises it; Eigen's dynamic-size products cost more in dispatch than in arithmetic at
 // these sizes (nv <= ~20).
 
-// C (r, c) = alpha A (r, p) B (p, c), or C += alpha A B with accumulate
-static inline void mm(int r, int p, int c, const double *A, int lda, const double *B, int ldb,
-                      double *C, int ldc, double alpha, bool accumulate) {
+// C (r, c) = alpha A (r, p) B (p, c), or C += alpha A B with accumulate. CT > 0: c = CT known
+// at compile time (the inner loop unrolled; the same operations in the same order).
+template<int CT>
+static inline void mm_t(int r, int p, int c_, const double *A, int lda, const double *B, int ldb,
+                        double *C, int ldc, double alpha, bool accumulate) {
+  const int c = CT > 0 ? CT : c_;
   for (int i = 0; i < r; ++i) {
     double *Ci = C + size_t(i) * ldc;
     if (!accumulate)
@@ -153,6 +157,23 @@ static inline void mm(int r, int p, int c, const double *A, int lda, const doubl
       for (int j = 0; j < c; ++j) Ci[j] += a * Bk[j];
     }
   }
+}
+
+template<int... Cs>
+static inline void mm_dispatch(std::integer_sequence<int, Cs...>, int r, int p, int c,
+                               const double *A, int lda, const double *B, int ldb, double *C,
+                               int ldc, double alpha, bool accumulate) {
+  using F = void (*)(int, int, int, const double *, int, const double *, int, double *, int,
+                     double, bool);
+  static constexpr F table[] = {&mm_t<Cs>...};  // table[c] = mm_t<c> (mm_t<0>: any c)
+  const F f = c < int(sizeof...(Cs)) ? table[c] : &mm_t<0>;
+  f(r, p, c, A, lda, B, ldb, C, ldc, alpha, accumulate);
+}
+
+static inline void mm(int r, int p, int c, const double *A, int lda, const double *B, int ldb,
+                      double *C, int ldc, double alpha, bool accumulate) {
+  mm_dispatch(std::make_integer_sequence<int, 33>(), r, p, c, A, lda, B, ldb, C, ldc, alpha,
+              accumulate);
 }
 
 static inline double norm1(int n, const double *A, int lda) {  // max column sum of (n, n)
@@ -237,7 +258,10 @@ static bool row_jacobi_svd(int r, int n, const double *A, double *Y, double *V, 
 
 // X = N^-1 [b, I] (n, n + 1) by Gaussian elimination with partial pivoting (LAPACK's dgesv
 // algorithm, unblocked): false when a pivot is exactly zero. LU (n, n) is the work space.
-static bool solve_inverse(int n, const double *N, const double *b, double *LU, double *X) {
+// NT > 0: n = NT known at compile time (the same operations in the same order).
+template<int NT>
+static bool solve_inverse_t(int n_, const double *N, const double *b, double *LU, double *X) {
+  const int n = NT > 0 ? NT : n_;
   const int w = n + 1;
   std::copy(N, N + size_t(n) * n, LU);
   for (int i = 0; i < n; ++i) {
@@ -280,6 +304,19 @@ static bool solve_inverse(int n, const double *N, const double *b, double *LU, d
     for (int j = 0; j < w; ++j) Xk[j] /= d;
   }
   return true;
+}
+
+template<int... Ns>
+static bool solve_dispatch(std::integer_sequence<int, Ns...>, int n, const double *N,
+                           const double *b, double *LU, double *X) {
+  using F = bool (*)(int, const double *, const double *, double *, double *);
+  static constexpr F table[] = {&solve_inverse_t<Ns>...};
+  const F f = n < int(sizeof...(Ns)) ? table[n] : &solve_inverse_t<0>;
+  return f(n, N, b, LU, X);
+}
+
+static bool solve_inverse(int n, const double *N, const double *b, double *LU, double *X) {
+  return solve_dispatch(std::make_integer_sequence<int, 17>(), n, N, b, LU, X);
 }
 
 struct Kernel {
