@@ -65,10 +65,7 @@ def test_batched_along_matches_per_sample(name):
     C = c0 + 0.2 * rng.standard_normal((len(t), system.nv))  # seeded configurations
     Q = np.array([system.robot.q_from_coordinates(c) for c in C])
     U, Udot = basis.u(lam, t), basis.u_rate(lam, t)
-    try:
-        d = dyn.along(t, Q, U, Udot)
-    except SingularActuation:
-        pytest.skip("a seeded sample is a singular actuation")
+    d = dyn.along(t, Q, U, Udot)             # the seeded samples are regular actuations
     ref = reference(dyn, Q, U, Udot)
     for key in ref:
         assert rel(getattr(d, key), ref[key]) <= RTOL, (key, rel(getattr(d, key), ref[key]))
